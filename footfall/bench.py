@@ -1,0 +1,47 @@
+"""``footfall bench TARGET``: timing goals are checked here, never in tests.
+
+Each target lives in the package it measures, in a module exposing
+``add_arguments(parser)`` and ``run(args) -> int`` like the subcommands.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+
+TARGETS: dict[str, tuple[str, str]] = {
+    "solver": ("solver.bench", "capture-problem solves: single, batched, per backend"),
+    "planner": ("solver.planner_bench", "per-tick step planning on a walking sequence"),
+    "client": ("client.bench", "the whole client tick, with the IK share"),
+    "network": ("server.bench", "end-to-end latency and loss of N clients through the server"),
+    "viewer": ("viewer.bench", "offscreen rendering frame rate at 1280x720"),
+}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add one sub-parser per benchmark target."""
+    targets = parser.add_subparsers(dest="target", metavar="TARGET", required=True)
+    for name, (module_name, summary) in TARGETS.items():
+        target = targets.add_parser(
+            name,
+            help=summary,
+            description=summary[0].upper() + summary[1:] + ".",
+            formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        )
+        target.set_defaults(_bench_module=module_name)
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as error:
+            if error.name is not None and module_name.startswith(error.name):
+                target.set_defaults(_bench_missing=True)
+                continue
+            raise
+        module.add_arguments(target)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the chosen benchmark target."""
+    if getattr(args, "_bench_missing", False):
+        raise SystemExit(f"footfall bench {args.target}: this build has no {args._bench_module}")
+    module = importlib.import_module(args._bench_module)
+    return int(module.run(args) or 0)

@@ -1,0 +1,104 @@
+"""The ``footfall`` command: argument parsing that dispatches to the packages.
+
+Each subcommand lives in the package that owns it, in a module exposing::
+
+    def add_arguments(parser: argparse.ArgumentParser) -> None: ...
+    def run(args: argparse.Namespace) -> int: ...
+
+Modules are imported only when their subcommand runs, so ``footfall --help``
+stays fast and a command never pays for the imports of another (CasADi,
+OpenGL, ZeroMQ).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Command:
+    """A subcommand: the module implementing it and a one-line summary."""
+
+    module: str
+    summary: str
+
+
+COMMANDS: dict[str, Command] = {
+    "solve": Command("solver.cli", "solve capture problems from a JSON file"),
+    "reconstruct": Command(
+        "client.reconstruct_cli", "reconstruct legs and body from a tracking recording"
+    ),
+    "eval": Command("client.eval_cli", "run the paper's experiments and every clip, with plots"),
+    "client": Command("client.cli", "run one operator's avatar and publish it to a server"),
+    "server": Command("server.cli", "run the master server that aggregates every avatar"),
+    "viewer": Command("viewer.cli", "show the scene of a server, a recording or a result"),
+    "probe": Command("server.probe_cli", "print what a running server sees"),
+    "keys": Command("server.keys_cli", "make CURVE certificates for server and clients"),
+    "replay": Command("server.replay_cli", "publish a scene recording again in real time"),
+    "demo": Command("footfall.demo", "server, three operators and a viewer on this machine"),
+    "bench": Command("footfall.bench", "measure solver, planner, client, network or viewer speed"),
+}
+
+
+def _load(name: str) -> object:
+    command = COMMANDS[name]
+    try:
+        return importlib.import_module(command.module)
+    except ModuleNotFoundError as error:
+        if error.name is not None and command.module.startswith(error.name):
+            raise SystemExit(f"footfall {name}: this build has no {command.module}") from error
+        raise
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The top-level parser; subcommand parsers are filled in on demand."""
+    width = max(len(name) for name in COMMANDS)
+    listing = "\n".join(
+        f"  {name:<{width}}  {command.summary}" for name, command in COMMANDS.items()
+    )
+    return argparse.ArgumentParser(
+        prog="footfall",
+        description=(
+            "Footfall gives VR avatars balanced legs from upper-body tracking "
+            "(head, hands, waist) by inverting the capture problem of the "
+            "inverted pendulum model."
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=f"commands:\n{listing}\n\n'footfall COMMAND --help' explains one command.",
+        usage="footfall [-h] COMMAND [ARGS ...]",
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``footfall`` console script; returns the exit code."""
+    arguments = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    if not arguments or arguments[0] in ("-h", "--help"):
+        parser.print_help()
+        return 0 if arguments else 2
+    name = arguments[0]
+    if name not in COMMANDS:
+        parser.print_usage(sys.stderr)
+        choices = ", ".join(COMMANDS)
+        print(f"footfall: unknown command {name!r} (choose from {choices})", file=sys.stderr)
+        return 2
+    module = _load(name)
+    sub = argparse.ArgumentParser(
+        prog=f"footfall {name}",
+        description=COMMANDS[name].summary[0].upper() + COMMANDS[name].summary[1:] + ".",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    module.add_arguments(sub)  # type: ignore[attr-defined]
+    args = sub.parse_args(arguments[1:])
+    try:
+        return int(module.run(args) or 0)  # type: ignore[attr-defined]
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
