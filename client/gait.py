@@ -1,0 +1,559 @@
+"""The gait state machine of SPEC §5: which foot supports, which swings, and where it goes.
+
+Pure numerics and state, no I/O. Every tick :meth:`Gait.update` takes the
+tracked CoM state, the measured ZMP and the waist heading, asks a planner
+(anything with ``plan(PlannerInput) -> StepPlan``, normally
+``solver.planner.Planner``) where and when to step, and moves the feet:
+
+* **standing** — both soles in contact, the CoM capturable inside their hull:
+  nothing moves (no stepping in place);
+* **swing** — one foot in the air, moved by cubic Hermite interpolation from
+  its lift-off state through a mid-swing waypoint (``swing_height_m`` above
+  the ground, at least ``swing_lateral_m`` sideways away from the support
+  foot so that legs never cross) to the planned landing point with zero final
+  velocity. The plan is recomputed every tick and the swing re-interpolated
+  from the foot's current state to the new landing point over the new
+  remaining time; the landing time may move only inside
+  ``[lift-off + step_min_s, lift-off + step_max_s]``, fixed at lift-off, so
+  that a foot always lands. It lands exactly on the latest planned point;
+* **double support** — after each landing both soles bear weight while the
+  ZMP travels from the old stance foot to the new one (the hull of both soles
+  covers it). The next step lifts the other foot (alternation) once the
+  weight has moved onto the new stance foot, or at the latest after
+  ``double_support_max_s``; when the CoM is captured the avatar stands.
+
+The first step from standing lifts the foot farthest from the ZMP. Feet yaw
+follows the waist heading: a swinging foot turns to the heading it lands
+with; a foot in contact never moves or turns (no skating).
+
+Frames and units: world frame, SI units (m, s, rad), z up. Foot positions are
+the centres of the soles on the ground; foot index 0 is the left foot and 1
+the right one (``client.state.FOOT_NAMES``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from client.state import FootState
+from solver.polygons import contains, convex_hull, sole_polygon
+from solver.step_plan import PlannerInput, StepPlan
+
+LEFT, RIGHT = 0, 1
+PHASES: tuple[str, ...] = ("standing", "swing", "double_support")
+_TIME_TOLERANCE_S = 1e-9
+REFERENCE_HEIGHT_M = 1.75
+"""Body height the default lengths of ``GaitConfig`` are given for, in m."""
+
+
+class StepPlanner(Protocol):
+    """What the gait needs from a planner (``solver.planner.Planner`` has it)."""
+
+    def plan(self, planner_input: PlannerInput) -> StepPlan:
+        """Plan the next step from one tick's state."""
+        ...
+
+
+@dataclass(frozen=True)
+class GaitConfig:
+    """Feet, swing and phase timing of the gait.
+
+    Attributes:
+        sole_length_m: Sole length along the foot's heading, in m.
+        sole_width_m: Sole width across the foot's heading, in m.
+        stance_width_m: Lateral distance between the two sole centres when the
+            avatar first stands, in m.
+        swing_height_m: Height of the mid-swing waypoint above the ground, in m.
+        swing_lateral_m: Smallest lateral distance of the mid-swing waypoint
+            from the support foot's centre, on the swing foot's side, in m.
+        step_min_s: Shortest total swing (lift-off to landing), in s.
+        step_max_s: Longest total swing, in s.
+        double_support_fraction: Share of one step (swing plus double support)
+            spent in double support after a landing; 0.2 gives the human
+            ~20 % of a gait cycle.
+        double_support_min_s: Shortest double support before the next lift-off,
+            in s (when the weight is already on the new stance foot).
+        double_support_max_s: Longest double support before the next lift-off
+            when the CoM is still not captured, in s.
+        weight_margin_m: The weight counts as transferred when the ZMP is inside
+            the new stance sole by this margin, in m.
+        ground_z: Height of the (flat) ground, in m.
+    """
+
+    sole_length_m: float = 0.25
+    sole_width_m: float = 0.10
+    stance_width_m: float = 0.20
+    swing_height_m: float = 0.25
+    swing_lateral_m: float = 0.15
+    step_min_s: float = 0.3
+    step_max_s: float = 0.8
+    double_support_fraction: float = 0.2
+    double_support_min_s: float = 0.05
+    double_support_max_s: float = 0.25
+    weight_margin_m: float = 0.0
+    ground_z: float = 0.0
+
+    def __post_init__(self) -> None:
+        positive = (
+            "sole_length_m",
+            "sole_width_m",
+            "stance_width_m",
+            "swing_height_m",
+            "swing_lateral_m",
+            "step_min_s",
+            "step_max_s",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if not math.isfinite(value) or value <= 0.0:
+                raise ValueError(f"{name}: expected a finite value > 0, got {value}")
+        for name in ("double_support_min_s", "double_support_max_s", "weight_margin_m"):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value < 0.0:
+                raise ValueError(f"{name}: expected a finite value >= 0, got {value}")
+        if self.step_max_s < self.step_min_s:
+            raise ValueError(
+                f"step_max_s: expected >= step_min_s ({self.step_min_s}), got {self.step_max_s}"
+            )
+        if self.double_support_max_s < self.double_support_min_s:
+            raise ValueError(
+                "double_support_max_s: expected >= double_support_min_s "
+                f"({self.double_support_min_s}), got {self.double_support_max_s}"
+            )
+        if not 0.0 <= self.double_support_fraction < 1.0:
+            raise ValueError(
+                "double_support_fraction: expected a value in [0, 1), "
+                f"got {self.double_support_fraction}"
+            )
+        if not math.isfinite(self.ground_z):
+            raise ValueError(f"ground_z: expected a finite height in m, got {self.ground_z}")
+
+    @classmethod
+    def for_body(cls, height_m: float, **overrides: float) -> GaitConfig:
+        """Default lengths scaled with the body height (times are not scaled).
+
+        Args:
+            height_m: User height, in m, > 0.
+            **overrides: Any field, replacing the scaled default.
+
+        Raises:
+            ValueError: non-positive height or an invalid field.
+        """
+        if not math.isfinite(height_m) or height_m <= 0.0:
+            raise ValueError(f"height_m: expected a finite height > 0 in m, got {height_m}")
+        scale = height_m / REFERENCE_HEIGHT_M
+        base = cls()
+        values: dict[str, float] = {
+            name: getattr(base, name) * scale
+            for name in (
+                "sole_length_m",
+                "sole_width_m",
+                "stance_width_m",
+                "swing_height_m",
+                "swing_lateral_m",
+            )
+        }
+        values.update(overrides)
+        return cls(**values)
+
+
+@dataclass(frozen=True)
+class GaitState:
+    """The gait's output at one tick.
+
+    Attributes:
+        time_s: Tick time, in s.
+        phase: One of ``PHASES``.
+        feet: Left and right foot (sole centre, yaw, contact).
+        foot_velocities: ``(2, 3)`` velocity of each sole centre, in m/s.
+        support_polygon: ``(K, 2)`` counter-clockwise hull of the soles in
+            contact, horizontal world coordinates, in m.
+        plan: The planner's answer this tick (``None`` on the very first tick).
+        swing_foot: Index of the swinging foot, ``-1`` when both are in contact.
+        stance_foot: Index of the support foot during a swing, or of the foot
+            that stays for the next step in double support / standing.
+        landing_time_s: Planned landing time of the swing, NaN when none.
+        steps: Steps landed so far.
+        landed: Whether a step landed at this tick.
+    """
+
+    time_s: float
+    phase: str
+    feet: tuple[FootState, FootState]
+    foot_velocities: np.ndarray
+    support_polygon: np.ndarray
+    plan: StepPlan | None
+    swing_foot: int = -1
+    stance_foot: int = LEFT
+    landing_time_s: float = math.nan
+    steps: int = 0
+    landed: bool = False
+
+
+def hermite(
+    t0: float,
+    p0: np.ndarray,
+    v0: np.ndarray,
+    t1: float,
+    p1: np.ndarray,
+    v1: np.ndarray,
+    t: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Cubic Hermite segment from ``(p0, v0)`` at ``t0`` to ``(p1, v1)`` at ``t1``.
+
+    Args:
+        t0: Start time, in s.
+        p0: ``(3,)`` start position, in m.
+        v0: ``(3,)`` start velocity, in m/s.
+        t1: End time, in s, > t0.
+        p1: ``(3,)`` end position, in m.
+        v1: ``(3,)`` end velocity, in m/s.
+        t: Evaluation time, in s (clamped to ``[t0, t1]``).
+
+    Returns:
+        ``(position, velocity)`` at ``t``, in m and m/s.
+    """
+    duration = t1 - t0
+    tau = min(max((t - t0) / duration, 0.0), 1.0)
+    tau2, tau3 = tau * tau, tau * tau * tau
+    h00 = 2.0 * tau3 - 3.0 * tau2 + 1.0
+    h10 = tau3 - 2.0 * tau2 + tau
+    h01 = -2.0 * tau3 + 3.0 * tau2
+    h11 = tau3 - tau2
+    d00 = 6.0 * tau2 - 6.0 * tau
+    d10 = 3.0 * tau2 - 4.0 * tau + 1.0
+    d01 = -6.0 * tau2 + 6.0 * tau
+    d11 = 3.0 * tau2 - 2.0 * tau
+    position = h00 * p0 + h10 * duration * v0 + h01 * p1 + h11 * duration * v1
+    velocity = (d00 * p0 + d10 * duration * v0 + d01 * p1 + d11 * duration * v1) / duration
+    return position, velocity
+
+
+def wrap_angle(angle: float) -> float:
+    """Angle wrapped to ``[-pi, pi)``, in rad."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass
+class _Foot:
+    position: np.ndarray
+    yaw: float
+    in_contact: bool = True
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def state(self) -> FootState:
+        return FootState(self.position.copy(), float(self.yaw), bool(self.in_contact))
+
+
+class Gait:
+    """The SPEC §5 state machine, one instance per avatar.
+
+    Args:
+        config: Feet, swing and timing.
+        planner: Answers ``plan(PlannerInput) -> StepPlan`` every tick.
+    """
+
+    def __init__(self, config: GaitConfig, planner: StepPlanner) -> None:
+        self.config = config
+        self.planner = planner
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the feet: the next update places them under the CoM again."""
+        self._feet: list[_Foot] | None = None
+        self._phase = "standing"
+        self._time_s = math.nan
+        self._stance = LEFT
+        self._swing = -1
+        self._lift_time_s = math.nan
+        self._landing_time_s = math.nan
+        self._landing = np.zeros(3)
+        self._lift_position = np.zeros(3)
+        self._lift_yaw = 0.0
+        self._double_support_start_s = math.nan
+        self._double_support_s = 0.0
+        self._steps = 0
+        self._last_plan: StepPlan | None = None
+
+    @property
+    def phase(self) -> str:
+        """The current phase, one of ``PHASES``."""
+        return self._phase
+
+    @property
+    def steps(self) -> int:
+        """Steps landed since the last reset."""
+        return self._steps
+
+    def update(
+        self,
+        time_s: float,
+        com_position: np.ndarray,
+        com_velocity: np.ndarray,
+        zmp: np.ndarray,
+        heading: float,
+    ) -> GaitState:
+        """Advance the gait to ``time_s``.
+
+        Args:
+            time_s: Tick time, in s, strictly increasing from call to call.
+            com_position: ``(3,)`` CoM c_i (the tracked waist), world frame, in m.
+            com_velocity: ``(3,)`` CoM velocity, in m/s.
+            zmp: ``(2,)`` measured ZMP (SPEC §1), horizontal world frame, in m.
+            heading: Waist heading (yaw about world z), in rad.
+
+        Returns:
+            The feet, contacts, support polygon and plan of this tick.
+
+        Raises:
+            ValueError: non-finite or misshaped input, or a time that does not
+                increase.
+        """
+        com_position = _vector("com_position", com_position, 3)
+        com_velocity = _vector("com_velocity", com_velocity, 3)
+        zmp = _vector("zmp", zmp, 2)
+        if not math.isfinite(time_s):
+            raise ValueError(f"time_s: expected a finite time in s, got {time_s}")
+        if not math.isfinite(heading):
+            raise ValueError(f"heading: expected a finite angle in rad, got {heading}")
+        if self._feet is not None and not time_s > self._time_s:
+            raise ValueError(
+                f"time_s: expected a time after the previous tick ({self._time_s} s), got {time_s}"
+            )
+        landed = False
+        if self._feet is None:
+            self._feet = self._initial_feet(com_position, heading)
+            self._phase = "standing"
+        elif self._phase == "swing":
+            landed = self._advance_swing(time_s, com_position, com_velocity, zmp, heading)
+        self._time_s = time_s
+        if self._phase != "swing" and not landed:
+            self._advance_double_support(time_s, com_position, com_velocity, zmp, heading)
+        return self._state(time_s, landed)
+
+    # -- phases ---------------------------------------------------------------
+
+    def _initial_feet(self, com_position: np.ndarray, heading: float) -> list[_Foot]:
+        left_axis = np.array([-math.sin(heading), math.cos(heading), 0.0])
+        centre = np.array([com_position[0], com_position[1], self.config.ground_z])
+        half = 0.5 * self.config.stance_width_m
+        return [
+            _Foot(centre + half * left_axis, heading),
+            _Foot(centre - half * left_axis, heading),
+        ]
+
+    def _advance_double_support(
+        self,
+        time_s: float,
+        com_position: np.ndarray,
+        com_velocity: np.ndarray,
+        zmp: np.ndarray,
+        heading: float,
+    ) -> None:
+        feet = self._require_feet()
+        if self._phase == "standing":
+            distances = [float(np.hypot(*(foot.position[:2] - zmp))) for foot in feet]
+            swing = int(np.argmax(distances))
+        else:
+            swing = 1 - self._stance
+        stance = 1 - swing
+        plan = self.planner.plan(
+            self._planner_input(com_position, com_velocity, zmp, heading, stance, both=True)
+        )
+        self._last_plan = plan
+        self._stance = stance
+        if plan.status == "captured":
+            if self._phase == "double_support" and (
+                time_s - self._double_support_start_s + _TIME_TOLERANCE_S >= self._double_support_s
+            ):
+                self._phase = "standing"
+            return
+        if self._phase == "double_support":
+            elapsed = time_s - self._double_support_start_s + _TIME_TOLERANCE_S
+            weight_moved = bool(
+                contains(self._sole(stance), zmp, margin=self.config.weight_margin_m)
+            )
+            ready = elapsed >= self._double_support_s or (
+                weight_moved and elapsed >= self.config.double_support_min_s
+            )
+            if not ready and elapsed < self.config.double_support_max_s:
+                return
+        self._lift_off(time_s, com_position, com_velocity, zmp, heading, swing)
+
+    def _lift_off(
+        self,
+        time_s: float,
+        com_position: np.ndarray,
+        com_velocity: np.ndarray,
+        zmp: np.ndarray,
+        heading: float,
+        swing: int,
+    ) -> None:
+        feet = self._require_feet()
+        stance = 1 - swing
+        plan = self.planner.plan(
+            self._planner_input(com_position, com_velocity, zmp, heading, stance, both=False)
+        )
+        self._last_plan = plan
+        foot = feet[swing]
+        foot.in_contact = False
+        foot.velocity = np.zeros(3)
+        self._phase = "swing"
+        self._swing = swing
+        self._stance = stance
+        self._lift_time_s = time_s
+        self._lift_position = foot.position.copy()
+        self._lift_yaw = foot.yaw
+        self._landing = self._landing_point(plan, feet[stance], swing)
+        self._landing_time_s = self._bounded_landing_time(time_s, plan)
+
+    def _advance_swing(
+        self,
+        time_s: float,
+        com_position: np.ndarray,
+        com_velocity: np.ndarray,
+        zmp: np.ndarray,
+        heading: float,
+    ) -> bool:
+        feet = self._require_feet()
+        swing, stance = self._swing, self._stance
+        plan = self.planner.plan(
+            self._planner_input(com_position, com_velocity, zmp, heading, stance, both=False)
+        )
+        self._last_plan = plan
+        if plan.status != "captured":
+            self._landing = self._landing_point(plan, feet[stance], swing)
+            self._landing_time_s = self._bounded_landing_time(time_s, plan)
+        foot = feet[swing]
+        total = self._landing_time_s - self._lift_time_s
+        progress = min(max((time_s - self._lift_time_s) / total, 0.0), 1.0)
+        blend = progress * progress * (3.0 - 2.0 * progress)
+        foot.yaw = wrap_angle(self._lift_yaw + wrap_angle(heading - self._lift_yaw) * blend)
+        if time_s >= self._landing_time_s - _TIME_TOLERANCE_S:
+            foot.position = self._landing.copy()
+            foot.velocity = np.zeros(3)
+            foot.yaw = wrap_angle(heading)
+            foot.in_contact = True
+            self._steps += 1
+            self._phase = "double_support"
+            self._stance = swing
+            self._swing = -1
+            self._double_support_start_s = time_s
+            fraction = self.config.double_support_fraction
+            self._double_support_s = min(
+                max(total * fraction / (1.0 - fraction), self.config.double_support_min_s),
+                self.config.double_support_max_s,
+            )
+            self._landing_time_s = math.nan
+            return True
+        middle_time = self._lift_time_s + 0.5 * total
+        if time_s <= middle_time + _TIME_TOLERANCE_S:
+            waypoint, waypoint_velocity = self._waypoint(feet[stance], swing, total)
+            foot.position, foot.velocity = hermite(
+                self._time_s, foot.position, foot.velocity,
+                middle_time, waypoint, waypoint_velocity, time_s,
+            )
+        else:
+            foot.position, foot.velocity = hermite(
+                self._time_s, foot.position, foot.velocity,
+                self._landing_time_s, self._landing, np.zeros(3), time_s,
+            )
+        return False
+
+    # -- helpers --------------------------------------------------------------
+
+    def _waypoint(self, stance: _Foot, swing: int, total: float) -> tuple[np.ndarray, np.ndarray]:
+        side = 1.0 if swing == LEFT else -1.0
+        forward = np.array([math.cos(stance.yaw), math.sin(stance.yaw), 0.0])
+        left = np.array([-forward[1], forward[0], 0.0])
+        middle = 0.5 * (self._lift_position + self._landing) - stance.position
+        along = float(middle @ forward)
+        lateral = side * max(side * float(middle @ left), self.config.swing_lateral_m)
+        point = stance.position + along * forward + lateral * left
+        point[2] = self.config.ground_z + self.config.swing_height_m
+        velocity = (self._landing - self._lift_position) / total
+        velocity[2] = 0.0
+        return point, velocity
+
+    def _landing_point(self, plan: StepPlan, stance: _Foot, swing: int) -> np.ndarray:
+        landing = np.asarray(plan.landing, dtype=float)
+        if landing.shape != (3,) or not np.all(np.isfinite(landing[:2])):
+            return self._landing.copy()
+        return np.array([landing[0], landing[1], self.config.ground_z])
+
+    def _bounded_landing_time(self, time_s: float, plan: StepPlan) -> float:
+        duration = plan.duration_s
+        if not math.isfinite(duration):
+            return float(self._landing_time_s) if math.isfinite(self._landing_time_s) else (
+                self._lift_time_s + self.config.step_max_s
+            )
+        earliest = self._lift_time_s + self.config.step_min_s
+        latest = self._lift_time_s + self.config.step_max_s
+        return min(max(time_s + duration, earliest), latest)
+
+    def _planner_input(
+        self,
+        com_position: np.ndarray,
+        com_velocity: np.ndarray,
+        zmp: np.ndarray,
+        heading: float,
+        stance: int,
+        both: bool,
+    ) -> PlannerInput:
+        feet = self._require_feet()
+        polygon = self._hull((0, 1)) if both else self._sole(stance)
+        return PlannerInput(
+            com_position=com_position,
+            com_velocity=com_velocity,
+            zmp=zmp,
+            support_polygon=polygon,
+            support_centre=feet[stance].position.copy(),
+            heading=float(heading),
+            swing_side=1 if stance == RIGHT else -1,
+        )
+
+    def _sole(self, index: int) -> np.ndarray:
+        foot = self._require_feet()[index]
+        return sole_polygon(
+            foot.position[:2], foot.yaw, self.config.sole_length_m, self.config.sole_width_m
+        )
+
+    def _hull(self, indices: tuple[int, ...]) -> np.ndarray:
+        if len(indices) == 1:
+            return self._sole(indices[0])
+        return convex_hull(np.vstack([self._sole(index) for index in indices]))
+
+    def _require_feet(self) -> list[_Foot]:
+        if self._feet is None:
+            raise RuntimeError("the gait has no feet before its first update")
+        return self._feet
+
+    def _state(self, time_s: float, landed: bool) -> GaitState:
+        feet = self._require_feet()
+        in_contact = tuple(index for index in (0, 1) if feet[index].in_contact)
+        return GaitState(
+            time_s=time_s,
+            phase=self._phase,
+            feet=(feet[0].state(), feet[1].state()),
+            foot_velocities=np.vstack([feet[0].velocity, feet[1].velocity]),
+            support_polygon=self._hull(in_contact),
+            plan=self._last_plan,
+            swing_foot=self._swing if self._phase == "swing" else -1,
+            stance_foot=self._stance,
+            landing_time_s=self._landing_time_s if self._phase == "swing" else math.nan,
+            steps=self._steps,
+            landed=landed,
+        )
+
+
+def _vector(name: str, value: np.ndarray, size: int) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if array.shape != (size,):
+        raise ValueError(f"{name}: expected shape ({size},), got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name}: expected finite values, got {array.tolist()}")
+    return array

@@ -1,0 +1,301 @@
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from client.gait import LEFT, RIGHT, Gait, GaitConfig, hermite, wrap_angle
+from solver.polygons import contains, sole_polygon
+from solver.step_plan import PlannerInput, StepPlan
+
+DT = 0.01
+
+
+class FakePlanner:
+    """Test double of solver.planner.Planner: answers from a rule, records inputs."""
+
+    def __init__(self, rule: Callable[[PlannerInput], tuple[str, np.ndarray, float]]) -> None:
+        self.rule = rule
+        self.inputs: list[PlannerInput] = []
+        self.now = 0.0
+
+    def plan(self, planner_input: PlannerInput) -> StepPlan:
+        self.inputs.append(planner_input)
+        status, landing, duration = self.rule(planner_input)
+        return StepPlan(
+            status=status,
+            landing=np.asarray(landing, dtype=float),
+            duration_s=float(duration),
+            alpha=0.5,
+            omega_i=3.0,
+            region_index=-1 if status == "captured" else 0,
+            zmp_initial=np.asarray(planner_input.zmp, dtype=float),
+        )
+
+
+def captured(_: PlannerInput) -> tuple[str, np.ndarray, float]:
+    return "captured", np.zeros(3), 0.0
+
+
+def step_ahead(length: float = 0.3, duration: float = 0.4, clock: FakePlanner | None = None):
+    """Always step: the swing foot lands `length` ahead of the stance foot, beside it.
+
+    With a clock, the contact switch is `duration` after the first plan from
+    each support (the time left shrinks tick by tick, as with a real planner);
+    without, every plan says `duration` from now.
+    """
+    switch: dict[tuple[float, ...], float] = {}
+
+    def rule(planner_input: PlannerInput) -> tuple[str, np.ndarray, float]:
+        forward = np.array([math.cos(planner_input.heading), math.sin(planner_input.heading), 0])
+        left = np.array([-forward[1], forward[0], 0.0])
+        landing = (
+            planner_input.support_centre
+            + length * forward
+            + planner_input.swing_side * 0.2 * left
+        )
+        if clock is None:
+            return "feasible", landing, duration
+        polygon = planner_input.support_polygon
+        area = 0.5 * abs(float(np.sum(polygon[:, 0] * np.roll(polygon[:, 1], -1)
+                                      - np.roll(polygon[:, 0], -1) * polygon[:, 1])))
+        key = (*np.round(planner_input.support_centre[:2], 9), round(area, 9))
+        switch.setdefault(key, clock.now + duration)
+        return "feasible", landing, max(switch[key] - clock.now, 0.0)
+
+    return rule
+
+
+def stepper(length: float = 0.3, duration: float = 0.4) -> FakePlanner:
+    planner = FakePlanner(captured)
+    planner.rule = step_ahead(length, duration, clock=planner)
+    return planner
+
+
+def run(gait: Gait, ticks: int, com=None, zmp=None, heading=0.0, start=0.0):
+    states = []
+    for tick in range(ticks):
+        time_s = start + tick * DT
+        position = np.array([0.0, 0.0, 0.9]) if com is None else com(time_s)
+        point = position[:2] if zmp is None else zmp(time_s)
+        yaw = heading(time_s) if callable(heading) else heading
+        if isinstance(gait.planner, FakePlanner):
+            gait.planner.now = time_s
+        states.append(gait.update(time_s, position, np.zeros(3), point, yaw))
+    return states
+
+
+def test_stands_still_while_captured():
+    gait = Gait(GaitConfig(), FakePlanner(captured))
+    states = run(gait, 300)
+    first = states[0]
+    assert np.allclose(first.feet[LEFT].position, [0.0, 0.1, 0.0])
+    assert np.allclose(first.feet[RIGHT].position, [0.0, -0.1, 0.0])
+    for state in states:
+        assert state.phase == "standing"
+        assert state.steps == 0
+        assert all(foot.in_contact for foot in state.feet)
+        assert np.array_equal(state.feet[LEFT].position, first.feet[LEFT].position)
+    # hull of two 0.25 x 0.10 soles 0.2 m apart: 0.25 x 0.30
+    hull = states[-1].support_polygon
+    assert np.allclose(np.ptp(hull, axis=0), [0.25, 0.30])
+
+
+def test_first_step_lifts_the_foot_farthest_from_the_zmp():
+    planner = FakePlanner(step_ahead())
+    gait = Gait(GaitConfig(), planner)
+    state = gait.update(0.0, np.array([0.0, 0.0, 0.9]), np.zeros(3), np.array([0.0, -0.08]), 0.0)
+    assert state.phase == "swing"
+    assert state.swing_foot == LEFT
+    assert not state.feet[LEFT].in_contact and state.feet[RIGHT].in_contact
+    last = planner.inputs[-1]
+    assert last.swing_side == 1
+    assert np.allclose(last.support_centre, [0.0, -0.1, 0.0])
+    assert np.allclose(state.support_polygon, sole_polygon(np.array([0.0, -0.1]), 0.0, 0.25, 0.1))
+
+
+def test_lands_exactly_on_the_plan_at_the_planned_time():
+    gait = Gait(GaitConfig(), stepper(0.3, 0.45))
+    states = run(gait, 100, zmp=lambda t: np.array([0.0, -0.1]))
+    landing = next(k for k, state in enumerate(states) if state.landed)
+    assert landing == 45
+    foot = states[landing].feet[LEFT]
+    assert foot.in_contact
+    assert np.allclose(foot.position, [0.3, 0.1, 0.0], atol=1e-12)
+    assert np.allclose(states[landing - 1].feet[LEFT].position[:2], [0.3, 0.1], atol=0.02)
+    assert states[landing].phase == "double_support"
+    assert all(f.in_contact for f in states[landing].feet)
+
+
+def test_feet_alternate_with_double_support_between_steps():
+    config = GaitConfig()
+    gait = Gait(config, stepper(0.3, 0.4))
+    states = run(gait, 400, zmp=lambda t: np.array([0.0, -0.1]))
+    swings = [s.swing_foot for s in states if s.phase == "swing"]
+    order = [swings[0]] + [b for a, b in zip(swings, swings[1:], strict=False) if a != b]
+    assert order[:6] == [LEFT, RIGHT, LEFT, RIGHT, LEFT, RIGHT]
+    landings = [k for k, s in enumerate(states) if s.landed]
+    assert len(landings) >= 6
+    for k in landings[:-1]:
+        double = 0
+        while states[k + double].phase == "double_support":
+            assert all(f.in_contact for f in states[k + double].feet)
+            double += 1
+        # swing of 0.4 s and 20 % of a step in double support: 0.1 s
+        assert double == pytest.approx(0.4 * 0.2 / 0.8 / DT, abs=1)
+
+
+def test_double_support_ends_early_when_the_weight_is_on_the_new_stance_foot():
+    config = GaitConfig(double_support_fraction=0.5, double_support_max_s=0.5)
+    gait = Gait(config, stepper(0.3, 0.4))
+    # the ZMP sits on the foot that just landed (the left one first)
+    states = run(gait, 60, zmp=lambda t: np.array([0.3, 0.1]) if t > 0.3 else np.array([0, -0.1]))
+    landing = next(k for k, s in enumerate(states) if s.landed)
+    lift = next(k for k in range(landing, 60) if states[k].phase == "swing")
+    assert lift - landing == round(config.double_support_min_s / DT)
+
+
+def test_swing_passes_the_mid_swing_waypoint_beside_the_support_foot():
+    config = GaitConfig()
+    gait = Gait(config, stepper(0.4, 0.5))
+    states = run(gait, 50, zmp=lambda t: np.array([0.0, -0.1]))
+    middle = states[25]
+    assert middle.phase == "swing"
+    assert middle.feet[LEFT].position[2] == pytest.approx(config.swing_height_m, abs=1e-9)
+    # sideways away from the right (support) foot by at least 0.15 m
+    assert middle.feet[LEFT].position[1] - (-0.1) >= config.swing_lateral_m - 1e-9
+    heights = [s.feet[LEFT].position[2] for s in states]
+    assert max(heights) <= config.swing_height_m + 0.02
+    steps = np.diff([s.feet[LEFT].position for s in states], axis=0)
+    assert np.max(np.linalg.norm(steps, axis=1)) < 0.05  # no jumps: < 5 m/s
+    assert np.allclose(states[0].foot_velocities[LEFT], 0.0)
+
+
+def test_retargeting_keeps_the_swing_continuous_and_lands_on_the_new_point():
+    def rule(planner_input: PlannerInput):
+        if len(planner_input.support_polygon) == 4 and rule.calls > 20:
+            landing = np.array([0.5, 0.3, 0.0])
+        else:
+            landing = np.array([0.3, 0.1, 0.0])
+        rule.calls += 1
+        return "feasible", landing, 0.5 - 0.01 * rule.calls
+
+    rule.calls = 0
+    gait = Gait(GaitConfig(), FakePlanner(rule))
+    states = run(gait, 80, zmp=lambda t: np.array([0.0, -0.1]))
+    landing = next(k for k, s in enumerate(states) if s.landed)
+    assert np.allclose(states[landing].feet[LEFT].position, [0.5, 0.3, 0.0])
+    path = np.array([s.feet[LEFT].position for s in states[: landing + 1]])
+    assert np.max(np.linalg.norm(np.diff(path, axis=0), axis=1)) < 0.06
+
+
+@pytest.mark.parametrize(("duration", "expected_ticks"), [(10.0, 80), (0.45, 80), (0.0, 30)])
+def test_landing_time_stays_within_the_bounds_fixed_at_lift_off(duration, expected_ticks):
+    gait = Gait(GaitConfig(step_min_s=0.3, step_max_s=0.8), FakePlanner(step_ahead(0.3, duration)))
+    states = run(gait, 120, zmp=lambda t: np.array([0.0, -0.1]))
+    landing = next(k for k, s in enumerate(states) if s.landed)
+    assert landing == expected_ticks
+
+
+def test_a_captured_plan_in_flight_keeps_the_last_landing_point():
+    def rule(planner_input: PlannerInput):
+        rule.calls += 1
+        if rule.calls > 10:
+            return "captured", np.zeros(3), 0.0
+        return "feasible", np.array([0.3, 0.1, 0.0]), 0.4
+
+    rule.calls = 0
+    gait = Gait(GaitConfig(), FakePlanner(rule))
+    states = run(gait, 100, zmp=lambda t: np.array([0.0, -0.1]))
+    landing = next(k for k, s in enumerate(states) if s.landed)
+    assert np.allclose(states[landing].feet[LEFT].position, [0.3, 0.1, 0.0])
+    assert states[-1].phase == "standing"
+    assert states[-1].steps == 1
+
+
+def test_swinging_foot_turns_to_the_heading_and_stance_foot_keeps_its_yaw():
+    gait = Gait(GaitConfig(), stepper(0.3, 0.4))
+    states = run(gait, 120, zmp=lambda t: np.array([0.0, -0.1]), heading=lambda t: 0.5 * t)
+    for previous, state in zip(states, states[1:], strict=False):
+        for index in (LEFT, RIGHT):
+            if previous.feet[index].in_contact and state.feet[index].in_contact:
+                assert state.feet[index].yaw == previous.feet[index].yaw
+                assert np.array_equal(state.feet[index].position, previous.feet[index].position)
+        if state.landed:
+            foot = next(f for f, p in zip(state.feet, previous.feet, strict=True)
+                        if not p.in_contact)
+            assert foot.yaw == pytest.approx(0.5 * state.time_s)
+
+
+def test_support_polygon_is_the_hull_of_the_soles_in_contact():
+    gait = Gait(GaitConfig(), stepper(0.3, 0.4))
+    for state in run(gait, 150, zmp=lambda t: np.array([0.0, -0.1])):
+        for foot in state.feet:
+            corners = sole_polygon(foot.position[:2], foot.yaw, 0.25, 0.10)
+            inside = contains(state.support_polygon, 0.999 * corners + 0.001 * foot.position[:2])
+            assert bool(np.all(inside)) == foot.in_contact
+
+
+@settings(max_examples=50, derandomize=True, deadline=None)
+@given(
+    st.lists(st.floats(-2.0, 2.0), min_size=12, max_size=12),
+    st.floats(0.05, 2.0),
+)
+def test_hermite_meets_its_end_conditions(values, duration):
+    p0, v0, p1, v1 = (np.array(values[k : k + 3]) for k in range(0, 12, 3))
+    start, start_velocity = hermite(1.0, p0, v0, 1.0 + duration, p1, v1, 1.0)
+    end, end_velocity = hermite(1.0, p0, v0, 1.0 + duration, p1, v1, 1.0 + duration)
+    assert np.allclose(start, p0) and np.allclose(start_velocity, v0)
+    assert np.allclose(end, p1) and np.allclose(end_velocity, v1)
+    # the velocity is the derivative of the position
+    middle = 1.0 + 0.37 * duration
+    step = 1e-6
+    before, _ = hermite(1.0, p0, v0, 1.0 + duration, p1, v1, middle - step)
+    after, _ = hermite(1.0, p0, v0, 1.0 + duration, p1, v1, middle + step)
+    _, velocity = hermite(1.0, p0, v0, 1.0 + duration, p1, v1, middle)
+    assert np.allclose((after - before) / (2 * step), velocity, atol=1e-4)
+
+
+def test_wrap_angle():
+    assert wrap_angle(3 * math.pi / 2) == pytest.approx(-math.pi / 2)
+    assert wrap_angle(-0.25) == pytest.approx(-0.25)
+
+
+def test_for_body_scales_lengths_with_height():
+    config = GaitConfig.for_body(1.5)
+    assert config.sole_length_m == pytest.approx(0.25 * 1.5 / 1.75)
+    assert config.step_min_s == 0.3
+    assert GaitConfig.for_body(1.5, step_max_s=0.7).step_max_s == 0.7
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        (
+            {"step_min_s": 0.5, "step_max_s": 0.4},
+            "step_max_s: expected >= step_min_s (0.5), got 0.4",
+        ),
+        ({"sole_length_m": 0.0}, "sole_length_m: expected a finite value > 0, got 0.0"),
+        ({"double_support_fraction": 1.0},
+         "double_support_fraction: expected a value in [0, 1), got 1.0"),
+    ],
+)
+def test_config_validation_messages(kwargs, message):
+    with pytest.raises(ValueError) as error:
+        GaitConfig(**kwargs)
+    assert str(error.value) == message
+
+
+def test_update_rejects_bad_input():
+    gait = Gait(GaitConfig(), FakePlanner(captured))
+    with pytest.raises(ValueError, match=r"^zmp: expected finite values, got \[nan, 0.0\]$"):
+        gait.update(0.0, np.zeros(3), np.zeros(3), np.array([math.nan, 0.0]), 0.0)
+    with pytest.raises(ValueError, match=r"^com_position: expected shape \(3,\), got \(2,\)$"):
+        gait.update(0.0, np.zeros(2), np.zeros(3), np.zeros(2), 0.0)
+    gait.update(1.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0)
+    with pytest.raises(ValueError, match=r"^time_s: expected a time after the previous tick"):
+        gait.update(1.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0)
