@@ -1,0 +1,45 @@
+"""Backend ``fast``: the compiled active-set SQP, else its numpy twin.
+
+The C extension ``solver.backends._active_set`` is built by ``pip install -e .``
+(setup.py); without it (no compiler) this backend falls back to
+``solver.backends.active_set`` with the same answers, only slower.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from solver.backends import active_set
+
+try:
+    from solver.backends import _active_set as _kernel  # type: ignore[attr-defined]
+except ImportError:  # pragma: no cover - only without a compiler
+    _kernel = None
+
+COMPILED = _kernel is not None
+"""True when the C kernel is in use."""
+
+
+def prepare(n: int) -> int:
+    """Nothing to build: returns n."""
+    return n
+
+
+def solve_raw(
+    prepared: int, delta: np.ndarray, table: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Solve B problems: ``(phi (B, n+1), iterations (B,), converged (B,))``."""
+    if _kernel is None:
+        return active_set.solve_raw(prepared, delta, table)
+    size, n = delta.shape
+    phi = np.empty((size, n + 1))
+    iterations = np.empty(size, dtype=np.int64)
+    converged = np.empty(size, dtype=np.uint8)
+    _kernel.solve(
+        np.ascontiguousarray(delta, dtype=float),
+        np.ascontiguousarray(table, dtype=float),
+        phi,
+        iterations,
+        converged,
+    )
+    return phi, iterations, converged.astype(bool)
