@@ -14,6 +14,11 @@
 # script reuses the image already on the machine. The tag footfall-base:local
 # always points at the newest build.
 #
+# The image trusts the same extra certificate authorities as this machine
+# (every *.crt in /usr/local/share/ca-certificates, e.g. a proxy's), so that
+# pip inside `docker build` reaches PyPI wherever the host's pip does; their
+# content is part of the hash. Nothing of them goes into the repository.
+#
 # Use it with:  docker build --build-arg BASE_IMAGE="$(docker/build-base-image.sh)" .
 #
 # Needs root (debootstrap, chroot), debootstrap (installed with apt-get when
@@ -40,7 +45,14 @@ case "${1:-}" in
   *) echo "usage: $0 [--force]" >&2; exit 2 ;;
 esac
 
-script_hash=$(sha256sum "$0" | cut -c1-12)
+extra_ca_dir=/usr/local/share/ca-certificates
+extra_cas=()
+if [ -d "$extra_ca_dir" ]; then
+  while IFS= read -r -d '' certificate; do extra_cas+=("$certificate"); done \
+    < <(find "$extra_ca_dir" -maxdepth 1 -type f -name '*.crt' -print0 | LC_ALL=C sort -z)
+fi
+script_hash=$({ cat "$0"; [ ${#extra_cas[@]} -eq 0 ] || cat "${extra_cas[@]}"; } \
+  | sha256sum | cut -c1-12)
 tag="$repository:$suite-$script_hash"
 
 if [ "$force" -eq 0 ] && docker image inspect "$tag" >/dev/null 2>&1; then
@@ -79,11 +91,18 @@ rm -rf "$rootfs"/var/cache/apt/archives/*.deb "$rootfs"/var/lib/apt/lists/* \
   "$rootfs"/var/log/*.log "$rootfs"/tmp/*
 printf 'deb %s %s main\ndeb %s %s-updates main\n' "$mirror" "$suite" "$mirror" "$suite" \
   > "$rootfs/etc/apt/sources.list"
+if [ ${#extra_cas[@]} -gt 0 ]; then
+  say "adding ${#extra_cas[@]} extra CA certificate(s) from $extra_ca_dir"
+  cp "${extra_cas[@]}" "$rootfs/usr/local/share/ca-certificates/"
+  chroot "$rootfs" update-ca-certificates >/dev/null 2>&1
+fi
 
 say "docker import as $tag"
 tar --numeric-owner -C "$rootfs" -c . | docker import \
   --change 'ENV LANG=C.UTF-8' \
   --change 'ENV PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin' \
+  --change 'ENV PIP_CERT=/etc/ssl/certs/ca-certificates.crt' \
+  --change 'ENV SSL_CERT_FILE=/etc/ssl/certs/ca-certificates.crt' \
   --change 'CMD ["/bin/bash"]' \
   --message "footfall base: debootstrap $suite $variant + $include" \
   - "$tag" >/dev/null

@@ -1,0 +1,58 @@
+# Footfall: one image for every role (server, client, viewer, probe, keys);
+# the compose file picks the role with the command, e.g. `footfall server`.
+#
+# Elsewhere (a registry reachable):   docker build -t footfall .
+# On a machine without a registry:    docker/build-images.sh
+#   (builds a local Debian base with debootstrap + docker import, then this
+#    file with --build-arg BASE_IMAGE=footfall-base:local; see docker/README.md)
+ARG BASE_IMAGE=python:3.11-slim
+FROM ${BASE_IMAGE}
+
+ENV DEBIAN_FRONTEND=noninteractive \
+    LANG=C.UTF-8 \
+    PYTHONUNBUFFERED=1 \
+    PYTHONDONTWRITEBYTECODE=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1 \
+    PIP_NO_CACHE_DIR=1
+
+# Headless OpenGL for the viewer (moderngl on EGL, Mesa llvmpipe). The local
+# base image already has these packages; a public Python image gets them here.
+RUN set -eu; \
+    missing=""; \
+    for package in libegl1 libgl1 libegl-mesa0; do \
+        dpkg -s "$package" >/dev/null 2>&1 || missing="$missing $package"; \
+    done; \
+    if [ -n "$missing" ]; then \
+        apt-get update -qq; \
+        apt-get install -y -qq --no-install-recommends $missing; \
+        rm -rf /var/lib/apt/lists/*; \
+    fi
+
+# A virtual environment keeps pip away from the distribution's Python (PEP 668).
+RUN python3 -m venv /opt/footfall
+ENV PATH=/opt/footfall/bin:$PATH
+
+# Dependencies first, from pyproject.toml alone, so that a change of source
+# reuses this (slow, large) layer and only a change of dependencies reruns it.
+COPY pyproject.toml /tmp/footfall-deps/pyproject.toml
+RUN python -c "import tomllib; project = tomllib.load(open('/tmp/footfall-deps/pyproject.toml', 'rb'))['project']; print('\n'.join(project['dependencies']))" \
+        > /tmp/footfall-deps/requirements.txt \
+    && pip install --quiet --upgrade pip \
+    && pip install --quiet "setuptools>=68" wheel -r /tmp/footfall-deps/requirements.txt \
+    && rm -rf /tmp/footfall-deps
+
+COPY . /src/footfall
+RUN pip install --quiet --no-deps --no-build-isolation /src/footfall \
+    && rm -rf /src/footfall \
+    && footfall --help >/dev/null
+
+# Run as an ordinary user; /out (viewer output) and /keys (CURVE certificates)
+# are volume mount points it owns.
+RUN useradd --create-home --uid 1000 --shell /bin/sh footfall \
+    && mkdir -p /out /keys \
+    && chown footfall:footfall /out /keys
+USER footfall
+WORKDIR /home/footfall
+
+ENTRYPOINT ["footfall"]
+CMD ["--help"]
