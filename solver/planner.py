@@ -1,0 +1,983 @@
+"""The inverted capture problem (SPEC §4): where and when the swing foot steps.
+
+Each tick the planner takes the tracked CoM state and the current support
+(``solver.step_plan.PlannerInput``) and answers a ``StepPlan``:
+
+0. r_i = the measured ZMP projected into the support polygon shrunk by
+   ``support_margin_m``; the ``captured`` test runs steps 1, 2 and the capture
+   problem with R = that shrunk support polygon.
+1. ``omega_bounds``: ω_i,min(α), ω_i,max(α) from the rows
+   (u_k - α v_k) ω_i >= w_k of a region F r <= p, u = F (r_i - c_i),
+   v = F r_i - p, w = F ċ_i, plus sqrt(λ_min) <= ω_i <= sqrt(λ_max).
+2. ``feasible_alpha_intervals``: the exact α set in (0, 1) where
+   ω_i,min(α) <= ω_i,max(α), a union of intervals found between the
+   breakpoints α = u_k/v_k.
+3. The smallest reachable area R_k (``RegionFamily``, rectangles beside the
+   support foot in the waist heading frame) with a non-empty α set.
+4. The α search: one batched capture-problem solve (``BatchSolver``, built
+   once) for the candidate α of the captured test and of R_k; r_f from
+   (FINAL), the exit fraction μ of r_i -> r_f from the support, the switch time
+   t_c (``solver.timing.switch_time``); the α with t_c nearest
+   ``target_period_s`` wins.
+5. When R_K admits nothing: a ``fallback`` step to the capture point
+   projected onto R_K (flagged: not guaranteed balanced).
+
+Target height: z̄_f = the current CoM height above the support contact,
+clipped to [h_min, h_max], so the avatar is captured at the height it is
+moving at (walking keeps its height, a squat is captured low).
+
+World frame, z up, SI units. For a finite ``PlannerInput`` the planner never
+raises: what it cannot plan becomes a ``fallback`` plan. NaN / malformed inputs
+and degenerate or non-convex polygons raise ``ValueError`` at the boundary.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from solver.baselines import (
+    METHODS,
+    fixed_alpha_candidate,
+    plan_capture_point,
+)
+from solver.capture_problem import BatchSolution, BatchSolver
+from solver.polygons import (
+    exit_fraction_halfplanes,
+    halfplanes,
+    project_inside_halfplanes,
+)
+from solver.step_plan import PlannerInput, StepPlan
+from solver.timing import partition_from_delta, switch_time, uniform_partition
+from solver.zmp import capture_point, final_zmp
+
+REFERENCE_HEIGHT_M = 1.75
+"""Body height the defaults of ``PlannerConfig`` are given for, in m."""
+
+
+# ---------------------------------------------------------------------------
+# Steps 1 and 2: ω bounds and the exact α set
+
+
+def region_coefficients(
+    normals: np.ndarray,
+    offsets: np.ndarray,
+    zmp_initial: np.ndarray,
+    com_position: np.ndarray,
+    com_velocity: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Row coefficients u, v, w of (u_k - α v_k) ω_i >= w_k (SPEC §4 step 1).
+
+    Args:
+        normals: ``(..., m, 2)`` outward normals F of the region(s).
+        offsets: ``(..., m)`` offsets p, in m.
+        zmp_initial: ``(2,)`` r_i, in m.
+        com_position: ``(2,)`` or ``(3,)`` c_i, in m (x, y used).
+        com_velocity: ``(2,)`` or ``(3,)`` ċ_i, in m/s (x, y used).
+
+    Returns:
+        ``(u, v, w)``, each ``(..., m)``: u = F (r_i - c_i) in m,
+        v = F r_i - p in m, w = F ċ_i in m/s.
+    """
+    initial = np.asarray(zmp_initial, dtype=float)
+    position = np.asarray(com_position, dtype=float)[:2]
+    velocity = np.asarray(com_velocity, dtype=float)[:2]
+    u = normals @ (initial - position)
+    v = normals @ initial - offsets
+    w = normals @ velocity
+    return u, v, w
+
+
+def _with_omega_rows(
+    u: np.ndarray, v: np.ndarray, w: np.ndarray, omega_min: float, omega_max: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Append the rows ω_i >= omega_min (1, 0, omega_min) and -ω_i >= -omega_max."""
+    shape = u.shape[:-1] + (1,)
+    ones, zeros = np.ones(shape), np.zeros(shape)
+    return (
+        np.concatenate((u, ones, -ones), axis=-1),
+        np.concatenate((v, zeros, zeros), axis=-1),
+        np.concatenate((w, np.full(shape, omega_min), np.full(shape, -omega_max)), axis=-1),
+    )
+
+
+def omega_bounds(
+    u: np.ndarray,
+    v: np.ndarray,
+    w: np.ndarray,
+    alpha: np.ndarray | float,
+    omega_min: float,
+    omega_max: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """ω_i,min(α) and ω_i,max(α) of SPEC §4 step 1.
+
+    A row with u_k - α v_k > 0 bounds ω_i from below by w_k/(u_k - α v_k), one
+    with < 0 from above; one with = 0 is feasible iff w_k <= 0 (otherwise the
+    lower bound is +inf).
+
+    Args:
+        u: ``(..., m)`` row coefficients (see ``region_coefficients``).
+        v: ``(..., m)``.
+        w: ``(..., m)``.
+        alpha: α, broadcasting with ``u[..., 0]``.
+        omega_min: sqrt(λ_min), in 1/s.
+        omega_max: sqrt(λ_max), in 1/s.
+
+    Returns:
+        ``(lower, upper)`` with the shape of ``u[..., 0]`` broadcast with
+        ``alpha``, in 1/s; the set is empty where lower > upper.
+    """
+    shape_alpha = np.asarray(alpha, dtype=float)[..., None]
+    factor = u - shape_alpha * v
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = w / factor
+    lower = np.max(np.where(factor > 0.0, ratio, -np.inf), axis=-1)
+    upper = np.min(np.where(factor < 0.0, ratio, np.inf), axis=-1)
+    impossible = np.any((factor == 0.0) & (w > 0.0), axis=-1)
+    lower = np.where(impossible, np.inf, np.maximum(lower, omega_min))
+    upper = np.minimum(upper, omega_max)
+    return np.asarray(lower), np.asarray(upper)
+
+
+def alpha_interval_table(
+    u: np.ndarray, v: np.ndarray, w: np.ndarray, omega_min: float, omega_max: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Feasible α on each elementary interval between breakpoints, batched.
+
+    Between consecutive breakpoints α = u_k/v_k (and 0, 1) the sets of lower
+    rows L and upper rows U are fixed, and ω_i,min <= ω_i,max is the system
+    u_k w_l - u_l w_k <= α (v_k w_l - v_l w_k) over (k, l) in L x U (SPEC §4
+    step 2): linear in α, so its solution on the elementary interval is one
+    interval.
+
+    Args:
+        u: ``(..., m)`` row coefficients of one region (or a stack of them).
+        v: ``(..., m)``.
+        w: ``(..., m)``.
+        omega_min: sqrt(λ_min), in 1/s.
+        omega_max: sqrt(λ_max), in 1/s.
+
+    Returns:
+        ``(lower, upper)``, each ``(..., m + 3)``: the feasible sub-interval of
+        each elementary interval; empty where lower >= upper.
+    """
+    full_u, full_v, full_w = _with_omega_rows(u, v, w, omega_min, omega_max)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        breakpoints = full_u / full_v
+    breakpoints = np.where(
+        (full_v != 0.0) & (breakpoints > 0.0) & (breakpoints < 1.0), breakpoints, 1.0
+    )
+    shape = breakpoints.shape[:-1] + (1,)
+    edges = np.sort(np.concatenate((np.zeros(shape), breakpoints), axis=-1), axis=-1)
+    starts = edges
+    ends = np.concatenate((edges[..., 1:], np.ones(shape)), axis=-1)
+    middles = 0.5 * (starts + ends)
+    # d[..., i, k] = u_k - α_i v_k at the middle α_i of elementary interval i
+    factor = full_u[..., None, :] - middles[..., :, None] * full_v[..., None, :]
+    lower_rows = factor > 0.0
+    upper_rows = factor < 0.0
+    # pair terms over (k, l): A = u_k w_l - u_l w_k, C = v_k w_l - v_l w_k
+    a = full_u[..., :, None] * full_w[..., None, :] - full_u[..., None, :] * full_w[..., :, None]
+    c = full_v[..., :, None] * full_w[..., None, :] - full_v[..., None, :] * full_w[..., :, None]
+    pairs = lower_rows[..., :, :, None] & upper_rows[..., :, None, :]
+    a = a[..., None, :, :]
+    c = c[..., None, :, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        limits = a / c
+    from_below = np.where(pairs & (c > 0.0), limits, -np.inf)
+    from_above = np.where(pairs & (c < 0.0), limits, np.inf)
+    contradicted = np.any(pairs & (c == 0.0) & (a > 0.0), axis=(-2, -1))
+    lower = np.maximum(starts, np.max(from_below, axis=(-2, -1)))
+    upper = np.minimum(ends, np.min(from_above, axis=(-2, -1)))
+    dead = np.any((full_u == 0.0) & (full_v == 0.0) & (full_w > 0.0), axis=-1)
+    empty = contradicted | dead[..., None]
+    upper = np.where(empty, lower, upper)
+    return np.asarray(lower), np.asarray(upper)
+
+
+def feasible_alpha_intervals(
+    u: np.ndarray, v: np.ndarray, w: np.ndarray, omega_min: float, omega_max: float
+) -> np.ndarray:
+    """The exact feasible α set in (0, 1) of one region, as merged intervals.
+
+    Args:
+        u: ``(m,)`` row coefficients (``region_coefficients``).
+        v: ``(m,)``.
+        w: ``(m,)``.
+        omega_min: sqrt(λ_min), in 1/s.
+        omega_max: sqrt(λ_max), in 1/s.
+
+    Returns:
+        ``(M, 2)`` disjoint sorted intervals ``[lower, upper]`` (their closure:
+        the end points themselves may be infeasible); M = 0 when empty.
+    """
+    lower, upper = alpha_interval_table(
+        np.asarray(u, dtype=float), np.asarray(v, dtype=float), np.asarray(w, dtype=float),
+        omega_min, omega_max,
+    )
+    keep = upper > lower
+    pieces = sorted(zip(lower[keep].tolist(), upper[keep].tolist(), strict=True))
+    merged: list[list[float]] = []
+    for start, end in pieces:
+        if merged and start <= merged[-1][1] + 1e-15:
+            merged[-1][1] = max(merged[-1][1], end)
+        else:
+            merged.append([start, end])
+    return np.array(merged, dtype=float).reshape(-1, 2)
+
+
+def spread_candidates(lower: np.ndarray, upper: np.ndarray, count: int) -> np.ndarray:
+    """``count`` α values spread evenly over a union of intervals.
+
+    Args:
+        lower: ``(I,)`` interval lower ends (empty intervals: lower >= upper).
+        upper: ``(I,)`` interval upper ends.
+        count: Number of candidates, >= 1.
+
+    Returns:
+        ``(count,)`` α at the middles of ``count`` equal shares of the union's
+        total length, strictly inside it; ``(0,)`` when the union is empty.
+    """
+    lengths = np.maximum(upper - lower, 0.0)
+    total = float(np.sum(lengths))
+    if total <= 0.0:
+        return np.zeros(0)
+    cumulative = np.cumsum(lengths)
+    positions = (np.arange(count) + 0.5) / count * total
+    index = np.minimum(np.searchsorted(cumulative, positions, side="right"), len(lengths) - 1)
+    before = cumulative[index] - lengths[index]
+    return np.asarray(lower[index] + (positions - before))
+
+
+def vertical_omega_range(
+    delta: np.ndarray,
+    *,
+    g: float,
+    lambda_min: float,
+    lambda_max: float,
+    z_bar: float,
+    zd_bar: float,
+    z_f: float,
+    samples: int = 48,
+) -> tuple[float, float]:
+    """The ω_i for which the capture problem's vertical part can be satisfied.
+
+    At a fixed φ_n = ω_i² the feasible φ form a box-constrained slice (φ_1 =
+    δ_0 g/z̄_f, increments in [λ_min δ_j, λ_max δ_j]); the boundedness residual
+    b(φ) decreases in every φ_j, so its range over the slice is spanned by the
+    two greedy profiles "λ_max first" (every φ_j largest: b smallest) and
+    "λ_min first" (b largest). A φ with b = 0 exists iff b_min(ω_i) <= 0 <=
+    b_max(ω_i); both decrease in ω_i, so the feasible ω_i form one interval,
+    found on ``samples`` points with linear interpolation of the roots.
+
+    Args:
+        delta: ``(n,)`` partition.
+        g: Gravity, in m/s².
+        lambda_min: Smallest stiffness, in 1/s².
+        lambda_max: Largest stiffness, in 1/s².
+        z_bar: CoM height above the contact, in m, > 0.
+        zd_bar: Its rate, in m/s.
+        z_f: Target final height, in m, > 0.
+        samples: Number of ω_i samples, >= 2.
+
+    Returns:
+        ``(low, high)`` in 1/s; low > high when no ω_i is feasible.
+    """
+    first = delta[0] * g / z_f
+    low_steps = lambda_min * delta[1:]
+    room = (lambda_max - lambda_min) * delta[1:]
+    span = float(np.sum(room))
+    lowest = first + float(np.sum(low_steps))
+    omegas = np.sqrt(np.linspace(lowest, lowest + span, samples))
+    extra = omegas**2 - lowest  # (S,) extra increment to distribute
+    before_forward = np.concatenate(([0.0], np.cumsum(room)[:-1]))
+    before_backward = np.concatenate((np.cumsum(room[::-1])[:-1][::-1], [0.0]))
+    # "λ_max first" fills the early (small s) increments first: every φ_j largest
+    early = np.clip(extra[:, None] - before_forward, 0.0, room)
+    late = np.clip(extra[:, None] - before_backward, 0.0, room)
+    residuals = []
+    for fill in (early, late):
+        increments = low_steps + fill
+        phi = np.concatenate(
+            (np.zeros((samples, 1)), np.full((samples, 1), first),
+             first + np.cumsum(increments, axis=1)),
+            axis=1,
+        )
+        root = np.sqrt(phi)
+        total = np.sum(delta / (root[:, 1:] + root[:, :-1]), axis=1)
+        residuals.append(total - (zd_bar + omegas * z_bar) / g)
+    smallest, largest = residuals  # b_min(ω), b_max(ω), both decreasing in ω
+
+    def crossing(values: np.ndarray, rising_side: bool) -> float:
+        # first ω where values <= 0 (rising_side: lower end) or last where >= 0
+        if rising_side:
+            index = int(np.argmax(values <= 0.0))
+            if values[index] > 0.0:
+                return math.inf
+            if index == 0:
+                return float(omegas[0])
+        else:
+            below = values >= 0.0
+            if not below[0]:
+                return -math.inf
+            index = samples - int(np.argmax(below[::-1]))
+            if index >= samples:
+                return float(omegas[-1])
+        left, right = values[index - 1], values[index]
+        share = left / (left - right) if left != right else 0.0
+        return float(omegas[index - 1] + share * (omegas[index] - omegas[index - 1]))
+
+    return crossing(smallest, True), crossing(largest, False)
+
+
+# ---------------------------------------------------------------------------
+# Step 3: the reachable areas
+
+
+def default_regions(config: PlannerConfig) -> tuple[np.ndarray, ...]:
+    """The default R_0 ⊂ ... ⊂ R_K of SPEC §5 for a left swing foot.
+
+    Rectangles in the waist heading frame (x forward, y left) around the
+    support foot's centre: x in [-reach_k, reach_k], y in
+    [lateral_inner_m, lateral_inner_m + width_k], with reach_k growing linearly
+    from ``reach_min_m`` to ``forward_reach_ratio * leg_length_m`` and width_k
+    from ``reach_min_m`` to ``lateral_reach_m - lateral_inner_m``.
+
+    Args:
+        config: The planner configuration.
+
+    Returns:
+        ``levels`` arrays ``(4, 2)`` of counter-clockwise vertices, in m.
+    """
+    fractions = np.linspace(0.0, 1.0, config.levels)
+    reach_far = config.forward_reach_ratio * config.leg_length_m
+    width_far = config.lateral_reach_m - config.lateral_inner_m
+    regions = []
+    for fraction in fractions:
+        reach = config.reach_min_m + fraction * (reach_far - config.reach_min_m)
+        width = config.reach_min_m + fraction * (width_far - config.reach_min_m)
+        inner, outer = config.lateral_inner_m, config.lateral_inner_m + width
+        regions.append(
+            np.array([[-reach, inner], [reach, inner], [reach, outer], [-reach, outer]])
+        )
+    return tuple(regions)
+
+
+@dataclass(frozen=True)
+class RegionFamily:
+    """Nested reachable areas in half-plane form, precomputed in the heading frame.
+
+    Attributes:
+        normals_left: ``(R, m, 2)`` outward normals for a left swing foot, in
+            the heading frame (x forward, y left); regions with fewer edges are
+            padded by repeating their last row.
+        offsets_left: ``(R, m)`` offsets, in m, relative to the support centre.
+        normals_right: ``(R, m, 2)`` the same mirrored (y -> -y) for a right
+            swing foot.
+        offsets_right: ``(R, m)``.
+    """
+
+    normals_left: np.ndarray
+    offsets_left: np.ndarray
+    normals_right: np.ndarray
+    offsets_right: np.ndarray
+
+    @classmethod
+    def from_vertices(cls, regions: tuple[np.ndarray, ...]) -> RegionFamily:
+        """Build from counter-clockwise vertex arrays (left swing, heading frame).
+
+        Args:
+            regions: R >= 1 convex polygons, each ``(K_k, 2)``, nested
+                (R_k inside R_(k+1)).
+
+        Raises:
+            ValueError: a region that is not a convex counter-clockwise
+                non-degenerate polygon, or regions that are not nested.
+        """
+        if len(regions) < 1:
+            raise ValueError("regions: expected at least one reachable area, got none")
+        forms = []
+        for index, vertices in enumerate(regions):
+            try:
+                forms.append(halfplanes(np.asarray(vertices, dtype=float)))
+            except ValueError as error:
+                raise ValueError(f"regions[{index}]: {error}") from None
+        for index in range(len(regions) - 1):
+            normals, offsets = forms[index + 1]
+            corners = np.asarray(regions[index], dtype=float)
+            if np.any(corners @ normals.T > offsets + 1e-9):
+                raise ValueError(
+                    f"regions[{index}]: expected it inside regions[{index + 1}] (nested family), "
+                    "got a vertex outside"
+                )
+        rows = max(normals.shape[0] for normals, _ in forms)
+        normals_left = np.zeros((len(forms), rows, 2))
+        offsets_left = np.zeros((len(forms), rows))
+        for index, (normals, offsets) in enumerate(forms):
+            count = normals.shape[0]
+            normals_left[index, :count] = normals
+            offsets_left[index, :count] = offsets
+            normals_left[index, count:] = normals[-1]
+            offsets_left[index, count:] = offsets[-1]
+        mirror = np.array([1.0, -1.0])
+        return cls(
+            normals_left=normals_left,
+            offsets_left=offsets_left,
+            normals_right=normals_left * mirror,
+            offsets_right=offsets_left.copy(),
+        )
+
+    @property
+    def levels(self) -> int:
+        """Number of regions R (indices 0 .. R-1)."""
+        return int(self.offsets_left.shape[0])
+
+    def in_world(
+        self, centre: np.ndarray, heading: float, swing_side: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """All regions in the world frame, placed at ``centre`` with ``heading``.
+
+        Args:
+            centre: ``(2,)`` support foot centre, horizontal, in m.
+            heading: Waist heading, in rad.
+            swing_side: +1 for a left swing foot, -1 for a right one.
+
+        Returns:
+            ``(normals (R, m, 2), offsets (R, m))`` in the world frame.
+        """
+        normals = self.normals_left if swing_side > 0 else self.normals_right
+        offsets = self.offsets_left if swing_side > 0 else self.offsets_right
+        cosine, sine = math.cos(heading), math.sin(heading)
+        # world normal = rotation @ local normal; rows: n_w = n_l @ rotation^T
+        rotation_transposed = np.array([[cosine, sine], [-sine, cosine]])
+        world = normals @ rotation_transposed
+        return world, offsets + world @ centre
+
+
+# ---------------------------------------------------------------------------
+# Configuration and the planner
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """What the planner is built from (defaults for a 1.75 m body).
+
+    Attributes:
+        method: ``"cps"`` (α-optimized), ``"cps-fixed"`` or ``"capture-point"``.
+        target_period_s: Step period the α search aims its t_c at, in s.
+        fixed_alpha: The α of ``cps-fixed``, in (0, 1).
+        n: Number of segments of the uniform s-partition, >= 2.
+        g: Gravity, in m/s².
+        h_min: Lowest CoM height above the contact, in m (λ_max = g/h_min).
+        h_max: Highest CoM height above the contact, in m (λ_min = g/h_max).
+        leg_length_m: Leg length (hip to sole), in m.
+        sole_length_m: Sole length, in m.
+        sole_width_m: Sole width, in m.
+        levels: Number K of reachable areas R_0 ... R_(K-1).
+        reach_min_m: Half-length and width of R_0, in m.
+        forward_reach_ratio: Forward/backward reach of the largest area, in leg
+            lengths.
+        lateral_inner_m: Inner lateral edge of every area, from the support
+            centre toward the swing side, in m.
+        lateral_reach_m: Outer lateral edge of the largest area, in m.
+        support_margin_m: Margin kept from the support polygon's edges, for r_i
+            and for r_f in the captured test, in m.
+        region_margin_m: Margin kept from a reachable area's edges for r_f, in m.
+        alpha_min: Smallest α candidate, in (0, 1).
+        alpha_max: Largest α candidate, in (alpha_min, 1).
+        alpha_candidates: Candidate α per tick for the step search.
+        capture_candidates: Candidate α per tick for the captured test.
+        fallback_duration_s: Duration given to a fallback step, in s.
+        backend: Capture-problem backend (``solver.capture_problem``).
+        regions: Optional custom reachable areas (left swing foot, heading
+            frame, around the support centre), each a tuple of ``(x, y)``
+            counter-clockwise vertices, nested; ``None`` for the SPEC §5
+            rectangles built from the fields above.
+    """
+
+    method: str = "cps"
+    target_period_s: float = 0.5
+    fixed_alpha: float = 0.5
+    n: int = 10
+    g: float = 9.81
+    h_min: float = 0.45
+    h_max: float = 1.4
+    leg_length_m: float = 0.92
+    sole_length_m: float = 0.25
+    sole_width_m: float = 0.10
+    levels: int = 8
+    reach_min_m: float = 0.10
+    forward_reach_ratio: float = 1.0
+    lateral_inner_m: float = 0.04
+    lateral_reach_m: float = 0.45
+    support_margin_m: float = 0.01
+    region_margin_m: float = 0.002
+    alpha_min: float = 0.02
+    alpha_max: float = 0.98
+    alpha_candidates: int = 16
+    capture_candidates: int = 4
+    fallback_duration_s: float = 0.35
+    backend: str = "fast"
+    regions: tuple[tuple[tuple[float, float], ...], ...] | None = field(default=None)
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {self.method!r}")
+        positive = (
+            "target_period_s", "g", "h_min", "h_max", "leg_length_m", "sole_length_m",
+            "sole_width_m", "reach_min_m", "forward_reach_ratio", "lateral_reach_m",
+            "fallback_duration_s",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
+        for name in ("lateral_inner_m", "support_margin_m", "region_margin_m"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+                raise ValueError(f"{name}: expected a finite number >= 0, got {value!r}")
+        if self.h_min >= self.h_max:
+            raise ValueError(f"h_min: expected less than h_max={self.h_max}, got {self.h_min}")
+        if not 0.0 < self.alpha_min < self.alpha_max < 1.0:
+            raise ValueError(
+                "alpha_min, alpha_max: expected 0 < alpha_min < alpha_max < 1, got "
+                f"{self.alpha_min}, {self.alpha_max}"
+            )
+        if not 0.0 < self.fixed_alpha < 1.0:
+            raise ValueError(f"fixed_alpha: expected a value in (0, 1), got {self.fixed_alpha}")
+        for name, low in (("n", 2), ("levels", 1), ("alpha_candidates", 1),
+                          ("capture_candidates", 1)):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < low:
+                raise ValueError(f"{name}: expected an integer >= {low}, got {value!r}")
+        if self.regions is None and self.lateral_inner_m + self.reach_min_m > self.lateral_reach_m:
+            raise ValueError(
+                "lateral_reach_m: expected at least lateral_inner_m + reach_min_m = "
+                f"{self.lateral_inner_m + self.reach_min_m}, got {self.lateral_reach_m}"
+            )
+        if self.reach_min_m > self.forward_reach_ratio * self.leg_length_m:
+            raise ValueError(
+                "reach_min_m: expected at most forward_reach_ratio * leg_length_m = "
+                f"{self.forward_reach_ratio * self.leg_length_m}, got {self.reach_min_m}"
+            )
+
+    @classmethod
+    def for_body(cls, height_m: float, method: str = "cps", **overrides: object) -> PlannerConfig:
+        """Defaults scaled linearly with body height (1.75 m is the reference).
+
+        Args:
+            height_m: Body height, in m, in (0.5, 2.5).
+            method: Planner method name.
+            **overrides: Any other field, taken as given.
+
+        Raises:
+            ValueError: a height out of range, or an invalid field.
+        """
+        if not isinstance(height_m, (int, float)) or not 0.5 < height_m < 2.5:
+            raise ValueError(f"height_m: expected a body height in (0.5, 2.5) m, got {height_m!r}")
+        scale = height_m / REFERENCE_HEIGHT_M
+        reference = cls()
+        lengths = (
+            "h_min", "h_max", "leg_length_m", "sole_length_m", "sole_width_m", "reach_min_m",
+            "lateral_inner_m", "lateral_reach_m",
+        )
+        values: dict[str, object] = {name: getattr(reference, name) * scale for name in lengths}
+        values["method"] = method
+        values.update(overrides)
+        return cls(**values)  # type: ignore[arg-type]
+
+    def region_vertices(self) -> tuple[np.ndarray, ...]:
+        """The reachable areas (left swing, heading frame) as vertex arrays."""
+        if self.regions is None:
+            return default_regions(self)
+        return tuple(np.asarray(region, dtype=float) for region in self.regions)
+
+
+@dataclass(frozen=True)
+class PlanDetails:
+    """A ``StepPlan`` with what the planner computed on the way (for tests and plots).
+
+    Attributes:
+        plan: The step plan.
+        phi: ``(n+1,)`` the chosen capture-problem solution φ_0..φ_n (1/s²),
+            or ``None`` when none was used (fallback, capture point).
+        grid: ``(n+1,)`` the partition s_0..s_n.
+        z_f: Target final CoM height above the contact, in m.
+        candidate_alpha: ``(B,)`` the step-search α candidates solved.
+        candidate_switch_time: ``(B,)`` their t_c (NaN where not optimal), in s.
+        region_alpha_intervals: ``(M, 2)`` the exact α set of the chosen region
+            (empty for captured / fallback / capture point).
+    """
+
+    plan: StepPlan
+    phi: np.ndarray | None
+    grid: np.ndarray
+    z_f: float
+    candidate_alpha: np.ndarray
+    candidate_switch_time: np.ndarray
+    region_alpha_intervals: np.ndarray
+
+
+def _vector(name: str, value: object, size: int) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if array.shape != (size,):
+        raise ValueError(f"planner_input.{name}: expected shape ({size},), got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"planner_input.{name}: expected finite values, got {array.tolist()}")
+    return array
+
+
+@dataclass(frozen=True)
+class _Tick:
+    """The validated input of one tick, in the quantities the pipeline uses."""
+
+    com_position: np.ndarray
+    com_velocity: np.ndarray
+    zmp_initial: np.ndarray
+    ground_z: float
+    z_bar: float
+    zd_bar: float
+    z_f: float
+    support_normals: np.ndarray
+    support_offsets: np.ndarray
+    region_normals: np.ndarray
+    region_offsets: np.ndarray
+    omega_low: float
+    omega_high: float
+
+
+OMEGA_RANGE_SHRINK = 1e-4
+"""Inward margin on the vertically feasible ω_i range, in 1/s (sampling error)."""
+
+
+class Planner:
+    """The per-tick step planner of SPEC §4 (one per avatar; builds its solver once).
+
+    Args:
+        config: The configuration (``PlannerConfig.for_body`` scales it).
+
+    Raises:
+        ValueError: an invalid configuration (bad reachable areas included).
+    """
+
+    def __init__(self, config: PlannerConfig | None = None) -> None:
+        self.config = config if config is not None else PlannerConfig()
+        if not isinstance(self.config, PlannerConfig):
+            raise ValueError(f"config: expected a PlannerConfig, got {type(config).__name__}")
+        self.regions = RegionFamily.from_vertices(self.config.region_vertices())
+        self.delta = uniform_partition(self.config.n)
+        self.grid = partition_from_delta(self.delta)
+        self.omega_min = math.sqrt(self.config.g / self.config.h_max)
+        self.omega_max = math.sqrt(self.config.g / self.config.h_min)
+        self.lambda_min = self.config.g / self.config.h_max
+        self.lambda_max = self.config.g / self.config.h_min
+        self._solver: BatchSolver | None = None
+        if self.config.method != "capture-point":
+            self._solver = BatchSolver(self.delta, backend=self.config.backend)
+
+    # -- public API ---------------------------------------------------------
+
+    def plan(self, planner_input: PlannerInput) -> StepPlan:
+        """Plan the next step (SPEC §4) for one tick.
+
+        Args:
+            planner_input: The tracked CoM state and the current support.
+
+        Returns:
+            The ``StepPlan`` (``captured``, ``feasible`` or ``fallback``).
+
+        Raises:
+            ValueError: NaN / malformed input, or a degenerate, clockwise or
+                non-convex support polygon.
+        """
+        return self.plan_details(planner_input).plan
+
+    def capturable(self, planner_input: PlannerInput) -> bool:
+        """The ``captured`` test alone: whether the current support can capture the CoM.
+
+        Raises:
+            ValueError: as ``plan``.
+        """
+        tick = self._prepare(planner_input)
+        if self.config.method == "capture-point":
+            return self._plan_capture_point(tick).status == "captured"
+        alphas, lower, upper = self._capture_candidates(tick)
+        if alphas.size == 0:
+            return False
+        solution = self._solve(tick, lower, upper)
+        return solution is not None and bool(np.any(solution.optimal))
+
+    def plan_details(self, planner_input: PlannerInput) -> PlanDetails:
+        """``plan`` with the intermediate results (the chosen φ, the candidates).
+
+        Raises:
+            ValueError: as ``plan``.
+        """
+        tick = self._prepare(planner_input)
+        if self.config.method == "capture-point":
+            return self._details(self._plan_capture_point(tick), tick)
+        return self._plan_cps(tick)
+
+    # -- the pipeline -------------------------------------------------------
+
+    def _prepare(self, planner_input: PlannerInput) -> _Tick:
+        if not isinstance(planner_input, PlannerInput):
+            raise ValueError(
+                f"planner_input: expected a PlannerInput, got {type(planner_input).__name__}"
+            )
+        position = _vector("com_position", planner_input.com_position, 3)
+        velocity = _vector("com_velocity", planner_input.com_velocity, 3)
+        zmp = _vector("zmp", planner_input.zmp, 2)
+        centre = _vector("support_centre", planner_input.support_centre, 3)
+        heading = planner_input.heading
+        if not isinstance(heading, (int, float, np.floating)) or not math.isfinite(heading):
+            raise ValueError(f"planner_input.heading: expected a finite angle, got {heading!r}")
+        side = planner_input.swing_side
+        if side not in (1, -1):
+            raise ValueError(f"planner_input.swing_side: expected +1 or -1, got {side!r}")
+        try:
+            support_normals, support_offsets = halfplanes(planner_input.support_polygon)
+        except ValueError as error:
+            raise ValueError(f"planner_input.support_polygon: {error}") from None
+        margin = self.config.support_margin_m
+        initial = project_inside_halfplanes(support_normals, support_offsets, zmp, margin)
+        if initial is None:  # support thinner than two margins: its own projection
+            initial = project_inside_halfplanes(support_normals, support_offsets, zmp, 0.0)
+        if initial is None:  # unreachable for a valid polygon; the centroid is inside
+            initial = np.mean(np.asarray(planner_input.support_polygon, dtype=float), axis=0)
+        region_normals, region_offsets = self.regions.in_world(centre[:2], float(heading), side)
+        ground_z = float(centre[2])
+        z_bar = float(position[2] - ground_z)
+        z_f = min(max(z_bar, self.config.h_min), self.config.h_max)
+        omega_low, omega_high = math.inf, -math.inf
+        if z_bar > 0.0:
+            omega_low, omega_high = vertical_omega_range(
+                self.delta, g=self.config.g, lambda_min=self.lambda_min,
+                lambda_max=self.lambda_max, z_bar=z_bar, zd_bar=float(velocity[2]), z_f=z_f,
+            )
+            omega_low = max(omega_low, self.omega_min) + OMEGA_RANGE_SHRINK
+            omega_high = min(omega_high, self.omega_max) - OMEGA_RANGE_SHRINK
+        return _Tick(
+            com_position=position,
+            com_velocity=velocity,
+            zmp_initial=initial,
+            ground_z=ground_z,
+            z_bar=z_bar,
+            zd_bar=float(velocity[2]),
+            z_f=z_f,
+            support_normals=support_normals,
+            support_offsets=support_offsets,
+            region_normals=region_normals,
+            region_offsets=region_offsets - self.config.region_margin_m,
+            omega_low=omega_low,
+            omega_high=omega_high,
+        )
+
+    def _clip(self, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return np.maximum(lower, self.config.alpha_min), np.minimum(upper, self.config.alpha_max)
+
+    def _capture_candidates(
+        self, tick: _Tick
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """α candidates and their ω bounds for R = the shrunk support polygon."""
+        offsets = tick.support_offsets - self.config.support_margin_m
+        u, v, w = region_coefficients(
+            tick.support_normals, offsets, tick.zmp_initial, tick.com_position, tick.com_velocity
+        )
+        if tick.omega_low > tick.omega_high:
+            empty = np.zeros(0)
+            return empty, empty, empty
+        lower, upper = self._clip(
+            *alpha_interval_table(u, v, w, tick.omega_low, tick.omega_high)
+        )
+        if self.config.method == "cps-fixed":
+            inside = np.any((lower < self.config.fixed_alpha) & (self.config.fixed_alpha < upper))
+            alphas = np.array([self.config.fixed_alpha]) if inside else np.zeros(0)
+        else:
+            alphas = spread_candidates(lower, upper, self.config.capture_candidates)
+        low, high = omega_bounds(u, v, w, alphas, tick.omega_low, tick.omega_high)
+        return alphas, low, high
+
+    def _step_candidates(
+        self, tick: _Tick
+    ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Smallest region with a feasible α set, its candidates and ω bounds."""
+        u, v, w = region_coefficients(
+            tick.region_normals, tick.region_offsets, tick.zmp_initial,
+            tick.com_position, tick.com_velocity,
+        )
+        if tick.omega_low > tick.omega_high:
+            empty = np.zeros(0)
+            return -1, empty, empty, empty, np.zeros((0, 2))
+        lower, upper = self._clip(
+            *alpha_interval_table(u, v, w, tick.omega_low, tick.omega_high)
+        )
+        if self.config.method == "cps-fixed":
+            level = fixed_alpha_candidate(lower, upper, self.config.fixed_alpha)
+        else:
+            admits = np.any(upper > lower, axis=-1)
+            hits = np.flatnonzero(admits)
+            level = int(hits[0]) if hits.size else -1
+        if level < 0:
+            empty = np.zeros(0)
+            return -1, empty, empty, empty, np.zeros((0, 2))
+        if self.config.method == "cps-fixed":
+            alphas = np.array([self.config.fixed_alpha])
+        else:
+            alphas = spread_candidates(lower[level], upper[level], self.config.alpha_candidates)
+        low, high = omega_bounds(
+            u[level], v[level], w[level], alphas, tick.omega_low, tick.omega_high
+        )
+        keep = upper[level] > lower[level]
+        intervals = np.column_stack((lower[level][keep], upper[level][keep]))
+        return level, alphas, low, high, intervals
+
+    def _solve(
+        self, tick: _Tick, lower: np.ndarray, upper: np.ndarray
+    ) -> BatchSolution | None:
+        """One batched capture-problem solve; ``None`` when it cannot be posed."""
+        if self._solver is None or lower.size == 0 or tick.z_bar <= 0.0:
+            return None
+        low = np.maximum(lower, 0.0)
+        high = np.maximum(upper, low)
+        try:
+            return self._solver.solve(
+                g=self.config.g,
+                lambda_min=self.lambda_min,
+                lambda_max=self.lambda_max,
+                omega_i_min=low,
+                omega_i_max=high,
+                z_bar=tick.z_bar,
+                zd_bar=tick.zd_bar,
+                z_f=tick.z_f,
+            )
+        except ValueError:
+            return None
+
+    def _plan_cps(self, tick: _Tick) -> PlanDetails:
+        capture_alphas, capture_low, capture_high = self._capture_candidates(tick)
+        level, step_alphas, step_low, step_high, intervals = self._step_candidates(tick)
+        count = capture_alphas.size
+        solution = self._solve(
+            tick,
+            np.concatenate((capture_low, step_low)),
+            np.concatenate((capture_high, step_high)),
+        )
+        if solution is not None and count and np.any(solution.optimal[:count]):
+            # captured: the middle optimal candidate
+            chosen = np.flatnonzero(solution.optimal[:count])
+            k = int(chosen[len(chosen) // 2])
+            alpha = float(capture_alphas[k])
+            omega_value = float(solution.omega_i[k])
+            target = final_zmp(
+                tick.zmp_initial, tick.com_position, tick.com_velocity, alpha, omega_value
+            )
+            plan = self._make_plan("captured", target, math.inf, alpha, omega_value, -1, tick)
+            return self._details(plan, tick, solution.phi[k])
+        nan = np.full(step_alphas.size, np.nan)
+        if solution is None or level < 0 or not np.any(solution.optimal[count:]):
+            return self._details(self._fallback(tick), tick, alphas=step_alphas, times=nan)
+        optimal = solution.optimal[count:]
+        omega_i = solution.omega_i[count:]
+        phi = solution.phi[count:]
+        targets = final_zmp(
+            tick.zmp_initial, tick.com_position, tick.com_velocity, step_alphas,
+            np.where(optimal, omega_i, 1.0),
+        )
+        fractions = exit_fraction_halfplanes(
+            tick.support_normals, tick.support_offsets, tick.zmp_initial, targets
+        )
+        times = np.where(optimal, switch_time(np.where(optimal[:, None], phi, 0.0), self.grid,
+                                              step_alphas, fractions), np.nan)
+        gap = np.where(optimal, np.abs(times - self.config.target_period_s), np.inf)
+        gap = np.where(np.isnan(gap), np.inf, gap)
+        finite = np.isfinite(gap)
+        if not np.any(finite):
+            # every solution keeps the ZMP inside the support: no switch needed
+            k = int(np.flatnonzero(optimal)[0])
+            plan = self._make_plan(
+                "captured", targets[k], math.inf, float(step_alphas[k]), float(omega_i[k]), -1,
+                tick,
+            )
+            return self._details(plan, tick, phi[k], step_alphas, times, intervals)
+        k = int(np.argmin(gap))
+        plan = self._make_plan(
+            "feasible", targets[k], float(times[k]), float(step_alphas[k]), float(omega_i[k]),
+            level, tick,
+        )
+        return self._details(plan, tick, phi[k], step_alphas, times, intervals)
+
+    def _plan_capture_point(self, tick: _Tick) -> StepPlan:
+        return plan_capture_point(
+            com_position=tick.com_position,
+            com_velocity=tick.com_velocity,
+            zmp_initial=tick.zmp_initial,
+            ground_z=tick.ground_z,
+            z_f=tick.z_f,
+            g=self.config.g,
+            period_s=self.config.target_period_s,
+            support_normals=tick.support_normals,
+            support_offsets=tick.support_offsets - self.config.support_margin_m,
+            region_normals=tick.region_normals,
+            region_offsets=tick.region_offsets,
+        )
+
+    def _fallback(self, tick: _Tick) -> StepPlan:
+        """Step toward the capture point as far as the largest region allows."""
+        omega = math.sqrt(self.config.g / tick.z_f)
+        target = capture_point(tick.com_position, tick.com_velocity, omega)
+        last = self.regions.levels - 1
+        projected = project_inside_halfplanes(
+            tick.region_normals[last], tick.region_offsets[last], target
+        )
+        if projected is None:  # margin larger than the region: its unshrunk projection
+            projected = project_inside_halfplanes(
+                tick.region_normals[last],
+                tick.region_offsets[last] + self.config.region_margin_m,
+                target,
+            )
+        landing = projected if projected is not None else target
+        return self._make_plan(
+            "fallback", landing, self.config.fallback_duration_s, 1.0, omega, last, tick
+        )
+
+    def _make_plan(
+        self,
+        status: str,
+        target: np.ndarray,
+        duration_s: float,
+        alpha: float,
+        omega_i: float,
+        region_index: int,
+        tick: _Tick,
+    ) -> StepPlan:
+        return StepPlan(
+            status=status,
+            landing=np.array([target[0], target[1], tick.ground_z]),
+            duration_s=duration_s,
+            alpha=alpha,
+            omega_i=omega_i,
+            region_index=region_index,
+            zmp_initial=tick.zmp_initial.copy(),
+        )
+
+    def _details(
+        self,
+        plan: StepPlan,
+        tick: _Tick,
+        phi: np.ndarray | None = None,
+        alphas: np.ndarray | None = None,
+        times: np.ndarray | None = None,
+        intervals: np.ndarray | None = None,
+    ) -> PlanDetails:
+        return PlanDetails(
+            plan=plan,
+            phi=None if phi is None else np.array(phi, dtype=float),
+            grid=self.grid,
+            z_f=tick.z_f,
+            candidate_alpha=np.zeros(0) if alphas is None else alphas,
+            candidate_switch_time=np.zeros(0) if times is None else times,
+            region_alpha_intervals=np.zeros((0, 2)) if intervals is None else intervals,
+        )
