@@ -75,6 +75,8 @@ class TrackingRecording:
             not given).
         truth: ``(T, 4, 3)`` positions of ``TRUTH_PARTS`` (NaN where absent).
         name: Short name of the recording (file stem or synthetic motion).
+        flags: ``(T,)`` ``FrameFlag`` bits per sample (what the source
+            repaired), or ``None`` for an all-clean recording.
     """
 
     times: np.ndarray
@@ -82,6 +84,7 @@ class TrackingRecording:
     orientations: np.ndarray
     truth: np.ndarray
     name: str = ""
+    flags: np.ndarray | None = None
 
     @property
     def has_truth(self) -> bool:
@@ -92,7 +95,11 @@ class TrackingRecording:
         """The recording as a list of frames, in time order."""
         return [
             TrackingFrame(
-                float(self.times[k]), self.positions[k], self.orientations[k], self.truth[k]
+                float(self.times[k]),
+                self.positions[k],
+                self.orientations[k],
+                self.truth[k],
+                0 if self.flags is None else int(self.flags[k]),
             )
             for k in range(len(self.times))
         ]

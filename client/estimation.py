@@ -1,0 +1,364 @@
+"""Causal CoM state and heading estimation from the tracked upper body.
+
+The CoM is taken as the tracked waist (SPEC §1/§4: c_i is the waist). Its
+velocity and acceleration come from a steady-state Kalman filter of a
+constant-acceleration model driven by white jerk (one per world axis, the
+gain computed once from the discrete Riccati equation):
+
+    x = (p, ṗ, p̈),  x_k = F(dt) x_k-1 + w,  z_k = p_k + v,
+    w ~ jerk spectral density ``jerk_density`` (m²/s⁵), v ~ N(0, σ²).
+
+With the defaults (σ = 1 mm, jerk density 30 m²/s⁵, 100 Hz) the position
+estimate passes 0–10 Hz (gain 1.0–1.4), the acceleration estimate is
+within 4 % of the true amplitude up to 4 Hz, and 1 mm of white tracking
+noise leaves about 0.5 m/s² of noise on c̈ (0.03 m/s on ċ).
+**Lag** (``ComEstimator.lag_s``, from the frequency response, and measured
+on simulated sinusoids in ``tests/test_estimation.py``): the position has
+none (< 2 ms); the velocity lags 2 ms at 1 Hz and 6 ms at 2 Hz (the step
+frequency of walking); the acceleration lags 49 ms at 1–2 Hz. A
+constant-velocity or constant-acceleration motion is followed without
+steady-state error (type-3 filter).
+
+Heading (rad, about world z, 0 = +x): from the pelvis quaternion when there
+is one (``heading_from_quaternion``), else from positions
+(``HeadingEstimator``): the direction of travel when walking, the hands'
+left-right axis, the head's offset from the pelvis and the head quaternion,
+blended and low-passed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND
+
+
+@dataclass(frozen=True)
+class ComEstimate:
+    """Filtered CoM state at one tick (world frame).
+
+    Attributes:
+        time_s: Time of the estimate, in s.
+        position: ``(3,)`` CoM position, in m.
+        velocity: ``(3,)`` CoM velocity, in m/s.
+        acceleration: ``(3,)`` CoM acceleration, in m/s².
+    """
+
+    time_s: float
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+
+
+def _transition(dt: float) -> np.ndarray:
+    return np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+
+
+def _process_noise(dt: float, jerk_density: float) -> np.ndarray:
+    return jerk_density * np.array(
+        [
+            [dt**5 / 20.0, dt**4 / 8.0, dt**3 / 6.0],
+            [dt**4 / 8.0, dt**3 / 3.0, dt**2 / 2.0],
+            [dt**3 / 6.0, dt**2 / 2.0, dt],
+        ]
+    )
+
+
+class ComEstimator:
+    """Causal estimate of the CoM position, velocity and acceleration from the waist.
+
+    Args:
+        rate_hz: Nominal update rate the gain is designed for, in Hz.
+        measurement_noise_m: Standard deviation of the waist tracking noise, in m.
+        jerk_density: Spectral density of the white jerk of the motion model,
+            in m²/s⁵ (larger: faster, noisier).
+    """
+
+    def __init__(
+        self,
+        rate_hz: float = 100.0,
+        measurement_noise_m: float = 0.001,
+        jerk_density: float = 30.0,
+    ) -> None:
+        for name, value in (
+            ("rate_hz", rate_hz),
+            ("measurement_noise_m", measurement_noise_m),
+            ("jerk_density", jerk_density),
+        ):
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name}: expected a finite value > 0, got {value!r}")
+        self.rate_hz = float(rate_hz)
+        dt = 1.0 / self.rate_hz
+        transition = _transition(dt)
+        observation = np.array([[1.0, 0.0, 0.0]])
+        noise = np.array([[measurement_noise_m**2]])
+        predicted = scipy.linalg.solve_discrete_are(
+            transition.T, observation.T, _process_noise(dt, jerk_density), noise
+        )
+        self.gain = (predicted @ observation.T / (observation @ predicted @ observation.T + noise))[
+            :, 0
+        ]
+        """Steady-state Kalman gain ``(3,)`` for (position, velocity, acceleration)."""
+        self._state = np.zeros((3, 3))  # rows: position, velocity, acceleration; columns: x y z
+        self._time = -np.inf
+        self._started = False
+
+    def reset(self) -> None:
+        """Forget the state; the next update starts from rest at its position."""
+        self._state = np.zeros((3, 3))
+        self._time = -np.inf
+        self._started = False
+
+    def _estimate(self) -> ComEstimate:
+        return ComEstimate(
+            float(self._time), self._state[0].copy(), self._state[1].copy(), self._state[2].copy()
+        )
+
+    def update(self, time_s: float, waist_position: np.ndarray) -> ComEstimate:
+        """Fold in one waist sample and return the current estimate.
+
+        Never raises inside the loop for a bad sample: a time that does not
+        advance returns the previous estimate, a non-finite position predicts
+        without correcting.
+
+        Args:
+            time_s: Sample time, in s.
+            waist_position: ``(3,)`` tracked waist position, world frame, in m.
+
+        Returns:
+            The estimate at ``time_s``.
+
+        Raises:
+            ValueError: When ``waist_position`` is not a ``(3,)`` array.
+        """
+        measurement = np.asarray(waist_position, dtype=float)
+        if measurement.shape != (3,):
+            raise ValueError(f"waist_position: expected shape (3,), got {measurement.shape}")
+        finite = bool(np.isfinite(measurement).all())
+        if not self._started:
+            if not finite or not np.isfinite(time_s):
+                return self._estimate()
+            self._state = np.zeros((3, 3))
+            self._state[0] = measurement
+            self._time = float(time_s)
+            self._started = True
+            return self._estimate()
+        if not np.isfinite(time_s) or time_s <= self._time:
+            return self._estimate()
+        dt = float(time_s) - self._time
+        self._state = _transition(dt) @ self._state
+        if finite:
+            innovation = measurement - self._state[0]
+            self._state += self.gain[:, None] * innovation[None, :]
+        self._time = float(time_s)
+        return self._estimate()
+
+    def frequency_response(self, frequency_hz: float) -> tuple[complex, complex, complex]:
+        """Steady-state responses of (position, velocity, acceleration) to a position sinusoid.
+
+        Returns the complex gains from the measured position to each
+        estimate, at ``frequency_hz``, for the nominal rate.
+        """
+        dt = 1.0 / self.rate_hz
+        transition = _transition(dt)
+        closed = (np.eye(3) - np.outer(self.gain, [1.0, 0.0, 0.0])) @ transition
+        z_inverse = np.exp(-2j * np.pi * frequency_hz * dt)
+        response = np.linalg.solve(np.eye(3) - closed * z_inverse, self.gain.astype(complex))
+        return complex(response[0]), complex(response[1]), complex(response[2])
+
+    def lag_s(self, frequency_hz: float) -> tuple[float, float, float]:
+        """Time lag of the (position, velocity, acceleration) estimates at ``frequency_hz``, in s.
+
+        The phase delay of each estimate relative to the true derivative of
+        a sinusoidal waist motion, divided by the angular frequency.
+        """
+        omega = 2.0 * np.pi * frequency_hz
+        lags = []
+        for order, response in enumerate(self.frequency_response(frequency_hz)):
+            ideal = (1j * omega) ** order
+            phase = np.angle(response / ideal)
+            lags.append(float(-phase / omega))
+        return lags[0], lags[1], lags[2]
+
+
+def heading_from_quaternion(q: np.ndarray) -> float:
+    """Heading (rad) of a segment frame (x forward, y left, z up) from its quaternion.
+
+    The yaw of the horizontal forward direction ``x_h + R(-90°) y_h`` (the x
+    axis and the left axis turned back to forward, both projected on the
+    ground), so a segment pitched far forward (bent over) still has a
+    heading. For a pure yaw rotation this is
+    ``atan2(2(xy + wz), 1 - 2(y² + z²))``. NaN for a non-finite or zero
+    quaternion.
+    """
+    quaternion = np.asarray(q, dtype=float)
+    if quaternion.shape != (4,):
+        raise ValueError(f"q: expected shape (4,), got {quaternion.shape}")
+    norm = float(np.linalg.norm(quaternion))
+    if not np.isfinite(norm) or norm < 1e-9:
+        return float("nan")
+    w, x, y, z = quaternion / norm
+    forward_x = 1.0 - 2.0 * (y * y + z * z)
+    forward_y = 2.0 * (x * y + w * z)
+    left_x = 2.0 * (x * y - w * z)
+    left_y = 1.0 - 2.0 * (x * x + z * z)
+    return float(np.arctan2(forward_y - left_x, forward_x + left_y))
+
+
+@dataclass(frozen=True)
+class HeadingConfig:
+    """Weights and thresholds of ``HeadingEstimator`` (see its docstring).
+
+    Attributes:
+        time_constant_s: Low-pass time constant of the heading, in s.
+        travel_speed_min_mps: Speed above which the travel direction counts, in m/s.
+        travel_speed_full_mps: Speed at which it has its full weight, in m/s.
+        hands_width_min_m: Hand separation below which the hands say nothing, in m.
+        head_offset_min_m: Head-pelvis horizontal offset below which it says nothing, in m.
+        travel_weight: Weight of the travel direction.
+        hands_weight: Weight of the hands' left-right axis.
+        head_offset_weight: Weight of the head's offset from the pelvis.
+        head_orientation_weight: Weight of the head quaternion's heading.
+    """
+
+    time_constant_s: float = 0.2
+    travel_speed_min_mps: float = 0.2
+    travel_speed_full_mps: float = 0.5
+    hands_width_min_m: float = 0.15
+    head_offset_min_m: float = 0.04
+    travel_weight: float = 1.0
+    hands_weight: float = 0.3
+    head_offset_weight: float = 0.2
+    head_orientation_weight: float = 0.5
+
+
+def _unit(vector: np.ndarray) -> tuple[np.ndarray, float]:
+    norm = float(np.hypot(vector[0], vector[1]))
+    if not np.isfinite(norm) or norm < 1e-12:
+        return np.zeros(2), 0.0
+    return vector[:2] / norm, norm
+
+
+class HeadingEstimator:
+    """Causal heading of the operator (rad about z) from the tracked parts.
+
+    With a finite pelvis quaternion its heading is used. Without one the
+    heading is a weighted blend of unit vectors: the horizontal travel
+    direction of the pelvis (weight ramping up between
+    ``travel_speed_min_mps`` and ``travel_speed_full_mps``; walking
+    backwards, i.e. against the current heading, is recognized), the normal
+    of the left-right hand axis, the head's horizontal offset from the
+    pelvis (an HMD sits in front of the waist) and the head quaternion's
+    heading. Either way the result is low-passed on the unit circle with
+    ``time_constant_s`` and held when nothing informs it.
+
+    Args:
+        config: Weights and thresholds.
+        initial_heading: Heading before the first informative sample, in rad.
+    """
+
+    def __init__(self, config: HeadingConfig | None = None, initial_heading: float = 0.0) -> None:
+        self.config = config or HeadingConfig()
+        self._direction = np.array([np.cos(initial_heading), np.sin(initial_heading)])
+        self._time = -np.inf
+        self._pelvis = np.full(2, np.nan)
+        self._velocity = np.zeros(2)
+        self._started = False
+        self._informed = False
+
+    @property
+    def heading(self) -> float:
+        """Current heading, in rad (-π, π]."""
+        return float(np.arctan2(self._direction[1], self._direction[0]))
+
+    def update(
+        self,
+        time_s: float,
+        positions: np.ndarray,
+        orientations: np.ndarray | None = None,
+        velocity: np.ndarray | None = None,
+    ) -> float:
+        """Fold in one frame and return the heading, in rad.
+
+        Args:
+            time_s: Frame time, in s.
+            positions: ``(4, 3)`` positions of ``TRACKED_PARTS``, in m.
+            orientations: ``(4, 4)`` quaternions or ``None``.
+            velocity: ``(3,)`` CoM velocity (e.g. ``ComEstimate.velocity``),
+                in m/s; estimated here from the pelvis when ``None``.
+
+        Returns:
+            The heading after this frame.
+        """
+        config = self.config
+        positions = np.asarray(positions, dtype=float)
+        if positions.shape != (4, 3):
+            raise ValueError(f"positions: expected shape (4, 3), got {positions.shape}")
+        if not np.isfinite(time_s) or time_s <= self._time:
+            return self.heading
+        dt = time_s - self._time if self._started else 0.0
+        pelvis = positions[PELVIS, :2]
+        if velocity is not None:
+            planar_velocity = np.asarray(velocity, dtype=float)[:2]
+        elif (
+            self._started
+            and dt > 0
+            and np.isfinite(pelvis).all()
+            and np.isfinite(self._pelvis).all()
+        ):
+            smoothing = min(1.0, dt / 0.1)
+            self._velocity += smoothing * ((pelvis - self._pelvis) / dt - self._velocity)
+            planar_velocity = self._velocity
+        else:
+            planar_velocity = self._velocity
+        if np.isfinite(pelvis).all():
+            self._pelvis = pelvis.copy()
+        self._time = float(time_s)
+        self._started = True
+
+        target = np.zeros(2)
+        pelvis_heading = float("nan")
+        if orientations is not None:
+            orientations = np.asarray(orientations, dtype=float)
+            pelvis_heading = heading_from_quaternion(orientations[PELVIS])
+        if np.isfinite(pelvis_heading):
+            target = np.array([np.cos(pelvis_heading), np.sin(pelvis_heading)])
+        else:
+            travel, speed = _unit(planar_velocity)
+            if speed > config.travel_speed_min_mps:
+                weight = config.travel_weight * min(
+                    1.0,
+                    (speed - config.travel_speed_min_mps)
+                    / max(config.travel_speed_full_mps - config.travel_speed_min_mps, 1e-9),
+                )
+                if float(travel @ self._direction) < -0.5:
+                    travel = -travel
+                target += weight * travel
+            lateral, width = _unit(positions[LEFT_HAND] - positions[RIGHT_HAND])
+            if width > config.hands_width_min_m:
+                weight = config.hands_weight * min(1.0, width / config.hands_width_min_m - 1.0)
+                target += weight * np.array([lateral[1], -lateral[0]])
+            offset, distance = _unit(positions[HEAD] - positions[PELVIS])
+            if distance > config.head_offset_min_m:
+                target += config.head_offset_weight * offset
+            if orientations is not None:
+                head_heading = heading_from_quaternion(orientations[HEAD])
+                if np.isfinite(head_heading):
+                    target += config.head_orientation_weight * np.array(
+                        [np.cos(head_heading), np.sin(head_heading)]
+                    )
+        goal, strength = _unit(target)
+        if strength < 1e-6:
+            return self.heading
+        if not self._informed:
+            self._direction = goal
+            self._informed = True
+            return self.heading
+        blend = min(1.0, dt / max(config.time_constant_s, 1e-9))
+        mixed = self._direction + blend * (goal - self._direction)
+        unit, norm = _unit(mixed)
+        self._direction = unit if norm > 1e-9 else goal
+        return self.heading
