@@ -270,6 +270,43 @@ class ProcessGroup:
             ) from None
 
 
+def run_captured(argv: Sequence[str], timeout_s: float) -> subprocess.CompletedProcess[str]:
+    """Run a short command to completion and capture its output, as text.
+
+    Like :func:`subprocess.run`, but the command gets a process group of its
+    own (killed whole on timeout or on any exception here, Ctrl-C included)
+    and, on Linux, dies with its parent.
+
+    Args:
+        argv: The program and its arguments; not run through a shell.
+        timeout_s: Longest run, s; must be positive.
+
+    Raises:
+        ValueError: ``argv`` is empty or ``timeout_s`` is not positive.
+        subprocess.TimeoutExpired: It ran longer than ``timeout_s`` (it was killed).
+    """
+    if len(argv) == 0:
+        raise ValueError("argv: expected a program and its arguments, got an empty sequence")
+    if not timeout_s > 0.0:
+        raise ValueError(f"timeout_s: expected a positive number, got {timeout_s!r}")
+    process = subprocess.Popen(
+        list(argv),
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=_ask_for_death_signal if sys.platform.startswith("linux") else None,
+    )
+    try:
+        stdout, stderr = process.communicate(timeout=timeout_s)
+    except BaseException:
+        _signal_group(process.pid, signal.SIGKILL)
+        process.communicate()
+        raise
+    return subprocess.CompletedProcess(list(argv), int(process.returncode), stdout, stderr)
+
+
 @contextmanager
 def terminate_on_signals(
     signals: Sequence[int] = (signal.SIGTERM, signal.SIGHUP),

@@ -12,7 +12,13 @@ from pathlib import Path
 
 import pytest
 
-from footfall.processes import ChildExited, ProcessGroup, Terminated, terminate_on_signals
+from footfall.processes import (
+    ChildExited,
+    ProcessGroup,
+    Terminated,
+    run_captured,
+    terminate_on_signals,
+)
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
@@ -237,3 +243,25 @@ def test_terminate_on_signals_raises_and_restores_the_handler():
     assert raised.value.signal_number == signal.SIGTERM
     assert str(raised.value) == "received SIGTERM"
     assert signal.getsignal(signal.SIGTERM) is before
+
+
+def test_run_captured_returns_output_and_status():
+    result = run_captured(["sh", "-c", "echo out; echo err >&2; exit 4"], timeout_s=10.0)
+    assert (result.returncode, result.stdout, result.stderr) == (4, "out\n", "err\n")
+
+
+def test_run_captured_kills_the_whole_group_on_timeout(tmp_path):
+    pid_file = tmp_path / "grandchild.pid"
+    script = f"sleep 60 & echo $! > {pid_file}; wait"
+    with pytest.raises(subprocess.TimeoutExpired):
+        run_captured(["sh", "-c", script], timeout_s=0.5)
+    assert wait_gone(int(wait_for_file(pid_file)))
+
+
+def test_run_captured_input_errors():
+    with pytest.raises(ValueError) as raised:
+        run_captured([], timeout_s=1.0)
+    assert str(raised.value) == "argv: expected a program and its arguments, got an empty sequence"
+    with pytest.raises(ValueError) as raised:
+        run_captured(["true"], timeout_s=-1.0)
+    assert str(raised.value) == "timeout_s: expected a positive number, got -1.0"

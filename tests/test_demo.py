@@ -1,0 +1,243 @@
+"""footfall demo: command lines, probe parsing, waiting, and the whole demo end to end."""
+
+from __future__ import annotations
+
+import argparse
+import socket
+from pathlib import Path
+
+import pytest
+
+from footfall import demo
+from footfall.cli import main
+from footfall.demo import (
+    OPERATORS,
+    DemoOptions,
+    client_launch,
+    free_base_port,
+    has_display,
+    options_from_args,
+    server_launch,
+    streaming_users,
+    viewer_launch,
+    wait_for_avatars,
+)
+from footfall.processes import ChildExited, ProcessGroup
+
+
+def make_options(tmp_path: Path, **changes: object) -> DemoOptions:
+    values: dict[str, object] = {
+        "seconds": 4.0,
+        "out_dir": tmp_path / "out",
+        "headless": True,
+        "base_port": 6100,
+        "python": "/py",
+        "startup_timeout_s": 1.0,
+    }
+    values.update(changes)
+    return DemoOptions(**values)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("environ", "platform", "expected"),
+    [
+        ({}, "linux", False),
+        ({"DISPLAY": ":0"}, "linux", True),
+        ({"WAYLAND_DISPLAY": "wayland-0"}, "linux", True),
+        ({"DISPLAY": ""}, "linux", False),
+        ({}, "darwin", True),
+        ({}, "win32", True),
+    ],
+)
+def test_has_display(environ, platform, expected):
+    assert has_display(environ, platform) is expected
+
+
+def test_three_operators_with_distinct_users_motions_and_colours():
+    assert len(OPERATORS) == 3
+    assert len({o.user for o in OPERATORS}) == 3
+    assert len({o.source for o in OPERATORS}) == 3
+    assert len({o.colour for o in OPERATORS}) == 3
+
+
+def test_operator_sources_are_synthetic_motions_the_client_knows():
+    sources = pytest.importorskip("client.sources")
+    for operator in OPERATORS:
+        assert operator.source in sources.SYNTHETIC_MOTIONS
+
+
+def test_command_lines(tmp_path):
+    options = make_options(tmp_path)
+    server = server_launch(options)
+    assert server.argv == (
+        "/py",
+        "-m",
+        "footfall.cli",
+        "server",
+        "--bind",
+        "127.0.0.1",
+        "--port",
+        "6100",
+    )
+    assert server.log_path == tmp_path / "out" / "logs" / "server.log"
+    client = client_launch(options, OPERATORS[0])
+    assert client.name == "client-ada"
+    assert client.argv == (
+        "/py",
+        "-m",
+        "footfall.cli",
+        "client",
+        "--server",
+        "127.0.0.1:6100",
+        "--user",
+        "ada",
+        "--source",
+        "figure8",
+        "--colour",
+        "0.90,0.30,0.25",
+    )
+    viewer = viewer_launch(options)
+    assert viewer.argv == (
+        "/py",
+        "-m",
+        "footfall.cli",
+        "viewer",
+        "--server",
+        "127.0.0.1:6100",
+        "--headless",
+        "--seconds",
+        "4",
+        "--video",
+        str(tmp_path / "out" / "footfall-demo.mp4"),
+        "--snapshot",
+        str(tmp_path / "out" / "footfall-demo.png"),
+    )
+
+
+def test_window_viewer_has_no_output_files(tmp_path):
+    viewer = viewer_launch(make_options(tmp_path, headless=False, seconds=None))
+    assert viewer.argv == ("/py", "-m", "footfall.cli", "viewer", "--server", "127.0.0.1:6100")
+
+
+def test_streaming_users_reads_the_probe_report():
+    report = {
+        "avatars": [
+            {"user": "ada", "rate_hz": 99.5, "age_s": 0.01},
+            {"user": "ben", "rate_hz": 3.0, "age_s": 0.2},
+            {"user": "cleo", "rate_hz": 100, "age_s": 0.0},
+            {"rate_hz": 100.0},
+            "garbage",
+        ],
+        "latency_ms": {"p50": 1.0, "p99": 2.0},
+    }
+    assert streaming_users(report, min_rate_hz=10.0) == {"ada", "cleo"}
+    assert streaming_users({"avatars": "nope"}, 10.0) == set()
+    assert streaming_users({}, 10.0) == set()
+
+
+def test_free_base_port_skips_ports_in_use():
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        chosen = free_base_port("127.0.0.1", port - 1)
+        assert not chosen <= port <= chosen + 2
+
+
+def test_options_validation_messages(tmp_path):
+    with pytest.raises(ValueError) as raised:
+        make_options(tmp_path, seconds=0.0)
+    assert str(raised.value) == "seconds: expected a positive number, got 0.0"
+    with pytest.raises(ValueError) as raised:
+        make_options(tmp_path, base_port=70000)
+    assert str(raised.value) == "base_port: expected 1..65533, got 70000"
+    with pytest.raises(ValueError) as raised:
+        make_options(tmp_path, startup_timeout_s=0.0)
+    assert str(raised.value) == "startup_timeout_s: expected a positive number, got 0.0"
+
+
+def parse(arguments: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser()
+    demo.add_arguments(parser)
+    return parser.parse_args(arguments)
+
+
+def test_options_from_args_goes_headless_without_a_display():
+    options = options_from_args(parse([]), environ={})
+    assert options.headless and options.viewer
+    assert options.seconds == demo.DEFAULT_HEADLESS_SECONDS
+    assert options.out_dir == Path("footfall-demo-out")
+
+
+def test_options_from_args_with_a_display_runs_until_closed():
+    options = options_from_args(parse(["--out", "x"]), environ={"DISPLAY": ":1"})
+    assert not options.headless and options.seconds is None and options.out_dir == Path("x")
+    forced = options_from_args(parse(["--headless", "--seconds", "2"]), environ={"DISPLAY": ":1"})
+    assert forced.headless and forced.seconds == 2.0
+
+
+def test_no_viewer_without_seconds_runs_until_interrupted():
+    options = options_from_args(parse(["--no-viewer"]), environ={})
+    assert not options.viewer and options.seconds is None
+
+
+def test_bad_seconds_exit_2(capsys):
+    assert main(["demo", "--seconds", "-1"]) == 2
+    assert capsys.readouterr().err == (
+        "footfall demo: seconds: expected a positive number, got -1.0\n"
+    )
+
+
+def test_help_explains_the_demo(capsys):
+    with pytest.raises(SystemExit) as raised:
+        main(["demo", "--help"])
+    assert raised.value.code == 0
+    out = capsys.readouterr().out
+    for option in ("--seconds", "--out", "--headless", "--no-viewer", "--port"):
+        assert option in out
+
+
+class FakeProbe:
+    """Reports a growing set of avatars, one more per call."""
+
+    def __init__(self, users: list[str]) -> None:
+        self.users = users
+        self.calls = 0
+
+    def __call__(self, argv, timeout_s):
+        self.calls += 1
+        assert argv[-4:] == ("probe", "--server", "127.0.0.1:6100", "--json")
+        return {"avatars": [{"user": u, "rate_hz": 100.0} for u in self.users[: self.calls]]}
+
+
+def test_wait_for_avatars_returns_once_every_user_streams(tmp_path):
+    said: list[str] = []
+    probe = FakeProbe(["ada", "ben", "cleo"])
+    with ProcessGroup() as group:
+        group.start("server", ["sleep", "60"])
+        options = make_options(tmp_path, startup_timeout_s=30.0)
+        report = wait_for_avatars(
+            options, group, {"ada", "ben", "cleo"}, probe=probe, say=said.append
+        )
+    assert probe.calls == 3
+    assert said == ["  ada is streaming", "  ben is streaming", "  cleo is streaming"]
+    assert len(report["avatars"]) == 3  # type: ignore[arg-type]
+
+
+def test_wait_for_avatars_times_out_naming_the_missing(tmp_path):
+    options = make_options(tmp_path, startup_timeout_s=0.3)
+    with ProcessGroup() as group, pytest.raises(TimeoutError) as raised:
+        wait_for_avatars(options, group, {"ada", "ben"}, probe=FakeProbe(["ada"]), say=print)
+    assert str(raised.value) == (
+        f"avatars not streaming after 0.3 s: ben (logs in {tmp_path / 'out' / 'logs'})"
+    )
+
+
+def test_wait_for_avatars_stops_when_a_child_exits(tmp_path):
+    options = make_options(tmp_path, startup_timeout_s=30.0)
+    with ProcessGroup() as group:
+        group.start("server", ["sh", "-c", "exit 7"])
+        assert group.wait("server", timeout_s=10.0) == 7
+        with pytest.raises(ChildExited) as raised:
+            wait_for_avatars(options, group, {"ada"}, probe=FakeProbe([]), say=print)
+    assert raised.value.returncode == 7
