@@ -1,0 +1,106 @@
+"""Rebuild complete scenes from the server's stream of full scenes and updates.
+
+A full scene (``SCENE_KIND_FULL``) is authoritative about who is live;
+updates (``SCENE_KIND_UPDATE``) bring newer states in between; skeletons
+arrive once (with a new avatar, or all of them on a keyframe) and are kept
+here. Shared by ``server.subscriber`` (live) and ``server.recording`` (files).
+"""
+
+from __future__ import annotations
+
+from client.state import AvatarState, SceneState, Skeleton
+from proto.footfall.v1 import footfall_pb2 as pb
+from server import codec
+
+
+class SceneAssembler:
+    """Merges scene messages into the latest complete ``SceneState``.
+
+    States are kept encoded and decoded only when ``scene()`` is asked for,
+    once per new state.
+    """
+
+    def __init__(self) -> None:
+        self._states: dict[str, pb.AvatarState] = {}
+        self._skeletons: dict[str, Skeleton] = {}
+        self._skeleton_sessions: dict[str, str] = {}
+        self._decoded: dict[str, tuple[str, int, AvatarState]] = {}
+        self._removed: list[str] = []
+        self._server_time_s = 0.0
+        self._sequence = -1
+        self.have_full = False
+        self.changed = False
+
+    def add(self, message: pb.SceneState) -> None:
+        """Merge one scene message (full or update).
+
+        Raises:
+            ValueError: When a skeleton in it cannot be decoded (the state of
+                the assembler is then unchanged apart from earlier skeletons).
+        """
+        for skeleton in message.skeletons:
+            decoded = codec.skeleton_from_proto(skeleton)
+            self._skeletons[skeleton.user] = decoded
+            self._skeleton_sessions[skeleton.user] = skeleton.session_id
+        if message.kind == pb.SCENE_KIND_UPDATE:
+            if not self.have_full:
+                return
+            for state in message.avatars:
+                self._states[state.user] = state
+        else:
+            states = {state.user: state for state in message.avatars}
+            for user in list(self._states):
+                if user not in states and user not in self._removed:
+                    self._removed.append(user)
+            for user in message.removed:
+                if user not in states and user not in self._removed:
+                    self._removed.append(user)
+            self._states = states
+            for user in list(self._skeletons):
+                if user not in states:
+                    del self._skeletons[user]
+                    self._skeleton_sessions.pop(user, None)
+            for user in list(self._decoded):
+                if user not in states:
+                    del self._decoded[user]
+            self._sequence = int(message.sequence)
+            self.have_full = True
+        self._server_time_s = float(message.server_time_s)
+        self.changed = True
+
+    def scene(self) -> SceneState | None:
+        """The latest complete scene, ``None`` before the first full scene.
+
+        Only avatars whose skeleton is known are in it; ``removed`` lists the
+        users removed since the previous call. Resets ``changed``.
+
+        Raises:
+            ValueError: When a state cannot be decoded (wrong shapes).
+        """
+        if not self.have_full:
+            return None
+        avatars: dict[str, AvatarState] = {}
+        for user, message in self._states.items():
+            if user not in self._skeletons:
+                continue
+            cached = self._decoded.get(user)
+            if (
+                cached is not None
+                and cached[0] == message.session_id
+                and cached[1] == message.sequence
+            ):
+                avatars[user] = cached[2]
+                continue
+            state = codec.state_from_proto(message)
+            self._decoded[user] = (message.session_id, message.sequence, state)
+            avatars[user] = state
+        removed = tuple(user for user in self._removed if user not in avatars)
+        self._removed.clear()
+        self.changed = False
+        return SceneState(
+            server_time_s=self._server_time_s,
+            sequence=self._sequence,
+            avatars=avatars,
+            skeletons={user: self._skeletons[user] for user in avatars},
+            removed=removed,
+        )

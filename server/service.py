@@ -1,0 +1,441 @@
+"""The master server process: sockets, the event loop, and what it counts.
+
+One thread, one ``zmq.Poller`` over three sockets (``server.transport``):
+ingest (ROUTER), scene (XPUB) and control (ROUTER). Each wake-up drains the
+ingest socket, checks every message (``server.validation``), files accepted
+ones into the ``server.scene.Scene`` and forwards them at once to viewers as
+one ``update`` batch; every ``1 / scene_rate_hz`` it expires silent avatars
+and publishes the full scene (``scene`` topic), with every skeleton when a
+viewer has just subscribed and once per ``keyframe_interval_s``.
+
+Nothing a client or viewer does can block it: sends are non-blocking with
+small high-water marks (a slow viewer loses messages, it does not queue them
+in the server), inbound frames are capped, and every failure of a message is
+a counted rejection, never an exception out of the loop.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import zmq
+from google.protobuf.message import DecodeError
+
+from proto.footfall.v1 import footfall_pb2 as pb
+from server import transport
+from server.recording import SceneRecorder
+from server.scene import Avatar, Scene, update_scene
+from server.validation import DEFAULT_LIMITS, Limits, RejectionLog, Verdict, check_skeleton
+from server.validation import check_state as check_state
+
+logger = logging.getLogger("footfall.server")
+
+_DRAIN_LIMIT = 4096
+"""Most ingest messages handled per wake-up before publishing again."""
+
+
+@dataclass(frozen=True)
+class ServerConfig:
+    """How the master server runs.
+
+    Attributes:
+        bind_host: Interface to listen on (``0.0.0.0`` for every interface).
+        port: Base port (ingest); scene ``port + 1``, control ``port + 2``.
+        scene_rate_hz: Full-scene publishing rate, in Hz.
+        timeout_s: Silence after which an avatar is removed, in s.
+        keyframe_interval_s: Period of full scenes carrying every skeleton, in s.
+        max_message_bytes: Largest accepted client frame, in bytes.
+        curve_dir: ``footfall keys`` folder; ``None`` runs unauthenticated.
+        record_path: Scene recording file; ``None`` records nothing.
+        viewer_high_water_mark: Messages queued per viewer before dropping.
+        limits: Plausibility bounds of ``server.validation``.
+    """
+
+    bind_host: str = transport.DEFAULT_HOST
+    port: int = transport.DEFAULT_PORT
+    scene_rate_hz: float = 60.0
+    timeout_s: float = 1.0
+    keyframe_interval_s: float = 1.0
+    max_message_bytes: int = transport.MAX_MESSAGE_BYTES
+    curve_dir: Path | None = None
+    record_path: Path | None = None
+    viewer_high_water_mark: int = 32
+    limits: Limits = field(default=DEFAULT_LIMITS)
+
+    def __post_init__(self) -> None:
+        """Check every value; ValueError names the parameter."""
+        if not 1 <= self.port <= 65535 - transport.CONTROL_PORT_OFFSET:
+            raise ValueError(f"port: expected 1..65533, got {self.port}")
+        for name in ("scene_rate_hz", "timeout_s", "keyframe_interval_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name}: expected a finite value > 0, got {value}")
+        if self.scene_rate_hz > 1000:
+            raise ValueError(f"scene_rate_hz: expected at most 1000, got {self.scene_rate_hz}")
+        if not 1024 <= self.max_message_bytes <= transport.TRANSPORT_MAX_MESSAGE_BYTES:
+            raise ValueError(
+                f"max_message_bytes: expected 1024..{transport.TRANSPORT_MAX_MESSAGE_BYTES}, "
+                f"got {self.max_message_bytes}"
+            )
+        if self.viewer_high_water_mark < 1:
+            raise ValueError(
+                f"viewer_high_water_mark: expected >= 1, got {self.viewer_high_water_mark}"
+            )
+
+
+class LatencyWindow:
+    """The latest latencies (a ring buffer), in ms."""
+
+    def __init__(self, size: int = 4096) -> None:
+        self._values = np.zeros(size)
+        self._count = 0
+
+    def add(self, value_ms: float) -> None:
+        """Record one latency."""
+        self._values[self._count % self._values.size] = value_ms
+        self._count += 1
+
+    def stats(self) -> pb.LatencyStats:
+        """Percentiles of the window."""
+        values = self._values[: min(self._count, self._values.size)]
+        if values.size == 0:
+            return pb.LatencyStats(samples=0)
+        p50, p99 = np.percentile(values, [50, 99])
+        return pb.LatencyStats(
+            samples=self._count, p50_ms=float(p50), p99_ms=float(p99), max_ms=float(values.max())
+        )
+
+
+class MasterServer:
+    """Aggregates every client's avatar and publishes the scene to viewers.
+
+    Args:
+        config: How to run.
+        context: ZeroMQ context (a new one when ``None``).
+
+    Raises:
+        ValueError: When the CURVE folder is unusable.
+        zmq.ZMQError: When a port cannot be bound.
+    """
+
+    def __init__(self, config: ServerConfig, context: zmq.Context | None = None) -> None:
+        self.config = config
+        self.context = context or zmq.Context()
+        self.scene = Scene(timeout_s=config.timeout_s)
+        self.rejections = RejectionLog(logger)
+        self.latency = LatencyWindow()
+        self.accepted = 0
+        self.scenes_published = 0
+        self.updates_published = 0
+        self.stop_event = threading.Event()
+        self._started_s = time.monotonic()
+        self._authenticator = None
+        keys = transport.load_server_keys(config.curve_dir) if config.curve_dir else None
+        if keys is not None:
+            self._authenticator = transport.start_authenticator(self.context, keys)
+        self.ingest = self._socket(zmq.ROUTER, keys, transport.CLIENTS_DOMAIN)
+        self.ingest.setsockopt(zmq.MAXMSGSIZE, transport.TRANSPORT_MAX_MESSAGE_BYTES)
+        self.ingest.setsockopt(zmq.RCVHWM, 100_000)
+        self.ingest.setsockopt(zmq.SNDHWM, 100)
+        self.publisher = self._socket(zmq.XPUB, keys, transport.VIEWERS_DOMAIN)
+        self.publisher.setsockopt(zmq.SNDHWM, config.viewer_high_water_mark)
+        self.publisher.setsockopt(zmq.XPUB_VERBOSE, 1)
+        self.publisher.setsockopt(zmq.MAXMSGSIZE, 1024)
+        self.control = self._socket(zmq.ROUTER, keys, transport.VIEWERS_DOMAIN)
+        self.control.setsockopt(zmq.MAXMSGSIZE, 64 * 1024)
+        self.control.setsockopt(zmq.SNDHWM, 100)
+        host = config.bind_host
+        try:
+            self.ingest.bind(f"tcp://{host}:{config.port}")
+            self.publisher.bind(f"tcp://{host}:{config.port + transport.SCENE_PORT_OFFSET}")
+            self.control.bind(f"tcp://{host}:{config.port + transport.CONTROL_PORT_OFFSET}")
+        except zmq.ZMQError:
+            self.close()
+            raise
+        self.recorder = SceneRecorder(config.record_path) if config.record_path else None
+        self.curve = keys is not None
+
+    def _socket(self, kind: int, keys: transport.ServerKeys | None, domain: str) -> zmq.Socket:
+        socket = self.context.socket(kind)
+        socket.setsockopt(zmq.LINGER, 0)
+        if keys is not None:
+            transport.apply_server_curve(socket, keys, domain)
+        return socket
+
+    # -- ingest ---------------------------------------------------------------
+
+    def _reject(self, identity: bytes, source: str, verdict: Verdict, notify: bool) -> None:
+        if self.rejections.reject(source, verdict) and notify:
+            reply = pb.ServerMessage(
+                rejection=pb.Rejection(reason=verdict.reason, detail=verdict.detail)
+            )
+            self._send_client(identity, reply)
+
+    def _send_client(self, identity: bytes, message: pb.ServerMessage) -> None:
+        try:
+            self.ingest.send_multipart([identity, message.SerializeToString()], zmq.NOBLOCK)
+        except zmq.ZMQError:
+            pass  # the client is gone or not reading: nothing to do
+
+    def handle_frames(self, frames: list[bytes], now_s: float, wall_s: float) -> bytes | None:
+        """Handle one ingest message; the encoded state to forward, if accepted.
+
+        Args:
+            frames: ``[identity, payload]`` as received from the ROUTER.
+            now_s: Monotonic time, in s.
+            wall_s: Wall-clock time, in s.
+        """
+        identity = frames[0]
+        source = f"connection {identity.hex()}"
+        if len(frames) != 2:
+            size = sum(len(frame) for frame in frames[1:])
+            if size > self.config.max_message_bytes:
+                verdict = Verdict("oversized", f"{size} bytes > {self.config.max_message_bytes}")
+            else:
+                verdict = Verdict("multipart", f"{len(frames) - 1} frames, expected 1")
+            self._reject(identity, source, verdict, notify=False)
+            return None
+        payload = frames[1]
+        if len(payload) > self.config.max_message_bytes:
+            verdict = Verdict(
+                "oversized", f"{len(payload)} bytes > {self.config.max_message_bytes}"
+            )
+            self._reject(identity, source, verdict, notify=False)
+            return None
+        message = pb.ClientMessage()
+        try:
+            message.ParseFromString(payload)
+        except (DecodeError, RuntimeError, ValueError) as error:
+            self._reject(identity, source, Verdict("malformed", str(error)[:200]), notify=False)
+            return None
+        kind = message.WhichOneof("body")
+        if kind == "state":
+            return self._handle_state(identity, source, message.state, now_s, wall_s)
+        if kind == "skeleton":
+            self._handle_skeleton(identity, source, message.skeleton, now_s)
+        elif kind == "heartbeat":
+            heartbeat = message.heartbeat
+            avatar = self.scene.avatars.get(heartbeat.user)
+            if avatar is not None and avatar.session_id == heartbeat.session_id:
+                self.scene.touch(avatar, now_s)
+                avatar.identity = identity
+                self._maybe_request_skeleton(avatar, now_s)
+        else:
+            verdict = Verdict("wrong_type", "not a state, skeleton or heartbeat ClientMessage")
+            self._reject(identity, source, verdict, notify=False)
+        return None
+
+    def _claim(
+        self, identity: bytes, source: str, user: str, session_id: str, now_s: float
+    ) -> Avatar | None:
+        avatar = self.scene.claim(user, session_id, identity, now_s)
+        if avatar is None:
+            verdict = Verdict("user_taken", f"user {user!r} belongs to another live session")
+            self._reject(identity, f"{source} ({user}/{session_id})", verdict, notify=True)
+        return avatar
+
+    def _handle_state(
+        self, identity: bytes, source: str, state: pb.AvatarState, now_s: float, wall_s: float
+    ) -> bytes | None:
+        known = self.scene.avatars.get(state.user)
+        segments = joints = None
+        if known is not None and known.session_id == state.session_id:
+            segments, joints = known.segment_count, known.joint_count
+        verdict = check_state(state, segments, joints, self.config.limits)
+        if verdict is not None:
+            label = f"{source} ({state.user})" if state.user else source
+            self._reject(identity, label, verdict, notify=True)
+            return None
+        avatar = self._claim(identity, source, state.user, state.session_id, now_s)
+        if avatar is None:
+            return None
+        encoded = state.SerializeToString()
+        if not self.scene.accept_state(avatar, state.sequence, encoded, now_s):
+            verdict = Verdict(
+                "stale_sequence",
+                f"sequence {state.sequence} not above {avatar.last_sequence}",
+            )
+            self._reject(identity, f"{source} ({state.user})", verdict, notify=False)
+            return None
+        self.accepted += 1
+        self.latency.add((wall_s - state.send_time_s) * 1000.0)
+        self._maybe_request_skeleton(avatar, now_s)
+        return encoded if avatar.visible else None
+
+    def _handle_skeleton(
+        self, identity: bytes, source: str, skeleton: pb.Skeleton, now_s: float
+    ) -> None:
+        verdict = check_skeleton(skeleton, self.config.limits)
+        if verdict is not None:
+            self._reject(identity, f"{source} ({skeleton.user})", verdict, notify=True)
+            return
+        avatar = self._claim(identity, source, skeleton.user, skeleton.session_id, now_s)
+        if avatar is None:
+            return
+        new = avatar.skeleton is None
+        self.scene.accept_skeleton(
+            avatar,
+            skeleton.SerializeToString(),
+            len(skeleton.segment_names),
+            len(skeleton.joint_names),
+            now_s,
+        )
+        if new:
+            logger.info("avatar %r joined (session %s)", avatar.user, avatar.session_id)
+
+    def _maybe_request_skeleton(self, avatar: Avatar, now_s: float) -> None:
+        if self.scene.wants_skeleton(avatar, now_s):
+            request = pb.SkeletonRequest(user=avatar.user, session_id=avatar.session_id)
+            self._send_client(avatar.identity, pb.ServerMessage(skeleton_request=request))
+
+    def _drain_ingest(self, pending: list[bytes]) -> None:
+        now_s, wall_s = time.monotonic(), time.time()
+        for _ in range(_DRAIN_LIMIT):
+            try:
+                frames = self.ingest.recv_multipart(zmq.NOBLOCK)
+            except zmq.Again:
+                return
+            encoded = self.handle_frames(frames, now_s, wall_s)
+            if encoded is not None:
+                pending.append(encoded)
+
+    # -- viewers and control --------------------------------------------------
+
+    def _drain_subscriptions(self) -> bool:
+        joined = False
+        for _ in range(_DRAIN_LIMIT):
+            try:
+                event = self.publisher.recv(zmq.NOBLOCK)
+            except zmq.Again:
+                break
+            if event[:1] == b"\x01":
+                joined = True
+        return joined
+
+    def probe_reply(self) -> pb.ProbeReply:
+        """What the server sees now (the probe's answer)."""
+        now_s = time.monotonic()
+        reply = pb.ProbeReply(
+            server_time_s=time.time(),
+            uptime_s=now_s - self._started_s,
+            ingest_latency=self.latency.stats(),
+            scenes_published=self.scenes_published,
+            updates_published=self.updates_published,
+            accepted=self.accepted,
+            curve=self.curve,
+            scene_rate_hz=self.config.scene_rate_hz,
+            timeout_s=self.config.timeout_s,
+        )
+        for avatar in self.scene.avatars.values():
+            reply.avatars.add(
+                user=avatar.user,
+                session_id=avatar.session_id,
+                rate_hz=avatar.rate_hz(now_s),
+                age_s=now_s - avatar.last_seen_s,
+                accepted=avatar.accepted,
+                has_skeleton=avatar.skeleton is not None,
+            )
+        for reason, count in self.rejections.counts.items():
+            reply.rejected[reason] = count
+        return reply
+
+    def _drain_control(self) -> None:
+        for _ in range(64):
+            try:
+                frames = self.control.recv_multipart(zmq.NOBLOCK)
+            except zmq.Again:
+                return
+            envelope, payload = frames[:-1], frames[-1]
+            request = pb.ControlRequest()
+            try:
+                request.ParseFromString(payload)
+                kind = request.WhichOneof("body")
+            except (DecodeError, RuntimeError, ValueError):
+                kind = None
+            if kind == "probe":
+                reply = pb.ControlReply(probe=self.probe_reply())
+            else:
+                verdict = Verdict("wrong_type", "control socket expects a ControlRequest")
+                self.rejections.reject(f"control {envelope[0].hex()}", verdict)
+                reply = pb.ControlReply(
+                    rejection=pb.Rejection(reason=verdict.reason, detail=verdict.detail)
+                )
+            try:
+                self.control.send_multipart([*envelope, reply.SerializeToString()], zmq.NOBLOCK)
+            except zmq.ZMQError:
+                pass
+
+    def _publish(self, topic: bytes, payload: bytes) -> None:
+        try:
+            self.publisher.send_multipart([topic, payload], zmq.NOBLOCK)
+        except zmq.Again:  # pragma: no cover - XPUB drops rather than raising
+            pass
+
+    # -- loop -----------------------------------------------------------------
+
+    def run(self) -> None:
+        """Serve until ``stop_event`` is set."""
+        config = self.config
+        period = 1.0 / config.scene_rate_hz
+        poller = zmq.Poller()
+        poller.register(self.ingest, zmq.POLLIN)
+        poller.register(self.publisher, zmq.POLLIN)
+        poller.register(self.control, zmq.POLLIN)
+        next_scene = time.monotonic()
+        next_keyframe = next_scene
+        keyframe_due = True
+        sequence = 0
+        pending: list[bytes] = []
+        while not self.stop_event.is_set():
+            timeout_ms = max(0.0, (next_scene - time.monotonic()) * 1000.0)
+            events = dict(poller.poll(math.ceil(min(timeout_ms, 100.0))))
+            if self.ingest in events:
+                self._drain_ingest(pending)
+                if pending:
+                    self._publish(
+                        transport.UPDATE_TOPIC, update_scene(time.time(), sequence, pending)
+                    )
+                    self.updates_published += 1
+                    pending.clear()
+            if self.publisher in events and self._drain_subscriptions():
+                keyframe_due = True
+            if self.control in events:
+                self._drain_control()
+            now_s = time.monotonic()
+            if now_s >= next_scene:
+                for user in self.scene.expire(now_s):
+                    logger.info(
+                        "avatar %r removed: silent for more than %.2f s", user, config.timeout_s
+                    )
+                if now_s >= next_keyframe:
+                    keyframe_due = True
+                    next_keyframe = now_s + config.keyframe_interval_s
+                sequence += 1
+                scene = self.scene.full_scene(time.time(), sequence, keyframe_due)
+                keyframe_due = False
+                self._publish(transport.SCENE_TOPIC, scene)
+                if self.recorder is not None:
+                    self.recorder.write_bytes(scene)
+                self.scenes_published += 1
+                next_scene += period
+                if next_scene < now_s:  # fell behind: do not burst to catch up
+                    next_scene = now_s + period
+
+    def close(self) -> None:
+        """Close sockets, the recording and the CURVE handler."""
+        for name in ("ingest", "publisher", "control"):
+            socket = getattr(self, name, None)
+            if socket is not None:
+                socket.close(linger=0)
+        recorder = getattr(self, "recorder", None)
+        if recorder is not None:
+            recorder.close()
+        if self._authenticator is not None:
+            self._authenticator.stop()
+            self._authenticator = None

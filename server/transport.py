@@ -1,0 +1,300 @@
+"""ZeroMQ endpoints, default ports, socket options and CURVE keys of Footfall.
+
+Ports (one base port ``P``, default ``DEFAULT_PORT`` = 5570, all TCP):
+
+====================  ========  ==================================================
+socket                port      pattern
+====================  ========  ==================================================
+ingest                P         clients (DEALER) -> server (ROUTER): ClientMessage;
+                                the server answers on the same socket with
+                                ServerMessage (skeleton requests, rejections)
+scene                 P + 1     server (XPUB) -> viewers (SUB): two topics,
+                                ``b"scene"`` full SceneState at the fixed rate,
+                                ``b"update"`` states received since the last send
+control               P + 2     probe (DEALER/REQ) -> server (ROUTER):
+                                ControlRequest / ControlReply
+====================  ========  ==================================================
+
+Every command takes ``--server HOST[:PORT]`` (``PORT`` the base port), or
+binds on ``--bind HOST --port PORT`` for the server, and defaults to
+``127.0.0.1:5570`` so that server, clients, viewers and probe on one machine
+meet without flags.
+
+CURVE (``footfall keys DIR``, then ``--curve DIR`` everywhere): ``DIR`` holds
+``server.key`` / ``server.key_secret`` (the server's pair; the public half goes
+to every client and viewer), ``client.key`` / ``client.key_secret`` (a client
+pair) and ``authorized/`` (public keys the server accepts on the ingest socket).
+The scene and control sockets are encrypted and need the server's public key,
+but accept any client key: reading the scene is not publishing an avatar.
+"""
+
+from __future__ import annotations
+
+import logging
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import zmq
+import zmq.auth
+from zmq.auth.thread import ThreadAuthenticator
+
+DEFAULT_HOST = "127.0.0.1"
+"""Where everything meets without flags: this machine."""
+DEFAULT_PORT = 5570
+"""Base port: ingest. The scene is ``DEFAULT_PORT + 1``, control ``+ 2``."""
+SCENE_PORT_OFFSET = 1
+CONTROL_PORT_OFFSET = 2
+
+SCENE_TOPIC = b"scene"
+"""Topic frame of full scenes (every live avatar) at the fixed scene rate."""
+UPDATE_TOPIC = b"update"
+"""Topic frame of update batches: every state accepted since the last send."""
+
+MAX_MESSAGE_BYTES = 256 * 1024
+"""Application cap on one client frame; larger ones are rejected as ``oversized``."""
+TRANSPORT_MAX_MESSAGE_BYTES = 4 * 1024 * 1024
+"""ZeroMQ ``MAXMSGSIZE`` of the server's inbound sockets: a peer sending more
+is disconnected by ZeroMQ before the frame is ever buffered whole."""
+
+SERVER_PUBLIC_KEY = "server.key"
+SERVER_SECRET_KEY = "server.key_secret"
+CLIENT_PUBLIC_KEY = "client.key"
+CLIENT_SECRET_KEY = "client.key_secret"
+AUTHORIZED_DIR = "authorized"
+
+CLIENTS_DOMAIN = "footfall-clients"
+"""ZAP domain of the ingest socket: client keys must be in ``authorized/``."""
+VIEWERS_DOMAIN = "footfall-viewers"
+"""ZAP domain of the scene and control sockets: any key that knows the server's."""
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class ServerAddress:
+    """Where a server listens, as seen by clients, viewers and probes.
+
+    Attributes:
+        host: Host name or IP address.
+        port: Base (ingest) port.
+    """
+
+    host: str = DEFAULT_HOST
+    port: int = DEFAULT_PORT
+
+    @property
+    def ingest(self) -> str:
+        """Endpoint of the ingest socket (clients)."""
+        return f"tcp://{self.host}:{self.port}"
+
+    @property
+    def scene(self) -> str:
+        """Endpoint of the scene socket (viewers)."""
+        return f"tcp://{self.host}:{self.port + SCENE_PORT_OFFSET}"
+
+    @property
+    def control(self) -> str:
+        """Endpoint of the control socket (probe)."""
+        return f"tcp://{self.host}:{self.port + CONTROL_PORT_OFFSET}"
+
+
+def parse_server(spec: str | None) -> ServerAddress:
+    """Parse ``HOST[:PORT]`` (or ``tcp://HOST:PORT``); ``None``/empty is the default.
+
+    Raises:
+        ValueError: For an empty host or a port that is not an integer in
+            1..65533 (the scene and control ports follow it).
+    """
+    if spec is None or spec.strip() == "":
+        return ServerAddress()
+    text = spec.strip().removeprefix("tcp://")
+    host, separator, port_text = text.rpartition(":")
+    if not separator:
+        host, port_text = text, str(DEFAULT_PORT)
+    if host.startswith("[") and host.endswith("]"):
+        host = host[1:-1]
+    if host == "" or "/" in host:
+        raise ValueError(f"server: expected HOST[:PORT], got {spec!r}")
+    try:
+        port = int(port_text)
+    except ValueError:
+        raise ValueError(f"server: expected an integer PORT in HOST[:PORT], got {spec!r}") from None
+    if not 1 <= port <= 65535 - CONTROL_PORT_OFFSET:
+        raise ValueError(f"server: expected PORT in 1..{65535 - CONTROL_PORT_OFFSET}, got {port}")
+    return ServerAddress(host=host, port=port)
+
+
+def parse_scene_address(spec: str | None) -> str:
+    """A viewer's scene endpoint: ``tcp://...`` as is, else ``HOST[:PORT]`` base + 1."""
+    if (
+        spec is not None
+        and spec.startswith(("tcp://", "ipc://", "inproc://"))
+        and (not spec.startswith("tcp://") or spec.count(":") == 2)
+    ):
+        return spec
+    return parse_server(spec).scene
+
+
+@dataclass(frozen=True)
+class ServerKeys:
+    """A server's CURVE pair (z85) and the client public keys it accepts."""
+
+    public: bytes
+    secret: bytes
+    authorized: frozenset[bytes]
+
+
+@dataclass(frozen=True)
+class ClientKeys:
+    """A client's (or viewer's) CURVE pair and the server's public key (z85)."""
+
+    server_public: bytes
+    public: bytes
+    secret: bytes
+
+
+def make_keys(directory: Path, clients: tuple[str, ...] = ("client",)) -> list[Path]:
+    """Create a server pair, client pairs and the ``authorized/`` allow-list.
+
+    Existing files are kept (the server pair is never overwritten, so clients
+    already given ``server.key`` keep working); missing ones are created.
+
+    Args:
+        directory: Folder to fill (created when missing).
+        clients: Names of the client pairs; ``"client"`` makes ``client.key``
+            and ``client.key_secret``, any other name ``NAME.key``...
+
+    Returns:
+        The files created.
+    """
+    if not clients:
+        raise ValueError("clients: expected at least one client name, got none")
+    for name in clients:
+        if not name or "/" in name or name.startswith(".") or name == "server":
+            raise ValueError(f"clients: expected plain names other than 'server', got {name!r}")
+    directory.mkdir(parents=True, exist_ok=True)
+    authorized = directory / AUTHORIZED_DIR
+    authorized.mkdir(exist_ok=True)
+    created: list[Path] = []
+    for name in ("server", *clients):
+        public = directory / f"{name}.key"
+        secret = directory / f"{name}.key_secret"
+        if not secret.exists():
+            public_path, secret_path = zmq.auth.create_certificates(str(directory), name)
+            created += [Path(public_path), Path(secret_path)]
+        if name != "server":
+            allowed = authorized / f"{name}.key"
+            if not allowed.exists():
+                shutil.copyfile(public, allowed)
+                created.append(allowed)
+    return created
+
+
+def _read_pair(path: Path) -> tuple[bytes, bytes]:
+    if not path.is_file():
+        raise ValueError(f"curve: expected the key file {path}, which does not exist")
+    try:
+        public, secret = zmq.auth.load_certificate(str(path))
+    except (OSError, ValueError) as error:
+        raise ValueError(f"curve: cannot read a CURVE key from {path}: {error}") from None
+    if public is None:
+        raise ValueError(f"curve: no public key in {path}")
+    return public, secret or b""
+
+
+def load_server_keys(directory: Path) -> ServerKeys:
+    """The server pair and the allow-list of ``directory`` (``footfall keys`` layout).
+
+    Raises:
+        ValueError: When ``server.key_secret`` is missing or unreadable, or
+            ``authorized/`` is missing.
+    """
+    public, secret = _read_pair(directory / SERVER_SECRET_KEY)
+    if not secret:
+        raise ValueError(f"curve: {directory / SERVER_SECRET_KEY} holds no secret key")
+    authorized_dir = directory / AUTHORIZED_DIR
+    if not authorized_dir.is_dir():
+        raise ValueError(f"curve: expected the allow-list folder {authorized_dir}, not found")
+    authorized = frozenset(zmq.auth.load_certificates(str(authorized_dir)))
+    return ServerKeys(public=public, secret=secret, authorized=authorized)
+
+
+def load_client_keys(
+    directory: Path, name: str = "client", *, ephemeral: bool = False
+) -> ClientKeys:
+    """The server's public key and a client pair from ``directory``.
+
+    Args:
+        directory: Folder holding ``server.key`` and ``NAME.key_secret``.
+        name: Client pair name.
+        ephemeral: When the client pair is missing, make a throwaway one
+            (viewers and probes: the scene socket accepts any client key).
+
+    Raises:
+        ValueError: When ``server.key`` is missing, or the client pair is
+            missing and ``ephemeral`` is false.
+    """
+    server_public, _ = _read_pair(directory / SERVER_PUBLIC_KEY)
+    secret_path = directory / f"{name}.key_secret"
+    if secret_path.is_file():
+        public, secret = _read_pair(secret_path)
+        if secret:
+            return ClientKeys(server_public=server_public, public=public, secret=secret)
+    if not ephemeral:
+        raise ValueError(f"curve: expected the client key {secret_path}, which does not exist")
+    public, secret = zmq.curve_keypair()
+    return ClientKeys(server_public=server_public, public=public, secret=secret)
+
+
+def apply_client_curve(socket: zmq.Socket, keys: ClientKeys) -> None:
+    """Make ``socket`` a CURVE client of the server (before connecting)."""
+    socket.curve_serverkey = keys.server_public
+    socket.curve_publickey = keys.public
+    socket.curve_secretkey = keys.secret
+
+
+def apply_server_curve(socket: zmq.Socket, keys: ServerKeys, domain: str) -> None:
+    """Make ``socket`` a CURVE server in ZAP ``domain`` (before binding)."""
+    socket.zap_domain = domain.encode()
+    socket.curve_secretkey = keys.secret
+    socket.curve_publickey = keys.public
+    socket.curve_server = True
+
+
+class _AllowList:
+    """ZAP credentials provider: the allow-list on the clients domain, anyone else."""
+
+    def __init__(self, authorized: frozenset[bytes]) -> None:
+        self.authorized = authorized
+        self.refused: set[bytes] = set()
+
+    def callback(self, domain: str, key: bytes) -> bool:
+        if domain == VIEWERS_DOMAIN:
+            return True
+        if domain == CLIENTS_DOMAIN and key in self.authorized:
+            return True
+        if key not in self.refused and len(self.refused) < 10_000:
+            self.refused.add(key)
+            logger.warning(
+                "CURVE: refused a client whose public key %s is not in the allow-list",
+                key.decode(errors="replace"),
+            )
+        return False
+
+
+def start_authenticator(context: zmq.Context, keys: ServerKeys) -> ThreadAuthenticator:
+    """Start the ZAP handler of a CURVE server (stop it with ``.stop()``)."""
+    authenticator = ThreadAuthenticator(context, log=logging.getLogger(__name__ + ".zap"))
+    authenticator.start()
+    provider = _AllowList(keys.authorized)
+    authenticator.configure_curve_callback(CLIENTS_DOMAIN, credentials_provider=provider)
+    authenticator.configure_curve_callback(VIEWERS_DOMAIN, credentials_provider=provider)
+    return authenticator
+
+
+UNAUTHENTICATED_WARNING = (
+    "CURVE is OFF: traffic is unauthenticated and unencrypted; anyone who can reach "
+    "these ports can publish avatars and read the scene. Use 'footfall keys DIR' and "
+    "'--curve DIR' on the server, clients and viewers."
+)
