@@ -63,7 +63,8 @@ def measured_zmp(
         stiffness = (g + acceleration[..., 2]) / height
         valid = (height > 0.0) & (stiffness > 0.0) & np.isfinite(stiffness)
         zmp = position[..., :2] - acceleration[..., :2] / stiffness[..., None]
-    return np.where(valid[..., None] & np.isfinite(zmp), zmp, np.nan)
+        valid &= np.all(np.isfinite(zmp), axis=-1)
+    return np.where(valid[..., None], zmp, np.nan)
 
 
 def final_zmp(

@@ -1,0 +1,116 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import quad
+
+from solver.timing import partition_from_delta, phi_at, uniform_partition
+from solver.zmp import (
+    capture_point,
+    final_zmp,
+    measured_zmp,
+    zmp_along_plan,
+    zmp_shape,
+)
+
+G = 9.81
+PROPERTY = settings(max_examples=40, derandomize=True, deadline=None)
+small = st.floats(-1.0, 1.0, allow_nan=False)
+
+
+@PROPERTY
+@given(
+    st.tuples(small, small, st.floats(0.5, 1.2)),
+    st.tuples(small, small),
+    st.floats(3.0, 20.0),
+    st.floats(-0.3, 0.3),
+)
+def test_measured_zmp_recovers_the_zmp_of_an_ipm_motion(
+    com: tuple[float, float, float],
+    zmp: tuple[float, float],
+    stiffness: float,
+    ground: float,
+) -> None:
+    position = np.array(com) + np.array([0.0, 0.0, ground])
+    contact = np.array([zmp[0], zmp[1], ground])
+    acceleration = stiffness * (position - contact) + np.array([0.0, 0.0, -G])
+    np.testing.assert_allclose(measured_zmp(position, acceleration, ground), zmp, atol=1e-12)
+
+
+def test_measured_zmp_of_a_static_com_is_below_it_and_broadcasts() -> None:
+    positions = np.array([[0.1, 0.2, 1.0], [0.3, -0.1, 0.9]])
+    result = measured_zmp(positions, np.zeros((2, 3)), np.array([0.0, 0.1]))
+    np.testing.assert_allclose(result, positions[:, :2])
+
+
+def test_measured_zmp_is_nan_without_a_pushing_contact() -> None:
+    positions = np.array([[0.0, 0.0, 1.0], [0.0, 0.0, -0.1], [0.0, np.nan, 1.0]])
+    accelerations = np.array([[1.0, 0.0, -G - 1.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    assert np.all(np.isnan(measured_zmp(positions, accelerations, 0.0)))
+
+
+def test_measured_zmp_rejects_bad_shapes_and_gravity() -> None:
+    message = r"^com_position: expected shape \(\.\.\., 3\), got \(2,\)$"
+    with pytest.raises(ValueError, match=message):
+        measured_zmp(np.zeros(2), np.zeros(3), 0.0)
+    with pytest.raises(ValueError, match=r"^g: expected a positive gravity in m/s\^2, got 0\.0$"):
+        measured_zmp(np.zeros(3), np.zeros(3), 0.0, g=0.0)
+
+
+@PROPERTY
+@given(st.tuples(small, small, st.floats(0.5, 1.2)), st.tuples(small, small, small))
+def test_alpha_one_with_the_lipm_omega_is_the_capture_point(
+    com: tuple[float, float, float], velocity: tuple[float, float, float]
+) -> None:
+    omega = math.sqrt(G / com[2])
+    rng = np.random.default_rng(0)
+    any_zmp = rng.uniform(-1, 1, 2)
+    expected = np.array(com[:2]) + np.array(velocity[:2]) / omega
+    np.testing.assert_allclose(final_zmp(any_zmp, com, velocity, 1.0, omega), expected)
+    np.testing.assert_allclose(capture_point(com, velocity, omega), expected)
+    # and the limit α -> 1 tends to it
+    near = final_zmp(any_zmp, com, velocity, 1.0 - 1e-9, omega)
+    np.testing.assert_allclose(near, expected, atol=1e-7)
+
+
+@PROPERTY
+@given(st.integers(0, 1000), st.floats(0.1, 0.9))
+def test_final_zmp_satisfies_the_horizontal_boundedness_integral(seed: int, alpha: float) -> None:
+    rng = np.random.default_rng(seed)
+    delta = uniform_partition(10)
+    grid = partition_from_delta(delta)
+    phi = np.concatenate(([0.0], np.cumsum(rng.uniform(6.0, 20.0, 10) * delta)))
+    omega_i = math.sqrt(phi[-1])
+    initial, com = rng.uniform(-0.5, 0.5, 2), rng.uniform(-0.5, 0.5, 2)
+    velocity = rng.normal(0, 1, 2)
+    final = final_zmp(initial, com, velocity, alpha, omega_i)
+    # ∫_0^1 r(s) d(s ω(s)) = ω_i c_i + ċ_i, by quadrature over s in each segment
+
+    def integrand(s: float, axis: int) -> float:
+        value = float(phi_at(s, phi, grid))
+        s_omega = math.sqrt(max(value, 0.0))
+        derivative = (phi[1:] - phi[:-1]) / delta  # dφ/d(s²) = λ_j
+        j = min(max(int(np.searchsorted(grid, s)) - 1, 0), 9)
+        d_s_omega = derivative[j] * s / s_omega if s_omega > 0 else math.sqrt(derivative[0])
+        return float(zmp_along_plan(s_omega, omega_i, alpha, initial, final)[axis]) * d_s_omega
+
+    for axis in range(2):
+        total = sum(
+            quad(integrand, grid[j], grid[j + 1], args=(axis,), limit=200, epsabs=1e-12)[0]
+            for j in range(10)
+        )
+        assert total == pytest.approx(omega_i * com[axis] + velocity[axis], abs=1e-7)
+
+
+def test_zmp_along_plan_runs_from_initial_to_final() -> None:
+    initial, final = np.array([0.0, 0.0]), np.array([0.4, 0.1])
+    np.testing.assert_allclose(zmp_along_plan(3.0, 3.0, 0.6, initial, final), initial)
+    np.testing.assert_allclose(zmp_along_plan(0.0, 3.0, 0.6, initial, final), final)
+    weights = zmp_shape(np.linspace(0.0, 3.0, 7), 3.0, 0.6)
+    assert np.all(np.diff(weights) > 0.0)
+    # α = 1: the ZMP jumps to r_f at once
+    assert zmp_shape(np.array([2.999, 3.0]), 3.0, 1.0).tolist() == [0.0, 1.0]
