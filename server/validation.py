@@ -146,8 +146,6 @@ def check_state(
     for name, got, expected in shapes:
         if got != expected:
             return Verdict("bad_shape", f"{name} has {got} values, expected {expected}")
-    if count == 0:
-        return Verdict("missing_field", "segment_positions is empty")
     if count > limits.max_segments or len(state.joint_angles) > limits.max_joints:
         return Verdict("absurd_value", "too many segments or joints")
     if segment_count is not None and count != segment_count:
@@ -186,7 +184,6 @@ def check_state(
     scalars = (
         state.tracking_time_s,
         state.send_time_s,
-        plan.duration_s,
         plan.alpha,
         plan.omega_i,
     )
@@ -199,8 +196,13 @@ def check_state(
         return verdict
     if not math.isfinite(sum(scalars)):
         return Verdict("not_finite", "a time or plan scalar holds NaN or infinity")
-    if state.send_time_s <= 0.0 or not 0.0 <= plan.duration_s <= 1e3 or abs(plan.omega_i) > 1e3:
-        return Verdict("absurd_value", "send_time_s, plan.duration_s or plan.omega_i out of range")
+    duration = plan.duration_s  # +inf: no contact switch planned (captured)
+    if math.isnan(duration):
+        return Verdict("not_finite", "plan.duration_s is NaN")
+    if state.send_time_s <= 0.0 or not (0.0 <= duration <= 1e3 or duration == math.inf):
+        return Verdict("absurd_value", "send_time_s or plan.duration_s out of range")
+    if abs(plan.omega_i) > 1e3 or abs(plan.alpha) > 1e3:
+        return Verdict("absurd_value", "plan.omega_i or plan.alpha out of range")
     for key in state.metrics:
         verdict = _name(key, "metrics key", limits)
         if verdict:
@@ -224,8 +226,8 @@ def check_skeleton(skeleton: pb.Skeleton, limits: Limits = DEFAULT_LIMITS) -> Ve
     if verdict:
         return verdict
     count = len(skeleton.segment_names)
-    if count == 0 or count > limits.max_segments:
-        return Verdict("bad_skeleton", f"{count} segments, expected 1..{limits.max_segments}")
+    if count > limits.max_segments:
+        return Verdict("bad_skeleton", f"{count} segments, expected 0..{limits.max_segments}")
     if len(skeleton.joint_names) > limits.max_joints:
         return Verdict("bad_skeleton", f"{len(skeleton.joint_names)} joints")
     for name, got, expected in (
@@ -244,7 +246,11 @@ def check_skeleton(skeleton: pb.Skeleton, limits: Limits = DEFAULT_LIMITS) -> Ve
             if verdict:
                 return Verdict("bad_skeleton", verdict.detail)
     parents = list(skeleton.parents)
-    if parents.count(-1) != 1 or any(not -1 <= p < count or p == k for k, p in enumerate(parents)):
+    if (
+        count
+        and parents.count(-1) != 1
+        or any(not -1 <= p < count or p == k for k, p in enumerate(parents))
+    ):
         return Verdict("bad_skeleton", "parents must name one root (-1) and in-range parents")
     for start in range(count):  # every chain must reach the root: no cycles
         node, steps = start, 0
@@ -262,7 +268,7 @@ def check_skeleton(skeleton: pb.Skeleton, limits: Limits = DEFAULT_LIMITS) -> Ve
         verdict = _finite_and_bounded(values, bound, f"skeleton {name}")
         if verdict:
             return verdict
-    if min(skeleton.radii) < 0 or min(skeleton.lengths) < 0 or min(skeleton.masses) < 0:
+    if min((*skeleton.radii, *skeleton.lengths, *skeleton.masses), default=0.0) < 0:
         return Verdict("absurd_value", "skeleton radii, lengths and masses must be >= 0")
     if min(skeleton.colour) < 0:
         return Verdict("absurd_value", "skeleton colour must be in [0, 1]")

@@ -1,0 +1,184 @@
+"""``footfall client``: one operator's avatar, computed here and published to a server.
+
+Reads a tracking source (``client.sources.open_source``: a file, a synthetic
+motion or a ``dtrack://`` listen address) at the tick rate, runs
+``client.avatar.Avatar`` on every frame and publishes every state with
+``client.publisher.Publisher``. The server may come and go: states are
+dropped while it is away, the avatar keeps going, and the publisher
+reconnects by itself. File and synthetic sources start again at their end
+unless ``--once``. Ctrl-C / SIGTERM stop it cleanly (exit 0).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import logging
+import signal
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from types import FrameType
+
+from client.state import METHODS
+from client.tracking import TrackingFrame
+from server import transport
+
+logger = logging.getLogger("footfall.client")
+
+PROGRESS_INTERVAL_S = 10.0
+
+
+def _colour(text: str) -> tuple[float, float, float]:
+    try:
+        values = tuple(float(part) for part in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(0.0 <= value <= 1.0 for value in values):
+        raise argparse.ArgumentTypeError(f"expected R,G,B with each in [0, 1], got {text!r}")
+    return values  # type: ignore[return-value]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``footfall client``."""
+    parser.add_argument(
+        "--server",
+        metavar="HOST[:PORT]",
+        default=None,
+        help=f"server (base port; default {transport.DEFAULT_HOST}:{transport.DEFAULT_PORT})",
+    )
+    parser.add_argument("--user", default="operator", help="user name, unique on the server")
+    parser.add_argument(
+        "--source",
+        required=True,
+        help="tracking: a .csv/.bvh/.c3d file, a synthetic motion (figure8, standing, ...,"
+        " synthetic:NAME?duration=60) or dtrack://HOST:PORT to listen on",
+    )
+    parser.add_argument("--method", choices=METHODS, default="cps", help="balance controller")
+    parser.add_argument("--height", type=float, default=1.75, metavar="M", help="user height, m")
+    parser.add_argument("--mass", type=float, default=70.0, metavar="KG", help="user mass, kg")
+    parser.add_argument("--colour", type=_colour, metavar="R,G,B", help="avatar colour, [0, 1]")
+    parser.add_argument("--rate", type=float, default=100.0, help="tick rate, Hz")
+    parser.add_argument(
+        "--curve", type=Path, metavar="DIR", help="folder with server.key and client.key_secret"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of synthetic motions")
+    parser.add_argument(
+        "--once", action="store_true", help="stop at the end of a file or synthetic source"
+    )
+    parser.add_argument(
+        "--seconds", type=float, default=None, help="stop after this long (default: never)"
+    )
+    parser.add_argument("--quiet", action="store_true", help="log warnings only")
+
+
+def _frames(open_frames: object, once: bool, period_s: float) -> Iterator[TrackingFrame]:
+    """Frames of the source, restarted at its end (times kept increasing)."""
+    offset = 0.0
+    while True:
+        last = None
+        for frame in open_frames():  # type: ignore[operator]
+            last = frame
+            yield (
+                frame if offset == 0.0 else dataclasses.replace(frame, time_s=frame.time_s + offset)
+            )
+        if once or last is None:
+            return
+        offset += last.time_s + period_s
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the avatar until stopped; 0 on a clean stop, 2 on bad options or source."""
+    logging.basicConfig(
+        level=logging.WARNING if args.quiet else logging.INFO,
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+        stream=sys.stderr,
+    )
+    from client.avatar import Avatar, AvatarConfig
+    from client.publisher import Publisher
+    from client.sources import open_source
+
+    try:
+        if not 1.0 <= args.rate <= 1000.0:
+            raise ValueError(f"--rate: expected 1..1000 Hz, got {args.rate}")
+        if args.seconds is not None and not args.seconds > 0:
+            raise ValueError(f"--seconds: expected > 0, got {args.seconds}")
+        address = transport.parse_server(args.server)
+        config = AvatarConfig(
+            user=args.user,
+            method=args.method,
+            height_m=args.height,
+            mass_kg=args.mass,
+            colour=args.colour,
+            rate_hz=args.rate,
+        )
+        source = open_source(args.source, rate_hz=args.rate, realtime=True, seed=args.seed)
+    except ValueError as error:
+        print(f"footfall client: {error}", file=sys.stderr)
+        return 2
+    stop = threading.Event()
+
+    def on_signal(signum: int, frame: FrameType | None) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+    try:
+        avatar = Avatar(config)
+        publisher = Publisher(address, avatar.skeleton, args.curve)
+    except ValueError as error:
+        source.close()
+        print(f"footfall client: {error}", file=sys.stderr)
+        return 2
+    if args.curve is None:
+        logger.warning("CURVE is OFF: this client's traffic is unauthenticated and unencrypted")
+    logger.info(
+        "user %r (session %s) from %s at %g Hz, publishing to %s",
+        config.user,
+        avatar.session_id,
+        source.name,
+        args.rate,
+        address.ingest,
+    )
+    started = time.monotonic()
+    next_progress = started + PROGRESS_INTERVAL_S
+    ticks = 0
+    skipped = 0
+    try:
+        for frame in _frames(source.frames, args.once, 1.0 / args.rate):
+            if stop.is_set():
+                break
+            try:
+                state = avatar.step(frame)
+            except ValueError as error:
+                skipped += 1
+                if skipped == 1:
+                    logger.warning("skipping frames the avatar cannot use: %s", error)
+                continue
+            publisher.publish(state)
+            ticks += 1
+            now = time.monotonic()
+            if args.seconds is not None and now - started >= args.seconds:
+                break
+            if now >= next_progress:
+                next_progress = now + PROGRESS_INTERVAL_S
+                logger.info(
+                    "%d ticks, %d messages sent, %d dropped (server away), server %s",
+                    ticks,
+                    publisher.sent,
+                    publisher.dropped,
+                    "connected" if publisher.connected else "not connected",
+                )
+    finally:
+        publisher.close()
+        source.close()
+    logger.info(
+        "stopped after %d ticks: %d sent, %d dropped, %d frames skipped",
+        ticks,
+        publisher.sent,
+        publisher.dropped,
+        skipped,
+    )
+    return 0

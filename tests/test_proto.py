@@ -1,0 +1,79 @@
+import importlib.util
+import re
+from pathlib import Path
+
+import pytest
+
+from proto.footfall.v1 import footfall_pb2 as pb
+
+PROTO_DIR = Path(__file__).resolve().parents[1] / "proto"
+
+
+def _version_free(text: str) -> str:
+    # The protoc version shows up in a comment and in the runtime check only.
+    text = re.sub(r"# Protobuf Python Version: .*", "", text)
+    return re.sub(r"ValidateProtobufRuntimeVersion\([^)]*\)", "", text)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("grpc_tools") is None, reason="needs grpcio-tools")
+def test_regenerating_changes_nothing(tmp_path):
+    from proto import generate
+
+    (tmp_path / "footfall" / "v1").mkdir(parents=True)
+    written = generate.generate(tmp_path)
+    for path in written:
+        committed = PROTO_DIR / path.relative_to(tmp_path)
+        fresh, stored = path.read_text(), committed.read_text()
+        assert _version_free(fresh) == _version_free(stored), (
+            f"{committed} is stale: run python -m proto.generate"
+        )
+
+
+@pytest.mark.skipif(importlib.util.find_spec("grpc_tools") is None, reason="needs grpcio-tools")
+def test_generated_descriptor_matches_the_proto_source(tmp_path):
+    from grpc_tools import protoc
+    from google.protobuf import descriptor_pb2
+
+    out = tmp_path / "set.pb"
+    assert (
+        protoc.main(
+            [
+                "protoc",
+                f"-I{PROTO_DIR}",
+                f"--descriptor_set_out={out}",
+                str(PROTO_DIR / "footfall" / "v1" / "footfall.proto"),
+            ]
+        )
+        == 0
+    )
+    fresh = descriptor_pb2.FileDescriptorSet.FromString(out.read_bytes()).file[0]
+    for message in fresh.message_type:  # protoc adds json names; gencode leaves them out
+        for nested in (message, *message.nested_type):
+            for field in nested.field:
+                field.ClearField("json_name")
+    stored = descriptor_pb2.FileDescriptorProto.FromString(pb.DESCRIPTOR.serialized_pb)
+    assert fresh == stored
+
+
+def test_package_and_import_path_do_not_collide_with_the_cli():
+    assert pb.DESCRIPTOR.package == "footfall.v1"
+    assert pb.DESCRIPTOR.name == "footfall/v1/footfall.proto"
+    import footfall.cli  # the CLI package still imports beside the generated code
+
+    assert hasattr(footfall.cli, "COMMANDS")
+
+
+def test_field_numbers_are_unique_and_enums_start_unspecified():
+    for message in pb.DESCRIPTOR.message_types_by_name.values():
+        numbers = [field.number for field in message.fields]
+        assert len(numbers) == len(set(numbers)), message.name
+    for enum in pb.DESCRIPTOR.enum_types_by_name.values():
+        assert enum.values_by_number[0].name.endswith("UNSPECIFIED"), enum.name
+
+
+def test_unknown_fields_from_a_newer_schema_survive_parsing():
+    # Evolution: a v1 reader skips fields a later v1 writer added.
+    state = pb.AvatarState(user="alice", sequence=3)
+    extra = state.SerializeToString() + bytes([0xA8, 0x1F, 0x07])  # field 501, varint 7
+    parsed = pb.AvatarState.FromString(extra)
+    assert (parsed.user, parsed.sequence) == ("alice", 3)
