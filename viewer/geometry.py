@@ -1,0 +1,304 @@
+"""Pure geometry of the avatar bodies: quaternions, segment end points, meshes.
+
+Nothing here touches GL. The renderer uploads what these functions return:
+one instance per segment (start, end, radius, colour) and one shared mesh
+(a low-poly capsule or a box) that the vertex shader stretches between the
+two end points.
+
+Frames and units: world frame, SI units (m), z up. Quaternions are unit,
+scalar first ``(w, x, y, z)``, active rotation from the segment frame to the
+world frame (as in ``client.state``).
+"""
+
+from __future__ import annotations
+
+import colorsys
+import zlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from client.state import SceneState, Skeleton
+
+INSTANCE_FLOATS = 10
+"""Floats per segment instance: start (3), end (3), radius (1), colour (3)."""
+
+PALETTE: tuple[tuple[float, float, float], ...] = (
+    (0.90, 0.30, 0.25),
+    (0.20, 0.45, 0.90),
+    (0.95, 0.65, 0.10),
+    (0.55, 0.30, 0.85),
+    (0.10, 0.70, 0.75),
+    (0.90, 0.35, 0.65),
+    (0.45, 0.65, 0.20),
+    (0.60, 0.40, 0.25),
+    (0.30, 0.30, 0.35),
+    (0.95, 0.55, 0.45),
+    (0.35, 0.60, 0.95),
+    (0.75, 0.75, 0.20),
+)
+"""Distinct user colours (RGB in [0, 1]) for users whose skeleton colours clash."""
+
+
+def rotate_vectors(quaternions: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """Rotate vectors by unit quaternions, element by element.
+
+    Args:
+        quaternions: ``(..., 4)`` unit quaternions ``(w, x, y, z)``.
+        vectors: ``(..., 3)`` vectors in the rotated (segment) frame.
+
+    Returns:
+        ``(..., 3)`` vectors in the world frame: ``v + 2 w (u x v) + 2 u x (u x v)``.
+    """
+    w = quaternions[..., :1]
+    u = quaternions[..., 1:]
+    t = 2.0 * np.cross(u, vectors)
+    return vectors + w * t + np.cross(u, t)
+
+
+def quaternion_multiply(left: np.ndarray, right: np.ndarray) -> np.ndarray:
+    """Hamilton product ``left ⊗ right`` of ``(..., 4)`` quaternions (w, x, y, z)."""
+    w1, x1, y1, z1 = np.moveaxis(left, -1, 0)
+    w2, x2, y2, z2 = np.moveaxis(right, -1, 0)
+    return np.stack(
+        (
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ),
+        axis=-1,
+    )
+
+
+def quaternion_from_axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Quaternions ``(..., 4)`` of rotations by ``angle`` (rad) about unit ``axis`` (3,)."""
+    half = 0.5 * np.asarray(angle, dtype=float)[..., None]
+    return np.concatenate((np.cos(half), np.sin(half) * np.asarray(axis, dtype=float)), axis=-1)
+
+
+@dataclass(frozen=True)
+class SegmentInstances:
+    """Every drawable segment of a scene, ready to upload.
+
+    Attributes:
+        data: ``(N, INSTANCE_FLOATS)`` float32 rows: start (3), end (3),
+            radius (1), colour RGB (3); world frame, m.
+        users: User of each avatar drawn, in row-block order.
+        counts: Number of rows of each user's block.
+        skipped: Users whose avatar state did not match their skeleton (or had
+            no skeleton) and were not drawn.
+    """
+
+    data: np.ndarray
+    users: tuple[str, ...]
+    counts: tuple[int, ...]
+    skipped: tuple[str, ...]
+
+
+def _generated_colour(index: int) -> tuple[float, float, float]:
+    hue = (0.13 + 0.618033988749895 * index) % 1.0
+    red, green, blue = colorsys.hsv_to_rgb(hue, 0.65 + 0.25 * (index % 2), 0.85)
+    return (red, green, blue)
+
+
+def user_colours(scene: SceneState) -> dict[str, tuple[float, float, float]]:
+    """One distinct colour per user of the scene.
+
+    A user keeps its skeleton's colour unless a user sorted before it already
+    has (nearly) the same colour; then it takes a palette colour chosen by a
+    stable hash of the name, the next free one if taken, then generated hues.
+
+    Args:
+        scene: The scene; users without a skeleton get a palette colour.
+
+    Returns:
+        RGB in [0, 1] by user name.
+    """
+    taken: list[tuple[float, float, float]] = []
+    colours: dict[str, tuple[float, float, float]] = {}
+
+    def free(candidate: tuple[float, float, float]) -> bool:
+        return all(
+            max(abs(a - b) for a, b in zip(candidate, other, strict=True)) > 0.08 for other in taken
+        )
+
+    for user in sorted(scene.avatars):
+        skeleton = scene.skeletons.get(user)
+        chosen: tuple[float, float, float] | None = None
+        if skeleton is not None:
+            own = (float(skeleton.colour[0]), float(skeleton.colour[1]), float(skeleton.colour[2]))
+            if free(own):
+                chosen = own
+        if chosen is None:
+            start = zlib.crc32(user.encode("utf-8")) % len(PALETTE)
+            for k in range(len(PALETTE)):
+                if free(PALETTE[(start + k) % len(PALETTE)]):
+                    chosen = PALETTE[(start + k) % len(PALETTE)]
+                    break
+        index = 0
+        while chosen is None:
+            if free(_generated_colour(index)) or index > 4 * len(scene.avatars):
+                chosen = _generated_colour(index)
+            index += 1
+        taken.append(chosen)
+        colours[user] = chosen
+    return colours
+
+
+def _avatar_ok(positions: np.ndarray, orientations: np.ndarray, skeleton: Skeleton) -> bool:
+    count = len(skeleton.segment_names)
+    return (
+        positions.shape == (count, 3)
+        and orientations.shape == (count, 4)
+        and np.shape(skeleton.distal_offsets) == (count, 3)
+        and np.shape(skeleton.radii) == (count,)
+    )
+
+
+def segment_instances(
+    scene: SceneState,
+    colours: Mapping[str, tuple[float, float, float]],
+) -> SegmentInstances:
+    """Segment instances of all avatars of a scene, in one vectorized pass.
+
+    Segment ``k`` runs from its origin ``p_k`` to ``p_k + R_k @ distal_offsets[k]``
+    (``client.state.Skeleton``). Segments with non-finite numbers are dropped;
+    an avatar whose arrays do not match its skeleton's segment count is skipped.
+
+    Args:
+        scene: The scene to draw.
+        colours: RGB by user (``user_colours``).
+
+    Returns:
+        The instances, users in sorted order.
+    """
+    positions: list[np.ndarray] = []
+    orientations: list[np.ndarray] = []
+    offsets: list[np.ndarray] = []
+    radii: list[np.ndarray] = []
+    rgb: list[np.ndarray] = []
+    users: list[str] = []
+    counts: list[int] = []
+    skipped: list[str] = []
+    for user in sorted(scene.avatars):
+        avatar = scene.avatars[user]
+        skeleton = scene.skeletons.get(user)
+        avatar_positions = np.asarray(avatar.segment_positions, dtype=float)
+        avatar_orientations = np.asarray(avatar.segment_orientations, dtype=float)
+        if skeleton is None or not _avatar_ok(avatar_positions, avatar_orientations, skeleton):
+            skipped.append(user)
+            continue
+        count = len(skeleton.segment_names)
+        positions.append(avatar_positions)
+        orientations.append(avatar_orientations)
+        offsets.append(np.asarray(skeleton.distal_offsets, dtype=float))
+        radii.append(np.asarray(skeleton.radii, dtype=float))
+        rgb.append(np.broadcast_to(np.asarray(colours[user], dtype=float), (count, 3)))
+        users.append(user)
+        counts.append(count)
+    if not positions:
+        return SegmentInstances(np.zeros((0, INSTANCE_FLOATS), np.float32), (), (), tuple(skipped))
+    start = np.concatenate(positions)
+    quaternion = np.concatenate(orientations)
+    norm = np.linalg.norm(quaternion, axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        quaternion = quaternion / norm
+    end = start + rotate_vectors(quaternion, np.concatenate(offsets))
+    data = np.empty((len(start), INSTANCE_FLOATS), np.float32)
+    data[:, 0:3] = start
+    data[:, 3:6] = end
+    data[:, 6] = np.concatenate(radii)
+    data[:, 7:10] = np.concatenate(rgb)
+    finite = np.isfinite(data).all(axis=1)
+    if not finite.all():
+        block = np.repeat(np.arange(len(counts)), counts)
+        counts = [int(n) for n in np.bincount(block[finite], minlength=len(counts))]
+        data = data[finite]
+    return SegmentInstances(data, tuple(users), tuple(counts), tuple(skipped))
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A segment mesh in the unit segment frame.
+
+    Attributes:
+        vertices: ``(V, 7)`` float32 rows: local offset (3) in radii, end blend
+            ``t`` (1, 0 at the start point, 1 at the end point), normal (3).
+            The local z axis runs along the segment.
+        indices: ``(T, 3)`` int32 triangles, counter-clockwise seen from outside.
+    """
+
+    vertices: np.ndarray
+    indices: np.ndarray
+
+
+def capsule_mesh(sides: int = 10, rings: int = 2) -> Mesh:
+    """A capsule: a cylinder of unit radius with hemispherical caps.
+
+    Args:
+        sides: Vertices around the axis (>= 3).
+        rings: Latitude rings per hemisphere, pole excluded (>= 1).
+
+    Returns:
+        The mesh; caps extend one radius beyond the segment's end points.
+    """
+    if sides < 3:
+        raise ValueError(f"sides: expected >= 3, got {sides}")
+    if rings < 1:
+        raise ValueError(f"rings: expected >= 1, got {rings}")
+    azimuth = np.linspace(0.0, 2.0 * np.pi, sides, endpoint=False)
+    # latitudes from the start pole (-pi/2) to the end pole (+pi/2); the equator
+    # ring appears twice, once per end point, which makes the cylinder.
+    lower = np.linspace(-0.5 * np.pi, 0.0, rings + 1)[1:]
+    upper = np.linspace(0.0, 0.5 * np.pi, rings + 1)[:-1]
+    rows: list[np.ndarray] = []
+    rows.append(np.array([[0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0]]))
+    for t, latitudes in ((0.0, lower), (1.0, upper)):
+        for latitude in latitudes:
+            x = np.cos(latitude) * np.cos(azimuth)
+            y = np.cos(latitude) * np.sin(azimuth)
+            z = np.full(sides, np.sin(latitude))
+            rows.append(np.stack((x, y, z, np.full(sides, t), x, y, z), axis=1))
+    rows.append(np.array([[0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 1.0]]))
+    vertices = np.concatenate(rows).astype(np.float32)
+    ring_count = 2 * rings
+    triangles: list[tuple[int, int, int]] = []
+
+    def ring_index(ring: int, k: int) -> int:
+        return 1 + ring * sides + (k % sides)
+
+    for k in range(sides):
+        triangles.append((0, ring_index(0, k + 1), ring_index(0, k)))
+    for ring in range(ring_count - 1):
+        for k in range(sides):
+            a, b = ring_index(ring, k), ring_index(ring, k + 1)
+            c, d = ring_index(ring + 1, k), ring_index(ring + 1, k + 1)
+            triangles.append((a, b, d))
+            triangles.append((a, d, c))
+    top = len(vertices) - 1
+    for k in range(sides):
+        triangles.append((top, ring_index(ring_count - 1, k), ring_index(ring_count - 1, k + 1)))
+    return Mesh(vertices, np.asarray(triangles, dtype=np.int32))
+
+
+def box_mesh() -> Mesh:
+    """A box of half-width one radius around the segment, capped one radius beyond the ends."""
+    rows: list[list[float]] = []
+    triangles: list[tuple[int, int, int]] = []
+    for axis in range(3):
+        for sign in (-1.0, 1.0):
+            normal = np.zeros(3)
+            normal[axis] = sign
+            u = np.zeros(3)
+            u[(axis + 1) % 3] = 1.0
+            v = np.cross(normal, u)
+            base = len(rows)
+            for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+                corner = normal + a * u + b * v
+                t = 1.0 if corner[2] > 0 else 0.0
+                rows.append([*corner, t, *normal])
+            triangles.append((base, base + 1, base + 2))
+            triangles.append((base, base + 2, base + 3))
+    return Mesh(np.asarray(rows, np.float32), np.asarray(triangles, np.int32))

@@ -1,0 +1,609 @@
+"""The moderngl renderer: avatars, floor, ground overlays, labels and HUD.
+
+Built once per GL context; every frame only updates buffers in place and
+issues a handful of draws:
+
+1. the floor, one quad with a grid computed in the fragment shader;
+2. every segment of every avatar in ONE instanced draw of a shared mesh (a
+   low-poly capsule or a box stretched between the segment's end points);
+3. every ground marking of every avatar in one triangle batch (alpha blended);
+4. every label and HUD line in one instanced draw of textured quads, the
+   strings cached in a ``viewer.text.TextAtlas``.
+
+The renderer draws into whatever framebuffer it is given (an offscreen one in
+``viewer.headless``, the window's screen in ``viewer.window``); it never
+creates a context itself.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import cast
+
+import moderngl
+import numpy as np
+
+from client.state import SceneState
+from viewer.camera import Camera, project_to_pixels
+from viewer.geometry import (
+    INSTANCE_FLOATS,
+    SegmentInstances,
+    box_mesh,
+    capsule_mesh,
+    segment_instances,
+    user_colours,
+)
+from viewer.overlays import (
+    GROUND_FLOATS,
+    FootprintHistory,
+    OverlayToggles,
+    ViewerStatus,
+    ground_triangles,
+    hud_lines,
+    label_anchors,
+)
+from viewer.text import TextAtlas
+
+MESHES = ("capsule", "box")
+TEXT_FLOATS = 12
+"""Floats per text quad: rect x, y, w, h (px), uv (4), RGBA (4)."""
+
+_BODY_VERTEX = """
+#version 330
+in vec3 in_local;
+in float in_t;
+in vec3 in_normal;
+in vec3 i_start;
+in vec3 i_end;
+in float i_radius;
+in vec3 i_colour;
+uniform mat4 view_projection;
+out vec3 v_normal;
+out vec3 v_colour;
+out vec3 v_world;
+void main() {
+    vec3 axis = i_end - i_start;
+    float len = length(axis);
+    vec3 w = len > 1e-6 ? axis / len : vec3(0.0, 0.0, 1.0);
+    vec3 helper = abs(w.z) < 0.9 ? vec3(0.0, 0.0, 1.0) : vec3(1.0, 0.0, 0.0);
+    vec3 u = normalize(cross(helper, w));
+    vec3 v = cross(w, u);
+    vec3 centre = mix(i_start, i_end, in_t);
+    vec3 world = centre + i_radius * (in_local.x * u + in_local.y * v + in_local.z * w);
+    v_normal = in_normal.x * u + in_normal.y * v + in_normal.z * w;
+    v_colour = i_colour;
+    v_world = world;
+    gl_Position = view_projection * vec4(world, 1.0);
+}
+"""
+
+_BODY_FRAGMENT = """
+#version 330
+in vec3 v_normal;
+in vec3 v_colour;
+in vec3 v_world;
+uniform vec3 light_direction;
+out vec4 f_colour;
+void main() {
+    vec3 n = normalize(v_normal);
+    float key = max(dot(n, light_direction), 0.0);
+    float sky = 0.5 + 0.5 * n.z;
+    vec3 shade = v_colour * (0.42 + 0.45 * key + 0.18 * sky);
+    f_colour = vec4(min(shade, vec3(1.0)), 1.0);
+}
+"""
+
+_FLOOR_VERTEX = """
+#version 330
+in vec2 in_position;
+uniform mat4 view_projection;
+uniform vec3 floor_origin;
+uniform float floor_half_size;
+out vec3 v_world;
+void main() {
+    vec3 world = floor_origin + vec3(in_position * floor_half_size, 0.0);
+    v_world = world;
+    gl_Position = view_projection * vec4(world, 1.0);
+}
+"""
+
+_FLOOR_FRAGMENT = """
+#version 330
+in vec3 v_world;
+uniform vec3 eye;
+uniform vec3 background;
+uniform bool show_grid;
+out vec4 f_colour;
+float grid_line(vec2 p) {
+    vec2 width = fwidth(p);
+    vec2 distance_px = abs(fract(p - 0.5) - 0.5) / max(width, vec2(1e-6));
+    return 1.0 - min(min(distance_px.x, distance_px.y), 1.0);
+}
+void main() {
+    float dist = length(v_world.xy - eye.xy);
+    vec3 colour = vec3(0.74, 0.76, 0.79);
+    if (show_grid) {
+        float fade = exp(-0.04 * dist);
+        colour = mix(colour, vec3(0.56, 0.59, 0.64), 0.7 * fade * grid_line(v_world.xy));
+        colour = mix(colour, vec3(0.40, 0.43, 0.49), 0.9 * fade * grid_line(v_world.xy / 5.0));
+    }
+    float haze = 1.0 - exp(-0.012 * dist);
+    f_colour = vec4(mix(colour, background, haze), 1.0);
+}
+"""
+
+_GROUND_VERTEX = """
+#version 330
+in vec3 in_position;
+in vec4 in_colour;
+uniform mat4 view_projection;
+out vec4 v_colour;
+void main() {
+    v_colour = in_colour;
+    gl_Position = view_projection * vec4(in_position, 1.0);
+}
+"""
+
+_GROUND_FRAGMENT = """
+#version 330
+in vec4 v_colour;
+out vec4 f_colour;
+void main() {
+    f_colour = v_colour;
+}
+"""
+
+_TEXT_VERTEX = """
+#version 330
+in vec2 in_corner;
+in vec4 i_rect;
+in vec4 i_uv;
+in vec4 i_colour;
+uniform vec2 viewport;
+out vec2 v_uv;
+out vec4 v_colour;
+void main() {
+    vec2 pixel = i_rect.xy + in_corner * i_rect.zw;
+    v_uv = mix(i_uv.xy, i_uv.zw, in_corner);
+    v_colour = i_colour;
+    vec2 ndc = vec2(2.0 * pixel.x / viewport.x - 1.0, 1.0 - 2.0 * pixel.y / viewport.y);
+    gl_Position = vec4(ndc, 0.0, 1.0);
+}
+"""
+
+_TEXT_FRAGMENT = """
+#version 330
+in vec2 v_uv;
+in vec4 v_colour;
+uniform sampler2D atlas;
+out vec4 f_colour;
+void main() {
+    float coverage = texture(atlas, v_uv).r;
+    f_colour = vec4(v_colour.rgb, v_colour.a * coverage);
+}
+"""
+
+
+@dataclass(frozen=True)
+class RendererConfig:
+    """How the renderer draws.
+
+    Attributes:
+        mesh: Segment shape, one of ``MESHES``.
+        capsule_sides: Vertices around a capsule.
+        capsule_rings: Latitude rings per capsule cap.
+        background: Clear colour (sky), RGB in [0, 1].
+        floor_z_m: Height of the floor, m.
+        floor_half_size_m: Half the side of the floor square, m.
+        font_size_px: Label and HUD font size, px.
+        hud_refresh_s: The HUD text changes at most this often, s (its
+            strings are rasterized again only when they change).
+        light_direction: Direction toward the key light, world frame.
+    """
+
+    mesh: str = "capsule"
+    capsule_sides: int = 6
+    capsule_rings: int = 1
+    background: tuple[float, float, float] = (0.86, 0.89, 0.93)
+    floor_z_m: float = 0.0
+    floor_half_size_m: float = 60.0
+    font_size_px: int = 15
+    hud_refresh_s: float = 0.5
+    light_direction: tuple[float, float, float] = (0.35, -0.45, 0.82)
+
+    def __post_init__(self) -> None:
+        if self.mesh not in MESHES:
+            raise ValueError(f"mesh: expected one of {', '.join(MESHES)}, got {self.mesh!r}")
+        if self.floor_half_size_m <= 0.0:
+            raise ValueError(f"floor_half_size_m: expected > 0, got {self.floor_half_size_m}")
+        if self.hud_refresh_s < 0.0:
+            raise ValueError(f"hud_refresh_s: expected >= 0, got {self.hud_refresh_s}")
+
+
+@dataclass(frozen=True)
+class FrameReport:
+    """What one ``Renderer.render`` call drew.
+
+    Attributes:
+        segments: Segment instances drawn.
+        avatars: Avatars drawn.
+        skipped: Users not drawn (state and skeleton disagree).
+        ground_vertices: Ground overlay vertices drawn.
+        text_quads: Text and HUD quads drawn.
+        zmp_inside: Whether each avatar's ZMP is in its support polygon, by user.
+        colours: RGB of each user.
+    """
+
+    segments: int
+    avatars: int
+    skipped: tuple[str, ...]
+    ground_vertices: int
+    text_quads: int
+    zmp_inside: dict[str, bool] = field(default_factory=dict)
+    colours: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+
+
+def _uniform(program: moderngl.Program, name: str) -> moderngl.Uniform:
+    return cast(moderngl.Uniform, program[name])
+
+
+class _StreamBuffer:
+    """A GL buffer rewritten every frame (orphaned, then written in place)."""
+
+    def __init__(self, ctx: moderngl.Context, initial_bytes: int):
+        self.capacity = max(64, initial_bytes)
+        self.buffer = ctx.buffer(reserve=self.capacity, dynamic=True)
+
+    def upload(self, data: np.ndarray) -> bool:
+        """Write ``data``; True when the buffer had to grow (its VAO stays valid)."""
+        grown = data.nbytes > self.capacity
+        if grown:
+            self.capacity = max(data.nbytes, 2 * self.capacity)
+        self.buffer.orphan(self.capacity)
+        if data.nbytes:
+            self.buffer.write(np.ascontiguousarray(data, dtype=np.float32))
+        return grown
+
+
+class Renderer:
+    """Draws scenes with a camera into a framebuffer of a moderngl context.
+
+    Args:
+        ctx: The context (standalone EGL for headless, the window's otherwise).
+        config: Drawing options.
+    """
+
+    def __init__(self, ctx: moderngl.Context, config: RendererConfig | None = None):
+        self.ctx = ctx
+        self.config = config or RendererConfig()
+        self.history = FootprintHistory()
+        self.atlas = TextAtlas(font_size_px=self.config.font_size_px)
+        mesh = (
+            capsule_mesh(self.config.capsule_sides, self.config.capsule_rings)
+            if self.config.mesh == "capsule"
+            else box_mesh()
+        )
+        self.mesh_triangles = len(mesh.indices)
+        self._body_program = ctx.program(vertex_shader=_BODY_VERTEX, fragment_shader=_BODY_FRAGMENT)
+        self._floor_program = ctx.program(
+            vertex_shader=_FLOOR_VERTEX, fragment_shader=_FLOOR_FRAGMENT
+        )
+        self._ground_program = ctx.program(
+            vertex_shader=_GROUND_VERTEX, fragment_shader=_GROUND_FRAGMENT
+        )
+        self._text_program = ctx.program(vertex_shader=_TEXT_VERTEX, fragment_shader=_TEXT_FRAGMENT)
+        light = np.asarray(self.config.light_direction, float)
+        _uniform(self._body_program, "light_direction").value = tuple(light / np.linalg.norm(light))
+        self._mesh_vertices = ctx.buffer(mesh.vertices.astype(np.float32).tobytes())
+        self._mesh_indices = ctx.buffer(mesh.indices.astype(np.int32).tobytes())
+        self._instances = _StreamBuffer(ctx, 64 * 20 * INSTANCE_FLOATS * 4)
+        self._body_vao = ctx.vertex_array(
+            self._body_program,
+            [
+                (self._mesh_vertices, "3f 1f 3f", "in_local", "in_t", "in_normal"),
+                (
+                    self._instances.buffer,
+                    "3f 3f 1f 3f/i",
+                    "i_start",
+                    "i_end",
+                    "i_radius",
+                    "i_colour",
+                ),
+            ],
+            index_buffer=self._mesh_indices,
+            index_element_size=4,
+        )
+        square = np.array([[-1, -1], [1, -1], [1, 1], [-1, -1], [1, 1], [-1, 1]], np.float32)
+        self._floor_vao = ctx.vertex_array(
+            self._floor_program, [(ctx.buffer(square.tobytes()), "2f", "in_position")]
+        )
+        self._ground = _StreamBuffer(ctx, 64 * 600 * GROUND_FLOATS * 4)
+        self._ground_vao = ctx.vertex_array(
+            self._ground_program, [(self._ground.buffer, "3f 4f", "in_position", "in_colour")]
+        )
+        corners = np.array([[0, 0], [1, 0], [0, 1], [1, 1]], np.float32)
+        self._text = _StreamBuffer(ctx, 256 * TEXT_FLOATS * 4)
+        self._text_vao = ctx.vertex_array(
+            self._text_program,
+            [
+                (ctx.buffer(corners.tobytes()), "2f", "in_corner"),
+                (self._text.buffer, "4f 4f 4f/i", "i_rect", "i_uv", "i_colour"),
+            ],
+        )
+        self._atlas_texture = ctx.texture(
+            (self.atlas.width_px, self.atlas.height_px), 1, dtype="f1"
+        )
+        self._atlas_texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self._background: moderngl.Framebuffer | None = None
+        self._background_colour: moderngl.Renderbuffer | None = None
+        self._background_key: tuple[object, ...] = ()
+        self._last_scene: SceneState | None = None
+        self._colour_key: tuple[object, ...] = ()
+        self._colours: dict[str, tuple[float, float, float]] = {}
+        self._hud_time_s = -math.inf
+        self._hud_key: tuple[object, ...] = ()
+        self._hud: list[tuple[str, tuple[float, float, float]]] = []
+
+    # ------------------------------------------------------------------ state
+
+    def colours(self, scene: SceneState) -> dict[str, tuple[float, float, float]]:
+        """The colour of each user (cached while users and skeleton colours stay)."""
+        key = tuple(
+            (user, scene.skeletons[user].colour if user in scene.skeletons else None)
+            for user in sorted(scene.avatars)
+        )
+        if key != self._colour_key:
+            self._colour_key = key
+            self._colours = user_colours(scene)
+        return self._colours
+
+    def _observe(self, scene: SceneState | None) -> None:
+        if scene is None or scene is self._last_scene:
+            return
+        self._last_scene = scene
+        self.history.update(scene)
+
+    # ------------------------------------------------------------------ draws
+
+    def render(
+        self,
+        framebuffer: moderngl.Framebuffer,
+        scene: SceneState | None,
+        camera: Camera,
+        *,
+        toggles: OverlayToggles | None = None,
+        status: ViewerStatus | None = None,
+        now_s: float = 0.0,
+    ) -> FrameReport:
+        """Clear ``framebuffer`` and draw one frame of ``scene`` seen by ``camera``.
+
+        Args:
+            framebuffer: Target; its full size is the viewport.
+            scene: The scene, or None (nothing received yet: floor and HUD only).
+            camera: The camera.
+            toggles: Overlays to draw (all by default).
+            status: What the HUD says about the viewer; None for no HUD text.
+            now_s: Clock for the HUD refresh, s (any monotonic time base).
+
+        Returns:
+            What was drawn.
+        """
+        toggles = toggles or OverlayToggles()
+        ctx = self.ctx
+        width, height = framebuffer.size
+        framebuffer.use()
+        ctx.viewport = (0, 0, width, height)
+        view_projection = camera.view_projection(width / height)
+        vp_bytes = view_projection.T.astype(np.float32).tobytes()
+        self._observe(scene)
+        colours = self.colours(scene) if scene is not None else {}
+        self._draw_background(framebuffer, camera, vp_bytes, toggles.grid)
+        ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+        ctx.disable(moderngl.BLEND)
+
+        instances = (
+            segment_instances(scene, colours)
+            if scene is not None
+            else SegmentInstances(np.zeros((0, INSTANCE_FLOATS), np.float32), (), (), ())
+        )
+        if len(instances.data):
+            self._instances.upload(instances.data)
+            _uniform(self._body_program, "view_projection").write(vp_bytes)
+            self._body_vao.render(moderngl.TRIANGLES, instances=len(instances.data))
+
+        ground_vertices = 0
+        zmp_inside: dict[str, bool] = {}
+        if scene is not None and scene.avatars:
+            batch = ground_triangles(scene, colours, self.history, toggles)
+            zmp_inside = batch.zmp_inside
+            ground_vertices = len(batch.vertices)
+            if ground_vertices:
+                self._ground.upload(batch.vertices)
+                ctx.disable(moderngl.CULL_FACE)
+                ctx.enable(moderngl.BLEND)
+                ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+                framebuffer.depth_mask = False
+                framebuffer.use()
+                _uniform(self._ground_program, "view_projection").write(vp_bytes)
+                self._ground_vao.render(moderngl.TRIANGLES, vertices=ground_vertices)
+                framebuffer.depth_mask = True
+                framebuffer.use()
+
+        quads = self._text_quads(
+            scene, instances, colours, view_projection, width, height, toggles, status, now_s
+        )
+        if len(quads):
+            self._upload_atlas()
+            self._text.upload(quads)
+            ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+            ctx.enable(moderngl.BLEND)
+            ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+            self._atlas_texture.use(0)
+            _uniform(self._text_program, "atlas").value = 0
+            _uniform(self._text_program, "viewport").value = (float(width), float(height))
+            self._text_vao.render(moderngl.TRIANGLE_STRIP, vertices=4, instances=len(quads))
+        ctx.disable(moderngl.BLEND)
+        ctx.enable(moderngl.DEPTH_TEST)
+        return FrameReport(
+            segments=len(instances.data),
+            avatars=len(instances.users),
+            skipped=instances.skipped,
+            ground_vertices=ground_vertices,
+            text_quads=len(quads),
+            zmp_inside=zmp_inside,
+            colours=dict(colours),
+        )
+
+    def _draw_background(
+        self, framebuffer: moderngl.Framebuffer, camera: Camera, vp_bytes: bytes, grid: bool
+    ) -> None:
+        """Sky and floor: drawn once per camera and size, then copied frame after frame.
+
+        The floor shader touches most pixels of the frame; while the camera
+        stands still its picture is the same, so it is kept in a framebuffer
+        of the target's size and sample count and blitted. The depth buffer is
+        then cleared: avatars and overlays are drawn over the floor.
+        """
+        ctx = self.ctx
+        key = (camera, framebuffer.size, framebuffer.samples, grid)
+        if self._background is None or self._background_key[1:3] != key[1:3]:
+            self._release_background()
+            size, samples = framebuffer.size, framebuffer.samples
+            self._background_colour = ctx.renderbuffer(size, 4, samples=samples)
+            self._background = ctx.framebuffer(self._background_colour)
+            self._background_key = ()
+        if self._background_key != key:
+            self._background_key = key
+            self._background.use()
+            self._background.clear(*self.config.background, 1.0)
+            ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE | moderngl.BLEND)
+            program = self._floor_program
+            _uniform(program, "view_projection").write(vp_bytes)
+            _uniform(program, "eye").value = tuple(camera.eye)
+            _uniform(program, "background").value = self.config.background
+            _uniform(program, "show_grid").value = grid
+            _uniform(program, "floor_half_size").value = self.config.floor_half_size_m
+            _uniform(program, "floor_origin").value = (
+                float(np.round(camera.target[0])),
+                float(np.round(camera.target[1])),
+                self.config.floor_z_m,
+            )
+            self._floor_vao.render(moderngl.TRIANGLES)
+            framebuffer.use()
+        ctx.copy_framebuffer(framebuffer, self._background)
+        framebuffer.use()
+        mask = framebuffer.color_mask
+        framebuffer.color_mask = (False, False, False, False)
+        framebuffer.clear(depth=1.0)
+        framebuffer.color_mask = mask
+        framebuffer.use()  # applies the restored colour mask
+
+    def _release_background(self) -> None:
+        if self._background is not None and self._background_colour is not None:
+            self._background.release()
+            self._background_colour.release()
+            self._background = None
+
+    def _upload_atlas(self) -> None:
+        rows = self.atlas.take_dirty_rows()
+        if rows is None:
+            return
+        first, end = rows
+        data = np.ascontiguousarray(self.atlas.image[first:end])
+        self._atlas_texture.write(
+            data.tobytes(), viewport=(0, first, self.atlas.width_px, end - first)
+        )
+
+    def _hud_text(
+        self,
+        scene: SceneState | None,
+        status: ViewerStatus,
+        colours: dict[str, tuple[float, float, float]],
+        now_s: float,
+    ) -> list[tuple[str, tuple[float, float, float]]]:
+        key = (
+            None if scene is None else tuple(sorted(scene.avatars)),
+            status.connected,
+            status.source,
+        )
+        if key != self._hud_key or now_s - self._hud_time_s >= self.config.hud_refresh_s:
+            self._hud_key = key
+            self._hud_time_s = now_s
+            self._hud = hud_lines(scene, status, colours)
+        return self._hud
+
+    def _text_quads(
+        self,
+        scene: SceneState | None,
+        instances: SegmentInstances,
+        colours: dict[str, tuple[float, float, float]],
+        view_projection: np.ndarray,
+        width: int,
+        height: int,
+        toggles: OverlayToggles,
+        status: ViewerStatus | None,
+        now_s: float,
+    ) -> np.ndarray:
+        rows: list[tuple[float, ...]] = []
+        atlas = self.atlas
+        # Entries are requested first: a full atlas is cleared during a request,
+        # which would invalidate rectangles taken earlier in the same frame.
+        labels: list[tuple[str, float, float, tuple[float, float, float]]] = []
+        if toggles.names and scene is not None and instances.users:
+            anchors = label_anchors(instances)
+            pixels, in_front = project_to_pixels(view_projection, anchors, width, height)
+            for k, user in enumerate(instances.users):
+                x, y = pixels[k]
+                if in_front[k] and -200 < x < width + 200 and -50 < y < height + 50:
+                    rgb = colours.get(user, (1.0, 1.0, 1.0))
+                    light = (0.5 + 0.5 * rgb[0], 0.5 + 0.5 * rgb[1], 0.5 + 0.5 * rgb[2])
+                    labels.append((user, float(x), float(y), light))
+        hud = self._hud_text(scene, status, colours, now_s) if toggles.hud and status else []
+        texts = [label[0] for label in labels] + [line[0] for line in hud]
+        generation = atlas.generation
+        entries = [atlas.entry(text) for text in texts]
+        if atlas.generation != generation:
+            entries = [atlas.entry(text) for text in texts]
+        for (_user, x, y, rgb), entry in zip(labels, entries[: len(labels)], strict=True):
+            left = round(x - 0.5 * entry.width_px)
+            top = round(y - entry.height_px)
+            rows.append(
+                (left + 1, top + 1, entry.width_px, entry.height_px, *entry.uv, 0, 0, 0, 0.8)
+            )
+            rows.append((left, top, entry.width_px, entry.height_px, *entry.uv, *rgb, 1.0))
+        if hud:
+            hud_entries = entries[len(labels) :]
+            line = atlas.line_height_px
+            panel_width = max(entry.width_px for entry in hud_entries) + 12
+            rows.append(
+                (4, 4, panel_width, line * len(hud) + 8, *atlas.white_uv, 0.0, 0.0, 0.0, 0.55)
+            )
+            for index, ((_text, rgb), entry) in enumerate(zip(hud, hud_entries, strict=True)):
+                rows.append(
+                    (10, 8 + index * line, entry.width_px, entry.height_px, *entry.uv, *rgb, 1.0)
+                )
+        if not rows:
+            return np.zeros((0, TEXT_FLOATS), np.float32)
+        return np.asarray(rows, np.float32)
+
+    def release(self) -> None:
+        """Free the GL objects made by this renderer."""
+        for resource in (
+            self._body_vao,
+            self._floor_vao,
+            self._ground_vao,
+            self._text_vao,
+            self._body_program,
+            self._floor_program,
+            self._ground_program,
+            self._text_program,
+            self._mesh_vertices,
+            self._mesh_indices,
+            self._instances.buffer,
+            self._ground.buffer,
+            self._text.buffer,
+            self._atlas_texture,
+        ):
+            resource.release()
+        self._release_background()
