@@ -485,7 +485,10 @@ class PlannerConfig:
         support_margin_m: Margin kept from the support polygon's edges, for r_i
             and for r_f in the captured test, in m.
         region_margin_m: Margin kept from a reachable area's edges for r_f, in m.
-        alpha_min: Smallest α candidate, in (0, 1).
+        alpha_min: Smallest α candidate, in (0, 1). Below 0.5 the ZMP weight
+            f = (s ω/ω_i)^(α/(1-α)) decays slower than the pendulum's own
+            e^(-ω t), and a plan takes far longer than the 4 s the forward
+            simulation test allows to come to rest over r_f.
         alpha_max: Largest α candidate, in (alpha_min, 1).
         alpha_candidates: Candidate α per tick for the step search.
         capture_candidates: Candidate α per tick for the captured test.
@@ -514,7 +517,7 @@ class PlannerConfig:
     lateral_reach_m: float = 0.45
     support_margin_m: float = 0.01
     region_margin_m: float = 0.002
-    alpha_min: float = 0.02
+    alpha_min: float = 0.5
     alpha_max: float = 0.98
     alpha_candidates: int = 16
     capture_candidates: int = 4

@@ -1,0 +1,461 @@
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import quad
+
+from solver.capture_problem import solve_batch
+from solver.planner import (
+    PlanDetails,
+    Planner,
+    PlannerConfig,
+    RegionFamily,
+    alpha_interval_table,
+    default_regions,
+    feasible_alpha_intervals,
+    omega_bounds,
+    region_coefficients,
+    spread_candidates,
+    vertical_omega_range,
+)
+from solver.polygons import convex_hull, halfplanes, segment_exit_fraction, sole_polygon
+from solver.step_plan import PlannerInput
+from solver.timing import node_times, phi_at, uniform_partition
+
+G = 9.81
+PROPERTY = settings(max_examples=25, derandomize=True, deadline=None)
+CONFIG = PlannerConfig()
+PLANNER = Planner(CONFIG)
+
+
+def walking_state(seed: int) -> PlannerInput:
+    """A single-support walking state: stance foot, CoM beside it, moving forward."""
+    rng = np.random.default_rng(seed)
+    heading = rng.uniform(-math.pi, math.pi)
+    side = int(rng.choice([-1, 1]))
+    rotation = np.array(
+        [[math.cos(heading), -math.sin(heading)], [math.sin(heading), math.cos(heading)]]
+    )
+    foot = np.array([*rng.uniform(-1.0, 1.0, 2), rng.uniform(-0.2, 0.2)])
+    offset = rotation @ np.array([rng.uniform(-0.1, 0.25), side * rng.uniform(0.0, 0.12)])
+    com = np.array([*(foot[:2] + offset), foot[2] + rng.uniform(0.75, 1.0)])
+    planar = rotation @ np.array([rng.uniform(0.0, 1.5), side * rng.uniform(-0.3, 0.3)])
+    velocity = np.array([*planar, rng.uniform(-0.2, 0.2)])
+    zmp = foot[:2] + rotation @ rng.uniform([-0.15, -0.07], [0.15, 0.07])
+    return PlannerInput(
+        com_position=com,
+        com_velocity=velocity,
+        zmp=zmp,
+        support_polygon=sole_polygon(foot[:2], heading, 0.25, 0.10),
+        support_centre=foot,
+        heading=heading,
+        swing_side=side,
+    )
+
+
+def standing_state() -> PlannerInput:
+    foot = np.array([0.0, -0.1, 0.0])
+    other = np.array([0.0, 0.1])
+    support = convex_hull(np.vstack((sole_polygon(foot[:2], 0.0, 0.25, 0.1),
+                                     sole_polygon(other, 0.0, 0.25, 0.1))))
+    return PlannerInput(
+        com_position=np.array([0.01, 0.0, 0.95]),
+        com_velocity=np.array([0.02, -0.01, 0.0]),
+        zmp=np.array([0.0, 0.0]),
+        support_polygon=support,
+        support_centre=foot,
+        heading=0.0,
+        swing_side=1,
+    )
+
+
+def replace(state: PlannerInput, **fields: object) -> PlannerInput:
+    values = {name: getattr(state, name) for name in state.__dataclass_fields__}
+    values.update(fields)
+    return PlannerInput(**values)  # type: ignore[arg-type]
+
+
+# --- the pieces of SPEC §4 -------------------------------------------------
+
+
+def random_region_problem(
+    seed: int, rectangle: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    centre = rng.uniform(-0.5, 0.5, 2)
+    if rectangle:
+        vertices = sole_polygon(centre, rng.uniform(-3, 3), *rng.uniform(0.05, 0.6, 2))
+    else:
+        vertices = convex_hull(centre + rng.uniform(-0.3, 0.3, (8, 2)))
+    normals, offsets = halfplanes(vertices)
+    initial = rng.uniform(-0.1, 0.1, 2)
+    com = initial + rng.uniform(-0.2, 0.2, 2)
+    velocity = rng.normal(0.0, 0.8, 2)
+    return region_coefficients(normals, offsets, initial, com, velocity)
+
+
+def test_omega_bounds_match_a_row_by_row_reading() -> None:
+    u, v, w = random_region_problem(4)
+    for alpha in (0.1, 0.35, 0.8):
+        lower, upper = 2.0, 5.0
+        for k in range(u.size):
+            factor = u[k] - alpha * v[k]
+            if factor > 0:
+                lower = max(lower, w[k] / factor)
+            elif factor < 0:
+                upper = min(upper, w[k] / factor)
+        got = omega_bounds(u, v, w, alpha, 2.0, 5.0)
+        assert (float(got[0]), float(got[1])) == pytest.approx((lower, upper))
+
+
+@settings(max_examples=80, derandomize=True, deadline=None)
+@given(st.integers(0, 100_000))
+def test_exact_alpha_set_agrees_with_dense_sampling(seed: int) -> None:
+    u, v, w = random_region_problem(seed)
+    intervals = feasible_alpha_intervals(u, v, w, 2.5, 4.5)
+    alphas = np.linspace(1e-4, 1 - 1e-4, 20_001)
+    lower, upper = omega_bounds(u, v, w, alphas, 2.5, 4.5)
+    sampled = lower <= upper
+    exact = np.zeros_like(sampled)
+    near_edge = np.zeros_like(sampled)
+    for start, end in intervals:
+        exact |= (alphas >= start) & (alphas <= end)
+        near_edge |= (np.abs(alphas - start) < 1e-7) | (np.abs(alphas - end) < 1e-7)
+    assert np.array_equal(sampled[~near_edge], exact[~near_edge])
+
+
+def test_alpha_set_of_a_convex_region_is_one_interval() -> None:
+    # α F r_f <= α p is linear in (α, 1/ω_i): the feasible set is a convex polygon in that
+    # plane and its projection on α one interval; the merged union must show that
+    counts = []
+    for seed in range(400):
+        u, v, w = random_region_problem(seed)
+        counts.append(feasible_alpha_intervals(u, v, w, 2.5, 4.5).shape[0])
+    assert set(counts) == {0, 1}
+
+
+def test_alpha_table_is_batched_over_regions() -> None:
+    problems = [random_region_problem(seed, rectangle=True) for seed in range(5)]
+    u, v, w = (np.stack(parts) for parts in zip(*problems, strict=True))
+    lower, upper = alpha_interval_table(u, v, w, 2.5, 4.5)
+    for index, (a, b, c) in enumerate(problems):
+        single_lower, single_upper = alpha_interval_table(a, b, c, 2.5, 4.5)
+        np.testing.assert_allclose(lower[index], single_lower)
+        np.testing.assert_allclose(upper[index], single_upper)
+
+
+def test_spread_candidates_fill_the_union_evenly() -> None:
+    lower, upper = np.array([0.1, 0.5, 0.9]), np.array([0.2, 0.8, 0.9])
+    candidates = spread_candidates(lower, upper, 8)
+    assert candidates.shape == (8,)
+    inside = ((candidates > 0.1) & (candidates < 0.2)) | ((candidates > 0.5) & (candidates < 0.8))
+    assert np.all(inside)
+    assert np.sum(candidates < 0.2) == 2  # a quarter of the length, a quarter of the points
+    assert spread_candidates(np.array([0.3]), np.array([0.3]), 4).size == 0
+
+
+@pytest.mark.parametrize(
+    ("z_bar", "zd_bar", "z_f"), [(0.95, 0.0, 0.95), (0.9, 0.3, 0.95), (0.7, -0.5, 0.9)]
+)
+def test_vertical_omega_range_is_where_the_capture_problem_is_feasible(
+    z_bar: float, zd_bar: float, z_f: float
+) -> None:
+    delta = uniform_partition(10)
+    bounds = {"g": G, "lambda_min": G / 1.4, "lambda_max": G / 0.45}
+    low, high = vertical_omega_range(delta, z_bar=z_bar, zd_bar=zd_bar, z_f=z_f, **bounds)
+    omegas = np.concatenate((np.linspace(low - 0.3, low - 0.01, 5), np.linspace(low + 0.01,
+                             high - 0.01, 5), np.linspace(high + 0.01, high + 0.3, 5)))
+    solution = solve_batch(delta, omega_i_min=omegas, omega_i_max=omegas, z_bar=z_bar,
+                           zd_bar=zd_bar, z_f=z_f, **bounds)
+    assert solution.optimal.tolist() == [False] * 5 + [True] * 5 + [False] * 5
+
+
+def test_default_regions_are_nested_rectangles_on_the_swing_side() -> None:
+    regions = default_regions(CONFIG)
+    assert len(regions) == CONFIG.levels
+    np.testing.assert_allclose(regions[0], [[-0.1, 0.04], [0.1, 0.04], [0.1, 0.14], [-0.1, 0.14]])
+    largest = regions[-1]
+    assert largest[:, 0].max() == pytest.approx(CONFIG.leg_length_m)
+    assert largest[:, 1].max() == pytest.approx(CONFIG.lateral_reach_m)
+    family = RegionFamily.from_vertices(regions)
+    assert family.levels == CONFIG.levels
+
+
+def test_regions_move_with_the_support_foot_and_heading() -> None:
+    family = RegionFamily.from_vertices(default_regions(CONFIG))
+    centre, heading = np.array([1.0, 2.0]), math.pi / 2
+    normals, offsets = family.in_world(centre, heading, swing_side=1)
+    # heading +y: the swing side (left) is -x; a point 0.08 m left and 0.05 m ahead
+    point = centre + np.array([-0.08, 0.05])
+    assert np.all(normals[0] @ point <= offsets[0])
+    normals, offsets = family.in_world(centre, heading, swing_side=-1)
+    assert not np.all(normals[0] @ point <= offsets[0])
+    assert np.all(normals[0] @ (centre + np.array([0.08, 0.05])) <= offsets[0])
+
+
+def test_for_body_scales_lengths_with_height() -> None:
+    tall = PlannerConfig.for_body(2.0, method="cps-fixed")
+    assert tall.method == "cps-fixed"
+    assert tall.leg_length_m == pytest.approx(CONFIG.leg_length_m * 2.0 / 1.75)
+    assert tall.sole_length_m == pytest.approx(0.25 * 2.0 / 1.75)
+    assert tall.target_period_s == CONFIG.target_period_s
+
+
+# --- the planner --------------------------------------------------------------
+
+
+def simulate(details: PlanDetails, state: PlannerInput, horizon: float = 4.0) -> np.ndarray:
+    """RK4 of c̈ = λ(t)(c - r(t)) + g with the planned λ(t) and r(t); returns (c, ċ) at horizon.
+
+    s(t) inside segment j (written out here independently of solver.timing):
+    √λ s + sqrt(φ(s)) = (√λ s_(j+1) + sqrt(φ_(j+1))) e^(-√λ (t - t_(j+1))).
+    """
+    plan, phi, grid = details.plan, details.phi, details.grid
+    assert phi is not None
+    lambdas = np.diff(phi) / np.diff(grid**2)
+    nodes = node_times(phi, grid)
+    omega_i = math.sqrt(phi[-1])
+    exponent = plan.alpha / (1.0 - plan.alpha)
+    initial, final = plan.zmp_initial, plan.landing[:2]
+    ground = float(state.support_centre[2])
+
+    def acceleration(t: float, position: np.ndarray, j: int) -> np.ndarray:
+        root = math.sqrt(lambdas[j])
+        kappa = phi[j] - lambdas[j] * grid[j] ** 2
+        anchor = root * grid[j + 1] + math.sqrt(phi[j + 1])
+        decayed = anchor * math.exp(-root * (t - nodes[j + 1]))
+        s = (decayed**2 - kappa) / (2.0 * root * decayed)
+        s_omega = math.sqrt(max(kappa + lambdas[j] * s * s, 0.0))
+        weight = min(s_omega / omega_i, 1.0) ** exponent
+        zmp = final + (initial - final) * weight
+        contact = np.array([zmp[0], zmp[1], ground])
+        return np.asarray(lambdas[j] * (position - contact) + np.array([0.0, 0.0, -G]))
+
+    # the ZMP weight falls on the time scale 1/(exponent ω_i): resolve it finely, since
+    # every integration error is amplified by the divergent mode (about e^(ω t) ~ 1e6)
+    fine_until, fine_step = 20.0 / ((exponent + 1.0) * omega_i), 2e-2 / ((exponent + 1.0) * omega_i)
+    position = np.array(state.com_position, dtype=float)
+    velocity = np.array(state.com_velocity, dtype=float)
+    for j in range(len(lambdas) - 1, -1, -1):
+        start, end = nodes[j + 1], min(nodes[j], horizon)
+        step = fine_step if start < fine_until else 2e-3
+        steps = max(int(math.ceil((end - start) / step)), 1)
+        h = (end - start) / steps
+        t = start
+        for _ in range(steps):
+            k1v, k1a = velocity, acceleration(t, position, j)
+            k2v = velocity + 0.5 * h * k1a
+            k2a = acceleration(t + 0.5 * h, position + 0.5 * h * k1v, j)
+            k3v = velocity + 0.5 * h * k2a
+            k3a = acceleration(t + 0.5 * h, position + 0.5 * h * k2v, j)
+            k4v = velocity + h * k3a
+            k4a = acceleration(t + h, position + h * k3v, j)
+            position = position + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            velocity = velocity + h / 6.0 * (k1a + 2 * k2a + 2 * k3a + k4a)
+            t += h
+        if nodes[j] >= horizon:
+            break
+    return np.concatenate((position, velocity))
+
+
+FEASIBLE_SEEDS = [seed for seed in range(200) if PLANNER.plan(walking_state(seed)).status
+                  == "feasible"][:40]
+
+
+def test_random_walking_states_give_mostly_feasible_plans() -> None:
+    statuses = [PLANNER.plan(walking_state(seed)).status for seed in range(200)]
+    assert statuses.count("feasible") >= 100
+    assert set(statuses) <= {"feasible", "captured", "fallback"}
+
+
+@settings(max_examples=12, derandomize=True, deadline=None)
+@given(st.sampled_from(FEASIBLE_SEEDS))
+def test_feasible_plans_bring_the_com_to_rest_over_the_landing_point(seed: int) -> None:
+    state = walking_state(seed)
+    details = PLANNER.plan_details(state)
+    end = simulate(details, state)
+    landing = details.plan.landing
+    assert np.abs(end[:2] - landing[:2]).max() < 1e-3
+    assert abs(end[2] - state.support_centre[2] - details.z_f) < 1e-3
+    assert np.abs(end[3:]).max() < 1e-3
+
+
+@PROPERTY
+@given(st.sampled_from(FEASIBLE_SEEDS))
+def test_feasible_plans_land_inside_the_smallest_admissible_region(seed: int) -> None:
+    state = walking_state(seed)
+    plan = PLANNER.plan(state)
+    family = RegionFamily.from_vertices(default_regions(CONFIG))
+    normals, offsets = family.in_world(state.support_centre[:2], state.heading, state.swing_side)
+    k = plan.region_index
+    assert np.all(normals[k] @ plan.landing[:2] <= offsets[k] + 1e-9)
+    if k > 0:
+        # the region below admits no (α, ω_i) in the planner's α range
+        tick = PLANNER._prepare(state)
+        u, v, w = region_coefficients(normals[k - 1], offsets[k - 1] - CONFIG.region_margin_m,
+                                      tick.zmp_initial, state.com_position, state.com_velocity)
+        intervals = feasible_alpha_intervals(u, v, w, tick.omega_low, tick.omega_high)
+        clipped = np.clip(intervals, CONFIG.alpha_min, CONFIG.alpha_max)
+        assert np.all(clipped[:, 1] - clipped[:, 0] <= 0.0)
+
+
+@PROPERTY
+@given(st.sampled_from(FEASIBLE_SEEDS))
+def test_switch_time_agrees_with_integrating_dt_equals_minus_ds_over_s_omega(seed: int) -> None:
+    state = walking_state(seed)
+    details = PLANNER.plan_details(state)
+    plan, phi, grid = details.plan, details.phi, details.grid
+    assert phi is not None
+    fraction = segment_exit_fraction(state.support_polygon, plan.zmp_initial, plan.landing[:2])
+    target = phi[-1] * (1.0 - fraction) ** (2.0 * (1.0 - plan.alpha) / plan.alpha)
+    low, high = 0.0, 1.0  # φ(s) is increasing: bisection for φ(s_c) = target
+    for _ in range(80):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if phi_at(middle, phi, grid) < target else (low, middle)
+    s_c = 0.5 * (low + high)
+    integral = quad(lambda s: 1.0 / math.sqrt(float(phi_at(s, phi, grid))), s_c, 1.0,
+                    points=list(grid[1:-1]), limit=200, epsabs=1e-12)[0]
+    assert plan.duration_s == pytest.approx(integral, rel=1e-7, abs=1e-9)
+    finite = details.candidate_switch_time[np.isfinite(details.candidate_switch_time)]
+    assert abs(plan.duration_s - CONFIG.target_period_s) == pytest.approx(
+        np.min(np.abs(finite - CONFIG.target_period_s))
+    )
+
+
+def test_standing_between_both_feet_is_captured() -> None:
+    state = standing_state()
+    plan = PLANNER.plan(state)
+    assert plan.status == "captured"
+    assert plan.region_index == -1
+    assert math.isinf(plan.duration_s)
+    assert PLANNER.capturable(state)
+    normals, offsets = halfplanes(state.support_polygon)
+    assert np.all(normals @ plan.landing[:2] <= offsets - CONFIG.support_margin_m + 1e-9)
+
+
+def test_a_fast_com_is_not_capturable_and_steps() -> None:
+    state = replace(standing_state(), com_velocity=np.array([0.9, 0.0, 0.0]))
+    assert not PLANNER.capturable(state)
+    assert PLANNER.plan(state).status == "feasible"
+
+
+@pytest.mark.parametrize(
+    "fields",
+    [
+        {"com_velocity": np.array([12.0, 0.0, 0.0])},  # no region is large enough
+        {"com_velocity": np.array([0.5, 0.0, -4.0])},  # vertically uncapturable
+        {"com_position": np.array([0.0, 0.0, -0.2])},  # CoM below the contact
+    ],
+)
+def test_uncapturable_states_give_a_flagged_fallback_inside_the_largest_region(
+    fields: dict[str, np.ndarray],
+) -> None:
+    state = replace(standing_state(), **fields)
+    plan = PLANNER.plan(state)
+    assert plan.status == "fallback"
+    assert plan.region_index == CONFIG.levels - 1
+    family = RegionFamily.from_vertices(default_regions(CONFIG))
+    normals, offsets = family.in_world(state.support_centre[:2], 0.0, 1)
+    assert np.all(normals[-1] @ plan.landing[:2] <= offsets[-1] + 1e-9)
+    assert math.isfinite(plan.duration_s) and plan.duration_s > 0
+
+
+finite = st.floats(-1e3, 1e3, allow_nan=False)
+
+
+@settings(max_examples=30, derandomize=True, deadline=None)
+@given(st.tuples(finite, finite, finite), st.tuples(finite, finite, finite),
+       st.tuples(finite, finite), st.floats(-10.0, 10.0))
+def test_finite_inputs_never_raise(
+    com: tuple[float, float, float], velocity: tuple[float, float, float],
+    zmp: tuple[float, float], heading: float,
+) -> None:
+    state = replace(walking_state(0), com_position=np.array(com), com_velocity=np.array(velocity),
+                    zmp=np.array(zmp), heading=heading)
+    plan = PLANNER.plan(state)
+    assert plan.status in ("feasible", "captured", "fallback")
+    assert np.all(np.isfinite(plan.landing))
+
+
+def test_plans_are_equivariant_under_rotation_and_translation() -> None:
+    state = walking_state(FEASIBLE_SEEDS[0])
+    angle, shift = 0.7, np.array([0.3, -1.2])
+    rotation = np.array([[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]])
+
+    def move(xy: np.ndarray) -> np.ndarray:
+        return np.asarray(xy @ rotation.T + shift)
+
+    moved = replace(
+        state,
+        com_position=np.array([*move(state.com_position[:2]), state.com_position[2]]),
+        com_velocity=np.array([*(rotation @ state.com_velocity[:2]), state.com_velocity[2]]),
+        zmp=move(state.zmp),
+        support_polygon=move(state.support_polygon),
+        support_centre=np.array([*move(state.support_centre[:2]), state.support_centre[2]]),
+        heading=state.heading + angle,
+    )
+    first, second = PLANNER.plan(state), PLANNER.plan(moved)
+    assert second.status == first.status and second.region_index == first.region_index
+    np.testing.assert_allclose(second.landing[:2], move(first.landing[:2]), atol=1e-6)
+    assert second.duration_s == pytest.approx(first.duration_s, rel=1e-5)
+
+
+# --- bad inputs -------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"com_position": np.array([np.nan, 0.0, 0.95])},
+         "planner_input.com_position: expected finite values, got [nan, 0.0, 0.95]"),
+        ({"com_velocity": np.zeros(2)},
+         "planner_input.com_velocity: expected shape (3,), got (2,)"),
+        ({"zmp": np.array([0.0, np.inf])},
+         "planner_input.zmp: expected finite values, got [0.0, inf]"),
+        ({"support_polygon": np.array([[0.0, 0.0], [0.1, 0.0], [0.2, 0.0]])},
+         "planner_input.support_polygon: vertices: expected a polygon of non-zero area, "
+         "got area 0 m^2"),
+        ({"support_polygon": np.array([[0, 0], [0.2, 0], [0.1, 0.02], [0.2, 0.1], [0, 0.1]])},
+         "planner_input.support_polygon: vertices: expected a convex polygon, got a right "
+         "turn at vertex 2"),
+        ({"swing_side": 0}, "planner_input.swing_side: expected +1 or -1, got 0"),
+        ({"heading": math.nan}, "planner_input.heading: expected a finite angle, got nan"),
+    ],
+)
+def test_bad_inputs_raise_value_error(fields: dict[str, object], message: str) -> None:
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        PLANNER.plan(replace(standing_state(), **fields))
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        PLANNER.capturable(replace(standing_state(), **fields))
+
+
+def test_non_convex_or_non_nested_regions_are_rejected() -> None:
+    square = ((0.0, 0.04), (0.2, 0.04), (0.2, 0.3), (0.0, 0.3))
+    dented = ((0.0, 0.04), (0.3, 0.04), (0.15, 0.1), (0.3, 0.4), (0.0, 0.4))
+    message = "regions[1]: vertices: expected a convex polygon, got a right turn at vertex 2"
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        Planner(PlannerConfig(regions=(square, dented)))
+    bigger = ((0.0, 0.04), (0.1, 0.04), (0.1, 0.2), (0.0, 0.2))
+    message = "regions[0]: expected it inside regions[1] (nested family), got a vertex outside"
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        Planner(PlannerConfig(regions=(square, bigger)))
+
+
+@pytest.mark.parametrize(
+    ("fields", "message"),
+    [
+        ({"method": "magic"}, "method: expected one of cps, cps-fixed, capture-point, got 'magic'"),
+        ({"h_min": 2.0}, "h_min: expected less than h_max=1.4, got 2.0"),
+        ({"fixed_alpha": 1.0}, "fixed_alpha: expected a value in (0, 1), got 1.0"),
+        ({"n": 1}, "n: expected an integer >= 2, got 1"),
+        ({"target_period_s": -0.5}, "target_period_s: expected a positive finite number, got -0.5"),
+    ],
+)
+def test_bad_configurations_raise_value_error(fields: dict[str, object], message: str) -> None:
+    with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
+        PlannerConfig(**fields)  # type: ignore[arg-type]
