@@ -31,8 +31,8 @@ def test_regenerating_changes_nothing(tmp_path):
 
 @pytest.mark.skipif(importlib.util.find_spec("grpc_tools") is None, reason="needs grpcio-tools")
 def test_generated_descriptor_matches_the_proto_source(tmp_path):
-    from grpc_tools import protoc
     from google.protobuf import descriptor_pb2
+    from grpc_tools import protoc
 
     out = tmp_path / "set.pb"
     assert (

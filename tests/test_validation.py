@@ -1,0 +1,162 @@
+import logging
+import math
+
+import pytest
+from avatar_factory import make_skeleton, make_state
+
+from proto.footfall.v1 import footfall_pb2 as pb
+from server import codec
+from server.validation import REASONS, RejectionLog, Verdict, check_skeleton, check_state
+
+
+def state_message():
+    return codec.state_to_proto(make_state("alice", 3))
+
+
+def skeleton_message():
+    return codec.skeleton_to_proto(make_skeleton(), "alice", "session-alice")
+
+
+def test_a_plausible_state_and_skeleton_pass():
+    assert check_state(state_message(), 13, 36) is None
+    assert check_skeleton(skeleton_message()) is None
+
+
+def test_captured_plan_with_infinite_duration_passes():
+    message = state_message()
+    message.plan.duration_s = math.inf
+    assert check_state(message) is None
+
+
+def _set(path, value):
+    def mutate(message):
+        *parents, leaf = path.split(".")
+        target = message
+        for name in parents:
+            target = getattr(target, name)
+        if isinstance(leaf, str) and "[" in leaf:
+            name, index = leaf[:-1].split("[")
+            getattr(target, name)[int(index)] = value
+        else:
+            setattr(target, leaf, value)
+
+    return mutate
+
+
+def _delete(name, count=1):
+    def mutate(message):
+        del getattr(message, name)[-count:]
+
+    return mutate
+
+
+STATE_CASES = [
+    ("empty user", _set("user", ""), "missing_field"),
+    ("empty session", _set("session_id", ""), "missing_field"),
+    ("user with newline", _set("user", "a\nb"), "absurd_value"),
+    ("very long user", _set("user", "u" * 65), "absurd_value"),
+    ("unspecified method", _set("method", 0), "unknown_enum"),
+    ("method from the future", _set("method", 99), "unknown_enum"),
+    ("plan status from the future", _set("plan.status", 17), "unknown_enum"),
+    ("short root position", _delete("root_position"), "bad_shape"),
+    ("segment arrays disagree", _delete("segment_orientations", 4), "bad_shape"),
+    ("odd polygon", _delete("support_polygon"), "bad_shape"),
+    ("NaN segment position", _set("segment_positions[4]", math.nan), "not_finite"),
+    ("inf root", _set("root_position[0]", math.inf), "not_finite"),
+    ("NaN zmp", _set("zmp[1]", math.nan), "not_finite"),
+    ("NaN quaternion", _set("segment_orientations[5]", math.nan), "not_finite"),
+    ("NaN joint", _set("joint_angles[0]", math.nan), "not_finite"),
+    ("NaN send time", _set("send_time_s", math.nan), "not_finite"),
+    ("NaN tracking time", _set("tracking_time_s", math.nan), "not_finite"),
+    ("NaN plan duration", _set("plan.duration_s", math.nan), "not_finite"),
+    ("NaN metric", lambda m: m.metrics.__setitem__("x", math.nan), "not_finite"),
+    ("position 1e6 m away", _set("com_body[2]", 1e6), "absurd_value"),
+    ("joint angle 1e9 rad", _set("joint_angles[3]", 1e9), "absurd_value"),
+    ("non-unit quaternion", _set("segment_orientations[0]", 0.2), "absurd_value"),
+    ("negative send time", _set("send_time_s", -5.0), "absurd_value"),
+    ("negative duration", _set("plan.duration_s", -1.0), "absurd_value"),
+    (
+        "too many metrics",
+        lambda m: [m.metrics.__setitem__(f"k{i}", 1.0) for i in range(65)],
+        "absurd_value",
+    ),
+]
+
+
+@pytest.mark.parametrize(
+    ("mutate", "reason"), [c[1:] for c in STATE_CASES], ids=[c[0] for c in STATE_CASES]
+)
+def test_hostile_states_are_rejected_with_their_reason(mutate, reason):
+    message = state_message()
+    mutate(message)
+    verdict = check_state(message)
+    assert verdict is not None and verdict.reason == reason, verdict
+    assert reason in REASONS
+
+
+def test_state_must_match_its_skeleton():
+    message = state_message()
+    assert check_state(message, 12, 36) == Verdict("bad_shape", "13 segments, the skeleton has 12")
+    assert check_state(message, 13, 35) == Verdict(
+        "bad_shape", "36 joint angles, the skeleton has 35"
+    )
+
+
+def test_the_failing_field_is_named():
+    message = state_message()
+    message.zmp[1] = math.nan
+    assert check_state(message) == Verdict("not_finite", "zmp holds NaN or infinity")
+
+
+SKELETON_CASES = [
+    ("no user", _set("user", ""), "missing_field"),
+    ("two roots", _set("parents[3]", -1), "bad_skeleton"),
+    ("parent out of range", _set("parents[3]", 40), "bad_skeleton"),
+    ("own parent", _set("parents[3]", 3), "bad_skeleton"),
+    ("cycle", lambda m: (m.parents.__setitem__(1, 2), m.parents.__setitem__(2, 1)), "bad_skeleton"),
+    ("missing radius", _delete("radii"), "bad_shape"),
+    ("NaN offset", _set("distal_offsets[0]", math.nan), "not_finite"),
+    ("negative mass", _set("masses[0]", -1.0), "absurd_value"),
+    ("giant", _set("height_m", 40.0), "absurd_value"),
+    ("NaN height", _set("height_m", math.nan), "absurd_value"),
+    ("colour above one", _set("colour[0]", 3.0), "absurd_value"),
+]
+
+
+@pytest.mark.parametrize(
+    ("mutate", "reason"), [c[1:] for c in SKELETON_CASES], ids=[c[0] for c in SKELETON_CASES]
+)
+def test_hostile_skeletons_are_rejected(mutate, reason):
+    message = skeleton_message()
+    mutate(message)
+    verdict = check_skeleton(message)
+    assert verdict is not None and verdict.reason == reason, verdict
+
+
+def test_rejections_are_counted_always_and_logged_once_per_source(caplog):
+    log = RejectionLog(logging.getLogger("test.rejections"))
+    nan = Verdict("not_finite", "zmp holds NaN or infinity")
+    with caplog.at_level(logging.WARNING, logger="test.rejections"):
+        assert log.reject("conn a", nan) is True
+        assert log.reject("conn a", nan) is False
+        assert log.reject("conn b", nan) is True
+        assert log.reject("conn a", Verdict("malformed", "x")) is True
+    assert log.counts == {"not_finite": 3, "malformed": 1}
+    assert len(caplog.records) == 3
+    assert caplog.records[0].getMessage() == (
+        "rejected not_finite from conn a: zmp holds NaN or infinity "
+        "(further 'not_finite' from this source are counted, not logged)"
+    )
+
+
+def test_rejection_memory_is_bounded():
+    log = RejectionLog(logging.getLogger("test.bounded"), max_sources=3)
+    for index in range(10):
+        log.reject(f"conn {index}", Verdict("malformed", "x"))
+    assert log.counts["malformed"] == 10
+    assert len(log._logged) == 3
+
+
+def test_parsed_garbage_is_not_a_client_message_kind():
+    scene = pb.SceneState(server_time_s=1.0, sequence=3).SerializeToString()
+    assert pb.ClientMessage.FromString(scene).WhichOneof("body") is None
