@@ -329,9 +329,21 @@ def accept(
 ) -> tuple[np.ndarray, np.ndarray]:
     """The constraint check every solution passes before it is called optimal.
 
+    Args:
+        phi: ``(..., n+1)`` candidate φ_0 … φ_n, in 1/s².
+        delta: ``(..., n)`` partition.
+        g: Gravity, in m/s².
+        lambda_min: Smallest stiffness, in 1/s².
+        lambda_max: Largest stiffness, in 1/s².
+        omega_i_min: Smallest initial damping, in 1/s.
+        omega_i_max: Largest initial damping, in 1/s.
+        z_bar: Initial CoM height above the contact, in m.
+        zd_bar: Its rate, in m/s.
+        z_f: Final CoM height, in m.
+
     Returns:
         ``(ok, residual)``: ``ok`` is True where φ is finite, satisfies every
-        linear constraint within ``LINEAR_TOLERANCE`` and |b(φ)| ≤
+        linear constraint within ``LINEAR_TOLERANCE`` (relative) and |b(φ)| ≤
         ``BOUNDEDNESS_TOLERANCE``; ``residual`` is b(φ) in s.
     """
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -339,8 +351,48 @@ def accept(
         violation = linear_violation(
             phi, delta, g, lambda_min, lambda_max, omega_i_min, omega_i_max, z_f
         )
-    ok = (violation <= LINEAR_TOLERANCE) & (np.abs(residual) <= BOUNDEDNESS_TOLERANCE)
-    return ok, residual
+    return _acceptable(violation, residual), residual
+
+
+def _acceptable(violation: np.ndarray, residual: np.ndarray) -> np.ndarray:
+    return (violation <= LINEAR_TOLERANCE) & (np.abs(residual) <= BOUNDEDNESS_TOLERANCE)
+
+
+def derive_numpy(
+    phi: np.ndarray, delta: np.ndarray, table: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """b(φ), relative linear violation, λ, cost and ω_i of B candidate solutions.
+
+    Args:
+        phi: ``(B, n+1)``.
+        delta: ``(B, n)``.
+        table: ``(B, 8)`` scalars in the order of ``SCALAR_PARAMETERS``.
+
+    Returns:
+        ``(residual (B,), violation (B,), lambda_ (B, n), cost (B,), omega_i (B,))``.
+        The compiled kernel's ``derive`` computes the same (tests check it).
+    """
+    values = {key: table[:, index] for index, key in enumerate(SCALAR_PARAMETERS)}
+    with np.errstate(invalid="ignore", divide="ignore"):
+        residual = boundedness_residual(
+            np.maximum(phi, 0.0), delta, values["g"], values["z_bar"], values["zd_bar"]
+        )
+        violation = linear_violation(
+            phi,
+            delta,
+            values["g"],
+            values["lambda_min"],
+            values["lambda_max"],
+            values["omega_i_min"],
+            values["omega_i_max"],
+            values["z_f"],
+        )
+        lambda_ = stiffnesses(phi, delta)
+        cost = np.sum(np.diff(lambda_, axis=-1) ** 2, axis=-1)
+        omega_i = np.where(
+            np.isfinite(phi[:, -1]), np.sqrt(np.maximum(phi[:, -1], 0.0)), np.nan
+        )
+    return residual, violation, lambda_, cost, omega_i
 
 
 # ---------------------------------------------------------------------------
@@ -412,17 +464,17 @@ def _finish(
     """Check every backend answer and derive λ, ω_i, cost, b for all problems.
 
     ``raw`` is the backend's ``(phi (B, n+1), iterations (B,), converged (B,))``;
-    a problem is optimal only where the backend converged AND ``accept`` passes.
+    a problem is optimal only where the backend converged AND the constraint
+    check passes (``accept``: compiled when the kernel is built, else numpy).
     """
+    from solver.backends import fast
+
     raw_phi, iterations, converged = raw
-    values = {key: table[:, index] for index, key in enumerate(SCALAR_PARAMETERS)}
-    ok, residual = accept(raw_phi, delta, **values)
-    ok &= np.asarray(converged, dtype=bool)
-    with np.errstate(invalid="ignore"):
-        lambda_ = stiffnesses(raw_phi, delta)
-        cost = np.sum(np.diff(lambda_, axis=-1) ** 2, axis=-1)
-        omega_i = np.sqrt(np.maximum(raw_phi[:, -1], 0.0))
-    omega_i = np.where(np.isfinite(raw_phi[:, -1]), omega_i, np.nan)
+    derived = fast.derive(raw_phi, delta, table)
+    if derived is None:
+        derived = derive_numpy(raw_phi, delta, table)
+    residual, violation, lambda_, cost, omega_i = derived
+    ok = _acceptable(violation, residual) & np.asarray(converged, dtype=bool)
     return BatchSolution(
         optimal=ok,
         phi=raw_phi,

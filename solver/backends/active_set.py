@@ -37,13 +37,21 @@ PENALTY = 1e10
 """μ² of phase 1 (μ = 1e5, as CPS)."""
 
 PHASE1_MAX_ITERATIONS = 100
-PHASE2_MAX_ITERATIONS = 60
+PHASE2_MAX_ITERATIONS = 40
 ARMIJO = 0.01
 BACKTRACK = 0.5
 MIN_STEP = 1e-8
+PHASE1_EARLY_TOLERANCE = 1e-4
+"""Relative phase-1 step below which phase 2 is tried a first time."""
 PHASE1_STEP_TOLERANCE = 1e-9
-PHASE2_STEP_TOLERANCE = 1e-11
+"""Relative phase-1 step below which phase 1 has converged (second try)."""
+STATIONARITY_STOP = 1e-9
+"""Phase-2 stop: |∇L| on the free variables relative to 1 + |∇cost|."""
+BOUNDEDNESS_STOP = 1e-12
+"""Phase-2 stop: |b| in s."""
 DUAL_TOLERANCE = 1e-10
+SINGULAR = 1e-13
+"""A 2 x 2 Schur complement is singular when |det| <= SINGULAR * (|s00 s11| + |s01 s10|)."""
 
 # Working-set states of a constraint.
 FREE, LOWER, UPPER, EQUAL = 0, -1, 1, 2
@@ -169,7 +177,8 @@ def _eqp(
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """Solve H x + C y = rhs, Cᵀx − diag(eps) y = d by Cholesky and Schur complement.
 
-    Returns None when H is not positive definite or the Schur complement is singular.
+    C has r <= 2 columns. Returns None when H is not positive definite or the
+    Schur complement is singular (an over-determined working set).
     """
     k = h.shape[0]
     r = columns.shape[1]
@@ -192,9 +201,22 @@ def _eqp(
         return x0, np.zeros(0)
     z = back(columns)
     schur = columns.T @ z + np.diag(eps)
-    if abs(np.linalg.det(schur)) <= 1e-300:
-        return None
-    y = np.linalg.solve(schur, columns.T @ x0 - d)
+    if r == 1:
+        if abs(schur[0, 0]) <= 1e-300:
+            return None
+        y = (columns.T @ x0 - d) / schur[0, 0]
+    else:
+        determinant = schur[0, 0] * schur[1, 1] - schur[0, 1] * schur[1, 0]
+        size = abs(schur[0, 0] * schur[1, 1]) + abs(schur[0, 1] * schur[1, 0])
+        if abs(determinant) <= SINGULAR * size or abs(determinant) <= 1e-300:
+            return None
+        e = columns.T @ x0 - d
+        y = np.array(
+            [
+                (e[0] * schur[1, 1] - schur[0, 1] * e[1]) / determinant,
+                (schur[0, 0] * e[1] - schur[1, 0] * e[0]) / determinant,
+            ]
+        )
     return x0 - z @ y, y
 
 
@@ -340,34 +362,19 @@ def _merit(problem: _Problem, v: np.ndarray) -> float:
     return cost + 0.5 * PENALTY * b * b
 
 
-def solve_one(
-    delta: np.ndarray,
-    g: float,
-    lambda_min: float,
-    lambda_max: float,
-    omega_i_min: float,
-    omega_i_max: float,
-    z_bar: float,
-    zd_bar: float,
-    z_f: float,
-) -> tuple[np.ndarray, int, bool]:
-    """Solve one capture problem: (φ (n+1,), iterations, converged)."""
-    problem = _Problem(
-        np.asarray(delta, dtype=float),
-        g, lambda_min, lambda_max, omega_i_min, omega_i_max, z_bar, zd_bar, z_f,
-    )
-    m = problem.m
-    v0 = _initial_point(problem)
-    if v0 is None:
-        return np.full(problem.n + 1, np.nan), 0, False
-    v = v0
-    box = np.full(m, FREE, dtype=np.int64)
-    if problem.upper == problem.lower:
-        box[:] = EQUAL
-    slab_state = EQUAL if problem.slab_upper == problem.slab_lower else FREE
-    iterations = 0
-    # Phase 1: penalized Gauss-Newton SQP.
+def _phase1(
+    problem: _Problem,
+    v: np.ndarray,
+    box: np.ndarray,
+    slab_state: int,
+    tolerance: float,
+) -> tuple[np.ndarray, np.ndarray, int, float, int]:
+    """Penalized Gauss-Newton SQP until the relative step is below ``tolerance``.
+
+    Returns (v, box, slab_state, w = μ²(b + cᵀp) of the last QP, iterations).
+    """
     w = PENALTY * problem.boundedness(v)
+    iterations = 0
     for _ in range(PHASE1_MAX_ITERATIONS):
         iterations += 1
         cost, g0 = problem.cost_gradient(v)
@@ -379,8 +386,7 @@ def solve_one(
         merit = cost + 0.5 * PENALTY * b * b
         alpha = 1.0
         while alpha >= MIN_STEP:
-            trial = v + alpha * p
-            trial = np.clip(trial, problem.lower, problem.upper)
+            trial = np.clip(v + alpha * p, problem.lower, problem.upper)
             if _merit(problem, trial) <= merit + ARMIJO * alpha * slope:
                 break
             alpha *= BACKTRACK
@@ -393,30 +399,53 @@ def solve_one(
             v[box == UPPER] = problem.upper
         else:
             v = np.clip(v + alpha * p, problem.lower, problem.upper)
-        if float(np.max(np.abs(alpha * p))) <= PHASE1_STEP_TOLERANCE * (
-            1.0 + float(np.max(np.abs(v)))
-        ):
+        if float(np.max(np.abs(alpha * p))) <= tolerance * (1.0 + float(np.max(np.abs(v)))):
             break
-    phase1 = v.copy()
-    # Phase 2: Newton on the exact KKT system.
-    y = w
+    return v, box, slab_state, w, iterations
+
+
+def _phase2(
+    problem: _Problem, v: np.ndarray, box: np.ndarray, slab_state: int, y: float
+) -> tuple[np.ndarray, bool, int]:
+    """Newton on the exact KKT system from v with the working set (box, slab_state).
+
+    Returns (v, converged, iterations); converged means b = 0, stationarity and
+    multiplier signs hold within the stop tolerances, with every bound respected.
+    """
+    m = problem.m
+    v = v.copy()
+    box = box.copy()
     nu = 0.0
-    converged = False
-    for _ in range(PHASE2_MAX_ITERATIONS):
-        iterations += 1
+    for iteration in range(1, PHASE2_MAX_ITERATIONS + 1):
         free = box == FREE
         _, g0 = problem.cost_gradient(v)
-        b, c, curvature = problem.boundedness_derivatives(v, second=True)
-        assert curvature is not None
+        b, c, _ = problem.boundedness_derivatives(v, second=False)
         if not np.any(free):
-            converged = abs(b) <= 1e-12
-            break
+            return v, abs(b) <= BOUNDEDNESS_STOP, iteration
+        active_slab = slab_state != FREE
+        slab_gap = _slab_target(problem, slab_state) - float(problem.a @ v) if active_slab else 0.0
+        gradient = g0 + y * c + (nu * problem.a if active_slab else 0.0)
+        scale = 1.0 + float(np.max(np.abs(g0)))
+        if (
+            float(np.max(np.abs(gradient[free]))) <= STATIONARITY_STOP * scale
+            and abs(b) <= BOUNDEDNESS_STOP
+            and abs(slab_gap) <= BOUNDEDNESS_STOP * (1.0 + abs(problem.slab_upper))
+        ):
+            release, _ = _worst_multiplier(gradient, box, slab_state, nu, DUAL_TOLERANCE * scale)
+            if release == -2:
+                return v, True, iteration
+            if release >= 0:
+                box[release] = FREE
+            else:
+                slab_state = FREE
+            continue
+        _, _, curvature = problem.boundedness_derivatives(v, second=True)
+        assert curvature is not None
         columns = [c[free]]
         d = [-b]
-        active_slab = slab_state != FREE
         if active_slab:
             columns.append(problem.a[free])
-            d.append(_slab_target(problem, slab_state) - float(problem.a @ v))
+            d.append(slab_gap)
         stacked = np.stack(columns, axis=1)
         rhs = -g0[free]
         d_array = np.array(d)
@@ -430,7 +459,7 @@ def solve_one(
             )
             rho *= 100.0
         if result is None:
-            break
+            return v, False, iteration
         step_free, multipliers = result
         step = np.zeros(m)
         step[free] = step_free
@@ -438,25 +467,48 @@ def solve_one(
         nu = float(multipliers[1]) if active_slab else 0.0
         alpha, index, side = _blocking(problem, v, free, step, slab_state)
         v = v + alpha * step
-        if index != -2:
-            if index >= 0:
-                box[index] = side
-                v[index] = _bound(problem, side)
-            else:
-                slab_state = side
-            continue
-        if float(np.max(np.abs(step))) > PHASE2_STEP_TOLERANCE * (1.0 + float(np.max(np.abs(v)))):
-            continue
-        gradient = g0 + y * c + (nu * problem.a if active_slab else 0.0)
-        scale = 1.0 + float(np.max(np.abs(g0)))
-        release, _ = _worst_multiplier(gradient, box, slab_state, nu, DUAL_TOLERANCE * scale)
-        if release == -2:
-            converged = True
-            break
-        if release >= 0:
-            box[release] = FREE
-        else:
-            slab_state = FREE
-    if not converged or not math.isfinite(float(np.sum(v))):
-        return problem.phi(phase1), iterations, False
-    return problem.phi(v), iterations, True
+        if index >= 0:
+            box[index] = side
+            v[index] = _bound(problem, side)
+        elif index == -1:
+            slab_state = side
+        if not math.isfinite(float(np.sum(v))):
+            return v, False, iteration
+    return v, False, PHASE2_MAX_ITERATIONS
+
+
+def solve_one(
+    delta: np.ndarray,
+    g: float,
+    lambda_min: float,
+    lambda_max: float,
+    omega_i_min: float,
+    omega_i_max: float,
+    z_bar: float,
+    zd_bar: float,
+    z_f: float,
+) -> tuple[np.ndarray, int, bool]:
+    """Solve one capture problem: (φ (n+1,), iterations, converged).
+
+    Phase 1 first stops early (``PHASE1_EARLY_TOLERANCE``) and phase 2 polishes;
+    only if that fails does phase 1 resume to full convergence and phase 2 run
+    again. When both fail, φ is phase 1's point (least penalized violation).
+    """
+    problem = _Problem(
+        np.asarray(delta, dtype=float),
+        g, lambda_min, lambda_max, omega_i_min, omega_i_max, z_bar, zd_bar, z_f,
+    )
+    v = _initial_point(problem)
+    if v is None:
+        return np.full(problem.n + 1, np.nan), 0, False
+    box = np.full(problem.m, EQUAL if problem.upper == problem.lower else FREE, dtype=np.int64)
+    slab_state = EQUAL if problem.slab_upper == problem.slab_lower else FREE
+    iterations = 0
+    for tolerance in (PHASE1_EARLY_TOLERANCE, PHASE1_STEP_TOLERANCE):
+        v, box, slab_state, w, count = _phase1(problem, v, box, slab_state, tolerance)
+        iterations += count
+        exact, converged, count = _phase2(problem, v, box, slab_state, w)
+        iterations += count
+        if converged:
+            return problem.phi(exact), iterations, True
+    return problem.phi(v), iterations, False

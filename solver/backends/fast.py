@@ -7,12 +7,15 @@ The C extension ``solver.backends._active_set`` is built by ``pip install -e .``
 
 from __future__ import annotations
 
+from types import ModuleType
+
 import numpy as np
 
 from solver.backends import active_set
 
+_kernel: ModuleType | None
 try:
-    from solver.backends import _active_set as _kernel  # type: ignore[attr-defined]
+    from solver.backends import _active_set as _kernel
 except ImportError:  # pragma: no cover - only without a compiler
     _kernel = None
 
@@ -36,6 +39,8 @@ def solve_raw(
     iterations = np.empty(size, dtype=np.int64)
     converged = np.empty(size, dtype=np.uint8)
     _kernel.solve(
+        size,
+        n,
         np.ascontiguousarray(delta, dtype=float),
         np.ascontiguousarray(table, dtype=float),
         phi,
@@ -43,3 +48,30 @@ def solve_raw(
         converged,
     )
     return phi, iterations, converged.astype(bool)
+
+
+def derive(
+    phi: np.ndarray, delta: np.ndarray, table: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """Compiled ``solver.capture_problem.derive_numpy``; None without the kernel."""
+    if _kernel is None:
+        return None
+    size, n = delta.shape
+    residual = np.empty(size)
+    violation = np.empty(size)
+    lambda_ = np.empty((size, n))
+    cost = np.empty(size)
+    omega_i = np.empty(size)
+    _kernel.derive(
+        size,
+        n,
+        np.ascontiguousarray(delta, dtype=float),
+        np.ascontiguousarray(table, dtype=float),
+        np.ascontiguousarray(phi, dtype=float),
+        residual,
+        violation,
+        lambda_,
+        cost,
+        omega_i,
+    )
+    return residual, violation, lambda_, cost, omega_i
