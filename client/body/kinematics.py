@@ -1,0 +1,157 @@
+"""Vectorized forward kinematics of a ``BodyModel``: segment poses, joint axes, CoM.
+
+World frame, SI units, z up. ``q`` is the ``(J,)`` coordinate vector of the
+model (root translation in m, angles in rad). Everything is computed for all
+segments at once, level by level down the tree, so one call costs a few dozen
+numpy operations whatever the number of segments.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from client.body.skeleton import BodyModel
+
+
+@dataclass(frozen=True)
+class KinematicState:
+    """Poses of every segment for one ``q``.
+
+    Attributes:
+        rotations: ``(S, 3, 3)`` segment-to-world rotations.
+        positions: ``(S, 3)`` world positions of the segment origins (proximal joints), m.
+        slot_frames: ``(S, 3, 3, 3)`` the frame each rotation slot turns about:
+            ``slot_frames[k, m] @ e_axis`` is the world axis of slot ``m`` of
+            segment ``k`` (before its sign).
+    """
+
+    rotations: np.ndarray
+    positions: np.ndarray
+    slot_frames: np.ndarray
+
+
+class Kinematics:
+    """Forward kinematics of one model; index tables built once.
+
+    Args:
+        model: The body model.
+    """
+
+    def __init__(self, model: BodyModel) -> None:
+        self.model = model
+        n = model.n_segments
+        self._n = n
+        self._slot_index = np.where(model.slot_dof >= 0, model.slot_dof, model.n_dofs).reshape(-1)
+        self._slot_sign = model.slot_sign.reshape(-1)
+        axes = model.slot_axis.reshape(-1)
+        rows = np.arange(axes.size)
+        self._rows = rows
+        self._diagonal = 4 * axes
+        self._cos_a = 4 * ((axes + 1) % 3)
+        self._cos_b = 4 * ((axes + 2) % 3)
+        self._minus_sine = 3 * ((axes + 1) % 3) + (axes + 2) % 3
+        self._plus_sine = 3 * ((axes + 2) % 3) + (axes + 1) % 3
+        self._levels = model.levels
+        self._level_parents = tuple(model.parents[level] for level in model.levels)
+        self._level_offsets = tuple(model.joint_offsets[level] for level in model.levels)
+        # DOF -> (segment, slot) for joint axes; root translations excluded.
+        rotational = np.flatnonzero(model.slot_dof.reshape(-1) >= 0)
+        self._rotational_dofs = model.slot_dof.reshape(-1)[rotational]
+        self._rotational_segment = rotational // 3
+        self._rotational_slot = rotational % 3
+        self._rotational_axis = axes[rotational]
+        self._rotational_sign = self._slot_sign[rotational]
+        self._masses = model.masses
+        self._total_mass = float(model.masses.sum())
+        self._com_local = model.com_local
+        self._q_buffer = np.zeros(model.n_dofs + 1)
+
+    def local_rotations(self, q: np.ndarray) -> np.ndarray:
+        """``(S, 3, 3, 3)`` elementary rotation of every slot (identity when empty)."""
+        buffer = self._q_buffer
+        buffer[:-1] = q
+        angles = buffer[self._slot_index] * self._slot_sign
+        cosine = np.cos(angles)
+        sine = np.sin(angles)
+        out = np.zeros((angles.size, 9))
+        rows = self._rows
+        out[rows, self._diagonal] = 1.0
+        out[rows, self._cos_a] = cosine
+        out[rows, self._cos_b] = cosine
+        out[rows, self._minus_sine] = -sine
+        out[rows, self._plus_sine] = sine
+        return out.reshape(self._n, 3, 3, 3)
+
+    def forward(self, q: np.ndarray) -> KinematicState:
+        """Segment poses for coordinates ``q``.
+
+        Args:
+            q: ``(J,)`` coordinates.
+
+        Returns:
+            The kinematic state.
+        """
+        elementary = self.local_rotations(q)
+        first = elementary[:, 0]
+        first_two = first @ elementary[:, 1]
+        local = first_two @ elementary[:, 2]
+        rotations = np.empty((self._n, 3, 3))
+        positions = np.empty((self._n, 3))
+        rotations[0] = local[0]
+        positions[0] = q[:3]
+        for level, parents, offsets in zip(
+            self._levels, self._level_parents, self._level_offsets, strict=True
+        ):
+            parent_rotations = rotations[parents]
+            rotations[level] = parent_rotations @ local[level]
+            positions[level] = positions[parents] + np.einsum(
+                "nij,nj->ni", parent_rotations, offsets
+            )
+        parent_rotations = np.empty((self._n, 3, 3))
+        parent_rotations[0] = np.eye(3)
+        parent_rotations[1:] = rotations[self.model.parents[1:]]
+        slot_frames = np.empty((self._n, 3, 3, 3))
+        slot_frames[:, 0] = parent_rotations
+        slot_frames[:, 1] = parent_rotations @ first
+        slot_frames[:, 2] = parent_rotations @ first_two
+        return KinematicState(rotations, positions, slot_frames)
+
+    def joint_axes(self, state: KinematicState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World axes of the rotational coordinates.
+
+        Returns:
+            ``(dofs (R,), axes (R, 3), origins (R, 3))``: the index in ``q`` of each
+            rotational coordinate, its signed unit axis in the world (a positive
+            increment turns the segment about it) and the point it turns about, m.
+        """
+        frames = state.slot_frames[self._rotational_segment, self._rotational_slot]
+        axes = frames[np.arange(len(frames)), :, self._rotational_axis]
+        axes = axes * self._rotational_sign[:, None]
+        origins = state.positions[self._rotational_segment]
+        return self._rotational_dofs, axes, origins
+
+    def points(self, state: KinematicState, segments: np.ndarray, local: np.ndarray) -> np.ndarray:
+        """World positions ``(N, 3)`` of points ``local (N, 3)`` fixed in ``segments (N,)``, m."""
+        return state.positions[segments] + np.einsum("nij,nj->ni", state.rotations[segments], local)
+
+    def distal_points(self, state: KinematicState) -> np.ndarray:
+        """World positions ``(S, 3)`` of every segment's distal end, m."""
+        return state.positions + np.einsum("nij,nj->ni", state.rotations, self.model.distal_offsets)
+
+    def segment_coms(self, state: KinematicState) -> np.ndarray:
+        """World positions ``(S, 3)`` of the segment CoMs, m."""
+        return state.positions + np.einsum("nij,nj->ni", state.rotations, self._com_local)
+
+    def com(self, state: KinematicState) -> np.ndarray:
+        """Whole-body CoM ``(3,)`` from the segment masses, world frame, m."""
+        return self._masses @ self.segment_coms(state) / self._total_mass
+
+
+def forward_kinematics(model: BodyModel, q: np.ndarray) -> KinematicState:
+    """One-off forward kinematics (builds a ``Kinematics``; keep one for repeated use)."""
+    q = np.asarray(q, dtype=float)
+    if q.shape != (model.n_dofs,):
+        raise ValueError(f"q: expected shape ({model.n_dofs},), got {q.shape}")
+    return Kinematics(model).forward(q)

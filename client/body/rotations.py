@@ -1,0 +1,205 @@
+"""Rotation helpers for the body: elementary rotations, quaternions, Euler angles.
+
+Pure numpy, vectorized over leading dimensions. Conventions as in
+``client.state``: rotation matrices are active (segment frame to world frame,
+columns are the segment axes in the world), quaternions are unit, scalar first
+``(w, x, y, z)``, Hamilton convention. Axes are numbered ``0 = x, 1 = y, 2 = z``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_NEXT = (1, 2, 0)
+
+
+def elementary_rotations(axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Rotation matrices about coordinate axes.
+
+    Args:
+        axes: ``(...)`` integer axis index of each rotation (0 = x, 1 = y, 2 = z).
+        angles: ``(...)`` rotation angles, in rad (right-hand rule).
+
+    Returns:
+        ``(..., 3, 3)`` rotation matrices.
+    """
+    axes = np.asarray(axes)
+    angles = np.asarray(angles, dtype=float)
+    shape = np.broadcast_shapes(axes.shape, angles.shape)
+    flat_axes = np.broadcast_to(axes, shape).reshape(-1)
+    flat_angles = np.broadcast_to(angles, shape).reshape(-1)
+    cosine = np.cos(flat_angles)
+    sine = np.sin(flat_angles)
+    i = flat_axes
+    j = (flat_axes + 1) % 3
+    k = (flat_axes + 2) % 3
+    rows = np.arange(flat_axes.size)
+    out = np.zeros((flat_axes.size, 9))
+    out[rows, 4 * i] = 1.0
+    out[rows, 4 * j] = cosine
+    out[rows, 4 * k] = cosine
+    out[rows, 3 * j + k] = -sine
+    out[rows, 3 * k + j] = sine
+    out = out.reshape(*shape, 3, 3)
+    return out
+
+
+def axis_rotation(axis: int, angle: float) -> np.ndarray:
+    """One ``(3, 3)`` rotation about coordinate axis ``axis`` by ``angle`` rad."""
+    return elementary_rotations(np.array(axis), np.array(angle))
+
+
+def quaternion_from_matrix(rotation: np.ndarray) -> np.ndarray:
+    """Unit quaternions ``(..., 4)`` (w, x, y, z), w >= 0, of rotation matrices ``(..., 3, 3)``."""
+    r = np.asarray(rotation, dtype=float)
+    m00, m11, m22 = r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]
+    # Four candidate magnitudes (Shepperd): pick the largest per matrix for stability.
+    candidates = np.stack(
+        [
+            1.0 + m00 + m11 + m22,
+            1.0 + m00 - m11 - m22,
+            1.0 - m00 + m11 - m22,
+            1.0 - m00 - m11 + m22,
+        ],
+        axis=-1,
+    )
+    best = np.argmax(candidates, axis=-1)
+    s = np.sqrt(np.maximum(np.take_along_axis(candidates, best[..., None], -1)[..., 0], 1e-300))
+    q = np.empty((*r.shape[:-2], 4))
+    a = r[..., 2, 1] - r[..., 1, 2]
+    b = r[..., 0, 2] - r[..., 2, 0]
+    c = r[..., 1, 0] - r[..., 0, 1]
+    d = r[..., 0, 1] + r[..., 1, 0]
+    e = r[..., 0, 2] + r[..., 2, 0]
+    f = r[..., 1, 2] + r[..., 2, 1]
+    half = 0.5 * s
+    inv = 0.5 / s
+    q[..., 0] = np.choose(best, [half, a * inv, b * inv, c * inv])
+    q[..., 1] = np.choose(best, [a * inv, half, d * inv, e * inv])
+    q[..., 2] = np.choose(best, [b * inv, d * inv, half, f * inv])
+    q[..., 3] = np.choose(best, [c * inv, e * inv, f * inv, half])
+    q *= np.where(q[..., :1] < 0.0, -1.0, 1.0)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def matrix_from_quaternion(quaternion: np.ndarray) -> np.ndarray:
+    """Rotation matrices ``(..., 3, 3)`` of quaternions ``(..., 4)`` (normalized first)."""
+    q = np.asarray(quaternion, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    out = np.empty((*q.shape[:-1], 3, 3))
+    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    out[..., 0, 1] = 2 * (x * y - w * z)
+    out[..., 0, 2] = 2 * (x * z + w * y)
+    out[..., 1, 0] = 2 * (x * y + w * z)
+    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    out[..., 1, 2] = 2 * (y * z - w * x)
+    out[..., 2, 0] = 2 * (x * z - w * y)
+    out[..., 2, 1] = 2 * (y * z + w * x)
+    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return out
+
+
+def rotation_vector(rotation: np.ndarray) -> np.ndarray:
+    """Axis times angle ``(..., 3)`` (angle in [0, pi]) of rotation matrices ``(..., 3, 3)``."""
+    q = quaternion_from_matrix(rotation)
+    vector = q[..., 1:]
+    sine = np.linalg.norm(vector, axis=-1)
+    angle = 2.0 * np.arctan2(sine, q[..., 0])
+    scale = np.where(sine > 1e-12, angle / np.maximum(sine, 1e-300), 2.0)
+    return vector * scale[..., None]
+
+
+def rotation_angle(rotation: np.ndarray) -> np.ndarray:
+    """Angle in [0, pi] of rotation matrices ``(..., 3, 3)``, in rad."""
+    trace = np.trace(rotation, axis1=-2, axis2=-1)
+    return np.arccos(np.clip(0.5 * (trace - 1.0), -1.0, 1.0))
+
+
+def euler_from_matrix(rotation: np.ndarray, axes: tuple[int, int, int]) -> np.ndarray:
+    """Tait-Bryan angles of ``R = R_a(t0) R_b(t1) R_c(t2)`` for distinct axes ``(a, b, c)``.
+
+    Intrinsic sequence: first about ``a``, then about the rotated ``b``, then the
+    twice rotated ``c``. The middle angle is in [-pi/2, pi/2].
+
+    Args:
+        rotation: ``(..., 3, 3)`` rotation matrices.
+        axes: Three distinct axis indices.
+
+    Returns:
+        ``(..., 3)`` angles, in rad.
+    """
+    a, b, c = axes
+    if len({a, b, c}) != 3:
+        raise ValueError(f"axes: expected three distinct axes, got {axes}")
+    parity = 1.0 if _NEXT[a] == b else -1.0
+    r = np.asarray(rotation, dtype=float)
+    middle = np.arcsin(np.clip(parity * r[..., a, c], -1.0, 1.0))
+    first = np.arctan2(-parity * r[..., b, c], r[..., c, c])
+    last = np.arctan2(-parity * r[..., a, b], r[..., a, a])
+    return np.stack([first, middle, last], axis=-1)
+
+
+def two_axis_from_matrix(rotation: np.ndarray, axes: tuple[int, int]) -> np.ndarray:
+    """Angles of the best ``R ≈ R_a(t0) R_b(t1)`` for two distinct axes ``(a, b)``.
+
+    Exact when ``R`` has that form. Otherwise ``t0`` aligns the image of axis
+    ``b`` (which ``R_b`` leaves fixed) as well as a rotation about ``a`` can, and
+    ``t1`` is the rotation about ``b`` that remains.
+
+    Args:
+        rotation: ``(..., 3, 3)`` rotation matrices.
+        axes: Two distinct axis indices.
+
+    Returns:
+        ``(..., 2)`` angles, in rad.
+    """
+    a, b = axes
+    if a == b:
+        raise ValueError(f"axes: expected two distinct axes, got {axes}")
+    c = 3 - a - b
+    parity = 1.0 if _NEXT[a] == b else -1.0
+    r = np.asarray(rotation, dtype=float)
+    # R_a(t0) e_b = cos t0 e_b + parity * sin t0 e_c
+    first = np.arctan2(parity * r[..., c, b], r[..., b, b])
+    remaining = np.swapaxes(elementary_rotations(np.array(a), first), -1, -2) @ r
+    # rotation about b: R_b(t1) e_c = cos t1 e_c + parity' sin t1 e_a with (b, c, a) cyclic iff
+    # parity > 0.
+    second = np.arctan2(parity * remaining[..., a, c], remaining[..., c, c])
+    return np.stack([first, second], axis=-1)
+
+
+def yaw_of(rotation: np.ndarray) -> np.ndarray:
+    """Heading about world z of the x axis of rotation matrices ``(..., 3, 3)``, in rad."""
+    return np.arctan2(rotation[..., 1, 0], rotation[..., 0, 0])
+
+
+def rotation_between(start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """Smallest rotation ``(..., 3, 3)`` taking unit vector ``start`` to unit vector ``end``."""
+    start = np.asarray(start, dtype=float)
+    end = np.asarray(end, dtype=float)
+    axis = np.cross(start, end)
+    cosine = np.sum(start * end, axis=-1)
+    sine = np.linalg.norm(axis, axis=-1)
+    # Rodrigues with K = [axis]x / sine: R = I + [v]x + [v]x^2 / (1 + cosine).
+    k = np.zeros((*axis.shape[:-1], 3, 3))
+    k[..., 0, 1] = -axis[..., 2]
+    k[..., 0, 2] = axis[..., 1]
+    k[..., 1, 0] = axis[..., 2]
+    k[..., 1, 2] = -axis[..., 0]
+    k[..., 2, 0] = -axis[..., 1]
+    k[..., 2, 1] = axis[..., 0]
+    eye = np.broadcast_to(np.eye(3), k.shape)
+    safe = np.maximum(1.0 + cosine, 1e-12)[..., None, None]
+    out = eye + k + (k @ k) / safe
+    # Opposite vectors: half turn about any axis perpendicular to start.
+    opposite = (cosine < -1.0 + 1e-9) & (sine < 1e-6)
+    if np.any(opposite):
+        helper = np.where(
+            np.abs(start[..., :1]) < 0.9, np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])
+        )
+        perpendicular = np.cross(start, helper)
+        perpendicular /= np.linalg.norm(perpendicular, axis=-1, keepdims=True)
+        half_turn = 2.0 * perpendicular[..., :, None] * perpendicular[..., None, :] - eye
+        out = np.where(opposite[..., None, None], half_turn, out)
+    return out
