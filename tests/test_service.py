@@ -1,0 +1,245 @@
+"""The master server in-process (a thread) against real sockets on 127.0.0.1."""
+
+import math
+import threading
+import time
+
+import pytest
+import zmq
+from avatar_factory import make_skeleton, make_state
+from network_helpers import free_base_port, wait_for
+
+from client.publisher import Publisher
+from proto.footfall.v1 import footfall_pb2 as pb
+from server import codec, transport
+from server.probe_cli import query
+from server.service import MasterServer, ServerConfig
+from server.subscriber import SceneSubscriber
+
+
+@pytest.fixture
+def server():
+    base = free_base_port()
+    master = MasterServer(ServerConfig(port=base, timeout_s=0.5))
+    thread = threading.Thread(target=master.run, daemon=True)
+    thread.start()
+    yield master
+    master.stop_event.set()
+    thread.join(timeout=5)
+    master.close()
+
+
+@pytest.fixture
+def context():
+    ctx = zmq.Context()
+    yield ctx
+    ctx.destroy(linger=0)
+
+
+def address(master):
+    return transport.ServerAddress("127.0.0.1", master.config.port)
+
+
+def raw_client(context, master):
+    socket = context.socket(zmq.DEALER)
+    socket.setsockopt(zmq.LINGER, 0)
+    socket.connect(address(master).ingest)
+    return socket
+
+
+def client_message(state=None, skeleton=None, user="alice", session="s-alice"):
+    if skeleton is not None:
+        return pb.ClientMessage(
+            skeleton=codec.skeleton_to_proto(skeleton, user, session)
+        ).SerializeToString()
+    return pb.ClientMessage(state=codec.state_to_proto(state)).SerializeToString()
+
+
+def publish_for(publishers, users, seconds, start=0):
+    sequence = start
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        for publisher, user in zip(publishers, users, strict=True):
+            publisher.publish(make_state(user, sequence, session_id=f"s-{user}"))
+        sequence += 1
+        time.sleep(0.01)
+    return sequence
+
+
+def test_publishers_appear_in_the_scene_with_skeletons(server, context):
+    users = ["alice", "bob", "carol"]
+    publishers = [Publisher(address(server), make_skeleton(), context=context) for _ in users]
+    with SceneSubscriber(address(server).scene, context=context) as viewer:
+
+        def complete():
+            publish_for(publishers, users, 0.05)
+            scene = viewer.poll(0.0)
+            return scene if scene and sorted(scene.avatars) == users else None
+
+        scene = wait_for(complete, 10, "three avatars in the scene")
+        assert sorted(scene.skeletons) == users
+        assert scene.skeletons["bob"].segment_names == make_skeleton().segment_names
+    for publisher in publishers:
+        publisher.close()
+
+
+def test_hostile_input_is_rejected_counted_and_leaves_others_served(server, context):
+    good = Publisher(address(server), make_skeleton(), context=context)
+    hostile = raw_client(context, server)
+    nan_state = make_state("mallory", 1, session_id="s-m")
+    nan_message = codec.state_to_proto(nan_state)
+    nan_message.zmp[0] = math.nan
+    nan_payload = pb.ClientMessage(state=nan_message).SerializeToString()
+    scene_payload = pb.SceneState(server_time_s=1.0, sequence=2).SerializeToString()
+    sequence = 0
+    for _ in range(3):
+        hostile.send(b"\xff\xfe garbage \x00\x01")  # malformed
+        hostile.send(scene_payload)  # wrong type
+        hostile.send(b"\x0a" + b"x" * (transport.MAX_MESSAGE_BYTES + 10))  # oversized (app cap)
+        hostile.send_multipart([b"a", b"b"])  # multipart
+        hostile.send(nan_payload)  # NaN
+    # Replays and reordering of a legitimate session:
+    hostile.send(client_message(skeleton=make_skeleton(), user="replayer", session="s-r"))
+    for sequence in (5, 6, 6, 3):
+        hostile.send(client_message(make_state("replayer", sequence, session_id="s-r")))
+    # Another session claims a live user:
+    thief = Publisher(address(server), make_skeleton(), context=context)
+    sequence = publish_for([good], ["alice"], 0.3)
+    thief.publish(make_state("alice", 10_000, session_id="s-thief"))
+    sequence = publish_for([good], ["alice"], 0.3, sequence)
+    reply = wait_for(
+        lambda: (
+            (r := query(address(server), 2.0, context=context))
+            and r.rejected.get("user_taken")
+            and r
+        ),
+        10,
+        "the rejections to be counted",
+    )
+    rejected = dict(reply.rejected)
+    assert rejected["malformed"] == 3 and rejected["wrong_type"] == 3
+    assert rejected["oversized"] == 3 and rejected["multipart"] == 3
+    assert rejected["not_finite"] == 3 and rejected["stale_sequence"] == 2
+    assert rejected["user_taken"] >= 1
+    alice = [a for a in reply.avatars if a.user == "alice"]
+    assert len(alice) == 1 and alice[0].session_id == "s-alice"
+    assert not [a for a in reply.avatars if a.user == "mallory"]
+    wait_for(
+        lambda: (
+            thief.rejections.get("user_taken")
+            or thief.publish(make_state("alice", 10_001, session_id="s-thief"))
+            and False
+        ),
+        5,
+        "the thief to be told",
+    )
+    for socket in (good, thief):
+        socket.close()
+    hostile.close(linger=0)
+
+
+def test_a_frame_above_the_transport_cap_drops_that_peer_only(server, context):
+    good = Publisher(address(server), make_skeleton(), context=context)
+    hostile = raw_client(context, server)
+    hostile.send(b"x" * (transport.TRANSPORT_MAX_MESSAGE_BYTES + 1))
+    publish_for([good], ["alice"], 0.5)
+    reply = query(address(server), 2.0, context=context)
+    assert reply is not None and [a.user for a in reply.avatars] == ["alice"]
+    good.close()
+    hostile.close(linger=0)
+
+
+def test_silent_avatar_is_removed_and_viewers_are_told_then_it_comes_back(server, context):
+    publishers = [Publisher(address(server), make_skeleton(), context=context) for _ in range(2)]
+    with SceneSubscriber(address(server).scene, context=context) as viewer:
+
+        def both():
+            publish_for(publishers, ["a", "b"], 0.05)
+            scene = viewer.poll(0)
+            return scene and sorted(scene.avatars) == ["a", "b"]
+
+        wait_for(both, 10, "both avatars")
+        removed = []
+
+        def a_removed():
+            publish_for(publishers[1:], ["b"], 0.05, 1000)
+            scene = viewer.poll(0)
+            if scene:
+                removed.extend(scene.removed)
+                return "a" in removed and sorted(scene.avatars) == ["b"]
+            return False
+
+        wait_for(a_removed, 10, "a to be removed")
+
+        def a_back():
+            publish_for(publishers, ["a", "b"], 0.05, 2000)
+            scene = viewer.poll(0)
+            return scene and sorted(scene.avatars) == ["a", "b"]
+
+        wait_for(a_back, 10, "a to come back")
+    for publisher in publishers:
+        publisher.close()
+
+
+def test_a_viewer_that_never_reads_does_not_stall_the_server(server, context):
+    stuck = context.socket(zmq.SUB)
+    stuck.setsockopt(zmq.LINGER, 0)
+    stuck.setsockopt(zmq.RCVHWM, 1)
+    stuck.setsockopt(zmq.RCVBUF, 4096)
+    stuck.setsockopt(zmq.SUBSCRIBE, b"")
+    stuck.connect(address(server).scene)
+    publisher = Publisher(address(server), make_skeleton(), context=context)
+    before = server.scenes_published
+    sequence = publish_for([publisher], ["alice"], 1.5)
+    with SceneSubscriber(address(server).scene, context=context, updates=True) as viewer:
+
+        def fresh():
+            publish_for([publisher], ["alice"], 0.05, sequence)
+            scene = viewer.poll(0)
+            return scene and "alice" in scene.avatars and scene.avatars["alice"].sequence > sequence
+
+        wait_for(fresh, 10, "a reading viewer to get fresh states")
+    assert server.scenes_published - before > 30
+    stuck.close(linger=0)
+    publisher.close()
+
+
+def test_late_viewer_gets_every_skeleton_in_its_first_scene(server, context):
+    publishers = [Publisher(address(server), make_skeleton(), context=context) for _ in range(3)]
+    users = ["a", "b", "c"]
+    with SceneSubscriber(address(server).scene, context=context) as first:
+
+        def all_three():
+            publish_for(publishers, users, 0.05)
+            scene = first.poll(0)
+            return scene and sorted(scene.avatars) == users
+
+        wait_for(all_three, 10, "three avatars")
+    sequence = publish_for(publishers, users, 1.2)  # past a keyframe: no skeleton in flight
+    with SceneSubscriber(address(server).scene, context=context) as late:
+
+        def first_scene():
+            publish_for(publishers, users, 0.02, sequence)
+            return late.poll(0)
+
+        scene = wait_for(first_scene, 10, "the late viewer's first scene")
+        assert sorted(scene.avatars) == users and sorted(scene.skeletons) == users
+    for publisher in publishers:
+        publisher.close()
+
+
+def test_server_asks_for_a_missing_skeleton(server, context):
+    socket = raw_client(context, server)
+    socket.send(client_message(make_state("zed", 0, session_id="s-z")))
+    assert socket.poll(5000, zmq.POLLIN)
+    reply = pb.ServerMessage.FromString(socket.recv())
+    assert reply.WhichOneof("body") == "skeleton_request"
+    assert (reply.skeleton_request.user, reply.skeleton_request.session_id) == ("zed", "s-z")
+    socket.close(linger=0)
+
+
+def test_config_is_validated():
+    with pytest.raises(ValueError, match="^timeout_s: expected a finite value > 0, got nan$"):
+        ServerConfig(timeout_s=math.nan)
+    with pytest.raises(ValueError, match="^port: expected 1..65533, got 65535$"):
+        ServerConfig(port=65535)
