@@ -124,15 +124,11 @@ def test_hostile_input_is_rejected_counted_and_leaves_others_served(server, cont
     alice = [a for a in reply.avatars if a.user == "alice"]
     assert len(alice) == 1 and alice[0].session_id == "s-alice"
     assert not [a for a in reply.avatars if a.user == "mallory"]
-    wait_for(
-        lambda: (
-            thief.rejections.get("user_taken")
-            or thief.publish(make_state("alice", 10_001, session_id="s-thief"))
-            and False
-        ),
-        5,
-        "the thief to be told",
-    )
+    def thief_told():
+        thief.publish(make_state("alice", 10_001, session_id="s-thief"))  # reads replies
+        return thief.rejections.get("user_taken")
+
+    wait_for(thief_told, 5, "the thief to be told its name is taken")
     for socket in (good, thief):
         socket.close()
     hostile.close(linger=0)
