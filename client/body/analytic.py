@@ -1,10 +1,11 @@
 """Closed-form inverse kinematics of the limbs and the spine (the fast path of ``Body``).
 
-Every function here is pure numpy and works on the *left* side: a right limb
-is solved as the mirror image (``M p``, ``M R M`` with ``M = diag(1, -1, 1)``)
-of a left one, which the joint conventions of ``client.body.skeleton`` make
-exact. Limbs come in batches of two (left, mirrored right) so each numpy call
-serves both. World frame, m, rad; rotations are segment-to-world matrices.
+Limbs are solved on the *left* side: a right limb is the mirror image
+(``M p``, ``M R M`` with ``M = diag(1, -1, 1)``) of a left one, which the joint
+conventions of ``client.body.skeleton`` make exact (a positive angle is the
+same anatomical motion on both sides). World frame, m, rad; rotations are
+segment-to-world matrices as 9-tuples (``client.body.scalar``: one limb's
+algebra is a few hundred flops, cheaper in plain floats than in numpy calls).
 Results are joint angles clipped to the limits; the caller recomputes the
 reached poses by forward kinematics, so a clipped angle shows as an error and
 is never hidden.
@@ -12,244 +13,219 @@ is never hidden.
 
 from __future__ import annotations
 
-import numpy as np
+import bisect
+import math
 
-from client.body.rotations import (
-    elementary_rotations,
-    euler_from_matrix,
-    rotation_between,
-)
+from client.body import scalar
+from client.body.scalar import Matrix, Vector
 
 PREFERRED_SUPINATION_RAD = 0.5
 """Forearm twist from the palms-down rest that the elbow swivel aims for, rad."""
 
-
-def _normalize(vectors: np.ndarray) -> np.ndarray:
-    norm = np.linalg.norm(vectors, axis=-1, keepdims=True)
-    return vectors / np.maximum(norm, 1e-300)
-
-
-def _perpendicular(vectors: np.ndarray, unit_axis: np.ndarray) -> np.ndarray:
-    """Component of ``vectors`` perpendicular to ``unit_axis`` (both ``(N, 3)``)."""
-    return vectors - np.sum(vectors * unit_axis, axis=-1, keepdims=True) * unit_axis
-
-
-def _columns(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
-    return np.stack([x, y, z], axis=-1)
+_HIP_AXES, _HIP_SIGNS = (1, 0, 2), (-1.0, 1.0, 1.0)
+_ANKLE_AXES, _ANKLE_SIGNS = (1, 0, 2), (-1.0, -1.0, 1.0)
+_SHOULDER_AXES, _SHOULDER_SIGNS = (0, 2, 1), (1.0, -1.0, 1.0)
+_WRIST_AXES, _WRIST_SIGNS = (1, 0, 2), (-1.0, -1.0, -1.0)
+_SPINE_AXES, _SPINE_SIGNS = (1, 0, 2), (1.0, 1.0, 1.0)
 
 
 def two_bone(
-    root: np.ndarray,
-    target: np.ndarray,
-    pole: np.ndarray,
-    upper_length: float,
-    lower_length: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    root: Vector, target: Vector, pole: Vector, upper_length: float, lower_length: float
+) -> tuple[Vector, Vector, Vector, Vector]:
     """Middle joint of a two-bone chain from its root to a target, bending toward a pole.
 
     The chain is straight toward the target when the target is out of reach and
     as folded as the bones allow when it is too close.
 
     Args:
-        root: ``(N, 3)`` root joint positions (hip, shoulder), m.
-        target: ``(N, 3)`` end joint targets (ankle, wrist), m.
-        pole: ``(N, 3)`` direction the middle joint should point to (any length);
-            only its part perpendicular to root->target counts.
+        root: Root joint (hip, shoulder), m.
+        target: End joint target (ankle, wrist), m.
+        pole: Direction the middle joint should point to (any length); only its
+            part perpendicular to root->target counts.
         upper_length: Length of the root bone, m.
         lower_length: Length of the end bone, m.
 
     Returns:
-        ``(middle (N, 3), end (N, 3), axis_unit (N, 3), bend_direction (N, 3))``:
-        the middle joint, the end joint actually reached, the unit root->target
-        direction and the unit perpendicular direction toward the pole.
+        ``(middle, end, axis_unit, bend)``: the middle joint, the end joint
+        actually reached, the unit root->target direction and the unit
+        direction, perpendicular to it, toward which the middle joint bends.
     """
-    offset = target - root
-    distance = np.linalg.norm(offset, axis=-1)
-    axis_unit = offset / np.maximum(distance, 1e-12)[:, None]
-    reach = np.clip(
+    offset = scalar.sub(target, root)
+    distance = scalar.norm(offset)
+    axis_unit = scalar.unit(offset, (0.0, 0.0, -1.0))
+    reach = scalar.clip(
         distance,
         abs(upper_length - lower_length) + 1e-6,
         (upper_length + lower_length) * (1.0 - 1e-9),
     )
-    bend = _perpendicular(pole, axis_unit)
-    bend_norm = np.linalg.norm(bend, axis=-1)
-    # A pole along the chain axis: any perpendicular will do (this is the caller's
-    # job to avoid; here it only has to stay finite).
-    fallback = _perpendicular(np.broadcast_to([0.0, 0.0, -1.0], bend.shape), axis_unit)
-    fallback = np.where(
-        (np.linalg.norm(fallback, axis=-1) < 1e-6)[:, None],
-        _perpendicular(np.broadcast_to([1.0, 0.0, 0.0], bend.shape), axis_unit),
-        fallback,
-    )
-    bend = np.where((bend_norm < 1e-9)[:, None], fallback, bend)
-    bend = _normalize(bend)
+    bend = scalar.sub(pole, scalar.scale(axis_unit, scalar.dot(pole, axis_unit)))
+    if scalar.norm(bend) < 1e-9:
+        # A pole along the chain axis (the caller's to avoid): any perpendicular.
+        helper = (1.0, 0.0, 0.0) if abs(axis_unit[0]) < 0.9 else (0.0, 0.0, -1.0)
+        bend = scalar.sub(helper, scalar.scale(axis_unit, scalar.dot(helper, axis_unit)))
+    bend = scalar.unit(bend)
     cos_root = (upper_length**2 + reach**2 - lower_length**2) / (2.0 * upper_length * reach)
-    cos_root = np.clip(cos_root, -1.0, 1.0)
-    sin_root = np.sqrt(1.0 - cos_root**2)
-    middle = root + upper_length * (cos_root[:, None] * axis_unit + sin_root[:, None] * bend)
-    end = root + reach[:, None] * axis_unit
+    cos_root = scalar.clip(cos_root, -1.0, 1.0)
+    sin_root = math.sqrt(1.0 - cos_root * cos_root)
+    middle = scalar.add(
+        root,
+        scalar.add(
+            scalar.scale(axis_unit, upper_length * cos_root),
+            scalar.scale(bend, upper_length * sin_root),
+        ),
+    )
+    end = scalar.add(root, scalar.scale(axis_unit, reach))
     return middle, end, axis_unit, bend
 
 
-def _joint_angles(local: np.ndarray, axes: tuple[int, int, int], signs: np.ndarray) -> np.ndarray:
-    return euler_from_matrix(local, axes) / signs
+def _clipped(values: list[float], lower: list[float], upper: list[float]) -> list[float]:
+    return [scalar.clip(v, lo, hi) for v, lo, hi in zip(values, lower, upper, strict=True)]
 
 
-def _rotations(axes: tuple[int, ...], signs: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """``(N, 3, 3)`` product of the elementary rotations of one joint for ``angles (N, k)``."""
-    elementary = elementary_rotations(np.array(axes)[None, :], angles * signs)
-    out = elementary[:, 0]
-    for index in range(1, len(axes)):
-        out = out @ elementary[:, index]
-    return out
-
-
-def solve_legs(
-    pelvis_position: np.ndarray,
-    pelvis_rotation: np.ndarray,
-    hip_offset: np.ndarray,
+def solve_leg(
+    pelvis_position: Vector,
+    pelvis_rotation: Matrix,
+    hip_offset: Vector,
     thigh_length: float,
     shank_length: float,
-    sole_centre_local: np.ndarray,
-    sole_targets: np.ndarray,
-    foot_rotations: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-) -> np.ndarray:
-    """Hip (3), knee (1) and ankle (3) angles of two left-side legs.
+    sole_centre_local: Vector,
+    sole_target: Vector,
+    foot_rotation: Matrix,
+    lower: list[float],
+    upper: list[float],
+) -> list[float]:
+    """Hip (3), knee (1) and ankle (3) angles of a left leg.
 
     The knee bends in the plane through hip and ankle that contains the foot's
-    forward axis (so it points the way the foot does and the ankle can put the
-    sole flat); the knee never hyperextends.
+    forward axis, so it points the way the foot does and the ankle can put the
+    sole flat; the knee never hyperextends (its lower limit).
 
     Args:
-        pelvis_position: ``(2, 3)`` pelvis origin (mid-hip), m.
-        pelvis_rotation: ``(2, 3, 3)`` pelvis rotation.
-        hip_offset: ``(3,)`` left hip joint in the pelvis frame, m.
+        pelvis_position: Pelvis origin (mid-hip), m.
+        pelvis_rotation: Pelvis rotation.
+        hip_offset: Left hip joint in the pelvis frame, m.
         thigh_length: Hip to knee, m.
         shank_length: Knee to ankle, m.
-        sole_centre_local: ``(3,)`` sole centre in the foot frame, m.
-        sole_targets: ``(2, 3)`` sole centre targets, m.
-        foot_rotations: ``(2, 3, 3)`` foot rotation targets.
-        lower: ``(7,)`` lower limits of hip (3), knee, ankle (3), rad.
-        upper: ``(7,)`` upper limits, rad.
+        sole_centre_local: Sole centre in the foot frame, m.
+        sole_target: Sole centre target, m.
+        foot_rotation: Foot rotation target.
+        lower: Lower limits of hip (3), knee, ankle (3), rad.
+        upper: Upper limits, rad.
 
     Returns:
-        ``(2, 7)`` angles: hip flexion, abduction, external rotation, knee
-        flexion, ankle dorsiflexion, inversion, adduction.
+        Angles: hip flexion, abduction, external rotation, knee flexion, ankle
+        dorsiflexion, inversion, adduction.
     """
-    hip = pelvis_position + pelvis_rotation @ hip_offset
-    ankle = sole_targets - foot_rotations @ sole_centre_local
-    forward = foot_rotations[:, :, 0]
+    hip = scalar.add(pelvis_position, scalar.apply(pelvis_rotation, hip_offset))
+    ankle = scalar.sub(sole_target, scalar.apply(foot_rotation, sole_centre_local))
+    forward = scalar.column(foot_rotation, 0)
     knee, ankle_reached, axis_unit, bend = two_bone(hip, ankle, forward, thigh_length, shank_length)
-    thigh_z = (hip - knee) / thigh_length
-    thigh_y = _normalize(np.cross(bend, axis_unit))
-    thigh_x = np.cross(thigh_y, thigh_z)
-    thigh = _columns(thigh_x, thigh_y, thigh_z)
-    hip_local = np.swapaxes(pelvis_rotation, 1, 2) @ thigh
-    hip_signs = np.array([-1.0, 1.0, 1.0])
-    hip_angles = np.clip(_joint_angles(hip_local, (1, 0, 2), hip_signs), lower[:3], upper[:3])
-    thigh = pelvis_rotation @ _rotations((1, 0, 2), hip_signs, hip_angles)
-    shank_direction = np.einsum("nji,nj->ni", thigh, ankle_reached - knee)
-    knee_angle = np.arctan2(-shank_direction[:, 0], -shank_direction[:, 2])
-    knee_angle = np.clip(knee_angle, lower[3], upper[3])
-    shank = thigh @ elementary_rotations(np.array(1), knee_angle)
-    ankle_local = np.swapaxes(shank, 1, 2) @ foot_rotations
-    ankle_signs = np.array([-1.0, -1.0, 1.0])
-    ankle_angles = np.clip(_joint_angles(ankle_local, (1, 0, 2), ankle_signs), lower[4:], upper[4:])
-    return np.concatenate([hip_angles, knee_angle[:, None], ankle_angles], axis=1)
+    thigh_z = scalar.scale(scalar.sub(hip, knee), 1.0 / thigh_length)
+    thigh_y = scalar.unit(scalar.cross(bend, axis_unit))
+    thigh_x = scalar.cross(thigh_y, thigh_z)
+    thigh = scalar.from_columns(thigh_x, thigh_y, thigh_z)
+    hip_angles = scalar.joint_angles(
+        scalar.transpose_matmul(pelvis_rotation, thigh), _HIP_AXES, _HIP_SIGNS
+    )
+    hip_angles = _clipped(hip_angles, lower[:3], upper[:3])
+    thigh = scalar.matmul(pelvis_rotation, scalar.joint_rotation(_HIP_AXES, _HIP_SIGNS, hip_angles))
+    shank_direction = scalar.apply_transpose(thigh, scalar.sub(ankle_reached, knee))
+    knee_angle = scalar.clip(
+        math.atan2(-shank_direction[0], -shank_direction[2]), lower[3], upper[3]
+    )
+    shank = scalar.matmul(thigh, scalar.axis_rotation(1, knee_angle))
+    ankle_angles = scalar.joint_angles(
+        scalar.transpose_matmul(shank, foot_rotation), _ANKLE_AXES, _ANKLE_SIGNS
+    )
+    ankle_angles = _clipped(ankle_angles, lower[4:], upper[4:])
+    return [*hip_angles, knee_angle, *ankle_angles]
 
 
-def solve_arms(
-    thorax_position: np.ndarray,
-    thorax_rotation: np.ndarray,
-    clavicle_offset: np.ndarray,
-    clavicle_vector: np.ndarray,
+def solve_arm(
+    thorax_position: Vector,
+    thorax_rotation: Matrix,
+    clavicle_offset: Vector,
+    clavicle_vector: Vector,
     upper_arm_length: float,
     forearm_length: float,
-    wrist_targets: np.ndarray,
-    hand_rotations: np.ndarray,
-    has_orientation: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-) -> np.ndarray:
-    """Clavicle (2), shoulder (3), elbow (1), forearm (1) and wrist (2) angles of two left arms.
+    wrist_target: Vector,
+    hand_rotation: Matrix | None,
+    lower: list[float],
+    upper: list[float],
+) -> list[float]:
+    """Clavicle (2), shoulder (3), elbow (1), forearm (1) and wrist (2) angles of a left arm.
 
-    The elbow swivel is chosen so that the forearm lies along the hand's
-    proximal axis when the hand orientation is given (the wrist then has
-    little to do), and down and back otherwise.
+    The elbow swivel is chosen so that, with the hand orientation given, the
+    forearm twist lands near ``PREFERRED_SUPINATION_RAD`` with a straight wrist
+    (the elbow then points along -x of the untwisted forearm frame), and down,
+    back and out otherwise.
 
     Args:
-        thorax_position: ``(2, 3)`` thorax origin, m.
-        thorax_rotation: ``(2, 3, 3)`` thorax rotation.
-        clavicle_offset: ``(3,)`` sternoclavicular joint in the thorax frame, m.
-        clavicle_vector: ``(3,)`` clavicle joint to shoulder joint, clavicle frame, m.
+        thorax_position: Thorax origin, m.
+        thorax_rotation: Thorax rotation.
+        clavicle_offset: Sternoclavicular joint in the thorax frame, m.
+        clavicle_vector: Clavicle joint to shoulder joint, clavicle frame, m.
         upper_arm_length: Shoulder to elbow, m.
         forearm_length: Elbow to wrist, m.
-        wrist_targets: ``(2, 3)`` wrist targets, m.
-        hand_rotations: ``(2, 3, 3)`` hand rotation targets (ignored where not given).
-        has_orientation: ``(2,)`` bool, whether each hand rotation is given.
-        lower: ``(9,)`` lower limits in the order of the returned angles, rad.
-        upper: ``(9,)`` upper limits, rad.
+        wrist_target: Wrist target, m.
+        hand_rotation: Hand rotation target, or None when not given.
+        lower: Lower limits in the order of the returned angles, rad.
+        upper: Upper limits, rad.
 
     Returns:
-        ``(2, 9)`` angles: clavicle protraction, elevation; shoulder abduction,
-        flexion, rotation; elbow flexion; forearm supination; wrist flexion,
-        radial deviation.
+        Angles: clavicle protraction, elevation; shoulder abduction, flexion,
+        rotation; elbow flexion; forearm supination; wrist flexion, radial deviation.
     """
-    clavicle_origin = thorax_position + thorax_rotation @ clavicle_offset
-    clavicle_angles = np.zeros((2, 2))
+    clavicle_origin = scalar.add(thorax_position, scalar.apply(thorax_rotation, clavicle_offset))
     clavicle = thorax_rotation
-    shoulder = clavicle_origin + clavicle @ clavicle_vector
-    # Elbow swivel hint. With the hand orientation given: the elbow where it points when
-    # the wrist is straight and the forearm is supinated by PREFERRED_SUPINATION from the
-    # palms-down rest (the elbow points along -x of the forearm before its twist);
-    # otherwise down, back and out.
-    default_direction = thorax_rotation @ np.array([-0.35, 0.35, -1.0])
-    twist = PREFERRED_SUPINATION_RAD
-    hand_hint = -hand_rotations @ np.array([np.cos(twist), 0.0, -np.sin(twist)])
-    pole = np.where(
-        has_orientation[:, None], hand_hint + 0.2 * default_direction, default_direction
-    )
+    shoulder = scalar.add(clavicle_origin, scalar.apply(clavicle, clavicle_vector))
+    default_direction = scalar.apply(thorax_rotation, (-0.35, 0.35, -1.0))
+    if hand_rotation is None:
+        pole = default_direction
+    else:
+        twist = PREFERRED_SUPINATION_RAD
+        hint = scalar.apply(hand_rotation, (-math.cos(twist), 0.0, math.sin(twist)))
+        pole = scalar.add(hint, scalar.scale(default_direction, 0.2))
     elbow, wrist, axis_unit, bend = two_bone(
-        shoulder, wrist_targets, pole, upper_arm_length, forearm_length
+        shoulder, wrist_target, pole, upper_arm_length, forearm_length
     )
-    arm_y = (elbow - shoulder) / upper_arm_length
-    arm_z = _normalize(np.cross(axis_unit, bend))
-    arm_z = _normalize(_perpendicular(arm_z, arm_y))
-    arm_x = np.cross(arm_y, arm_z)
-    upper_arm = _columns(arm_x, arm_y, arm_z)
-    shoulder_signs = np.array([1.0, -1.0, 1.0])
-    shoulder_local = np.swapaxes(clavicle, 1, 2) @ upper_arm
-    shoulder_angles = np.clip(
-        _joint_angles(shoulder_local, (0, 2, 1), shoulder_signs), lower[2:5], upper[2:5]
+    arm_y = scalar.scale(scalar.sub(elbow, shoulder), 1.0 / upper_arm_length)
+    arm_z = scalar.cross(axis_unit, bend)
+    arm_z = scalar.unit(scalar.sub(arm_z, scalar.scale(arm_y, scalar.dot(arm_z, arm_y))))
+    arm_x = scalar.cross(arm_y, arm_z)
+    upper_arm = scalar.from_columns(arm_x, arm_y, arm_z)
+    shoulder_angles = scalar.joint_angles(
+        scalar.transpose_matmul(clavicle, upper_arm), _SHOULDER_AXES, _SHOULDER_SIGNS
     )
-    upper_arm = clavicle @ _rotations((0, 2, 1), shoulder_signs, shoulder_angles)
-    forearm_direction = np.einsum("nji,nj->ni", upper_arm, wrist - elbow)
-    elbow_angle = np.clip(
-        np.arctan2(forearm_direction[:, 0], forearm_direction[:, 1]), lower[5], upper[5]
+    shoulder_angles = _clipped(shoulder_angles, lower[2:5], upper[2:5])
+    upper_arm = scalar.matmul(
+        clavicle, scalar.joint_rotation(_SHOULDER_AXES, _SHOULDER_SIGNS, shoulder_angles)
     )
-    forearm = upper_arm @ elementary_rotations(np.array(2), -elbow_angle)
-    wrist_signs = np.array([-1.0, -1.0, -1.0])
-    wrist_local = np.swapaxes(forearm, 1, 2) @ hand_rotations
-    wrist_angles = _joint_angles(wrist_local, (1, 0, 2), wrist_signs)
-    # No orientation given: a relaxed, half-pronated hand in line with the forearm.
-    relaxed = np.array([0.8, 0.0, 0.0])
-    wrist_angles = np.where(has_orientation[:, None], wrist_angles, relaxed)
-    wrist_angles = np.clip(wrist_angles, lower[6:], upper[6:])
-    return np.concatenate(
-        [clavicle_angles, shoulder_angles, elbow_angle[:, None], wrist_angles], axis=1
+    forearm_direction = scalar.apply_transpose(upper_arm, scalar.sub(wrist, elbow))
+    elbow_angle = scalar.clip(
+        math.atan2(forearm_direction[0], forearm_direction[1]), lower[5], upper[5]
     )
+    if hand_rotation is None:
+        # No orientation given: a relaxed, half-supinated hand in line with the forearm.
+        wrist_angles = [0.8, 0.0, 0.0]
+    else:
+        forearm = scalar.matmul(upper_arm, scalar.axis_rotation(2, -elbow_angle))
+        wrist_angles = scalar.joint_angles(
+            scalar.transpose_matmul(forearm, hand_rotation), _WRIST_AXES, _WRIST_SIGNS
+        )
+    wrist_angles = _clipped(wrist_angles, lower[6:], upper[6:])
+    return [0.0, 0.0, *shoulder_angles, elbow_angle, *wrist_angles]
 
 
 class SpineSolver:
     """Lumbar, thoracic, neck and head angles that put the head joint on its target.
 
     The thoracic and neck joints share one flexion angle theta (the spine curls
-    evenly, which sets the pelvis-to-head distance); the lumbar joint aims the
+    evenly, which sets the lumbar-to-head distance); the lumbar joint aims the
     curled chain at the target and carries the trunk's twist (a rotation about
     the lumbar-to-head line, which leaves the head where it is); the neck's own
-    twist and the head joint give the head its orientation.
+    twist (about its long axis, which does not move the head joint either) and
+    the head joint give the head its orientation.
 
     Args:
         abdomen_length: Lumbar to thoracic joint, m.
@@ -262,86 +238,91 @@ class SpineSolver:
         self, abdomen_length: float, thorax_length: float, neck_length: float, max_flexion: float
     ) -> None:
         self.lengths = (abdomen_length, thorax_length, neck_length)
-        theta = np.linspace(0.0, max_flexion, 2049)
-        end = self._chain_end(theta)
-        self._theta = theta
-        self._distance_ascending = np.linalg.norm(end, axis=1)[::-1].copy()
-        self._theta_for_distance = theta[::-1].copy()
+        count = 2048
+        thetas = [max_flexion * k / count for k in range(count + 1)]
+        distances = [scalar.norm(self._chain_end(theta)) for theta in thetas]
+        # Distance falls as theta grows: store ascending distance for bisection.
+        self._distances = distances[::-1]
+        self._thetas = thetas[::-1]
 
-    def _chain_end(self, theta: np.ndarray) -> np.ndarray:
+    def _chain_end(self, theta: float) -> Vector:
         first, second, third = self.lengths
-        return np.stack(
-            [
-                second * np.sin(theta) + third * np.sin(2 * theta),
-                np.zeros_like(theta),
-                first + second * np.cos(theta) + third * np.cos(2 * theta),
-            ],
-            axis=-1,
+        return (
+            second * math.sin(theta) + third * math.sin(2 * theta),
+            0.0,
+            first + second * math.cos(theta) + third * math.cos(2 * theta),
         )
 
     def flexion_for_distance(self, distance: float) -> float:
         """Shared flexion theta whose curled chain spans ``distance`` m (clipped to the range)."""
-        return float(np.interp(distance, self._distance_ascending, self._theta_for_distance))
+        distances = self._distances
+        if distance <= distances[0]:
+            return self._thetas[0]
+        if distance >= distances[-1]:
+            return 0.0
+        k = bisect.bisect_left(distances, distance)
+        fraction = (distance - distances[k - 1]) / (distances[k] - distances[k - 1])
+        return self._thetas[k - 1] + fraction * (self._thetas[k] - self._thetas[k - 1])
 
     def solve(
         self,
-        lumbar_position: np.ndarray,
-        pelvis_rotation: np.ndarray,
-        head_target: np.ndarray,
-        head_rotation: np.ndarray | None,
+        lumbar_position: Vector,
+        pelvis_rotation: Matrix,
+        head_target: Vector,
+        head_rotation: Matrix | None,
         twist_share: float,
-        lower: np.ndarray,
-        upper: np.ndarray,
-    ) -> np.ndarray:
+        lower: list[float],
+        upper: list[float],
+    ) -> tuple[list[float], Matrix, Matrix]:
         """Spine angles for one head target.
 
         Args:
-            lumbar_position: ``(3,)`` lumbar joint in the world, m.
-            pelvis_rotation: ``(3, 3)`` pelvis rotation.
-            head_target: ``(3,)`` head joint target, m.
-            head_rotation: ``(3, 3)`` head rotation target, or None when not given.
+            lumbar_position: Lumbar joint in the world, m.
+            pelvis_rotation: Pelvis rotation.
+            head_target: Head joint target, m.
+            head_rotation: Head rotation target, or None when not given.
             twist_share: Fraction of the head's yaw relative to the pelvis that the
                 trunk takes (the rest goes to neck and head).
-            lower: ``(12,)`` lower limits of lumbar, thoracic, neck, head (3 each), rad.
-            upper: ``(12,)`` upper limits, rad.
+            lower: Lower limits of lumbar, thoracic, neck, head (3 each), rad.
+            upper: Upper limits, rad.
 
         Returns:
-            ``(12,)`` angles: flexion, lateral bending, rotation of each joint.
+            ``(angles, abdomen_rotation, thorax_rotation)``: the 12 angles
+            (flexion, lateral bending, rotation of each joint) and the world
+            rotations of abdomen and thorax they give.
         """
-        target = pelvis_rotation.T @ (head_target - lumbar_position)
-        distance = float(np.linalg.norm(target))
+        target = scalar.apply_transpose(pelvis_rotation, scalar.sub(head_target, lumbar_position))
+        distance = scalar.norm(target)
         theta = self.flexion_for_distance(distance)
-        theta = min(max(theta, lower[4], lower[7]), upper[4], upper[7])
-        end = self._chain_end(np.array(theta))
-        end_unit = end / np.linalg.norm(end)
-        target_unit = target / distance if distance > 1e-9 else np.array([0.0, 0.0, 1.0])
-        aim = rotation_between(end_unit, target_unit)
+        theta = min(max(theta, lower[3], lower[6]), upper[3], upper[6])
+        end_unit = scalar.unit(self._chain_end(theta))
+        target_unit = scalar.unit(target)
+        aim = scalar.rotation_between(end_unit, target_unit)
         relative_yaw = 0.0
         if head_rotation is not None:
-            relative = pelvis_rotation.T @ head_rotation
-            relative_yaw = float(np.arctan2(relative[1, 0], relative[0, 0]))
-        twist = elementary_rotations(np.array(2), np.array(twist_share * relative_yaw))
-        # Twist about the target line: R = A Rz(tau) A^T-like about target_unit.
-        frame = rotation_between(np.array([0.0, 0.0, 1.0]), target_unit)
-        lumbar_local = frame @ twist @ frame.T @ aim
-        signs = np.ones(3)
-        lumbar = np.clip(
-            _joint_angles(lumbar_local[None], (1, 0, 2), signs)[0], lower[:3], upper[:3]
+            relative = scalar.transpose_matmul(pelvis_rotation, head_rotation)
+            relative_yaw = math.atan2(relative[3], relative[0])
+        twist = scalar.axis_angle_rotation(target_unit, twist_share * relative_yaw)
+        lumbar = scalar.joint_angles(scalar.matmul(twist, aim), _SPINE_AXES, _SPINE_SIGNS)
+        lumbar = _clipped(lumbar, lower[:3], upper[:3])
+        thoracic = _clipped([theta, 0.0, 0.0], lower[3:6], upper[3:6])
+        abdomen = scalar.matmul(
+            pelvis_rotation, scalar.joint_rotation(_SPINE_AXES, _SPINE_SIGNS, lumbar)
         )
-        thoracic = np.clip(np.array([theta, 0.0, 0.0]), lower[3:6], upper[3:6])
-        axes = (1, 0, 2)
-        trunk = pelvis_rotation @ _rotations(axes, signs, lumbar[None])[0]
-        thorax = trunk @ _rotations(axes, signs, thoracic[None])[0]
-        neck = np.array([theta, 0.0, 0.0])
+        thorax = scalar.matmul(abdomen, scalar.joint_rotation(_SPINE_AXES, _SPINE_SIGNS, thoracic))
         if head_rotation is None:
-            head = np.zeros(3)
-            neck = np.clip(neck, lower[6:9], upper[6:9])
+            neck = _clipped([theta, 0.0, 0.0], lower[6:9], upper[6:9])
+            head = _clipped([0.0, 0.0, 0.0], lower[9:], upper[9:])
         else:
-            bent = thorax @ elementary_rotations(np.array(1), np.array(theta))
-            remaining = bent.T @ head_rotation
-            neck[2] = 0.5 * float(np.arctan2(remaining[1, 0], remaining[0, 0]))
-            neck = np.clip(neck, lower[6:9], upper[6:9])
-            neck_rotation = thorax @ _rotations(axes, signs, neck[None])[0]
-            head = _joint_angles((neck_rotation.T @ head_rotation)[None], axes, signs)[0]
-            head = np.clip(head, lower[9:12], upper[9:12])
-        return np.concatenate([lumbar, thoracic, neck, head])
+            bent = scalar.matmul(thorax, scalar.axis_rotation(1, theta))
+            remaining = scalar.transpose_matmul(bent, head_rotation)
+            neck_twist = 0.5 * math.atan2(remaining[3], remaining[0])
+            neck = _clipped([theta, 0.0, neck_twist], lower[6:9], upper[6:9])
+            neck_rotation = scalar.matmul(
+                thorax, scalar.joint_rotation(_SPINE_AXES, _SPINE_SIGNS, neck)
+            )
+            head = scalar.joint_angles(
+                scalar.transpose_matmul(neck_rotation, head_rotation), _SPINE_AXES, _SPINE_SIGNS
+            )
+            head = _clipped(head, lower[9:], upper[9:])
+        return [*lumbar, *thoracic, *neck, *head], abdomen, thorax

@@ -19,14 +19,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from client.body.analytic import SpineSolver, solve_arms, solve_legs
+from client.body import scalar
+from client.body.analytic import SpineSolver, solve_arm, solve_leg
 from client.body.ik import DlsSettings, DlsSolver, OrientationTask, PositionTask
 from client.body.kinematics import Kinematics, KinematicState
 from client.body.rotations import (
-    elementary_rotations,
-    matrix_from_quaternion,
     quaternion_from_matrix,
-    rotation_angle,
 )
 from client.body.skeleton import MIRROR, SEGMENT_INDEX, BodyModel, build_model, to_skeleton
 from client.state import FootState, Skeleton
@@ -42,6 +40,10 @@ TARGET_NAMES: tuple[str, ...] = (
 """Keys of ``BodyPose.errors`` (position errors, m)."""
 UPPER_BODY_TARGETS: tuple[str, ...] = ("waist", "head", "left_hand", "right_hand")
 """The targets whose largest error is ``BodyPose.upper_body_error_max_m``."""
+TRUNK_TWIST_SHARE = 0.4
+"""Share of the head's yaw relative to the pelvis taken by the trunk (the rest by neck, head)."""
+MAX_PELVIS_DROP_FRACTION = 0.5
+"""Largest lowering of the pelvis below the waist target, as a fraction of leg length."""
 TRACKER_TARGETS: tuple[str, ...] = ("head", "left_hand", "right_hand")
 """The targets the DLS refinement works for (the pelvis stays on the waist)."""
 ORIENTATION_ERROR_NAMES: tuple[str, ...] = (
@@ -182,16 +184,6 @@ class BodyPose:
     refined: bool = False
 
 
-def _rotation_or_none(quaternion: np.ndarray) -> np.ndarray | None:
-    if not np.isfinite(quaternion).all():
-        return None
-    return matrix_from_quaternion(quaternion)
-
-
-def _yaw_rotation(yaw: float) -> np.ndarray:
-    return elementary_rotations(np.array(2), np.array(yaw))
-
-
 class Body:
     """One avatar's body: skeleton, closed-form + DLS IK, state kept between ticks.
 
@@ -240,17 +232,33 @@ class Body:
         self._toe_dofs = np.array(
             [model.dof_index("left_toe_dorsiflexion"), model.dof_index("right_toe_dorsiflexion")]
         )
-        self._leg_lower = model.lower[self._leg_dofs[0]]
-        self._leg_upper = model.upper[self._leg_dofs[0]]
-        self._arm_lower = model.lower[self._arm_dofs[0]]
-        self._arm_upper = model.upper[self._arm_dofs[0]]
-        self._spine_lower = model.lower[self._spine_dofs]
-        self._spine_upper = model.upper[self._spine_dofs]
+        self._leg_lower_array = model.lower[self._leg_dofs[0]]
+        self._leg_upper_array = model.upper[self._leg_dofs[0]]
+        self._arm_lower_array = model.lower[self._arm_dofs[0]]
+        self._arm_upper_array = model.upper[self._arm_dofs[0]]
+        self._spine_lower_array = model.lower[self._spine_dofs]
+        self._spine_upper_array = model.upper[self._spine_dofs]
         self._sole_left = model.sole_centre_local
         self._sole_local = np.stack([model.sole_centre_local, MIRROR @ model.sole_centre_local])
+        self._foot_segments = np.array([index["left_foot"], index["right_foot"]])
+        self._hip_tuple = _as_vector(self._hip_offset)
+        self._hip_tuples = (self._hip_tuple, scalar.mirror_vector(self._hip_tuple))
+        self._sole_tuples = (_as_vector(self._sole_local[0]), _as_vector(self._sole_local[1]))
+        self._lumbar_tuple = _as_vector(self._lumbar_offset)
+        self._thoracic_tuple = _as_vector(self._thoracic_offset)
+        self._clavicle_tuple = _as_vector(self._clavicle_offset)
+        self._clavicle_vector_tuple = _as_vector(self._clavicle_vector)
+        self._shoulder_in_thorax = scalar.add(self._clavicle_tuple, self._clavicle_vector_tuple)
+        arm_length = self._upper_arm_length + self._forearm_length
+        self._hang_tuple = (0.05 * arm_length, 0.0, -0.97 * arm_length)
+        self._leg_lower = self._leg_lower_array.tolist()
+        self._leg_upper = self._leg_upper_array.tolist()
+        self._arm_lower = self._arm_lower_array.tolist()
+        self._arm_upper = self._arm_upper_array.tolist()
+        self._spine_lower = self._spine_lower_array.tolist()
+        self._spine_upper = self._spine_upper_array.tolist()
         self._dls = DlsSolver(self.kinematics, free=self._free_mask(), settings=DlsSettings())
         self._q = model.rest_pose()
-        self._solves = 0
 
     def _free_mask(self) -> np.ndarray:
         free = np.ones(self.model.n_dofs, dtype=bool)
@@ -265,38 +273,6 @@ class Body:
     def reset(self) -> None:
         """Forget the last pose (the next solve starts from the T-pose)."""
         self._q = self.model.rest_pose()
-
-    # -- targets ---------------------------------------------------------------
-    def _pelvis_rotation(self, targets: BodyTargets) -> np.ndarray:
-        rotation = _rotation_or_none(targets.waist_orientation)
-        if rotation is not None:
-            return rotation
-        yaw = math.atan2(
-            math.sin(targets.left_foot.yaw) + math.sin(targets.right_foot.yaw),
-            math.cos(targets.left_foot.yaw) + math.cos(targets.right_foot.yaw),
-        )
-        return _yaw_rotation(yaw)
-
-    def _pelvis_drop(
-        self, position: np.ndarray, rotation: np.ndarray, ankles: np.ndarray, stance: np.ndarray
-    ) -> float:
-        """How far the pelvis must come down so that every stance ankle is in reach, m."""
-        if not stance.any():
-            return 0.0
-        hips = position + (rotation @ self._hip_offset_both().T).T
-        reach = self._leg_reach * (1.0 - 1e-6)
-        drop = 0.0
-        for k in np.flatnonzero(stance):
-            offset = ankles[k] - hips[k]
-            horizontal = float(offset[0] ** 2 + offset[1] ** 2)
-            if horizontal >= reach**2:
-                continue  # no drop brings it in reach: the foot error says so
-            needed = -float(offset[2]) - math.sqrt(reach**2 - horizontal)
-            drop = max(drop, needed)
-        return max(0.0, min(drop, 0.5 * self._leg_reach))
-
-    def _hip_offset_both(self) -> np.ndarray:
-        return np.stack([self._hip_offset, MIRROR @ self._hip_offset])
 
     # -- solve -----------------------------------------------------------------
     def solve(self, targets: BodyTargets) -> BodyPose:
@@ -313,94 +289,37 @@ class Body:
         """
         if not isinstance(targets, BodyTargets):
             raise ValueError(f"targets: expected BodyTargets, got {type(targets).__name__}")
-        feet = (targets.left_foot, targets.right_foot)
-        foot_rotations = np.stack([_yaw_rotation(foot.yaw) for foot in feet])
-        sole_targets = np.stack([np.asarray(foot.position, dtype=float) for foot in feet])
-        head_rotation = _rotation_or_none(targets.head_orientation)
-        hand_positions = np.stack([targets.left_hand_position, targets.right_hand_position]).astype(
-            float
-        )
-        hand_rotations_given = [
-            _rotation_or_none(targets.left_hand_orientation),
-            _rotation_or_none(targets.right_hand_orientation),
-        ]
+        goals = _Goals.of(targets)
+        refined = False
         if self.config.method == "dls":
-            q = self._solve_dls(
-                targets,
-                foot_rotations,
-                sole_targets,
-                head_rotation,
-                hand_positions,
-                hand_rotations_given,
-                self._q,
-                refine_only=False,
-            )
+            q = self._solve_dls(targets, goals, self._q, refine_only=False)
             refined = True
         else:
-            q = self._solve_analytic(
-                targets,
-                foot_rotations,
-                sole_targets,
-                head_rotation,
-                hand_positions,
-                hand_rotations_given,
-            )
-            refined = False
+            q = self._solve_analytic(targets, goals)
         state = self.kinematics.forward(q)
-        errors = self._measure(
-            state,
-            targets,
-            foot_rotations,
-            sole_targets,
-            head_rotation,
-            hand_positions,
-            hand_rotations_given,
-        )
-        upper = max(
-            (errors[name] for name in UPPER_BODY_TARGETS if math.isfinite(errors[name])),
-            default=0.0,
-        )
+        errors = self._measure(state, goals)
+        upper = _largest(errors, UPPER_BODY_TARGETS)
         if (
             self.config.method == "hybrid"
             and self.config.refine
             and _largest(errors, TRACKER_TARGETS) > self.config.tolerance_m
         ):
-            refined_q = self._solve_dls(
-                targets,
-                foot_rotations,
-                sole_targets,
-                head_rotation,
-                hand_positions,
-                hand_rotations_given,
-                q,
-                refine_only=True,
-            )
+            refined_q = self._solve_dls(targets, goals, q, refine_only=True)
             refined_state = self.kinematics.forward(refined_q)
-            refined_errors = self._measure(
-                refined_state,
-                targets,
-                foot_rotations,
-                sole_targets,
-                head_rotation,
-                hand_positions,
-                hand_rotations_given,
-            )
+            refined_errors = self._measure(refined_state, goals)
             refined_upper = _largest(refined_errors, UPPER_BODY_TARGETS)
-            feet_ok = all(
-                refined_errors[n] <= max(errors[n], 1e-3) + 1e-9
-                for n, foot in zip(("left_foot", "right_foot"), feet, strict=True)
-                if foot.in_contact
-            )
-            if refined_upper < upper and feet_ok:
-                q, state, errors, upper, refined = (
-                    refined_q,
-                    refined_state,
-                    refined_errors,
-                    refined_upper,
-                    True,
+            feet_kept = all(
+                refined_errors[name] <= max(errors[name], 1e-3) + 1e-9
+                for name, in_contact in (
+                    ("left_foot", targets.left_foot.in_contact),
+                    ("right_foot", targets.right_foot.in_contact),
                 )
+                if in_contact
+            )
+            if refined_upper < upper and feet_kept:
+                q, state, errors, upper = refined_q, refined_state, refined_errors, refined_upper
+                refined = True
         self._q = q
-        self._solves += 1
         return BodyPose(
             joint_angles=q.copy(),
             segment_positions=state.positions.copy(),
@@ -411,185 +330,261 @@ class Body:
             refined=refined,
         )
 
-    def _solve_analytic(
-        self,
-        targets: BodyTargets,
-        foot_rotations: np.ndarray,
-        sole_targets: np.ndarray,
-        head_rotation: np.ndarray | None,
-        hand_positions: np.ndarray,
-        hand_rotations_given: list[np.ndarray | None],
-    ) -> np.ndarray:
-        model = self.model
+    def _solve_analytic(self, targets: BodyTargets, goals: _Goals) -> np.ndarray:
+        """Closed-form solution: legs, spine, then arms hanging from the thorax."""
         q = self._q.copy()
-        pelvis_rotation = self._pelvis_rotation(targets)
-        pelvis_position = np.asarray(targets.waist_position, dtype=float).copy()
-        ankles = sole_targets - np.einsum("nij,nj->ni", foot_rotations, self._sole_local)
-        stance = np.array([targets.left_foot.in_contact, targets.right_foot.in_contact])
-        pelvis_position[2] -= self._pelvis_drop(pelvis_position, pelvis_rotation, ankles, stance)
-        q[:3] = pelvis_position
-        yaw, pitch, roll = _root_angles(pelvis_rotation, q[3:6])
-        q[3:6] = (yaw, pitch, roll)
-        # Legs: left, and right solved as a mirrored left.
-        mirrored_rotation = MIRROR @ pelvis_rotation @ MIRROR
-        legs = solve_legs(
-            np.stack([pelvis_position, MIRROR @ pelvis_position]),
-            np.stack([pelvis_rotation, mirrored_rotation]),
-            self._hip_offset,
-            self._thigh_length,
-            self._shank_length,
-            self._sole_left,
-            np.stack([sole_targets[0], MIRROR @ sole_targets[1]]),
-            np.stack([foot_rotations[0], MIRROR @ foot_rotations[1] @ MIRROR]),
-            self._leg_lower,
-            self._leg_upper,
+        pelvis_rotation = goals.waist_rotation
+        if pelvis_rotation is None:
+            pelvis_rotation = self._heading_rotation(targets)
+        waist = goals.waist_position
+        feet = (targets.left_foot, targets.right_foot)
+        foot_rotations = goals.foot_rotations
+        soles = goals.soles
+        # Mirrored problems for the right side.
+        mirrored = [lambda v: v, scalar.mirror_vector]
+        mirrored_matrix = [lambda m: m, scalar.mirror_matrix]
+        ankles = [
+            scalar.sub(soles[side], scalar.apply(foot_rotations[side], self._sole_tuples[side]))
+            for side in range(2)
+        ]
+        drop = self._pelvis_drop(
+            waist, pelvis_rotation, ankles, [feet[0].in_contact, feet[1].in_contact]
         )
-        q[self._leg_dofs] = legs
+        pelvis_position = (waist[0], waist[1], waist[2] - drop)
+        q[:3] = pelvis_position
+        q[3:6] = _root_angles(pelvis_rotation, q[3:6])
+        for side in range(2):
+            angles = solve_leg(
+                mirrored[side](pelvis_position),
+                mirrored_matrix[side](pelvis_rotation),
+                self._hip_tuple,
+                self._thigh_length,
+                self._shank_length,
+                self._sole_tuples[0],
+                mirrored[side](soles[side]),
+                mirrored_matrix[side](foot_rotations[side]),
+                self._leg_lower,
+                self._leg_upper,
+            )
+            q[self._leg_dofs[side]] = angles
         q[self._toe_dofs] = 0.0
-        # Spine.
-        lumbar_position = pelvis_position + pelvis_rotation @ self._lumbar_offset
-        head_target = np.asarray(targets.head_position, dtype=float)
-        if np.isfinite(head_target).all():
-            spine = self._spine.solve(
+        lumbar_position = scalar.add(
+            pelvis_position, scalar.apply(pelvis_rotation, self._lumbar_tuple)
+        )
+        head_target = goals.head_position
+        head_rotation = goals.head_rotation
+        if head_target is not None:
+            spine, abdomen, thorax = self._spine.solve(
                 lumbar_position,
                 pelvis_rotation,
                 head_target,
                 head_rotation,
-                0.4,
+                TRUNK_TWIST_SHARE,
                 self._spine_lower,
                 self._spine_upper,
             )
-            q[self._spine_dofs] = spine
         else:
-            q[self._spine_dofs] = np.clip(0.0, self._spine_lower, self._spine_upper)
-        # Thorax pose from the spine angles (before the arms, which hang from it).
-        elementary = self.kinematics.local_rotations(q)
-        abdomen_local = elementary[1, 0] @ elementary[1, 1] @ elementary[1, 2]
-        thorax_local = elementary[2, 0] @ elementary[2, 1] @ elementary[2, 2]
-        abdomen = pelvis_rotation @ abdomen_local
-        thorax = abdomen @ thorax_local
-        thorax_position = lumbar_position + abdomen @ self._thoracic_offset
-        given = np.array([rotation is not None for rotation in hand_rotations_given])
-        hand_rotations = np.stack(
-            [rotation if rotation is not None else np.eye(3) for rotation in hand_rotations_given]
-        )
-        wrist_targets = hand_positions.copy()
+            spine = [
+                scalar.clip(0.0, lo, hi)
+                for lo, hi in zip(self._spine_lower, self._spine_upper, strict=True)
+            ]
+            abdomen = thorax = pelvis_rotation
+        q[self._spine_dofs] = spine
+        thorax_position = scalar.add(lumbar_position, scalar.apply(abdomen, self._thoracic_tuple))
         for side in range(2):
-            if not np.isfinite(wrist_targets[side]).all():
-                # Not tracked: let the arm hang.
-                hang = np.array([0.0, 0.0, -(self._upper_arm_length + self._forearm_length) * 0.98])
-                shoulder = thorax_position + thorax @ (
-                    self._clavicle_offset
-                    + (self._clavicle_vector if side == 0 else MIRROR @ self._clavicle_vector)
+            thorax_side = mirrored_matrix[side](thorax)
+            thorax_position_side = mirrored[side](thorax_position)
+            wrist = goals.hand_positions[side]
+            hand_rotation = goals.hand_rotations[side]
+            if wrist is None:
+                # Not tracked: the arm hangs, the wrist a little in front of the shoulder.
+                shoulder = scalar.add(
+                    thorax_position_side,
+                    scalar.apply(
+                        thorax_side, scalar.add(self._clavicle_tuple, self._clavicle_vector_tuple)
+                    ),
                 )
-                wrist_targets[side] = shoulder + thorax @ (hang + np.array([0.02, 0.0, 0.0]))
-        arms = solve_arms(
-            np.stack([thorax_position, MIRROR @ thorax_position]),
-            np.stack([thorax, MIRROR @ thorax @ MIRROR]),
-            self._clavicle_offset,
-            self._clavicle_vector,
-            self._upper_arm_length,
-            self._forearm_length,
-            np.stack([wrist_targets[0], MIRROR @ wrist_targets[1]]),
-            np.stack([hand_rotations[0], MIRROR @ hand_rotations[1] @ MIRROR]),
-            given,
-            self._arm_lower,
-            self._arm_upper,
-        )
-        q[self._arm_dofs] = arms
-        return model.clip(q)
+                wrist = scalar.add(shoulder, scalar.apply(thorax_side, self._hang_tuple))
+                hand_rotation = None
+            else:
+                wrist = mirrored[side](wrist)
+                if hand_rotation is not None:
+                    hand_rotation = mirrored_matrix[side](hand_rotation)
+            angles = solve_arm(
+                thorax_position_side,
+                thorax_side,
+                self._clavicle_tuple,
+                self._clavicle_vector_tuple,
+                self._upper_arm_length,
+                self._forearm_length,
+                wrist,
+                hand_rotation,
+                self._arm_lower,
+                self._arm_upper,
+            )
+            q[self._arm_dofs[side]] = angles
+        return q
+
+    def _heading_rotation(self, targets: BodyTargets) -> scalar.Matrix:
+        """Pelvis rotation when the waist orientation is not given: upright, feet's mean yaw."""
+        left, right = float(targets.left_foot.yaw), float(targets.right_foot.yaw)
+        yaw = math.atan2(math.sin(left) + math.sin(right), math.cos(left) + math.cos(right))
+        return scalar.axis_rotation(2, yaw)
+
+    def _pelvis_drop(
+        self,
+        waist: scalar.Vector,
+        rotation: scalar.Matrix,
+        ankles: list[scalar.Vector],
+        stance: list[bool],
+    ) -> float:
+        """How far the pelvis must come down so that every stance ankle is in reach, m."""
+        reach = self._leg_reach * (1.0 - 1e-6)
+        drop = 0.0
+        for side in range(2):
+            if not stance[side]:
+                continue
+            hip = scalar.add(waist, scalar.apply(rotation, self._hip_tuples[side]))
+            offset = scalar.sub(ankles[side], hip)
+            horizontal = offset[0] ** 2 + offset[1] ** 2
+            if horizontal >= reach**2:
+                continue  # no drop brings it in reach: the foot error says so
+            drop = max(drop, -offset[2] - math.sqrt(reach**2 - horizontal))
+        return max(0.0, min(drop, MAX_PELVIS_DROP_FRACTION * self._leg_reach))
 
     def _solve_dls(
-        self,
-        targets: BodyTargets,
-        foot_rotations: np.ndarray,
-        sole_targets: np.ndarray,
-        head_rotation: np.ndarray | None,
-        hand_positions: np.ndarray,
-        hand_rotations_given: list[np.ndarray | None],
-        start: np.ndarray,
-        refine_only: bool,
+        self, targets: BodyTargets, goals: _Goals, start: np.ndarray, refine_only: bool
     ) -> np.ndarray:
-        """General DLS toward all targets from ``start`` (root fixed at the start's pelvis)."""
+        """General DLS toward all targets from ``start``; the root stays where ``start`` has it.
+
+        With ``refine_only`` False (the ``"dls"`` method) the root is first put on
+        the waist and the rest of ``start`` (the last tick) is the warm start.
+        """
         index = SEGMENT_INDEX
         q0 = start.copy()
         if not refine_only:
-            pelvis_rotation = self._pelvis_rotation(targets)
+            rotation = _matrix_or_none(targets.waist_orientation)
+            if rotation is None:
+                rotation = self._heading_rotation(targets)
             q0[:3] = targets.waist_position
-            q0[3:6] = _root_angles(pelvis_rotation, q0[3:6])
+            q0[3:6] = _root_angles(rotation, q0[3:6])
         positions: list[PositionTask] = []
         orientations: list[OrientationTask] = []
-        head = np.asarray(targets.head_position, dtype=float)
-        if np.isfinite(head).all():
-            positions.append(PositionTask(index["head"], np.zeros(3), head, 1.0))
-        if head_rotation is not None:
-            orientations.append(OrientationTask(index["head"], head_rotation, 0.1))
-        for side, name in enumerate(("left_hand", "right_hand")):
-            if np.isfinite(hand_positions[side]).all():
-                positions.append(PositionTask(index[name], np.zeros(3), hand_positions[side], 1.0))
-            rotation = hand_rotations_given[side]
-            if rotation is not None:
-                orientations.append(OrientationTask(index[name], rotation, 0.1))
-        for side, (name, foot) in enumerate(
-            zip(("left_foot", "right_foot"), (targets.left_foot, targets.right_foot), strict=True)
+        for name, position, rotation in (
+            ("head", goals.head_position, goals.head_rotation),
+            ("left_hand", goals.hand_positions[0], goals.hand_rotations[0]),
+            ("right_hand", goals.hand_positions[1], goals.hand_rotations[1]),
         ):
-            weight = 2.0 if foot.in_contact else 0.3
+            if position is not None:
+                positions.append(PositionTask(index[name], np.zeros(3), np.array(position), 1.0))
+            if rotation is not None:
+                orientations.append(OrientationTask(index[name], _array(rotation), 0.1))
+        feet = (targets.left_foot, targets.right_foot)
+        for side, name in enumerate(("left_foot", "right_foot")):
+            weight = 2.0 if feet[side].in_contact else 0.3
             positions.append(
-                PositionTask(index[name], self._sole_local[side], sole_targets[side], weight)
+                PositionTask(
+                    index[name], self._sole_local[side], np.array(goals.soles[side]), weight
+                )
             )
-            orientations.append(OrientationTask(index[name], foot_rotations[side], 0.2 * weight))
-        result = self._dls.solve(q0, positions, orientations, posture=q0)
-        return result.q
+            orientations.append(
+                OrientationTask(index[name], _array(goals.foot_rotations[side]), 0.2 * weight)
+            )
+        return self._dls.solve(q0, positions, orientations, posture=q0).q
 
-    def _measure(
-        self,
-        state: KinematicState,
-        targets: BodyTargets,
-        foot_rotations: np.ndarray,
-        sole_targets: np.ndarray,
-        head_rotation: np.ndarray | None,
-        hand_positions: np.ndarray,
-        hand_rotations_given: list[np.ndarray | None],
-    ) -> dict[str, float]:
+    def _measure(self, state: KinematicState, goals: _Goals) -> dict[str, float]:
+        """Position (m) and orientation (rad) errors of the pose against the goals."""
         index = SEGMENT_INDEX
         positions = state.positions
         rotations = state.rotations
         nan = float("nan")
 
-        def distance(point: np.ndarray, target: np.ndarray) -> float:
-            if not np.isfinite(target).all():
-                return nan
-            return float(np.linalg.norm(point - target))
-
-        soles = positions[[index["left_foot"], index["right_foot"]]] + np.einsum(
-            "nij,nj->ni",
-            rotations[[index["left_foot"], index["right_foot"]]],
-            self._sole_local,
-        )
-        errors = {
-            "waist": distance(positions[index["pelvis"]], np.asarray(targets.waist_position)),
-            "head": distance(positions[index["head"]], np.asarray(targets.head_position)),
-            "left_hand": distance(positions[index["left_hand"]], hand_positions[0]),
-            "right_hand": distance(positions[index["right_hand"]], hand_positions[1]),
-            "left_foot": distance(soles[0], sole_targets[0]),
-            "right_foot": distance(soles[1], sole_targets[1]),
-        }
-        targets_rotations = (
-            head_rotation,
-            hand_rotations_given[0],
-            hand_rotations_given[1],
-            foot_rotations[0],
-            foot_rotations[1],
-        )
-        segments = ("head", "left_hand", "right_hand", "left_foot", "right_foot")
-        for key, segment, target in zip(
-            ORIENTATION_ERROR_NAMES, segments, targets_rotations, strict=True
-        ):
+        def distance(point: np.ndarray, target: scalar.Vector | None) -> float:
             if target is None:
-                errors[key] = nan
-            else:
-                errors[key] = float(rotation_angle(target.T @ rotations[index[segment]]))
-        return errors
+                return nan
+            return math.dist(point.tolist(), target)
+
+        def angle(segment: str, target: scalar.Matrix | None) -> float:
+            if target is None:
+                return nan
+            current = rotations[index[segment]].reshape(-1).tolist()
+            trace = sum(target[k] * current[k] for k in range(9))
+            return math.acos(max(-1.0, min(1.0, 0.5 * (trace - 1.0))))
+
+        soles = self.kinematics.points(state, self._foot_segments, self._sole_local)
+        return {
+            "waist": distance(positions[index["pelvis"]], goals.waist_position),
+            "head": distance(positions[index["head"]], goals.head_position),
+            "left_hand": distance(positions[index["left_hand"]], goals.hand_positions[0]),
+            "right_hand": distance(positions[index["right_hand"]], goals.hand_positions[1]),
+            "left_foot": distance(soles[0], goals.soles[0]),
+            "right_foot": distance(soles[1], goals.soles[1]),
+            "head_orientation_rad": angle("head", goals.head_rotation),
+            "left_hand_orientation_rad": angle("left_hand", goals.hand_rotations[0]),
+            "right_hand_orientation_rad": angle("right_hand", goals.hand_rotations[1]),
+            "left_foot_orientation_rad": angle("left_foot", goals.foot_rotations[0]),
+            "right_foot_orientation_rad": angle("right_foot", goals.foot_rotations[1]),
+        }
+
+
+@dataclass(frozen=True)
+class _Goals:
+    """The targets of one tick as plain tuples (None where not given)."""
+
+    waist_position: scalar.Vector
+    waist_rotation: scalar.Matrix | None
+    head_position: scalar.Vector | None
+    head_rotation: scalar.Matrix | None
+    hand_positions: tuple[scalar.Vector | None, scalar.Vector | None]
+    hand_rotations: tuple[scalar.Matrix | None, scalar.Matrix | None]
+    soles: tuple[scalar.Vector, scalar.Vector]
+    foot_rotations: tuple[scalar.Matrix, scalar.Matrix]
+
+    @classmethod
+    def of(cls, targets: BodyTargets) -> _Goals:
+        feet = (targets.left_foot, targets.right_foot)
+        return cls(
+            waist_position=_as_vector(targets.waist_position),
+            waist_rotation=_matrix_or_none(targets.waist_orientation),
+            head_position=_vector_or_none(targets.head_position),
+            head_rotation=_matrix_or_none(targets.head_orientation),
+            hand_positions=(
+                _vector_or_none(targets.left_hand_position),
+                _vector_or_none(targets.right_hand_position),
+            ),
+            hand_rotations=(
+                _matrix_or_none(targets.left_hand_orientation),
+                _matrix_or_none(targets.right_hand_orientation),
+            ),
+            soles=(_as_vector(feet[0].position), _as_vector(feet[1].position)),
+            foot_rotations=(
+                scalar.axis_rotation(2, float(feet[0].yaw)),
+                scalar.axis_rotation(2, float(feet[1].yaw)),
+            ),
+        )
+
+
+def _as_vector(value: np.ndarray) -> scalar.Vector:
+    x, y, z = np.asarray(value, dtype=float).tolist()
+    return (x, y, z)
+
+
+def _vector_or_none(value: np.ndarray) -> scalar.Vector | None:
+    vector = _as_vector(value)
+    if not all(math.isfinite(v) for v in vector):
+        return None
+    return vector
+
+
+def _matrix_or_none(quaternion: np.ndarray) -> scalar.Matrix | None:
+    w, x, y, z = np.asarray(quaternion, dtype=float).tolist()
+    if not all(math.isfinite(v) for v in (w, x, y, z)):
+        return None
+    return scalar.from_quaternion(w, x, y, z)
+
+
+def _array(matrix: scalar.Matrix) -> np.ndarray:
+    return np.array(matrix).reshape(3, 3)
 
 
 def _largest(errors: dict[str, float], names: tuple[str, ...]) -> float:
@@ -597,10 +592,9 @@ def _largest(errors: dict[str, float], names: tuple[str, ...]) -> float:
     return max((errors[name] for name in names if math.isfinite(errors[name])), default=0.0)
 
 
-def _root_angles(rotation: np.ndarray, previous: np.ndarray) -> tuple[float, float, float]:
+def _root_angles(rotation: scalar.Matrix, previous: np.ndarray) -> tuple[float, float, float]:
     """Yaw, pitch, roll (z, y, x) of the pelvis rotation, yaw unwrapped near ``previous``."""
-    from client.body.rotations import euler_from_matrix
-
-    yaw, pitch, roll = euler_from_matrix(rotation, (2, 1, 0))
-    yaw = float(previous[0] + (yaw - previous[0] + math.pi) % (2 * math.pi) - math.pi)
-    return yaw, float(pitch), float(roll)
+    yaw, pitch, roll = scalar.euler(rotation, (2, 1, 0))
+    last = float(previous[0])
+    yaw = last + (yaw - last + math.pi) % (2 * math.pi) - math.pi
+    return yaw, pitch, roll

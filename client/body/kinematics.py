@@ -22,14 +22,29 @@ class KinematicState:
     Attributes:
         rotations: ``(S, 3, 3)`` segment-to-world rotations.
         positions: ``(S, 3)`` world positions of the segment origins (proximal joints), m.
-        slot_frames: ``(S, 3, 3, 3)`` the frame each rotation slot turns about:
-            ``slot_frames[k, m] @ e_axis`` is the world axis of slot ``m`` of
-            segment ``k`` (before its sign).
+        first_local: ``(S, 3, 3)`` each segment's rotation by its first slot alone.
+        first_two_local: ``(S, 3, 3)`` by its first two slots (for the joint axes).
     """
 
     rotations: np.ndarray
     positions: np.ndarray
-    slot_frames: np.ndarray
+    first_local: np.ndarray
+    first_two_local: np.ndarray
+
+    def slot_frames(self, parents: np.ndarray) -> np.ndarray:
+        """``(S, 3, 3, 3)`` frame each rotation slot turns about.
+
+        ``slot_frames[k, m] @ e_axis`` is the world axis of slot ``m`` of segment
+        ``k`` before its sign; ``parents`` is the model's parent array.
+        """
+        parent_rotations = np.empty_like(self.rotations)
+        parent_rotations[0] = np.eye(3)
+        parent_rotations[1:] = self.rotations[parents[1:]]
+        frames = np.empty((len(parents), 3, 3, 3))
+        frames[:, 0] = parent_rotations
+        frames[:, 1] = parent_rotations @ self.first_local
+        frames[:, 2] = parent_rotations @ self.first_two_local
+        return frames
 
 
 class Kinematics:
@@ -109,14 +124,7 @@ class Kinematics:
             positions[level] = positions[parents] + np.einsum(
                 "nij,nj->ni", parent_rotations, offsets
             )
-        parent_rotations = np.empty((self._n, 3, 3))
-        parent_rotations[0] = np.eye(3)
-        parent_rotations[1:] = rotations[self.model.parents[1:]]
-        slot_frames = np.empty((self._n, 3, 3, 3))
-        slot_frames[:, 0] = parent_rotations
-        slot_frames[:, 1] = parent_rotations @ first
-        slot_frames[:, 2] = parent_rotations @ first_two
-        return KinematicState(rotations, positions, slot_frames)
+        return KinematicState(rotations, positions, first, first_two)
 
     def joint_axes(self, state: KinematicState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World axes of the rotational coordinates.
@@ -126,7 +134,8 @@ class Kinematics:
             rotational coordinate, its signed unit axis in the world (a positive
             increment turns the segment about it) and the point it turns about, m.
         """
-        frames = state.slot_frames[self._rotational_segment, self._rotational_slot]
+        all_frames = state.slot_frames(self.model.parents)
+        frames = all_frames[self._rotational_segment, self._rotational_slot]
         axes = frames[np.arange(len(frames)), :, self._rotational_axis]
         axes = axes * self._rotational_sign[:, None]
         origins = state.positions[self._rotational_segment]

@@ -50,10 +50,34 @@ def axis_rotation(axis: int, angle: float) -> np.ndarray:
 
 
 def quaternion_from_matrix(rotation: np.ndarray) -> np.ndarray:
-    """Unit quaternions ``(..., 4)`` (w, x, y, z), w >= 0, of rotation matrices ``(..., 3, 3)``."""
+    """Unit quaternions ``(..., 4)`` (w, x, y, z), w >= 0, of rotation matrices ``(..., 3, 3)``.
+
+    Each component's magnitude from the diagonal, its sign from the
+    off-diagonal differences (w >= 0), then normalized.
+    """
     r = np.asarray(rotation, dtype=float)
     m00, m11, m22 = r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]
-    # Four candidate magnitudes (Shepperd): pick the largest per matrix for stability.
+    w = 0.5 * np.sqrt(np.maximum(0.0, 1.0 + m00 + m11 + m22))
+    x = 0.5 * np.sqrt(np.maximum(0.0, 1.0 + m00 - m11 - m22))
+    y = 0.5 * np.sqrt(np.maximum(0.0, 1.0 - m00 + m11 - m22))
+    z = 0.5 * np.sqrt(np.maximum(0.0, 1.0 - m00 - m11 + m22))
+    x = np.copysign(x, r[..., 2, 1] - r[..., 1, 2])
+    y = np.copysign(y, r[..., 0, 2] - r[..., 2, 0])
+    z = np.copysign(z, r[..., 1, 0] - r[..., 0, 1])
+    # w ~ 0 (half turns): the difference signs vanish; fix the signs from the sums.
+    small = w < 1e-6
+    if np.any(small):
+        q = _quaternion_shepperd(r[small])
+        out = np.stack([w, x, y, z], axis=-1)
+        out[small] = q
+        return out / np.linalg.norm(out, axis=-1, keepdims=True)
+    out = np.stack([w, x, y, z], axis=-1)
+    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+def _quaternion_shepperd(r: np.ndarray) -> np.ndarray:
+    """Quaternions ``(N, 4)`` of ``(N, 3, 3)`` matrices by Shepperd's method (any angle)."""
+    m00, m11, m22 = r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]
     candidates = np.stack(
         [
             1.0 + m00 + m11 + m22,
@@ -65,7 +89,6 @@ def quaternion_from_matrix(rotation: np.ndarray) -> np.ndarray:
     )
     best = np.argmax(candidates, axis=-1)
     s = np.sqrt(np.maximum(np.take_along_axis(candidates, best[..., None], -1)[..., 0], 1e-300))
-    q = np.empty((*r.shape[:-2], 4))
     a = r[..., 2, 1] - r[..., 1, 2]
     b = r[..., 0, 2] - r[..., 2, 0]
     c = r[..., 1, 0] - r[..., 0, 1]
@@ -74,12 +97,13 @@ def quaternion_from_matrix(rotation: np.ndarray) -> np.ndarray:
     f = r[..., 1, 2] + r[..., 2, 1]
     half = 0.5 * s
     inv = 0.5 / s
+    q = np.empty((*r.shape[:-2], 4))
     q[..., 0] = np.choose(best, [half, a * inv, b * inv, c * inv])
     q[..., 1] = np.choose(best, [a * inv, half, d * inv, e * inv])
     q[..., 2] = np.choose(best, [b * inv, d * inv, half, f * inv])
     q[..., 3] = np.choose(best, [c * inv, e * inv, f * inv, half])
     q *= np.where(q[..., :1] < 0.0, -1.0, 1.0)
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return q
 
 
 def matrix_from_quaternion(quaternion: np.ndarray) -> np.ndarray:
