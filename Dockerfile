@@ -28,6 +28,12 @@ RUN set -eu; \
         rm -rf /var/lib/apt/lists/*; \
     fi
 
+# Run as an ordinary user; /out (viewer output) and /keys (CURVE certificates)
+# are volume mount points it owns.
+RUN useradd --create-home --uid 1000 --shell /bin/sh footfall \
+    && mkdir -p /out /keys \
+    && chown footfall:footfall /out /keys
+
 # A virtual environment keeps pip away from the distribution's Python (PEP 668).
 RUN python3 -m venv /opt/footfall
 ENV PATH=/opt/footfall/bin:$PATH
@@ -41,18 +47,13 @@ RUN python -c "import tomllib; project = tomllib.load(open('/tmp/footfall-deps/p
     && pip install --quiet "setuptools>=68" wheel -r /tmp/footfall-deps/requirements.txt \
     && rm -rf /tmp/footfall-deps
 
+WORKDIR /home/footfall
+ENTRYPOINT ["footfall"]
+CMD ["--help"]
+
+# The project itself last: a change of source rebuilds only these steps.
 COPY . /src/footfall
 RUN pip install --quiet --no-deps --no-build-isolation /src/footfall \
     && rm -rf /src/footfall \
     && footfall --help >/dev/null
-
-# Run as an ordinary user; /out (viewer output) and /keys (CURVE certificates)
-# are volume mount points it owns.
-RUN useradd --create-home --uid 1000 --shell /bin/sh footfall \
-    && mkdir -p /out /keys \
-    && chown footfall:footfall /out /keys
 USER footfall
-WORKDIR /home/footfall
-
-ENTRYPOINT ["footfall"]
-CMD ["--help"]

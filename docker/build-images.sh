@@ -50,4 +50,9 @@ else
   say "built $tag in $(( $(date +%s) - started )) s"
 fi
 docker tag "$tag" footfall:local
+# Keep the three newest content tags; older ones are only untagged (layers
+# still shared with newer images stay, an image a container uses stays).
+docker image ls footfall --format '{{.Tag}}' \
+  | grep -E '^[0-9a-f]{12}$' | grep -vx "$content_hash" | tail -n +3 \
+  | while read -r old; do docker rmi "footfall:$old" >/dev/null 2>&1 || true; done
 echo "$tag"

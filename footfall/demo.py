@@ -53,11 +53,13 @@ class Operator:
 
 
 OPERATORS: tuple[Operator, ...] = (
-    Operator("ada", "figure8", "walks a double loop", (0.90, 0.30, 0.25)),
-    Operator("ben", "standing", "stands at a bench working with the hands", (0.20, 0.45, 0.90)),
-    Operator("cleo", "figure8-height", "walks a double loop with squats", (0.95, 0.65, 0.10)),
+    Operator("ada", "figure8", "walks a double loop", (0.10, 0.70, 0.75)),
+    Operator("ben", "standing", "stands at a bench working with the hands", (0.25, 0.35, 0.95)),
+    Operator("cleo", "figure8-height", "walks a double loop with squats", (0.85, 0.30, 0.75)),
 )
-"""The three operators of the demo (and of docker-compose.yml)."""
+"""The three operators of the demo (and of docker-compose.yml): teal, blue and
+magenta, hues apart from each other and from the viewer's overlays (green and
+red support polygons, yellow ZMP)."""
 
 DEFAULT_OUT = Path("footfall-demo-out")
 DEFAULT_HEADLESS_SECONDS = 10.0

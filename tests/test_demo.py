@@ -94,7 +94,7 @@ def test_command_lines(tmp_path):
         "--source",
         "figure8",
         "--colour",
-        "0.90,0.30,0.25",
+        "0.10,0.70,0.75",
     )
     viewer = viewer_launch(options)
     assert viewer.argv == (
