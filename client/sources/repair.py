@@ -114,6 +114,11 @@ class SampleRepairer:
         """Flags of dropped samples not yet carried by an accepted sample."""
         return self._pending
 
+    def take_pending_flags(self) -> int:
+        """Return the pending flags of dropped samples and clear them."""
+        flags, self._pending = self._pending, 0
+        return flags
+
     @property
     def last_time(self) -> float:
         """Time of the last accepted sample, in s (``-inf`` before the first)."""
