@@ -51,6 +51,7 @@ typedef struct {
     /* m */
     double *v, *c, *g0, *p, *candidate, *direction, *gradient, *step, *trial;
     double *rhs, *col0, *col1, *x, *z0, *z1, *tdiag, *toff, *v2;
+    double *band0, *band1, *band2, *inverse_a, *col0_t, *col1_t;
     /* m * m */
     double *kmat, *curvature;
     int *box, *new_box, *free_index, *box2;
@@ -155,17 +156,23 @@ static double boundedness_derivatives(const Problem *pr, const double *v, Work *
         running += column;
         w->suffix[l] = running;
     }
-    /* (T^T H T)_ij = a_i a_j (suffix[j+2] - [i == j] H_(i+1, i+2)), i <= j */
+    return b;
+}
+
+/* Dense m x m Hessian of b in v (after boundedness_derivatives(..., second = 1)):
+ * (T^T H T)_ij = a_i a_j (suffix[j+2] - [i == j] H_(i+1, i+2)), i <= j */
+static void fill_curvature(const Problem *pr, Work *w)
+{
+    int m = pr->m;
     for (int i = 0; i < m; i++) {
         for (int j = i; j < m; j++) {
             double value = w->suffix[j + 2];
-            if (i == j) value -= hoff[i + 1];
+            if (i == j) value -= w->hoff[i + 1];
             value *= pr->a[i] * pr->a[j];
             w->curvature[i * m + j] = value;
             w->curvature[j * m + i] = value;
         }
     }
-    return b;
 }
 
 /* D^T D entry */
@@ -215,69 +222,123 @@ static double dot(const double *x, const double *y, int k)
     return out;
 }
 
-/* Tridiagonal Cholesky in place: tdiag -> l_s, toff -> e_s = off_s / l_s; 0 when not PD. */
+/* Tridiagonal Cholesky in place: tdiag -> 1 / l_s, toff -> e_s = off_s / l_s; 0 when not PD. */
 static int tridiagonal_cholesky(double *tdiag, double *toff, int k)
 {
     for (int s = 0; s < k; s++) {
         double diagonal = tdiag[s];
         if (s > 0) diagonal -= toff[s - 1] * toff[s - 1];
         if (!(diagonal > 0.0)) return 0;
-        tdiag[s] = sqrt(diagonal);
-        if (s < k - 1) toff[s] = toff[s] / tdiag[s];
+        double inverse = 1.0 / sqrt(diagonal);
+        tdiag[s] = inverse;
+        if (s < k - 1) toff[s] = toff[s] * inverse;
     }
     return 1;
 }
 
-static void tridiagonal_solve(const double *l, const double *e, int k, const double *b, double *x)
+static void tridiagonal_solve(const double *inverse, const double *e, int k, const double *b,
+                              double *x)
 {
-    for (int s = 0; s < k; s++) x[s] = (b[s] - (s > 0 ? e[s - 1] * x[s - 1] : 0.0)) / l[s];
-    for (int s = k - 1; s >= 0; s--) x[s] = (x[s] - (s < k - 1 ? e[s] * x[s + 1] : 0.0)) / l[s];
+    for (int s = 0; s < k; s++) x[s] = (b[s] - (s > 0 ? e[s - 1] * x[s - 1] : 0.0)) * inverse[s];
+    for (int s = k - 1; s >= 0; s--)
+        x[s] = (x[s] - (s < k - 1 ? e[s] * x[s + 1] : 0.0)) * inverse[s];
 }
 
-static void factor_solve(int tridiagonal, int k, const Work *w, const double *b, double *x)
+/* Pentadiagonal Cholesky in place: band0 (diagonal, becomes 1 / l_ss), band1 (s, s-1),
+ * band2 (s, s-2). 0 when not positive definite. */
+static int pentadiagonal_cholesky(double *band0, double *band1, double *band2, int k)
 {
-    if (tridiagonal)
+    for (int s = 0; s < k; s++) {
+        if (s >= 2) band2[s] = band2[s] * band0[s - 2];
+        if (s >= 1) {
+            double value = band1[s];
+            if (s >= 2) value -= band2[s] * band1[s - 1];
+            band1[s] = value * band0[s - 1];
+        }
+        double diagonal = band0[s];
+        if (s >= 1) diagonal -= band1[s] * band1[s];
+        if (s >= 2) diagonal -= band2[s] * band2[s];
+        if (!(diagonal > 0.0)) return 0;
+        band0[s] = 1.0 / sqrt(diagonal);
+    }
+    return 1;
+}
+
+static void pentadiagonal_solve(const double *band0, const double *band1, const double *band2,
+                                int k, const double *b, double *x)
+{
+    for (int s = 0; s < k; s++) {
+        double value = b[s];
+        if (s >= 1) value -= band1[s] * x[s - 1];
+        if (s >= 2) value -= band2[s] * x[s - 2];
+        x[s] = value * band0[s];
+    }
+    for (int s = k - 1; s >= 0; s--) {
+        double value = x[s];
+        if (s + 1 < k) value -= band1[s + 1] * x[s + 1];
+        if (s + 2 < k) value -= band2[s + 2] * x[s + 2];
+        x[s] = value * band0[s];
+    }
+}
+
+enum { DENSE = 0, TRIDIAGONAL = 1, PENTADIAGONAL = 2 };
+enum { EQP_OK = 1, EQP_NOT_DEFINITE = 0, EQP_SINGULAR = -1 };
+
+static void factor_solve(int mode, int k, const Work *w, const double *b, double *x)
+{
+    if (mode == TRIDIAGONAL)
         tridiagonal_solve(w->tdiag, w->toff, k, b, x);
+    else if (mode == PENTADIAGONAL)
+        pentadiagonal_solve(w->band0, w->band1, w->band2, k, b, x);
     else
         cholesky_solve(w->kmat, k, b, x);
 }
 
-/* _eqp: K x + C y = rhs, C^T x - diag(eps) y = d, C = [col0, col1][:r]. K is w->kmat (dense) or
- * w->tdiag/w->toff (tridiagonal), factored in place. */
-static int eqp(int k, int tridiagonal, const double *rhs, int r, const double *col0,
+static int factor(int mode, int k, Work *w)
+{
+    if (mode == TRIDIAGONAL) return tridiagonal_cholesky(w->tdiag, w->toff, k);
+    if (mode == PENTADIAGONAL) return pentadiagonal_cholesky(w->band0, w->band1, w->band2, k);
+    return cholesky(w->kmat, k);
+}
+
+/* _eqp: K x + C y = rhs, C^T x - diag(eps) y = d, C = [col0, col1][:r]. K is w->kmat (DENSE),
+ * w->tdiag/toff (TRIDIAGONAL) or w->band0/1/2 (PENTADIAGONAL), factored in place.
+ * Returns EQP_OK, EQP_NOT_DEFINITE (K not positive definite) or EQP_SINGULAR. */
+static int eqp(int k, int mode, const double *rhs, int r, const double *col0,
                const double *col1, const double *d, const double *eps, double *x, double *y,
                Work *w)
 {
     if (k == 0) {
         for (int i = 0; i < r; i++) {
-            if (eps[i] == 0.0) return 0;
+            if (eps[i] == 0.0) return EQP_SINGULAR;
         }
         for (int i = 0; i < r; i++) y[i] = -d[i] / eps[i];
-        return 1;
+        return EQP_OK;
     }
-    if (tridiagonal ? !tridiagonal_cholesky(w->tdiag, w->toff, k) : !cholesky(w->kmat, k)) return 0;
-    factor_solve(tridiagonal, k, w, rhs, x);
-    if (r == 0) return 1;
-    factor_solve(tridiagonal, k, w, col0, w->z0);
+    if (!factor(mode, k, w)) return EQP_NOT_DEFINITE;
+    factor_solve(mode, k, w, rhs, x);
+    if (r == 0) return EQP_OK;
+    factor_solve(mode, k, w, col0, w->z0);
     double s00 = dot(col0, w->z0, k) + eps[0];
     double e0 = dot(col0, x, k) - d[0];
     if (r == 1) {
-        if (fabs(s00) <= 1e-300) return 0;
+        if (fabs(s00) <= 1e-300) return EQP_SINGULAR;
         y[0] = e0 / s00;
         for (int i = 0; i < k; i++) x[i] -= w->z0[i] * y[0];
-        return 1;
+        return EQP_OK;
     }
-    factor_solve(tridiagonal, k, w, col1, w->z1);
+    factor_solve(mode, k, w, col1, w->z1);
     double s01 = dot(col0, w->z1, k);
     double s10 = dot(col1, w->z0, k);
     double s11 = dot(col1, w->z1, k) + eps[1];
     double e1 = dot(col1, x, k) - d[1];
     double det = s00 * s11 - s01 * s10;
-    if (fabs(det) <= SINGULAR * (fabs(s00 * s11) + fabs(s01 * s10)) || fabs(det) <= 1e-300) return 0;
+    if (fabs(det) <= SINGULAR * (fabs(s00 * s11) + fabs(s01 * s10)) || fabs(det) <= 1e-300)
+        return EQP_SINGULAR;
     y[0] = (e0 * s11 - s01 * e1) / det;
     y[1] = (s00 * e1 - s10 * e0) / det;
     for (int i = 0; i < k; i++) x[i] -= w->z0[i] * y[0] + w->z1[i] * y[1];
-    return 1;
+    return EQP_OK;
 }
 
 /* _blocking: alpha in [0, 1], *index (j, SLAB or NO_BLOCK), *side */
@@ -396,7 +457,7 @@ static double qp(const Problem *pr, const double *v, double b, Work *w, int *box
             w->toff[s] = s < k - 1 ? dtd(m, i, w->free_index[s + 1]) : 0.0;
         }
         double y[2] = {0.0, 0.0};
-        if (!eqp(k, 1, w->rhs, r, w->col0, w->col1, d, eps, w->x, y, w)) break;
+        if (eqp(k, TRIDIAGONAL, w->rhs, r, w->col0, w->col1, d, eps, w->x, y, w) != EQP_OK) break;
         multiplier = y[0];
         double nu = r > 1 ? y[1] : 0.0;
         for (int j = 0; j < m; j++) w->candidate[j] = box[j] != FREE ? p[j] : 0.0;
@@ -507,6 +568,66 @@ static double phase1(const Problem *pr, Work *w, double *v, int *box, int *slab_
     return multiplier;
 }
 
+/* The phase-2 Newton system in O(k): with x = B x~, B = diag(1/a_F) L^-1 (L lower-triangular
+ * ones), B^T W B = B^T T B + y D~ is pentadiagonal, where W = D^T D + y grad^2 b restricted to the
+ * free set, T = (D^T D)_FF - y diag(a_F^2 h_F) and D~_s = sum of the Hessian column sums over
+ * [i_s, i_(s+1)). Solves into w->x (x, not x~) and multipliers; needs w->col0/col1 (c_F, a_F)
+ * and boundedness_derivatives(..., second = 1). Returns an EQP_* code. */
+static int newton_banded(const Problem *pr, Work *w, int k, int r, double y, const double *d,
+                         const double *eps, double *multipliers)
+{
+    int m = pr->m;
+    const int *index = w->free_index;
+    double *tdiag = w->tdiag, *toff = w->toff;
+    for (int s = 0; s < k; s++) {
+        int i = index[s];
+        double a = pr->a[i];
+        tdiag[s] = dtd(m, i, i) - y * a * a * w->hoff[i + 1];
+        toff[s] = s + 1 < k ? dtd(m, i, index[s + 1]) : 0.0;
+        w->inverse_a[s] = 1.0 / a;
+    }
+    /* K = B^T T B + y D~; B_(s,s) = 1/a_s, B_(s,s-1) = -1/a_s. */
+    for (int s = 0; s < k; s++) {
+        double next = s + 1 < k ? w->suffix[index[s + 1] + 2] : 0.0;
+        double dtilde = y * (w->suffix[index[s] + 2] - next);
+        /* columns u of B: B e_u = e_u / a_u - e_(u+1) / a_(u+1) */
+        double ia = w->inverse_a[s];
+        double ib = s + 1 < k ? w->inverse_a[s + 1] : 0.0;
+        double ic = s + 2 < k ? w->inverse_a[s + 2] : 0.0;
+        double t_ss = tdiag[s];
+        double t_s1 = s + 1 < k ? toff[s] : 0.0;
+        double t_11 = s + 1 < k ? tdiag[s + 1] : 0.0;
+        double t_12 = s + 2 < k ? toff[s + 1] : 0.0;
+        /* K_(s,s) = (Be_s)^T T (Be_s) */
+        w->band0[s] = ia * ia * t_ss - 2.0 * ia * ib * t_s1 + ib * ib * t_11 + dtilde;
+        /* K_(s+1,s) = (Be_(s+1))^T T (Be_s), Be_(s+1) = e_(s+1) ib - e_(s+2) ic */
+        if (s + 1 < k) w->band1[s + 1] = ib * ia * t_s1 - ib * ib * t_11 + ic * ib * t_12;
+        /* K_(s+2,s): Be_(s+2) = e_(s+2)/a_(s+2) - ..., overlaps Be_s only through T_(s+1,s+2) */
+        if (s + 2 < k) w->band2[s + 2] = -ic * ib * t_12;
+    }
+    /* transformed right-hand side and columns: B^T v, (B^T v)_s = v_s / a_s - v_(s+1) / a_(s+1) */
+    for (int s = 0; s < k; s++) {
+        double ia = w->inverse_a[s];
+        double ib = s + 1 < k ? w->inverse_a[s + 1] : 0.0;
+        double next_rhs = s + 1 < k ? w->rhs[s + 1] : 0.0;
+        double next_c = s + 1 < k ? w->col0[s + 1] : 0.0;
+        double next_a = s + 1 < k ? w->col1[s + 1] : 0.0;
+        w->step[s] = w->rhs[s] * ia - next_rhs * ib;
+        w->z1[s] = w->col0[s] * ia - next_c * ib; /* scratch for the transformed columns */
+        w->trial[s] = w->col1[s] * ia - next_a * ib;
+    }
+    memcpy(w->col0_t, w->z1, sizeof(double) * (size_t)k);
+    memcpy(w->col1_t, w->trial, sizeof(double) * (size_t)k);
+    int ok = eqp(k, PENTADIAGONAL, w->step, r, w->col0_t, w->col1_t, d, eps, w->candidate,
+                 multipliers, w);
+    if (ok != EQP_OK) return ok;
+    for (int s = 0; s < k; s++) {
+        double previous = s > 0 ? w->candidate[s - 1] : 0.0;
+        w->x[s] = (w->candidate[s] - previous) * w->inverse_a[s];
+    }
+    return EQP_OK;
+}
+
 /* _phase2: Newton on the exact KKT system; v and box are modified (pass copies). Returns converged. */
 static int phase2(const Problem *pr, Work *w, double *v, int *box, int slab_state, double y,
                   int64_t *count)
@@ -554,36 +675,38 @@ static int phase2(const Problem *pr, Work *w, double *v, int *box, int slab_stat
             w->col0[s] = w->c[i];
             w->col1[s] = pr->a[i];
         }
-        int ok = 0;
         double multipliers[2] = {0.0, 0.0};
-        double rho = 0.0;
-        for (;;) {
-            for (int s = 0; s < k; s++) {
-                int i = w->free_index[s];
-                for (int t = 0; t < k; t++) {
-                    int j = w->free_index[t];
-                    double value = dtd(m, i, j) + y * w->curvature[i * m + j];
-                    if (rho > 0.0) {
-                        value += rho * w->col0[s] * w->col0[t];
-                        if (active_slab) value += rho * w->col1[s] * w->col1[t];
-                    }
-                    w->kmat[s * k + t] = value;
-                }
-            }
-            if (rho > 0.0) {
+        int ok = newton_banded(pr, w, k, r, y, d, eps, multipliers);
+        if (ok == EQP_NOT_DEFINITE) {
+            fill_curvature(pr, w);
+            double rho = 0.0;
+            for (;;) {
                 for (int s = 0; s < k; s++) {
-                    w->step[s] = -w->g0[w->free_index[s]] + rho * w->col0[s] * d[0];
-                    if (active_slab) w->step[s] += rho * w->col1[s] * d[1];
+                    int i = w->free_index[s];
+                    for (int t = 0; t < k; t++) {
+                        int j = w->free_index[t];
+                        double value = dtd(m, i, j) + y * w->curvature[i * m + j];
+                        if (rho > 0.0) {
+                            value += rho * w->col0[s] * w->col0[t];
+                            if (active_slab) value += rho * w->col1[s] * w->col1[t];
+                        }
+                        w->kmat[s * k + t] = value;
+                    }
                 }
-                ok = eqp(k, 0, w->step, r, w->col0, w->col1, d, eps, w->x, multipliers, w);
-            } else {
-                ok = eqp(k, 0, w->rhs, r, w->col0, w->col1, d, eps, w->x, multipliers, w);
+                for (int s = 0; s < k; s++) {
+                    w->step[s] = -w->g0[w->free_index[s]];
+                    if (rho > 0.0) {
+                        w->step[s] += rho * w->col0[s] * d[0];
+                        if (active_slab) w->step[s] += rho * w->col1[s] * d[1];
+                    }
+                }
+                ok = eqp(k, DENSE, w->step, r, w->col0, w->col1, d, eps, w->x, multipliers, w);
+                if (ok != EQP_NOT_DEFINITE) break;
+                rho = rho == 0.0 ? 1.0 : rho * 100.0;
+                if (rho > 1e12) break;
             }
-            if (ok) break;
-            rho = rho == 0.0 ? 1.0 : rho * 100.0;
-            if (rho > 1e12) break;
         }
-        if (!ok) return 0;
+        if (ok != EQP_OK) return 0;
         for (int j = 0; j < m; j++) w->step[j] = 0.0;
         for (int s = 0; s < k; s++) w->step[w->free_index[s]] = w->x[s];
         y = multipliers[0];
@@ -682,7 +805,7 @@ static PyObject *py_solve(PyObject *self, PyObject *args)
         goto done;
     {
         size_t m = (size_t)n - 1;
-        size_t doubles = 6 * ((size_t)n + 2) + 3 * (size_t)n + 20 * m + 2 * m * m;
+        size_t doubles = 6 * ((size_t)n + 2) + 3 * (size_t)n + 26 * m + 2 * m * m;
         size_t ints = 4 * m;
         memory = calloc(doubles * sizeof(double) + ints * sizeof(int), 1);
         if (memory == NULL) {
@@ -720,6 +843,12 @@ static PyObject *py_solve(PyObject *self, PyObject *args)
         TAKE(tdiag, m);
         TAKE(toff, m);
         TAKE(v2, m);
+        TAKE(band0, m);
+        TAKE(band1, m);
+        TAKE(band2, m);
+        TAKE(inverse_a, m);
+        TAKE(col0_t, m);
+        TAKE(col1_t, m);
         TAKE(kmat, m * m);
         TAKE(curvature, m * m);
 #undef TAKE
