@@ -28,6 +28,7 @@ blended and low-passed.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -105,6 +106,9 @@ class ComEstimator:
         self._state = np.zeros((3, 3))  # rows: position, velocity, acceleration; columns: x y z
         self._time = -np.inf
         self._started = False
+        self._cached_dt = dt
+        self._cached_transition = transition
+        self._gain_column = self.gain[:, None].copy()
 
     def reset(self) -> None:
         """Forget the state; the next update starts from rest at its position."""
@@ -149,10 +153,13 @@ class ComEstimator:
         if not np.isfinite(time_s) or time_s <= self._time:
             return self._estimate()
         dt = float(time_s) - self._time
-        self._state = _transition(dt) @ self._state
+        if dt != self._cached_dt:
+            self._cached_dt = dt
+            self._cached_transition = _transition(dt)
+        self._state = self._cached_transition @ self._state
         if finite:
             innovation = measurement - self._state[0]
-            self._state += self.gain[:, None] * innovation[None, :]
+            self._state += self._gain_column * innovation
         self._time = float(time_s)
         return self._estimate()
 
@@ -197,15 +204,16 @@ def heading_from_quaternion(q: np.ndarray) -> float:
     quaternion = np.asarray(q, dtype=float)
     if quaternion.shape != (4,):
         raise ValueError(f"q: expected shape (4,), got {quaternion.shape}")
-    norm = float(np.linalg.norm(quaternion))
-    if not np.isfinite(norm) or norm < 1e-9:
+    w, x, y, z = quaternion.tolist()
+    norm2 = w * w + x * x + y * y + z * z
+    if not math.isfinite(norm2) or norm2 < 1e-18:
         return float("nan")
-    w, x, y, z = quaternion / norm
-    forward_x = 1.0 - 2.0 * (y * y + z * z)
-    forward_y = 2.0 * (x * y + w * z)
-    left_x = 2.0 * (x * y - w * z)
-    left_y = 1.0 - 2.0 * (x * x + z * z)
-    return float(np.arctan2(forward_y - left_x, forward_x + left_y))
+    scale = 2.0 / norm2
+    forward_x = 1.0 - scale * (y * y + z * z)
+    forward_y = scale * (x * y + w * z)
+    left_x = scale * (x * y - w * z)
+    left_y = 1.0 - scale * (x * x + z * z)
+    return math.atan2(forward_y - left_x, forward_x + left_y)
 
 
 @dataclass(frozen=True)

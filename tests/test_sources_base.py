@@ -67,3 +67,10 @@ def test_shape_is_validated() -> None:
         ValueError, match=r"recording.positions: expected shape \(T, 4, 3\), got \(2, 3, 3\)"
     ):
         RecordingSource(bad, 100.0)
+
+
+def test_a_recording_without_waist_is_refused() -> None:
+    times, positions, q = _raw(5)
+    positions[:, 3] = np.nan
+    with pytest.raises(ValueError, match=r"r: the pelvis \(waist\) is never tracked"):
+        build_recording("r", times, positions, q, None, 100.0)

@@ -9,8 +9,8 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from client.sources import open_source
-from client.sources.dtrack import DTrackSource, format_datagram, parse_datagram
+from client.sources import load_recording, open_source
+from client.sources.dtrack import DTrackSource, format_datagram, parse_datagram, send_recording
 from client.sources.repair import RepairConfig
 from client.tracking import HEAD, LEFT_HAND, PELVIS, FrameFlag
 
@@ -216,3 +216,31 @@ def test_bad_specs(spec: str, message: str) -> None:
     with pytest.raises(ValueError) as error:
         open_source(spec)
     assert message in str(error.value)
+
+
+def test_send_recording_replays_a_synthetic_motion_into_a_live_source(
+    live: tuple[DTrackSource, socket.socket],
+) -> None:
+    source, _ = live
+    recording = load_recording("synthetic:figure8?duration=0.5", rate_hz=60.0)
+    stop = threading.Event()
+    thread = threading.Thread(
+        target=send_recording, args=(recording, source.address), kwargs={"stop": stop}
+    )
+    thread.start()
+    try:
+        frames = []
+        for frame in source.frames():
+            frames.append(frame)
+            if len(frames) >= 80:
+                break
+    finally:
+        stop.set()
+        thread.join(timeout=5.0)
+    assert not thread.is_alive()
+    assert source.stats["datagrams"] == len(recording.times)
+    last = frames[-1]
+    np.testing.assert_allclose(last.positions[PELVIS], recording.positions[-1, PELVIS], atol=1e-3)
+    np.testing.assert_allclose(
+        np.abs(last.orientations[PELVIS] @ recording.orientations[-1, PELVIS]), 1.0, atol=1e-5
+    )

@@ -25,7 +25,7 @@ from client.sources.repair import (
     repair_samples,
     resample,
 )
-from client.tracking import TRUTH_PARTS, TrackingFrame, TrackingRecording
+from client.tracking import PELVIS, TRUTH_PARTS, TrackingFrame, TrackingRecording
 
 
 @dataclass(frozen=True)
@@ -99,8 +99,13 @@ def build_recording(
 
     Returns:
         The resampled recording (with ``flags``) and its counters.
+
+    Raises:
+        ValueError: When the pelvis is never tracked, or as ``repair_samples``.
     """
     config = config or RepairConfig()
+    if not np.isfinite(np.asarray(positions, dtype=float)[:, PELVIS]).all(axis=1).any():
+        raise ValueError(f"{name}: the pelvis (waist) is never tracked; it drives the CoM")
     samples = repair_samples(times, positions, orientations, config)
     if truth is None:
         truth_kept = np.full((len(samples.times), len(TRUTH_PARTS), 3), np.nan)

@@ -42,6 +42,7 @@ from __future__ import annotations
 import re
 import select
 import socket
+import threading
 import time
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -50,8 +51,15 @@ from urllib.parse import parse_qsl, urlsplit
 import numpy as np
 
 from client.sources.repair import FLAG_NAMES, RepairConfig, SampleRepairer, flag_counts
-from client.sources.rotations import quaternion_from_matrix
-from client.tracking import PELVIS, TRACKED_PARTS, TRUTH_PARTS, FrameFlag, TrackingFrame
+from client.sources.rotations import matrix_from_quaternion, quaternion_from_matrix
+from client.tracking import (
+    PELVIS,
+    TRACKED_PARTS,
+    TRUTH_PARTS,
+    FrameFlag,
+    TrackingFrame,
+    TrackingRecording,
+)
 
 DEFAULT_BODIES: dict[str, int] = {"pelvis": 0, "head": 1, "left_hand": 2, "right_hand": 3}
 """Default DTrack body id of each tracked part."""
@@ -161,6 +169,64 @@ def format_datagram(
         )
     lines.append(f"6d {len(bodies)} " + " ".join(blocks))
     return ("\r\n".join(lines) + "\r\n").encode("ascii")
+
+
+def send_recording(
+    recording: TrackingRecording,
+    address: tuple[str, int],
+    *,
+    body_map: Mapping[str, object] | None = None,
+    realtime: bool = True,
+    stop: threading.Event | None = None,
+) -> int:
+    """Replay a recording as DTrack2 datagrams to ``address`` (a tracker simulator).
+
+    Each sample becomes one datagram (``fr`` = sample index, ``ts`` = sample
+    time); a part that is NaN is sent with quality -1; a missing quaternion
+    is sent as the identity. Room Z up.
+
+    Args:
+        recording: What to send.
+        address: UDP (host, port) of the listening client.
+        body_map: Part (or ``waist``) to body id, over ``DEFAULT_BODIES``.
+        realtime: Pace the datagrams to the recording's times.
+        stop: Set it to end the replay early.
+
+    Returns:
+        The number of datagrams sent.
+    """
+    ids = _body_ids(body_map)
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    start = time.monotonic()
+    sent = 0
+    try:
+        for index, time_s in enumerate(recording.times.tolist()):
+            if stop is not None and stop.is_set():
+                break
+            if realtime:
+                delay = start + (time_s - float(recording.times[0])) - time.monotonic()
+                if delay > 0:
+                    if stop is not None:
+                        if stop.wait(delay):
+                            break
+                    else:
+                        time.sleep(delay)
+            bodies = {}
+            for p, part in enumerate(TRACKED_PARTS):
+                position = recording.positions[index, p]
+                q = recording.orientations[index, p]
+                rotation = matrix_from_quaternion(q) if np.isfinite(q).all() else np.eye(3)
+                tracked = bool(np.isfinite(position).all())
+                bodies[ids[part]] = (
+                    1.0 if tracked else -1.0,
+                    position if tracked else np.zeros(3),
+                    rotation,
+                )
+            sender.sendto(format_datagram(index, time_s, bodies), address)
+            sent += 1
+    finally:
+        sender.close()
+    return sent
 
 
 def _body_ids(body_map: Mapping[str, object] | None) -> dict[str, int]:
