@@ -117,28 +117,43 @@ def solve_leg(
         dorsiflexion, inversion, adduction.
     """
     hip = scalar.add(pelvis_position, scalar.apply(pelvis_rotation, hip_offset))
-    ankle = scalar.sub(sole_target, scalar.apply(foot_rotation, sole_centre_local))
     forward = scalar.column(foot_rotation, 0)
-    knee, ankle_reached, axis_unit, bend = two_bone(hip, ankle, forward, thigh_length, shank_length)
-    thigh_z = scalar.scale(scalar.sub(hip, knee), 1.0 / thigh_length)
-    thigh_y = scalar.unit(scalar.cross(bend, axis_unit))
-    thigh_x = scalar.cross(thigh_y, thigh_z)
-    thigh = scalar.from_columns(thigh_x, thigh_y, thigh_z)
-    hip_angles = scalar.joint_angles(
-        scalar.transpose_matmul(pelvis_rotation, thigh), _HIP_AXES, _HIP_SIGNS
-    )
-    hip_angles = _clipped(hip_angles, lower[:3], upper[:3])
-    thigh = scalar.matmul(pelvis_rotation, scalar.joint_rotation(_HIP_AXES, _HIP_SIGNS, hip_angles))
-    shank_direction = scalar.apply_transpose(thigh, scalar.sub(ankle_reached, knee))
-    knee_angle = scalar.clip(
-        math.atan2(-shank_direction[0], -shank_direction[2]), lower[3], upper[3]
-    )
-    shank = scalar.matmul(thigh, scalar.axis_rotation(1, knee_angle))
-    ankle_angles = scalar.joint_angles(
-        scalar.transpose_matmul(shank, foot_rotation), _ANKLE_AXES, _ANKLE_SIGNS
-    )
-    ankle_angles = _clipped(ankle_angles, lower[4:], upper[4:])
-    return [*hip_angles, knee_angle, *ankle_angles]
+    target_rotation = foot_rotation
+    angles: list[float] = []
+    for _ in range(2):
+        # Second pass only when the ankle could not hold the foot's orientation: the
+        # sole centre is then aimed at with the foot as the clipped ankle leaves it.
+        ankle = scalar.sub(sole_target, scalar.apply(target_rotation, sole_centre_local))
+        knee, ankle_reached, axis_unit, bend = two_bone(
+            hip, ankle, forward, thigh_length, shank_length
+        )
+        thigh_z = scalar.scale(scalar.sub(hip, knee), 1.0 / thigh_length)
+        thigh_y = scalar.unit(scalar.cross(bend, axis_unit))
+        thigh_x = scalar.cross(thigh_y, thigh_z)
+        thigh = scalar.from_columns(thigh_x, thigh_y, thigh_z)
+        hip_angles = scalar.joint_angles(
+            scalar.transpose_matmul(pelvis_rotation, thigh), _HIP_AXES, _HIP_SIGNS
+        )
+        hip_angles = _clipped(hip_angles, lower[:3], upper[:3])
+        thigh = scalar.matmul(
+            pelvis_rotation, scalar.joint_rotation(_HIP_AXES, _HIP_SIGNS, hip_angles)
+        )
+        shank_direction = scalar.apply_transpose(thigh, scalar.sub(ankle_reached, knee))
+        knee_angle = scalar.clip(
+            math.atan2(-shank_direction[0], -shank_direction[2]), lower[3], upper[3]
+        )
+        shank = scalar.matmul(thigh, scalar.axis_rotation(1, knee_angle))
+        wanted = scalar.joint_angles(
+            scalar.transpose_matmul(shank, foot_rotation), _ANKLE_AXES, _ANKLE_SIGNS
+        )
+        ankle_angles = _clipped(wanted, lower[4:], upper[4:])
+        angles = [*hip_angles, knee_angle, *ankle_angles]
+        if ankle_angles == wanted:
+            break
+        target_rotation = scalar.matmul(
+            shank, scalar.joint_rotation(_ANKLE_AXES, _ANKLE_SIGNS, ankle_angles)
+        )
+    return angles
 
 
 def solve_arm(

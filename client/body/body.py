@@ -42,6 +42,12 @@ UPPER_BODY_TARGETS: tuple[str, ...] = ("waist", "head", "left_hand", "right_hand
 """The targets whose largest error is ``BodyPose.upper_body_error_max_m``."""
 TRUNK_TWIST_SHARE = 0.4
 """Share of the head's yaw relative to the pelvis taken by the trunk (the rest by neck, head)."""
+REFINE_MAX_ITERATIONS = 12
+"""Iteration cap of the DLS refinement inside a tick."""
+REFINE_BACKOFF_TICKS = 10
+"""Ticks without refinement after one that did not pay (an unreachable target)."""
+ORIENTATION_WEIGHT_M_PER_RAD = 0.1
+"""Weight of orientation errors against position errors in the DLS, m per rad."""
 MAX_PELVIS_DROP_FRACTION = 0.5
 """Largest lowering of the pelvis below the waist target, as a fraction of leg length."""
 TRACKER_TARGETS: tuple[str, ...] = ("head", "left_hand", "right_hand")
@@ -258,6 +264,19 @@ class Body:
         self._spine_lower = self._spine_lower_array.tolist()
         self._spine_upper = self._spine_upper_array.tolist()
         self._dls = DlsSolver(self.kinematics, free=self._free_mask(), settings=DlsSettings())
+        upper_dofs = [self._spine_dofs, self._arm_dofs.reshape(-1)]
+        self._upper_dofs = np.concatenate(upper_dofs)
+        upper_free = np.zeros(model.n_dofs, dtype=bool)
+        upper_free[self._upper_dofs] = True
+        self._upper_dls = DlsSolver(
+            self.kinematics,
+            free=upper_free,
+            settings=DlsSettings(max_iterations=REFINE_MAX_ITERATIONS),
+        )
+        spine_lengths = [model.joint_offsets[index[n], 2] for n in ("thorax", "neck", "head")]
+        self._spine_reach = float(sum(spine_lengths))
+        self._refined_last = False
+        self._refine_backoff = 0
         self._q = model.rest_pose()
 
     def _free_mask(self) -> np.ndarray:
@@ -273,6 +292,8 @@ class Body:
     def reset(self) -> None:
         """Forget the last pose (the next solve starts from the T-pose)."""
         self._q = self.model.rest_pose()
+        self._refined_last = False
+        self._refine_backoff = 0
 
     # -- solve -----------------------------------------------------------------
     def solve(self, targets: BodyTargets) -> BodyPose:
@@ -299,26 +320,26 @@ class Body:
         state = self.kinematics.forward(q)
         errors = self._measure(state, goals)
         upper = _largest(errors, UPPER_BODY_TARGETS)
-        if (
-            self.config.method == "hybrid"
-            and self.config.refine
-            and _largest(errors, TRACKER_TARGETS) > self.config.tolerance_m
-        ):
-            refined_q = self._solve_dls(targets, goals, q, refine_only=True)
+        if self._should_refine(errors, goals, state):
+            start = q.copy()
+            if self._refined_last:
+                # Warm start: last tick's refined trunk and arms on this tick's root and legs.
+                start[self._upper_dofs] = self._q[self._upper_dofs]
+            refined_q = self._refine(goals, start)
             refined_state = self.kinematics.forward(refined_q)
             refined_errors = self._measure(refined_state, goals)
-            refined_upper = _largest(refined_errors, UPPER_BODY_TARGETS)
-            feet_kept = all(
-                refined_errors[name] <= max(errors[name], 1e-3) + 1e-9
-                for name, in_contact in (
-                    ("left_foot", targets.left_foot.in_contact),
-                    ("right_foot", targets.right_foot.in_contact),
-                )
-                if in_contact
-            )
-            if refined_upper < upper and feet_kept:
-                q, state, errors, upper = refined_q, refined_state, refined_errors, refined_upper
+            refined_upper = _largest(refined_errors, TRACKER_TARGETS)
+            before = _largest(errors, TRACKER_TARGETS)
+            if refined_upper < before:
+                q, state, errors = refined_q, refined_state, refined_errors
+                upper = _largest(errors, UPPER_BODY_TARGETS)
                 refined = True
+            # Back off for a while when refining did not pay (an unreachable target).
+            helped = refined_upper < 0.9 * before or refined_upper <= self.config.tolerance_m
+            self._refine_backoff = 0 if helped else REFINE_BACKOFF_TICKS
+        elif self._refine_backoff > 0:
+            self._refine_backoff -= 1
+        self._refined_last = refined
         self._q = q
         return BodyPose(
             joint_angles=q.copy(),
@@ -478,7 +499,9 @@ class Body:
             if position is not None:
                 positions.append(PositionTask(index[name], np.zeros(3), np.array(position), 1.0))
             if rotation is not None:
-                orientations.append(OrientationTask(index[name], _array(rotation), 0.1))
+                orientations.append(
+                    OrientationTask(index[name], _array(rotation), ORIENTATION_WEIGHT_M_PER_RAD)
+                )
         feet = (targets.left_foot, targets.right_foot)
         for side, name in enumerate(("left_foot", "right_foot")):
             weight = 2.0 if feet[side].in_contact else 0.3
@@ -491,6 +514,40 @@ class Body:
                 OrientationTask(index[name], _array(goals.foot_rotations[side]), 0.2 * weight)
             )
         return self._dls.solve(q0, positions, orientations, posture=q0).q
+
+    def _should_refine(
+        self, errors: dict[str, float], goals: _Goals, state: KinematicState
+    ) -> bool:
+        """Whether the DLS refinement may improve on the closed forms this tick."""
+        if self.config.method != "hybrid" or not self.config.refine:
+            return False
+        if self._refine_backoff > 0:
+            return False
+        names = [name for name in TRACKER_TARGETS if errors[name] > self.config.tolerance_m]
+        if names == ["head"] and goals.head_position is not None:
+            # The head alone misses: refining helps only if the spine could reach it.
+            lumbar = state.positions[SEGMENT_INDEX["abdomen"]].tolist()
+            if math.dist(lumbar, goals.head_position) > self._spine_reach:
+                return False
+        return bool(names)
+
+    def _refine(self, goals: _Goals, start: np.ndarray) -> np.ndarray:
+        """DLS over trunk and arms toward head and hands (root and legs stay as solved)."""
+        index = SEGMENT_INDEX
+        positions: list[PositionTask] = []
+        orientations: list[OrientationTask] = []
+        for name, position, rotation in (
+            ("head", goals.head_position, goals.head_rotation),
+            ("left_hand", goals.hand_positions[0], goals.hand_rotations[0]),
+            ("right_hand", goals.hand_positions[1], goals.hand_rotations[1]),
+        ):
+            if position is not None:
+                positions.append(PositionTask(index[name], np.zeros(3), np.array(position), 1.0))
+            if rotation is not None:
+                orientations.append(
+                    OrientationTask(index[name], _array(rotation), ORIENTATION_WEIGHT_M_PER_RAD)
+                )
+        return self._upper_dls.solve(start, positions, orientations).q
 
     def _measure(self, state: KinematicState, goals: _Goals) -> dict[str, float]:
         """Position (m) and orientation (rad) errors of the pose against the goals."""

@@ -157,46 +157,6 @@ class DlsSolver:
         position[:, :, :3] = np.eye(3)
         return position, orientation
 
-    def _errors(
-        self,
-        state: KinematicState,
-        positions: list[PositionTask],
-        orientations: list[OrientationTask],
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Stacked weighted residual, Jacobian, and unweighted error norms per task."""
-        kinematics = self.kinematics
-        rows: list[np.ndarray] = []
-        jacobian_rows: list[np.ndarray] = []
-        norms: list[float] = []
-        if positions:
-            segments = np.array([task.segment for task in positions])
-            local = np.array([task.local_point for task in positions], dtype=float)
-            targets = np.array([task.target for task in positions], dtype=float)
-            weights = np.array([task.weight for task in positions], dtype=float)
-            world = kinematics.points(state, segments, local)
-            residual = targets - world
-            jacobian, _ = self.jacobians(state, segments, world)
-            rows.append((residual * weights[:, None]).reshape(-1))
-            jacobian_rows.append((jacobian * weights[:, None, None]).reshape(-1, jacobian.shape[2]))
-            norms.extend((np.linalg.norm(residual, axis=1) * weights).tolist())
-        if orientations:
-            segments = np.array([task.segment for task in orientations])
-            targets = np.array([task.target for task in orientations], dtype=float)
-            weights = np.array([task.weight for task in orientations], dtype=float)
-            current = state.rotations[segments]
-            residual = rotation_vector(targets @ np.swapaxes(current, 1, 2))
-            _, jacobian = self.jacobians(state, segments, state.positions[segments])
-            rows.append((residual * weights[:, None]).reshape(-1))
-            jacobian_rows.append((jacobian * weights[:, None, None]).reshape(-1, jacobian.shape[2]))
-            norms.extend((np.linalg.norm(residual, axis=1) * weights).tolist())
-        residual_all = np.concatenate(rows) if rows else np.zeros(0)
-        jacobian_all = (
-            np.concatenate(jacobian_rows)
-            if jacobian_rows
-            else np.zeros((0, kinematics.model.n_dofs))
-        )
-        return residual_all, jacobian_all, np.array(norms), residual_all
-
     def solve(
         self,
         q0: np.ndarray,
@@ -206,59 +166,138 @@ class DlsSolver:
     ) -> DlsResult:
         """Iterate from ``q0`` (the warm start) toward the tasks.
 
+        Stops when every weighted task error is below the tolerance, when an
+        iteration improves the largest error by less than 1 % (the best this
+        start reaches: an unreachable target), or at the iteration cap.
+
         Args:
             q0: ``(J,)`` start coordinates (clipped to the limits first).
             positions: Position tasks.
             orientations: Orientation tasks.
-            posture: ``(J,)`` posture the solution is pulled to (default ``q0``).
+            posture: ``(J,)`` posture the solution is pulled to (default ``q0``),
+                with ``DlsSettings.posture_weight``.
 
         Returns:
             The result; ``q`` is always within the joint limits.
+
+        Raises:
+            ValueError: If ``q0`` has the wrong shape.
         """
         model = self.kinematics.model
         settings = self.settings
         orientations = orientations or []
-        q = model.clip(np.asarray(q0, dtype=float))
+        q = np.asarray(q0, dtype=float)
         if q.shape != (model.n_dofs,):
             raise ValueError(f"q0: expected shape ({model.n_dofs},), got {q.shape}")
+        q = model.clip(q)
         reference = q.copy() if posture is None else np.asarray(posture, dtype=float)
-        regularization = settings.damping**2 + settings.posture_weight**2
+        tasks = _TaskArrays(positions, orientations)
+        damping = settings.damping
+        posture_gain = settings.posture_weight**2
+        free = self.free
         state = self.kinematics.forward(q)
-        residual, jacobian, norms, _ = self._errors(state, positions, orientations)
+        residual, norms = tasks.residual(self.kinematics, state)
+        cost = float(residual @ residual)
         iterations = 0
-        locked = ~self.free
-        for iterations in range(1, settings.max_iterations + 1):  # noqa: B007
-            if norms.size == 0 or norms.max() <= settings.tolerance:
-                iterations -= 1
-                break
-            for _ in range(3):
+        jacobian = tasks.jacobian(self, state)
+        while iterations < settings.max_iterations and (
+            norms.size and float(norms.max()) > settings.tolerance
+        ):
+            iterations += 1
+            regularization = damping**2 + posture_gain
+            locked = ~free
+            step = np.zeros_like(q)
+            for _ in range(4):
                 active = ~locked
                 jacobian_active = jacobian[:, active]
                 hessian = jacobian_active.T @ jacobian_active
-                hessian[np.diag_indices_from(hessian)] += regularization
-                gradient = jacobian_active.T @ residual + settings.posture_weight**2 * (
+                hessian.flat[:: hessian.shape[0] + 1] += regularization
+                gradient = jacobian_active.T @ residual + posture_gain * (
                     reference[active] - q[active]
                 )
                 step = np.zeros_like(q)
                 step[active] = np.linalg.solve(hessian, gradient)
-                largest = np.abs(step).max()
+                largest = float(np.abs(step).max())
                 if largest > settings.max_step:
                     step *= settings.max_step / largest
                 proposal = q + step
                 blocked = ((proposal < model.lower) | (proposal > model.upper)) & active
                 if not blocked.any():
                     break
+                # Coordinates pushed past a limit go to the limit and stay out of this step.
                 locked = locked | blocked
-            q = model.clip(q + step)
-            state = self.kinematics.forward(q)
-            residual, jacobian, norms, _ = self._errors(state, positions, orientations)
-            # Unlock coordinates whose limit no longer binds (the error may have moved).
-            locked = ~self.free
-        max_error = float(norms.max()) if norms.size else 0.0
+            candidate = model.clip(q + step)
+            candidate_state = self.kinematics.forward(candidate)
+            candidate_residual, candidate_norms = tasks.residual(self.kinematics, candidate_state)
+            candidate_cost = float(candidate_residual @ candidate_residual)
+            if candidate_cost < cost:
+                improvement = (cost - candidate_cost) / max(cost, 1e-300)
+                q, state, residual, norms, cost = (
+                    candidate,
+                    candidate_state,
+                    candidate_residual,
+                    candidate_norms,
+                    candidate_cost,
+                )
+                damping = max(damping / 3.0, 1e-4)
+                if improvement < 1e-4:
+                    break  # stalled: the best this start reaches (an unreachable target)
+                jacobian = tasks.jacobian(self, state)
+            else:
+                damping *= 4.0  # Levenberg-Marquardt: shorter, steeper step next
+                if damping > 1e3:
+                    break
+        best_error = float(norms.max()) if norms.size else 0.0
         return DlsResult(
             q=q,
             state=state,
             iterations=iterations,
-            converged=max_error <= settings.tolerance,
-            max_error=max_error,
+            converged=best_error <= settings.tolerance,
+            max_error=best_error,
         )
+
+
+class _TaskArrays:
+    """The tasks of one solve as arrays, built once."""
+
+    def __init__(self, positions: list[PositionTask], orientations: list[OrientationTask]) -> None:
+        self.position_segments = np.array([task.segment for task in positions], dtype=int)
+        self.position_local = np.array(
+            [task.local_point for task in positions], dtype=float
+        ).reshape(-1, 3)
+        self.position_targets = np.array([task.target for task in positions], dtype=float).reshape(
+            -1, 3
+        )
+        self.position_weights = np.array([task.weight for task in positions], dtype=float)
+        self.orientation_segments = np.array([task.segment for task in orientations], dtype=int)
+        self.orientation_targets = np.array(
+            [task.target for task in orientations], dtype=float
+        ).reshape(-1, 3, 3)
+        self.orientation_weights = np.array([task.weight for task in orientations], dtype=float)
+        self._points = np.zeros((0, 3))
+
+    def residual(
+        self, kinematics: Kinematics, state: KinematicState
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Stacked weighted residual and the weighted error norm of each task."""
+        points = kinematics.points(state, self.position_segments, self.position_local)
+        self._points = points
+        position = (self.position_targets - points) * self.position_weights[:, None]
+        current = state.rotations[self.orientation_segments]
+        orientation = rotation_vector(self.orientation_targets @ np.swapaxes(current, 1, 2))
+        orientation = orientation * self.orientation_weights[:, None]
+        residual = np.concatenate([position.reshape(-1), orientation.reshape(-1)])
+        norms = np.concatenate(
+            [np.linalg.norm(position, axis=1), np.linalg.norm(orientation, axis=1)]
+        )
+        return residual, norms
+
+    def jacobian(self, solver: DlsSolver, state: KinematicState) -> np.ndarray:
+        """Stacked weighted Jacobian ``(3 N, J)`` at the last residual's state."""
+        segments = np.concatenate([self.position_segments, self.orientation_segments])
+        points = np.concatenate([self._points, state.positions[self.orientation_segments]])
+        linear, angular = solver.jacobians(state, segments, points)
+        count = len(self.position_segments)
+        position = linear[:count] * self.position_weights[:, None, None]
+        orientation = angular[count:] * self.orientation_weights[:, None, None]
+        return np.concatenate([position, orientation]).reshape(-1, linear.shape[2])

@@ -130,7 +130,7 @@ _LEG = {
     "thigh": (
         "pelvis",
         (
-            DofSpec("hip_flexion", Y, -1.0, -25.0, 125.0),
+            DofSpec("hip_flexion", Y, -1.0, -30.0, 125.0),
             DofSpec("hip_abduction", X, 1.0, -30.0, 50.0),
             DofSpec("hip_external_rotation", Z, 1.0, -40.0, 40.0),
         ),
