@@ -152,3 +152,22 @@ def test_every_shared_clip_loads(shared_data: Path) -> None:
         np.testing.assert_allclose(norms, 1.0, atol=1e-5)
         assert source.stats["jump"] == 0 and source.stats["time"] == 0, clip.name
         assert source.stats["frames"] == len(recording.times)
+
+
+def test_bad_rows_end_to_end_never_break_the_stream(tmp_path: Path) -> None:
+    times, positions, orientations, _ = _samples(200, 100.0)
+    positions[50, 1, 2] += 6.0  # left hand 6 m up for one sample
+    times = times.copy()
+    times[80] = times[79]  # repeated timestamp
+    times[81] = times[60]  # out of order
+    keep = np.r_[0:120, 170:200]  # 0.5 s stall
+    path = tmp_path / "dirty.csv"
+    write_tracking_csv(path, times[keep], positions[keep], orientations[keep])
+    source = open_source(str(path))
+    frames = list(source.frames())
+    assert all(np.isfinite(frame.positions).all() for frame in frames)
+    assert all(b.time_s > a.time_s for a, b in zip(frames, frames[1:], strict=False))
+    assert frames[50].flags & FrameFlag.JUMP and frames[50].positions[1, 2] < 1.1
+    stats = source.stats
+    assert stats["jump"] == 1 and stats["time"] >= 1 and stats["dropped_samples"] == 2
+    assert stats["stalled"] == 50 and stats["lost"] == 0
