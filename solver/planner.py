@@ -164,37 +164,37 @@ def alpha_interval_table(
         each elementary interval; empty where lower >= upper.
     """
     full_u, full_v, full_w = _with_omega_rows(u, v, w, omega_min, omega_max)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        breakpoints = full_u / full_v
-    breakpoints = np.where(
-        (full_v != 0.0) & (breakpoints > 0.0) & (breakpoints < 1.0), breakpoints, 1.0
-    )
+    breakpoints = np.divide(full_u, full_v, out=np.ones_like(full_u), where=full_v != 0.0)
+    breakpoints[(breakpoints <= 0.0) | (breakpoints >= 1.0)] = 1.0
+    breakpoints.sort(axis=-1)
     shape = breakpoints.shape[:-1] + (1,)
-    edges = np.sort(np.concatenate((np.zeros(shape), breakpoints), axis=-1), axis=-1)
-    starts = edges
-    ends = np.concatenate((edges[..., 1:], np.ones(shape)), axis=-1)
+    starts = np.concatenate((np.zeros(shape), breakpoints), axis=-1)
+    ends = np.concatenate((breakpoints, np.ones(shape)), axis=-1)
     middles = 0.5 * (starts + ends)
     # d[..., i, k] = u_k - α_i v_k at the middle α_i of elementary interval i
     factor = full_u[..., None, :] - middles[..., :, None] * full_v[..., None, :]
     lower_rows = factor > 0.0
     upper_rows = factor < 0.0
-    # pair terms over (k, l): A = u_k w_l - u_l w_k, C = v_k w_l - v_l w_k
-    a = full_u[..., :, None] * full_w[..., None, :] - full_u[..., None, :] * full_w[..., :, None]
-    c = full_v[..., :, None] * full_w[..., None, :] - full_v[..., None, :] * full_w[..., :, None]
+    # pair terms over (k, l): A = u_k w_l - u_l w_k, C = v_k w_l - v_l w_k; the pair
+    # (k lower, l upper) needs A <= α C
+    a = full_u[..., :, None] * full_w[..., None, :]
+    a -= np.swapaxes(a, -1, -2)
+    c = full_v[..., :, None] * full_w[..., None, :]
+    c -= np.swapaxes(c, -1, -2)
+    limits = np.divide(a, c, out=np.zeros_like(a), where=c != 0.0)
+    from_below = np.where(c > 0.0, limits, -np.inf)
+    from_above = np.where(c < 0.0, limits, np.inf)
+    from_below[(c == 0.0) & (a > 0.0)] = np.inf  # a contradicted pair empties the interval
     pairs = lower_rows[..., :, :, None] & upper_rows[..., :, None, :]
-    a = a[..., None, :, :]
-    c = c[..., None, :, :]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        limits = a / c
-    from_below = np.where(pairs & (c > 0.0), limits, -np.inf)
-    from_above = np.where(pairs & (c < 0.0), limits, np.inf)
-    contradicted = np.any(pairs & (c == 0.0) & (a > 0.0), axis=(-2, -1))
-    lower = np.maximum(starts, np.max(from_below, axis=(-2, -1)))
-    upper = np.minimum(ends, np.min(from_above, axis=(-2, -1)))
-    dead = np.any((full_u == 0.0) & (full_v == 0.0) & (full_w > 0.0), axis=-1)
-    empty = contradicted | dead[..., None]
-    upper = np.where(empty, lower, upper)
-    return np.asarray(lower), np.asarray(upper)
+    lower = np.maximum(
+        starts, np.where(pairs, from_below[..., None, :, :], -np.inf).max(axis=(-2, -1))
+    )
+    upper = np.minimum(
+        ends, np.where(pairs, from_above[..., None, :, :], np.inf).min(axis=(-2, -1))
+    )
+    dead = ((full_u == 0.0) & (full_v == 0.0) & (full_w > 0.0)).any(axis=-1)
+    upper = np.where(dead[..., None], lower, upper)
+    return lower, upper
 
 
 def feasible_alpha_intervals(
@@ -251,6 +251,79 @@ def spread_candidates(lower: np.ndarray, upper: np.ndarray, count: int) -> np.nd
     return np.asarray(lower[index] + (positions - before))
 
 
+class VerticalRange:
+    """The ω_i for which the capture problem's vertical part can be satisfied.
+
+    At a fixed φ_n = ω_i² the feasible φ form a box-constrained slice (φ_1 =
+    δ_0 g/z̄_f, increments in [λ_min δ_j, λ_max δ_j]); the boundedness residual
+    b(φ) decreases in every φ_j, so its range over the slice is spanned by the
+    two greedy profiles "λ_max first" (every φ_j largest: b smallest) and
+    "λ_min first" (b largest). A φ with b = 0 exists iff b_min(ω_i) <= 0 <=
+    b_max(ω_i); both decrease in ω_i, so the feasible ω_i form one interval,
+    found on ``samples`` points with linear interpolation of the roots. The
+    profiles minus φ_1 do not depend on the state: they are built once here.
+
+    Args:
+        delta: ``(n,)`` partition.
+        g: Gravity, in m/s².
+        lambda_min: Smallest stiffness, in 1/s².
+        lambda_max: Largest stiffness, in 1/s².
+        samples: Number of ω_i samples, >= 2.
+    """
+
+    def __init__(
+        self, delta: np.ndarray, *, g: float, lambda_min: float, lambda_max: float,
+        samples: int = 48,
+    ) -> None:
+        self.delta = np.asarray(delta, dtype=float)
+        self.g = g
+        self.samples = samples
+        low_steps = lambda_min * self.delta[1:]
+        room = (lambda_max - lambda_min) * self.delta[1:]
+        self.extra = np.linspace(0.0, float(np.sum(room)), samples)
+        self.lowest_increment = float(np.sum(low_steps))
+        before_forward = np.concatenate(([0.0], np.cumsum(room)[:-1]))
+        before_backward = np.concatenate((np.cumsum(room[::-1])[:-1][::-1], [0.0]))
+        # "λ_max first" fills the early (small s) increments first: every φ_j largest
+        early = np.clip(self.extra[:, None] - before_forward, 0.0, room)
+        late = np.clip(self.extra[:, None] - before_backward, 0.0, room)
+        fills = np.concatenate((early, late), axis=0)  # (2S, n-1)
+        # φ_2 .. φ_n minus φ_1, for both profiles
+        self.rest = np.cumsum(low_steps + fills, axis=1)
+
+    def __call__(self, z_bar: float, zd_bar: float, z_f: float) -> tuple[float, float]:
+        """``(low, high)`` in 1/s for one state; low > high when none is feasible.
+
+        Args:
+            z_bar: CoM height above the contact, in m, > 0.
+            zd_bar: Its rate, in m/s.
+            z_f: Target final height, in m, > 0.
+        """
+        first = self.delta[0] * self.g / z_f
+        roots = np.sqrt(self.rest + first)  # (2S, n-1): sqrt φ_2 .. sqrt φ_n
+        root_first = math.sqrt(first)
+        inner = (self.delta[2:] / (roots[:, 1:] + roots[:, :-1])).sum(axis=1)
+        omegas = roots[: self.samples, -1]
+        total = inner + self.delta[1] / (roots[:, 0] + root_first) + self.delta[0] / root_first
+        residual = total - (zd_bar + roots[:, -1] * z_bar) / self.g
+        smallest, largest = residual[: self.samples], residual[self.samples :]
+        # both decrease in ω: lower end where b_min first reaches 0, upper where b_max leaves 0
+        return (
+            self._root(omegas, smallest, lower_end=True),
+            self._root(omegas, largest, lower_end=False),
+        )
+
+    def _root(self, omegas: np.ndarray, values: np.ndarray, lower_end: bool) -> float:
+        index = int(np.searchsorted(-values, 0.0, side="left"))  # first values <= 0
+        if index >= self.samples:
+            return math.inf if lower_end else float(omegas[-1])
+        if index == 0:
+            return float(omegas[0]) if lower_end else -math.inf
+        left, right = float(values[index - 1]), float(values[index])
+        share = left / (left - right) if left != right else 0.0
+        return float(omegas[index - 1] + share * (omegas[index] - omegas[index - 1]))
+
+
 def vertical_omega_range(
     delta: np.ndarray,
     *,
@@ -262,74 +335,10 @@ def vertical_omega_range(
     z_f: float,
     samples: int = 48,
 ) -> tuple[float, float]:
-    """The ω_i for which the capture problem's vertical part can be satisfied.
-
-    At a fixed φ_n = ω_i² the feasible φ form a box-constrained slice (φ_1 =
-    δ_0 g/z̄_f, increments in [λ_min δ_j, λ_max δ_j]); the boundedness residual
-    b(φ) decreases in every φ_j, so its range over the slice is spanned by the
-    two greedy profiles "λ_max first" (every φ_j largest: b smallest) and
-    "λ_min first" (b largest). A φ with b = 0 exists iff b_min(ω_i) <= 0 <=
-    b_max(ω_i); both decrease in ω_i, so the feasible ω_i form one interval,
-    found on ``samples`` points with linear interpolation of the roots.
-
-    Args:
-        delta: ``(n,)`` partition.
-        g: Gravity, in m/s².
-        lambda_min: Smallest stiffness, in 1/s².
-        lambda_max: Largest stiffness, in 1/s².
-        z_bar: CoM height above the contact, in m, > 0.
-        zd_bar: Its rate, in m/s.
-        z_f: Target final height, in m, > 0.
-        samples: Number of ω_i samples, >= 2.
-
-    Returns:
-        ``(low, high)`` in 1/s; low > high when no ω_i is feasible.
-    """
-    first = delta[0] * g / z_f
-    low_steps = lambda_min * delta[1:]
-    room = (lambda_max - lambda_min) * delta[1:]
-    span = float(np.sum(room))
-    lowest = first + float(np.sum(low_steps))
-    omegas = np.sqrt(np.linspace(lowest, lowest + span, samples))
-    extra = omegas**2 - lowest  # (S,) extra increment to distribute
-    before_forward = np.concatenate(([0.0], np.cumsum(room)[:-1]))
-    before_backward = np.concatenate((np.cumsum(room[::-1])[:-1][::-1], [0.0]))
-    # "λ_max first" fills the early (small s) increments first: every φ_j largest
-    early = np.clip(extra[:, None] - before_forward, 0.0, room)
-    late = np.clip(extra[:, None] - before_backward, 0.0, room)
-    residuals = []
-    for fill in (early, late):
-        increments = low_steps + fill
-        phi = np.concatenate(
-            (np.zeros((samples, 1)), np.full((samples, 1), first),
-             first + np.cumsum(increments, axis=1)),
-            axis=1,
-        )
-        root = np.sqrt(phi)
-        total = np.sum(delta / (root[:, 1:] + root[:, :-1]), axis=1)
-        residuals.append(total - (zd_bar + omegas * z_bar) / g)
-    smallest, largest = residuals  # b_min(ω), b_max(ω), both decreasing in ω
-
-    def crossing(values: np.ndarray, rising_side: bool) -> float:
-        # first ω where values <= 0 (rising_side: lower end) or last where >= 0
-        if rising_side:
-            index = int(np.argmax(values <= 0.0))
-            if values[index] > 0.0:
-                return math.inf
-            if index == 0:
-                return float(omegas[0])
-        else:
-            below = values >= 0.0
-            if not below[0]:
-                return -math.inf
-            index = samples - int(np.argmax(below[::-1]))
-            if index >= samples:
-                return float(omegas[-1])
-        left, right = values[index - 1], values[index]
-        share = left / (left - right) if left != right else 0.0
-        return float(omegas[index - 1] + share * (omegas[index] - omegas[index - 1]))
-
-    return crossing(smallest, True), crossing(largest, False)
+    """One-off ``VerticalRange`` (see there): ``(low, high)`` feasible ω_i, in 1/s."""
+    finder = VerticalRange(delta, g=g, lambda_min=lambda_min, lambda_max=lambda_max,
+                           samples=samples)
+    return finder(z_bar, zd_bar, z_f)
 
 
 # ---------------------------------------------------------------------------
@@ -651,6 +660,23 @@ class _Tick:
     omega_high: float
 
 
+@dataclass(frozen=True)
+class _Candidates:
+    """The α candidates of one tick: ``capture_count`` for the captured test, then the step's."""
+
+    level: int
+    capture_count: int
+    alphas: np.ndarray
+    omega_low: np.ndarray
+    omega_high: np.ndarray
+    intervals: np.ndarray
+
+    @classmethod
+    def none(cls) -> _Candidates:
+        empty = np.zeros(0)
+        return cls(-1, 0, empty, empty, empty, np.zeros((0, 2)))
+
+
 OMEGA_RANGE_SHRINK = 1e-4
 """Inward margin on the vertically feasible ω_i range, in 1/s (sampling error)."""
 
@@ -676,6 +702,9 @@ class Planner:
         self.omega_max = math.sqrt(self.config.g / self.config.h_min)
         self.lambda_min = self.config.g / self.config.h_max
         self.lambda_max = self.config.g / self.config.h_min
+        self._vertical = VerticalRange(
+            self.delta, g=self.config.g, lambda_min=self.lambda_min, lambda_max=self.lambda_max
+        )
         self._solver: BatchSolver | None = None
         if self.config.method != "capture-point":
             self._solver = BatchSolver(self.delta, backend=self.config.backend)
@@ -706,11 +735,14 @@ class Planner:
         tick = self._prepare(planner_input)
         if self.config.method == "capture-point":
             return self._plan_capture_point(tick).status == "captured"
-        alphas, lower, upper = self._capture_candidates(tick)
-        if alphas.size == 0:
+        candidates = self._candidates(tick)
+        count = candidates.capture_count
+        if count == 0:
             return False
-        solution = self._solve(tick, lower, upper)
-        return solution is not None and bool(np.any(solution.optimal))
+        solution = self._solve(
+            tick, candidates.omega_low[:count], candidates.omega_high[:count]
+        )
+        return solution is not None and bool(solution.optimal.any())
 
     def plan_details(self, planner_input: PlannerInput) -> PlanDetails:
         """``plan`` with the intermediate results (the chosen φ, the candidates).
@@ -756,10 +788,7 @@ class Planner:
         z_f = min(max(z_bar, self.config.h_min), self.config.h_max)
         omega_low, omega_high = math.inf, -math.inf
         if z_bar > 0.0:
-            omega_low, omega_high = vertical_omega_range(
-                self.delta, g=self.config.g, lambda_min=self.lambda_min,
-                lambda_max=self.lambda_max, z_bar=z_bar, zd_bar=float(velocity[2]), z_f=z_f,
-            )
+            omega_low, omega_high = self._vertical(z_bar, float(velocity[2]), z_f)
             omega_low = max(omega_low, self.omega_min) + OMEGA_RANGE_SHRINK
             omega_high = min(omega_high, self.omega_max) - OMEGA_RANGE_SHRINK
         return _Tick(
@@ -781,61 +810,64 @@ class Planner:
     def _clip(self, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return np.maximum(lower, self.config.alpha_min), np.minimum(upper, self.config.alpha_max)
 
-    def _capture_candidates(
-        self, tick: _Tick
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """α candidates and their ω bounds for R = the shrunk support polygon."""
-        offsets = tick.support_offsets - self.config.support_margin_m
-        u, v, w = region_coefficients(
-            tick.support_normals, offsets, tick.zmp_initial, tick.com_position, tick.com_velocity
-        )
-        if tick.omega_low > tick.omega_high:
-            empty = np.zeros(0)
-            return empty, empty, empty
-        lower, upper = self._clip(
-            *alpha_interval_table(u, v, w, tick.omega_low, tick.omega_high)
-        )
-        if self.config.method == "cps-fixed":
-            inside = np.any((lower < self.config.fixed_alpha) & (self.config.fixed_alpha < upper))
-            alphas = np.array([self.config.fixed_alpha]) if inside else np.zeros(0)
-        else:
-            alphas = spread_candidates(lower, upper, self.config.capture_candidates)
-        low, high = omega_bounds(u, v, w, alphas, tick.omega_low, tick.omega_high)
-        return alphas, low, high
+    def _candidates(self, tick: _Tick) -> _Candidates:
+        """Steps 1-3 for the support polygon and every region at once, then the α candidates.
 
-    def _step_candidates(
-        self, tick: _Tick
-    ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Smallest region with a feasible α set, its candidates and ω bounds."""
-        u, v, w = region_coefficients(
-            tick.region_normals, tick.region_offsets, tick.zmp_initial,
-            tick.com_position, tick.com_velocity,
-        )
+        Row 0 of the stacked half-planes is the support polygon shrunk by the
+        support margin (the captured test), rows 1.. the reachable areas; both
+        are padded to the same number of edges by repeating their last edge.
+        """
         if tick.omega_low > tick.omega_high:
-            empty = np.zeros(0)
-            return -1, empty, empty, empty, np.zeros((0, 2))
-        lower, upper = self._clip(
-            *alpha_interval_table(u, v, w, tick.omega_low, tick.omega_high)
+            return _Candidates.none()
+        support_normals = tick.support_normals
+        support_offsets = tick.support_offsets - self.config.support_margin_m
+        rows = max(support_normals.shape[0], tick.region_normals.shape[1])
+        normals = np.empty((1 + self.regions.levels, rows, 2))
+        offsets = np.empty((1 + self.regions.levels, rows))
+        count = support_normals.shape[0]
+        normals[0, :count], offsets[0, :count] = support_normals, support_offsets
+        normals[0, count:], offsets[0, count:] = support_normals[-1], support_offsets[-1]
+        width = tick.region_normals.shape[1]
+        normals[1:, :width], offsets[1:, :width] = tick.region_normals, tick.region_offsets
+        normals[1:, width:] = tick.region_normals[:, -1:]
+        offsets[1:, width:] = tick.region_offsets[:, -1:]
+        u, v, w = region_coefficients(
+            normals, offsets, tick.zmp_initial, tick.com_position, tick.com_velocity
         )
-        if self.config.method == "cps-fixed":
-            level = fixed_alpha_candidate(lower, upper, self.config.fixed_alpha)
+        lower, upper = alpha_interval_table(u, v, w, tick.omega_low, tick.omega_high)
+        lower = np.maximum(lower, self.config.alpha_min)
+        upper = np.minimum(upper, self.config.alpha_max)
+        fixed = self.config.method == "cps-fixed"
+        if fixed:  # the baseline: the first region whose α set holds the fixed α
+            level = fixed_alpha_candidate(lower[1:], upper[1:], self.config.fixed_alpha)
+            captured = fixed_alpha_candidate(lower[:1], upper[:1], self.config.fixed_alpha) == 0
         else:
-            admits = np.any(upper > lower, axis=-1)
-            hits = np.flatnonzero(admits)
+            admits = (upper > lower).any(axis=-1)
+            hits = np.flatnonzero(admits[1:])
             level = int(hits[0]) if hits.size else -1
-        if level < 0:
-            empty = np.zeros(0)
-            return -1, empty, empty, empty, np.zeros((0, 2))
-        if self.config.method == "cps-fixed":
-            alphas = np.array([self.config.fixed_alpha])
-        else:
-            alphas = spread_candidates(lower[level], upper[level], self.config.alpha_candidates)
-        low, high = omega_bounds(
-            u[level], v[level], w[level], alphas, tick.omega_low, tick.omega_high
+            captured = bool(admits[0])
+
+        def spread(row: int, number: int) -> np.ndarray:
+            if fixed:
+                return np.array([self.config.fixed_alpha])
+            return spread_candidates(lower[row], upper[row], number)
+
+        capture_alphas = spread(0, self.config.capture_candidates) if captured else np.zeros(0)
+        step_alphas = spread(1 + level, self.config.alpha_candidates) if level >= 0 else np.zeros(0)
+        which = np.concatenate(
+            (np.zeros(capture_alphas.size, dtype=int), np.full(step_alphas.size, 1 + level))
         )
-        keep = upper[level] > lower[level]
-        intervals = np.column_stack((lower[level][keep], upper[level][keep]))
-        return level, alphas, low, high, intervals
+        alphas = np.concatenate((capture_alphas, step_alphas))
+        low, high = omega_bounds(u[which], v[which], w[which], alphas, tick.omega_low,
+                                 tick.omega_high)
+        intervals = np.zeros((0, 2))
+        if level >= 0:
+            keep = upper[1 + level] > lower[1 + level]
+            intervals = np.column_stack((lower[1 + level][keep], upper[1 + level][keep]))
+        return _Candidates(
+            level=level, capture_count=capture_alphas.size, alphas=alphas,
+            omega_low=low, omega_high=high, intervals=intervals,
+        )
 
     def _solve(
         self, tick: _Tick, lower: np.ndarray, upper: np.ndarray
@@ -860,14 +892,11 @@ class Planner:
             return None
 
     def _plan_cps(self, tick: _Tick) -> PlanDetails:
-        capture_alphas, capture_low, capture_high = self._capture_candidates(tick)
-        level, step_alphas, step_low, step_high, intervals = self._step_candidates(tick)
-        count = capture_alphas.size
-        solution = self._solve(
-            tick,
-            np.concatenate((capture_low, step_low)),
-            np.concatenate((capture_high, step_high)),
-        )
+        candidates = self._candidates(tick)
+        count, level, intervals = candidates.capture_count, candidates.level, candidates.intervals
+        capture_alphas = candidates.alphas[:count]
+        step_alphas = candidates.alphas[count:]
+        solution = self._solve(tick, candidates.omega_low, candidates.omega_high)
         if solution is not None and count and np.any(solution.optimal[:count]):
             # captured: the middle optimal candidate
             chosen = np.flatnonzero(solution.optimal[:count])

@@ -98,36 +98,36 @@ def halfplanes(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             (a right turn, or edges winding more than once).
     """
     polygon = _as_points("vertices", vertices, minimum=3)
-    edges = np.roll(polygon, -1, axis=0) - polygon
+    following = np.concatenate((polygon[1:], polygon[:1]))
+    edges = following - polygon
     lengths = np.hypot(edges[:, 0], edges[:, 1])
-    scale = float(np.max(np.ptp(polygon, axis=0)))
-    if scale <= 0.0 or np.any(lengths <= GEOMETRY_TOLERANCE * scale):
+    scale = float((polygon.max(axis=0) - polygon.min(axis=0)).max())
+    if scale <= 0.0 or lengths.min() <= GEOMETRY_TOLERANCE * scale:
         raise ValueError(
             "vertices: expected a polygon with distinct consecutive vertices, "
             f"got a repeated vertex in {polygon.tolist()}"
         )
-    area = 0.5 * float(np.sum(polygon[:, 0] * np.roll(polygon[:, 1], -1)
-                              - np.roll(polygon[:, 0], -1) * polygon[:, 1]))
+    area = 0.5 * float((polygon[:, 0] * following[:, 1] - following[:, 0] * polygon[:, 1]).sum())
     if abs(area) <= GEOMETRY_TOLERANCE * scale * scale:
         raise ValueError(f"vertices: expected a polygon of non-zero area, got area {area:.3g} m^2")
     if area < 0.0:
         raise ValueError("vertices: expected counter-clockwise vertices, got clockwise order")
     directions = edges / lengths[:, None]
-    following = np.roll(directions, -1, axis=0)
-    turns = directions[:, 0] * following[:, 1] - directions[:, 1] * following[:, 0]
-    if np.any(turns < -GEOMETRY_TOLERANCE):
+    next_directions = np.concatenate((directions[1:], directions[:1]))
+    turns = directions[:, 0] * next_directions[:, 1] - directions[:, 1] * next_directions[:, 0]
+    if turns.min() < -GEOMETRY_TOLERANCE:
         raise ValueError(
             "vertices: expected a convex polygon, got a right turn at vertex "
             f"{(int(np.argmin(turns)) + 1) % len(turns)}"
         )
-    angles = np.arctan2(turns, np.sum(directions * following, axis=1))
-    if abs(float(np.sum(angles)) - 2.0 * np.pi) > 1e-6:
+    total_turn = float(np.arctan2(turns, (directions * next_directions).sum(axis=1)).sum())
+    if abs(total_turn - 2.0 * np.pi) > 1e-6:
         raise ValueError(
             "vertices: expected a convex polygon winding once, got a total turn of "
-            f"{float(np.sum(angles)) / (2.0 * np.pi):.3g} turns"
+            f"{total_turn / (2.0 * np.pi):.3g} turns"
         )
     normals = np.column_stack((directions[:, 1], -directions[:, 0]))
-    offsets = np.sum(normals * polygon, axis=1)
+    offsets = (normals * polygon).sum(axis=1)
     return normals, offsets
 
 
@@ -212,12 +212,12 @@ def clip_halfplanes(normals: np.ndarray, offsets: np.ndarray, bound: float) -> n
 
 def _nearest_on_boundary(polygon: np.ndarray, point: np.ndarray) -> np.ndarray:
     starts = polygon
-    edges = np.roll(polygon, -1, axis=0) - starts
-    squared = np.sum(edges * edges, axis=1)
+    edges = np.concatenate((polygon[1:], polygon[:1])) - starts
+    squared = (edges * edges).sum(axis=1)
     safe = np.where(squared > 0.0, squared, 1.0)
-    fractions = np.clip(np.sum((point - starts) * edges, axis=1) / safe, 0.0, 1.0)
+    fractions = np.clip(((point - starts) * edges).sum(axis=1) / safe, 0.0, 1.0)
     candidates = starts + fractions[:, None] * edges
-    distances = np.sum((candidates - point) ** 2, axis=1)
+    distances = ((candidates - point) ** 2).sum(axis=1)
     return np.asarray(candidates[int(np.argmin(distances))])
 
 
@@ -251,6 +251,32 @@ def project_inside(vertices: np.ndarray, point: np.ndarray, margin: float = 0.0)
     return result
 
 
+def _offset_vertices(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray | None:
+    """Vertices of a convex ``F r <= p`` from consecutive edge-line intersections.
+
+    Returns ``None`` when that shortcut does not give the polygon (an edge of
+    zero or negative length after shrinking, parallel consecutive edges).
+    """
+    previous_normals = np.concatenate((normals[-1:], normals[:-1]))
+    previous_offsets = np.concatenate((offsets[-1:], offsets[:-1]))
+    determinant = previous_normals[:, 0] * normals[:, 1] - previous_normals[:, 1] * normals[:, 0]
+    if np.abs(determinant).min() <= 1e-12:
+        return None
+    x = (previous_offsets * normals[:, 1] - offsets * previous_normals[:, 1]) / determinant
+    y = (previous_normals[:, 0] * offsets - normals[:, 0] * previous_offsets) / determinant
+    vertices = np.column_stack((x, y))
+    scale = 1e-9 * (1.0 + float(np.abs(offsets).max()))
+    if (vertices @ normals.T - offsets > scale).any():
+        return None
+    # each edge must keep a positive length in its own direction
+    following = np.concatenate((vertices[1:], vertices[:1]))
+    edges = following - vertices
+    directions = np.column_stack((-normals[:, 1], normals[:, 0]))
+    if ((edges * directions).sum(axis=1) <= 0.0).any():
+        return None
+    return vertices
+
+
 def project_inside_halfplanes(
     normals: np.ndarray, offsets: np.ndarray, point: np.ndarray, margin: float = 0.0
 ) -> np.ndarray | None:
@@ -266,10 +292,12 @@ def project_inside_halfplanes(
         ``(2,)`` projected point, or ``None`` when the shrunk polygon is empty.
     """
     shrunk = offsets - margin
-    if np.all(normals @ point <= shrunk):
+    if (normals @ point <= shrunk).all():
         return np.array(point, dtype=float)
-    bound = float(np.max(np.abs(shrunk))) + float(np.max(np.abs(point))) + 1.0
-    polygon = clip_halfplanes(normals, shrunk, bound)
+    polygon = _offset_vertices(normals, shrunk)
+    if polygon is None:  # an edge vanished in the shrink: clip in general
+        bound = float(np.max(np.abs(shrunk))) + float(np.max(np.abs(point))) + 1.0
+        polygon = clip_halfplanes(normals, shrunk, bound)
     if polygon.shape[0] == 0:
         return None
     if polygon.shape[0] == 1:

@@ -192,6 +192,18 @@ def index_at_time(t: np.ndarray, phi: np.ndarray, grid: np.ndarray) -> np.ndarra
     return np.asarray(np.clip(np.where(np.isfinite(result), result, 0.0), 0.0, 1.0))
 
 
+def _full_segment_times(
+    lower: np.ndarray, upper: np.ndarray, root_lower: np.ndarray, root_upper: np.ndarray,
+    root_stiffness: np.ndarray,
+) -> np.ndarray:
+    """``_segment_time`` for segments with sqrt(φ) > 0 at both ends (no 0/0 possible)."""
+    span = (upper - lower) * (1.0 + root_stiffness * (upper + lower) / (root_lower + root_upper))
+    ratio = span / (root_stiffness * lower + root_lower)
+    scaled = root_stiffness * ratio
+    factor = np.divide(np.log1p(scaled), scaled, out=1.0 - 0.5 * scaled, where=scaled > 1e-12)
+    return np.asarray(factor * ratio)
+
+
 def switch_time(
     phi: np.ndarray,
     grid: np.ndarray,
@@ -206,7 +218,8 @@ def switch_time(
     the segment with φ_j <= φ(s_c) <= φ_(j+1), and t_c = t(s_c).
 
     Args:
-        phi: ``(B, n+1)`` or ``(n+1,)`` solutions φ_0..φ_n, in 1/s².
+        phi: ``(B, n+1)`` or ``(n+1,)`` solutions φ_0..φ_n, in 1/s², increasing
+            (λ_j > 0, as the capture problem's solutions are).
         grid: ``(n+1,)`` s_0..s_n.
         alpha: ``(B,)`` or scalar α in (0, 1]; α = 1 gives t_c = 0 for μ < 1.
         exit_fraction: ``(B,)`` or scalar μ in [0, 1]; μ = 1 (the ZMP never
@@ -219,32 +232,39 @@ def switch_time(
     single = values.ndim == 1
     values = np.atleast_2d(values)
     count, size = values.shape
+    n = size - 1
     shape_alpha = np.broadcast_to(np.asarray(alpha, dtype=float), (count,))
-    fraction = np.broadcast_to(np.asarray(exit_fraction, dtype=float), (count,))
+    remaining = np.clip(1.0 - np.broadcast_to(np.asarray(exit_fraction, dtype=float), (count,)),
+                        0.0, 1.0)
     final = values[:, -1]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        exponent = np.where(shape_alpha < 1.0, 2.0 * (1.0 - shape_alpha) / shape_alpha, 0.0)
-        remaining = np.clip(1.0 - fraction, 0.0, 1.0)
-        jump = np.where(remaining > 0.0, 1.0, 0.0)
-        target = final * np.where(exponent > 0.0, remaining**exponent, jump)
-    target = np.clip(target, 0.0, final)
-    rows = np.arange(count)
-    # φ is increasing: the segment j with φ_j <= target <= φ_(j+1)
-    above = values[:, 1:] >= target[:, None]
-    segment = np.argmax(above, axis=1)
-    segment = np.where(above.any(axis=1), segment, size - 2)
+    smooth = shape_alpha < 1.0
+    exponent = np.divide(2.0 * (1.0 - shape_alpha), shape_alpha, out=np.zeros(count),
+                         where=smooth)
+    weight = np.where(smooth, remaining**exponent, np.where(remaining > 0.0, 1.0, 0.0))
+    target = np.clip(final * weight, 0.0, final)
     squares = grid**2
+    roots = np.sqrt(np.maximum(values, 0.0))
+    stiffness_root = np.sqrt(np.maximum(np.diff(values, axis=1) / np.diff(squares), 0.0))
+    # durations of the full segments 1..n-1, and the time t(s_j) = sum over segments >= j
+    durations = _full_segment_times(
+        grid[1:-1], grid[2:], roots[:, 1:-1], roots[:, 2:], stiffness_root[:, 1:]
+    )
+    node = np.zeros((count, size))
+    node[:, 1:-1] = np.cumsum(durations[:, ::-1], axis=1)[:, ::-1]
+    # φ is increasing: the segment j with φ_j <= target <= φ_(j+1)
+    segment = np.minimum((values[:, 1:] < target[:, None]).sum(axis=1), n - 1)
+    rows = np.arange(count)
     phi_lower = values[rows, segment]
-    phi_upper = values[rows, segment + 1]
-    lam = (phi_upper - phi_lower) / (squares[segment + 1] - squares[segment])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s_square = np.where(
-            lam > 0.0, squares[segment] + (target - phi_lower) / np.where(lam > 0, lam, 1.0),
-            squares[segment + 1],
-        )
+    lam = (values[rows, segment + 1] - phi_lower) / (squares[segment + 1] - squares[segment])
+    s_square = squares[segment] + np.divide(
+        target - phi_lower, lam, out=squares[segment + 1] - squares[segment], where=lam > 0.0
+    )
     s_c = np.sqrt(np.clip(s_square, squares[segment], squares[segment + 1]))
-    nodes = node_times(values, grid)
-    inside = _segment_time(s_c, grid[segment + 1], target, phi_upper, lam)
-    times = nodes[rows, segment + 1] + inside
-    times = np.where(target <= 0.0, np.inf, times)
+    root_target = np.sqrt(target)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inside = _full_segment_times(
+            s_c, grid[segment + 1], root_target, roots[rows, segment + 1],
+            stiffness_root[rows, segment],
+        )
+    times = np.where(target > 0.0, node[rows, segment + 1] + inside, np.inf)
     return times[0] if single else times

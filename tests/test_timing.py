@@ -32,11 +32,20 @@ def random_solution(seed: int, n: int = 10) -> tuple[np.ndarray, np.ndarray]:
 
 
 def integrated_time(s: float, phi: np.ndarray, grid: np.ndarray) -> float:
-    """t(s) = ∫_s^1 ds' / (s' ω(s')) = ∫_s^1 ds' / sqrt(φ(s')), by quadrature."""
-    breaks = [value for value in grid if s < value < 1.0]
-    edges = [s, *breaks, 1.0]
+    """t(s) = ∫_s^1 ds' / (s' ω(s')) = ∫_s^1 ds' / sqrt(φ(s')), by quadrature.
+
+    Integrated in u = -ln s' (ds' = -s' du), where the integrand s'/sqrt(φ(s'))
+    stays bounded even as s -> 0 (φ ~ λ_0 s² there).
+    """
+    breaks = [-math.log(value) for value in grid[::-1] if s < value < 1.0]
+    edges = [0.0, *breaks, -math.log(s)]
+
+    def integrand(u: float) -> float:
+        point = math.exp(-u)
+        return point / math.sqrt(float(phi_at(point, phi, grid)))
+
     return sum(
-        quad(lambda x: 1.0 / math.sqrt(float(phi_at(x, phi, grid))), a, b, epsabs=1e-13)[0]
+        quad(integrand, a, b, epsabs=1e-13, epsrel=1e-12)[0]
         for a, b in zip(edges[:-1], edges[1:], strict=True)
     )
 
