@@ -86,7 +86,7 @@ class GaitConfig:
 
     sole_length_m: float = 0.25
     sole_width_m: float = 0.10
-    stance_width_m: float = 0.20
+    stance_width_m: float = 0.16
     swing_height_m: float = 0.25
     swing_lateral_m: float = 0.15
     step_min_s: float = 0.3
@@ -276,6 +276,7 @@ class Gait:
         self._lift_yaw = 0.0
         self._double_support_start_s = math.nan
         self._double_support_s = 0.0
+        self._unbalanced_since_s = math.nan
         self._steps = 0
         self._last_plan: StepPlan | None = None
 
@@ -361,44 +362,56 @@ class Gait:
         else:
             swing = 1 - self._stance
         stance = 1 - swing
-        plan = self.planner.plan(
-            self._planner_input(com_position, com_velocity, zmp, heading, stance, both=True)
-        )
-        self._last_plan = plan
         self._stance = stance
-        if plan.status == "captured":
-            if self._phase == "double_support" and (
-                time_s - self._double_support_start_s + _TIME_TOLERANCE_S >= self._double_support_s
-            ):
-                self._phase = "standing"
-            return
+        state = (com_position, com_velocity, zmp, heading)
+        weight_moved = bool(contains(self._sole(stance), zmp, margin=self.config.weight_margin_m))
         if self._phase == "double_support":
+            # walking: the back foot lifts once the weight is on the front foot,
+            # unless the CoM can be captured over the front foot alone
             elapsed = time_s - self._double_support_start_s + _TIME_TOLERANCE_S
-            weight_moved = bool(
-                contains(self._sole(stance), zmp, margin=self.config.weight_margin_m)
-            )
-            ready = elapsed >= self._double_support_s or (
-                weight_moved and elapsed >= self.config.double_support_min_s
-            )
-            if not ready and elapsed < self.config.double_support_max_s:
+            if weight_moved and elapsed >= self._double_support_s:
+                single = self._plan(*state, stance, both=False)
+                if single.status == "captured":
+                    self._phase = "standing"
+                else:
+                    self._lift_off(time_s, swing, single, stance)
                 return
-        self._lift_off(time_s, com_position, com_velocity, zmp, heading, swing)
+            both = self._plan(*state, stance, both=True)
+            if elapsed >= self.config.double_support_max_s:
+                if both.status == "captured":
+                    self._phase = "standing"
+                else:
+                    self._lift_off(time_s, swing, self._plan(*state, stance, both=False), stance)
+            return
+        # standing: step only when the hull of both soles cannot capture the CoM
+        both = self._plan(*state, stance, both=True)
+        if both.status == "captured":
+            self._unbalanced_since_s = math.nan
+            return
+        if not math.isfinite(self._unbalanced_since_s):
+            self._unbalanced_since_s = time_s
+        waited = time_s - self._unbalanced_since_s + _TIME_TOLERANCE_S
+        if weight_moved or waited >= self.config.double_support_max_s:
+            self._unbalanced_since_s = math.nan
+            self._lift_off(time_s, swing, self._plan(*state, stance, both=False), stance)
 
-    def _lift_off(
+    def _plan(
         self,
-        time_s: float,
         com_position: np.ndarray,
         com_velocity: np.ndarray,
         zmp: np.ndarray,
         heading: float,
-        swing: int,
-    ) -> None:
-        feet = self._require_feet()
-        stance = 1 - swing
+        stance: int,
+        both: bool,
+    ) -> StepPlan:
         plan = self.planner.plan(
-            self._planner_input(com_position, com_velocity, zmp, heading, stance, both=False)
+            self._planner_input(com_position, com_velocity, zmp, heading, stance, both=both)
         )
         self._last_plan = plan
+        return plan
+
+    def _lift_off(self, time_s: float, swing: int, plan: StepPlan, stance: int) -> None:
+        feet = self._require_feet()
         foot = feet[swing]
         foot.in_contact = False
         foot.velocity = np.zeros(3)
@@ -421,19 +434,23 @@ class Gait:
     ) -> bool:
         feet = self._require_feet()
         swing, stance = self._swing, self._stance
-        plan = self.planner.plan(
-            self._planner_input(com_position, com_velocity, zmp, heading, stance, both=False)
-        )
-        self._last_plan = plan
+        # a landing due before the next tick is not postponed by this tick's plan
+        due = time_s >= self._landing_time_s - 0.5 * (time_s - self._time_s)
+        plan = self._plan(com_position, com_velocity, zmp, heading, stance, both=False)
         if plan.status != "captured":
             self._landing = self._landing_point(plan, feet[stance], swing)
-            self._landing_time_s = self._bounded_landing_time(time_s, plan)
+            if not due:
+                landing_time = self._bounded_landing_time(time_s, plan)
+                if plan.status == "fallback":
+                    # a fallback's duration is a guess, not a timing: it only hastens
+                    landing_time = min(landing_time, self._landing_time_s)
+                self._landing_time_s = landing_time
         foot = feet[swing]
         total = self._landing_time_s - self._lift_time_s
         progress = min(max((time_s - self._lift_time_s) / total, 0.0), 1.0)
         blend = progress * progress * (3.0 - 2.0 * progress)
         foot.yaw = wrap_angle(self._lift_yaw + wrap_angle(heading - self._lift_yaw) * blend)
-        if time_s >= self._landing_time_s - _TIME_TOLERANCE_S:
+        if due or time_s >= self._landing_time_s - _TIME_TOLERANCE_S:
             foot.position = self._landing.copy()
             foot.velocity = np.zeros(3)
             foot.yaw = wrap_angle(heading)

@@ -77,11 +77,18 @@ def stepper(length: float = 0.3, duration: float = 0.4) -> FakePlanner:
 
 
 def run(gait: Gait, ticks: int, com=None, zmp=None, heading=0.0, start=0.0):
+    """Run the gait; ``zmp="stance"`` puts the ZMP on the foot that landed last."""
     states = []
+    on_stance = np.array([0.0, -0.08])
     for tick in range(ticks):
         time_s = start + tick * DT
         position = np.array([0.0, 0.0, 0.9]) if com is None else com(time_s)
-        point = position[:2] if zmp is None else zmp(time_s)
+        if isinstance(zmp, str):
+            if states and states[-1].landed:
+                on_stance = states[-1].feet[states[-1].stance_foot].position[:2].copy()
+            point = on_stance
+        else:
+            point = position[:2] if zmp is None else zmp(time_s)
         yaw = heading(time_s) if callable(heading) else heading
         if isinstance(gait.planner, FakePlanner):
             gait.planner.now = time_s
@@ -93,16 +100,16 @@ def test_stands_still_while_captured():
     gait = Gait(GaitConfig(), FakePlanner(captured))
     states = run(gait, 300)
     first = states[0]
-    assert np.allclose(first.feet[LEFT].position, [0.0, 0.1, 0.0])
-    assert np.allclose(first.feet[RIGHT].position, [0.0, -0.1, 0.0])
+    assert np.allclose(first.feet[LEFT].position, [0.0, 0.08, 0.0])
+    assert np.allclose(first.feet[RIGHT].position, [0.0, -0.08, 0.0])
     for state in states:
         assert state.phase == "standing"
         assert state.steps == 0
         assert all(foot.in_contact for foot in state.feet)
         assert np.array_equal(state.feet[LEFT].position, first.feet[LEFT].position)
-    # hull of two 0.25 x 0.10 soles 0.2 m apart: 0.25 x 0.30
+    # hull of two 0.25 x 0.10 soles 0.16 m apart: 0.25 x 0.26
     hull = states[-1].support_polygon
-    assert np.allclose(np.ptp(hull, axis=0), [0.25, 0.30])
+    assert np.allclose(np.ptp(hull, axis=0), [0.25, 0.26])
 
 
 def test_first_step_lifts_the_foot_farthest_from_the_zmp():
@@ -114,8 +121,8 @@ def test_first_step_lifts_the_foot_farthest_from_the_zmp():
     assert not state.feet[LEFT].in_contact and state.feet[RIGHT].in_contact
     last = planner.inputs[-1]
     assert last.swing_side == 1
-    assert np.allclose(last.support_centre, [0.0, -0.1, 0.0])
-    assert np.allclose(state.support_polygon, sole_polygon(np.array([0.0, -0.1]), 0.0, 0.25, 0.1))
+    assert np.allclose(last.support_centre, [0.0, -0.08, 0.0])
+    assert np.allclose(state.support_polygon, sole_polygon(np.array([0.0, -0.08]), 0.0, 0.25, 0.1))
 
 
 def test_lands_exactly_on_the_plan_at_the_planned_time():
@@ -125,8 +132,8 @@ def test_lands_exactly_on_the_plan_at_the_planned_time():
     assert landing == 45
     foot = states[landing].feet[LEFT]
     assert foot.in_contact
-    assert np.allclose(foot.position, [0.3, 0.1, 0.0], atol=1e-12)
-    assert np.allclose(states[landing - 1].feet[LEFT].position[:2], [0.3, 0.1], atol=0.02)
+    assert np.allclose(foot.position, [0.3, 0.12, 0.0], atol=1e-12)
+    assert np.allclose(states[landing - 1].feet[LEFT].position[:2], [0.3, 0.12], atol=0.02)
     assert states[landing].phase == "double_support"
     assert all(f.in_contact for f in states[landing].feet)
 
@@ -134,7 +141,7 @@ def test_lands_exactly_on_the_plan_at_the_planned_time():
 def test_feet_alternate_with_double_support_between_steps():
     config = GaitConfig()
     gait = Gait(config, stepper(0.3, 0.4))
-    states = run(gait, 400, zmp=lambda t: np.array([0.0, -0.1]))
+    states = run(gait, 400, zmp="stance")
     swings = [s.swing_foot for s in states if s.phase == "swing"]
     order = [swings[0]] + [b for a, b in zip(swings, swings[1:], strict=False) if a != b]
     assert order[:6] == [LEFT, RIGHT, LEFT, RIGHT, LEFT, RIGHT]
@@ -146,17 +153,46 @@ def test_feet_alternate_with_double_support_between_steps():
             assert all(f.in_contact for f in states[k + double].feet)
             double += 1
         # swing of 0.4 s and 20 % of a step in double support: 0.1 s
-        assert double == pytest.approx(0.4 * 0.2 / 0.8 / DT, abs=1)
+        assert double == round(0.4 * 0.2 / 0.8 / DT)
 
 
-def test_double_support_ends_early_when_the_weight_is_on_the_new_stance_foot():
-    config = GaitConfig(double_support_fraction=0.5, double_support_max_s=0.5)
+def test_double_support_waits_for_the_weight_on_the_new_stance_foot():
+    config = GaitConfig(double_support_max_s=0.3)
     gait = Gait(config, stepper(0.3, 0.4))
-    # the ZMP sits on the foot that just landed (the left one first)
-    states = run(gait, 60, zmp=lambda t: np.array([0.3, 0.1]) if t > 0.3 else np.array([0, -0.1]))
+    # the ZMP stays on the old stance (right) foot: the left foot, just landed,
+    # does not carry the weight, so the right foot lifts only when forced
+    states = run(gait, 120, zmp=lambda t: np.array([0.0, -0.1]))
     landing = next(k for k, s in enumerate(states) if s.landed)
-    lift = next(k for k in range(landing, 60) if states[k].phase == "swing")
-    assert lift - landing == round(config.double_support_min_s / DT)
+    lift = next(k for k in range(landing, 120) if states[k].phase == "swing")
+    assert lift - landing == round(config.double_support_max_s / DT)
+    assert states[lift].swing_foot == RIGHT
+
+
+def test_a_step_from_standing_waits_for_the_weight_on_the_stance_foot():
+    config = GaitConfig(double_support_max_s=0.2)
+    gait = Gait(config, stepper(0.3, 0.4))
+    # ZMP between the feet, in neither sole: the swing starts after the bounded wait
+    states = run(gait, 40, zmp=lambda t: np.array([0.0, 0.0]))
+    lift = next(k for k, s in enumerate(states) if s.phase == "swing")
+    assert lift == round(config.double_support_max_s / DT)
+    gait = Gait(config, stepper(0.3, 0.4))
+    states = run(gait, 40, zmp=lambda t: np.array([0.0, 0.0]) if t < 0.05 else np.array([0, 0.07]))
+    lift = next(k for k, s in enumerate(states) if s.phase == "swing")
+    assert lift == 5
+    assert states[lift].swing_foot == RIGHT
+
+
+def test_captured_over_the_new_stance_foot_means_standing_still():
+    def rule(planner_input: PlannerInput):
+        if planner_input.support_centre[0] > 0.2:  # the left foot, after its step
+            return "captured", np.zeros(3), 0.0
+        return "feasible", np.array([0.3, 0.1, 0.0]), 0.4
+
+    gait = Gait(GaitConfig(), FakePlanner(rule))
+    states = run(gait, 200, zmp="stance")
+    assert states[-1].phase == "standing"
+    assert states[-1].steps == 1
+    assert all(f.in_contact for f in states[-1].feet)
 
 
 def test_swing_passes_the_mid_swing_waypoint_beside_the_support_foot():
@@ -167,7 +203,7 @@ def test_swing_passes_the_mid_swing_waypoint_beside_the_support_foot():
     assert middle.phase == "swing"
     assert middle.feet[LEFT].position[2] == pytest.approx(config.swing_height_m, abs=1e-9)
     # sideways away from the right (support) foot by at least 0.15 m
-    assert middle.feet[LEFT].position[1] - (-0.1) >= config.swing_lateral_m - 1e-9
+    assert middle.feet[LEFT].position[1] - (-0.08) >= config.swing_lateral_m - 1e-9
     heights = [s.feet[LEFT].position[2] for s in states]
     assert max(heights) <= config.swing_height_m + 0.02
     steps = np.diff([s.feet[LEFT].position for s in states], axis=0)

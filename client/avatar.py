@@ -1,0 +1,315 @@
+"""One operator's avatar, one tick end to end (SPEC §11).
+
+    TrackingFrame -> CoM estimation -> step planner -> gait -> body IK -> AvatarState
+
+:class:`Avatar` owns one instance of each stage, built once, and runs them
+in that order on every tracking frame. It is causal: a tick uses only the
+frames seen so far. ``footfall client`` publishes its states, ``footfall
+reconstruct`` and ``footfall eval`` run it over recordings.
+
+Frames and units: world frame, SI units, z up; quaternions ``(w, x, y, z)``.
+The planner's CoM is the tracked waist (pelvis), as in the paper.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import uuid
+from dataclasses import dataclass
+
+import numpy as np
+
+from client.body import Body, BodyConfig, BodyPose, BodyTargets
+from client.estimation import ComEstimator, HeadingEstimator
+from client.gait import Gait, GaitConfig, GaitState
+from client.state import FOOT_NAMES, METHODS, AvatarState, Skeleton, StepPlanState
+from client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND, TrackingFrame
+from solver.planner import Planner, PlannerConfig
+from solver.zmp import measured_zmp
+
+IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+_MIN_TIME_STEP_S = 1e-6
+
+
+@dataclass(frozen=True)
+class AvatarConfig:
+    """Who the avatar is and how it balances.
+
+    Attributes:
+        user: User name (unique in a scene).
+        method: Balance method, one of ``client.state.METHODS``.
+        height_m: User height, in m (scales the body, soles and reach).
+        mass_kg: User mass, in kg.
+        colour: RGB in [0, 1] for the viewer; ``None`` for the body's default.
+        rate_hz: Tick rate of the tracking frames, in Hz (the CoM filter's rate).
+        ground_z: Height of the flat ground, in m.
+    """
+
+    user: str = "operator"
+    method: str = "cps"
+    height_m: float = 1.75
+    mass_kg: float = 70.0
+    colour: tuple[float, float, float] | None = None
+    rate_hz: float = 100.0
+    ground_z: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not self.user:
+            raise ValueError("user: expected a non-empty name, got ''")
+        if self.method not in METHODS:
+            raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {self.method!r}")
+        for name in ("height_m", "mass_kg", "rate_hz"):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value <= 0.0:
+                raise ValueError(f"{name}: expected a finite value > 0, got {value}")
+        if not 0.5 <= self.height_m <= 2.5:
+            raise ValueError(
+                f"height_m: expected a human height in [0.5, 2.5] m, got {self.height_m}"
+            )
+        if self.colour is not None and (
+            len(self.colour) != 3 or not all(0.0 <= c <= 1.0 for c in self.colour)
+        ):
+            raise ValueError(f"colour: expected three values in [0, 1], got {self.colour}")
+        if not math.isfinite(self.ground_z):
+            raise ValueError(f"ground_z: expected a finite height in m, got {self.ground_z}")
+
+
+@dataclass(frozen=True)
+class TickTiming:
+    """Wall-clock duration of the stages of the last tick, in s."""
+
+    estimation_s: float = 0.0
+    planning_s: float = 0.0
+    body_s: float = 0.0
+    total_s: float = 0.0
+
+
+class _TimedPlanner:
+    """Wraps the planner to measure the share of the gait's time spent planning."""
+
+    def __init__(self, planner: Planner) -> None:
+        self.planner = planner
+        self.elapsed_s = 0.0
+
+    def plan(self, planner_input):  # type: ignore[no-untyped-def]
+        start = time.perf_counter()
+        try:
+            return self.planner.plan(planner_input)
+        finally:
+            self.elapsed_s += time.perf_counter() - start
+
+
+class Avatar:
+    """One operator's avatar: feed it tracking frames, get avatar states.
+
+    Args:
+        config: The avatar's identity, body and method.
+
+    Attributes:
+        session_id: Random id of this avatar's run (hex).
+        planner_config: The planner configuration built from ``config``.
+        gait_config: The gait configuration built from ``config``.
+        last_gait: Gait output of the last tick (``None`` before the first).
+        last_pose: Body pose of the last tick (``None`` before the first).
+        last_timing: Stage durations of the last tick.
+    """
+
+    def __init__(self, config: AvatarConfig | None = None) -> None:
+        self.config = config or AvatarConfig()
+        self.session_id = uuid.uuid4().hex
+        self.planner_config = PlannerConfig.for_body(
+            self.config.height_m, method=self.config.method
+        )
+        self.gait_config = GaitConfig.for_body(
+            self.config.height_m,
+            sole_length_m=self.planner_config.sole_length_m,
+            sole_width_m=self.planner_config.sole_width_m,
+            ground_z=self.config.ground_z,
+        )
+        self._planner = _TimedPlanner(Planner(self.planner_config))
+        self.gait = Gait(self.gait_config, self._planner)
+        self.estimator = ComEstimator(rate_hz=self.config.rate_hz)
+        self.heading_estimator = HeadingEstimator()
+        if self.config.colour is None:
+            body_config = BodyConfig(height_m=self.config.height_m, mass_kg=self.config.mass_kg)
+        else:
+            body_config = BodyConfig(
+                height_m=self.config.height_m,
+                mass_kg=self.config.mass_kg,
+                colour=self.config.colour,
+            )
+        self.body = Body(body_config)
+        self._sequence = 0
+        self._last_time_s = -math.inf
+        self._last_waist: np.ndarray | None = None
+        self._last_heading = 0.0
+        self._inside_ticks = 0
+        self._fallback_ticks = 0
+        self.last_gait: GaitState | None = None
+        self.last_pose: BodyPose | None = None
+        self.last_timing = TickTiming()
+
+    @property
+    def skeleton(self) -> Skeleton:
+        """The avatar's skeleton (static, sent on join)."""
+        return self.body.skeleton
+
+    def step(self, frame: TrackingFrame) -> AvatarState:
+        """Run one tick on a tracking frame.
+
+        A frame whose waist is not tracked reuses the last tracked waist; a
+        timestamp that does not increase is moved just after the previous one
+        (sources flag both). Never raises inside a run once a waist was seen.
+
+        Args:
+            frame: The tracking sample of this tick.
+
+        Returns:
+            The avatar state of this tick (``send_time_s`` = wall clock now).
+
+        Raises:
+            ValueError: the very first frames carry no waist position.
+        """
+        start = time.perf_counter()
+        waist = np.asarray(frame.positions[PELVIS], dtype=float)
+        if not np.all(np.isfinite(waist)):
+            if self._last_waist is None:
+                raise ValueError("frame: expected a tracked pelvis (waist) position, got NaN")
+            waist = self._last_waist
+        self._last_waist = waist
+        time_s = max(float(frame.time_s), self._last_time_s + _MIN_TIME_STEP_S)
+        self._last_time_s = time_s
+
+        estimate = self.estimator.update(time_s, waist)
+        com_position = np.asarray(estimate.position, dtype=float)
+        com_velocity = np.asarray(estimate.velocity, dtype=float)
+        zmp = measured_zmp(com_position, np.asarray(estimate.acceleration), self.config.ground_z)
+        if not np.all(np.isfinite(zmp)):
+            zmp = com_position[:2].copy()  # no pushing contact force: static ZMP
+        heading = self._heading(frame, time_s, com_velocity)
+        estimated = time.perf_counter()
+
+        self._planner.elapsed_s = 0.0
+        gait = self.gait.update(time_s, com_position, com_velocity, zmp, heading)
+        planned = time.perf_counter()
+
+        pose = self.body.solve(self._targets(frame, waist, gait))
+        solved = time.perf_counter()
+
+        self.last_gait, self.last_pose = gait, pose
+        state = self._state(frame, time_s, waist, zmp, gait, pose)
+        self.last_timing = TickTiming(
+            estimation_s=estimated - start,
+            planning_s=self._planner.elapsed_s,
+            body_s=solved - planned,
+            total_s=time.perf_counter() - start,
+        )
+        return state
+
+    # -- helpers --------------------------------------------------------------
+
+    def _heading(self, frame: TrackingFrame, time_s: float, com_velocity: np.ndarray) -> float:
+        heading = float(
+            self.heading_estimator.update(
+                time_s, frame.positions, frame.orientations, velocity=com_velocity
+            )
+        )
+        if math.isfinite(heading):
+            self._last_heading = heading
+        return self._last_heading
+
+    def _targets(self, frame: TrackingFrame, waist: np.ndarray, gait: GaitState) -> BodyTargets:
+        return BodyTargets(
+            waist_position=waist,
+            waist_orientation=_quaternion_or_nan(frame.orientations[PELVIS]),
+            head_position=_position_or_nan(frame.positions[HEAD]),
+            head_orientation=_quaternion_or_nan(frame.orientations[HEAD]),
+            left_hand_position=_position_or_nan(frame.positions[LEFT_HAND]),
+            left_hand_orientation=_quaternion_or_nan(frame.orientations[LEFT_HAND]),
+            right_hand_position=_position_or_nan(frame.positions[RIGHT_HAND]),
+            right_hand_orientation=_quaternion_or_nan(frame.orientations[RIGHT_HAND]),
+            left_foot=gait.feet[0],
+            right_foot=gait.feet[1],
+        )
+
+    def _state(
+        self,
+        frame: TrackingFrame,
+        time_s: float,
+        waist: np.ndarray,
+        zmp: np.ndarray,
+        gait: GaitState,
+        pose: BodyPose,
+    ) -> AvatarState:
+        plan = gait.plan
+        if plan is None:
+            plan_state = StepPlanState()
+        else:
+            swing = gait.swing_foot if gait.swing_foot >= 0 else -1
+            if swing < 0 and plan.status != "captured":
+                swing = 1 - gait.stance_foot
+            plan_state = StepPlanState(
+                status=plan.status,
+                swing_foot=FOOT_NAMES[swing] if swing >= 0 and plan.status != "captured" else "",
+                landing=np.asarray(plan.landing, dtype=float).copy(),
+                duration_s=float(plan.duration_s),
+                alpha=float(plan.alpha),
+                omega_i=float(plan.omega_i),
+                region_index=int(plan.region_index),
+            )
+            if plan.status == "fallback":
+                self._fallback_ticks += 1
+        orientation = np.asarray(frame.orientations[PELVIS], dtype=float)
+        if not np.all(np.isfinite(orientation)):
+            half = 0.5 * self._last_heading
+            orientation = np.array([math.cos(half), 0.0, 0.0, math.sin(half)])
+        polygon = gait.support_polygon
+        if len(polygon) >= 3 and _inside(polygon, zmp):
+            self._inside_ticks += 1
+        ticks = self._sequence + 1
+        state = AvatarState(
+            user=self.config.user,
+            session_id=self.session_id,
+            sequence=self._sequence,
+            tracking_time_s=time_s,
+            send_time_s=time.time(),
+            method=self.config.method,
+            root_position=waist.copy(),
+            root_orientation=orientation,
+            joint_angles=np.asarray(pose.joint_angles, dtype=float),
+            segment_positions=np.asarray(pose.segment_positions, dtype=float),
+            segment_orientations=np.asarray(pose.segment_orientations, dtype=float),
+            feet=gait.feet,
+            com_tracked=waist.copy(),
+            com_body=np.asarray(pose.com, dtype=float),
+            zmp=np.array([zmp[0], zmp[1], self.config.ground_z]),
+            support_polygon=polygon,
+            plan=plan_state,
+            metrics={
+                "steps": float(gait.steps),
+                "contact_stability": self._inside_ticks / ticks,
+                "infeasible_fraction": self._fallback_ticks / ticks,
+                "upper_body_error_max_m": float(pose.upper_body_error_max_m),
+            },
+        )
+        self._sequence += 1
+        return state
+
+
+def _inside(polygon: np.ndarray, point: np.ndarray) -> bool:
+    edges = np.roll(polygon, -1, axis=0) - polygon
+    relative = point - polygon
+    return bool(np.all(edges[:, 0] * relative[:, 1] - edges[:, 1] * relative[:, 0] > 0.0))
+
+
+def _position_or_nan(value: np.ndarray) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    return array if np.all(np.isfinite(array)) else np.full(3, np.nan)
+
+
+def _quaternion_or_nan(value: np.ndarray) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if np.all(np.isfinite(array)) and 0.5 < float(np.linalg.norm(array)) < 1.5:
+        return array
+    return np.full(4, np.nan)

@@ -1,0 +1,336 @@
+"""``footfall eval``: the paper's experiments (Section 5) and every clip, all three methods.
+
+Experiments (SPEC §7): the ideal double loop (synthetic figure-eight), the
+motion-capture double loop, motion-capture standing balance, and the double
+loop with CoM height variations up to 0.25 m; plus synthetic standing and
+squats, plus every tracking clip found in the data folder. Each runs with
+``cps``, ``cps-fixed`` and ``capture-point``. Writes ``results.json``,
+``report.md`` (tables and targets) and plots in the manner of the paper's
+Figures 9-16 into the output folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import sys
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import cast
+
+import numpy as np
+
+from client.avatar import AvatarConfig
+from client.metrics import Trace, zmp_inside
+from client.reconstruct import reconstruct
+from client.reconstruct_cli import ProgressBar, json_ready
+from client.state import METHODS
+
+CLIP_SUFFIXES = (".csv", ".bvh", ".c3d")
+WALKING_STABILITY_TARGET = 0.95
+STANDING_STABILITY_TARGET = 0.98
+SPURIOUS_STEPS_TARGET_PER_17S = 1.0
+SKATING_TARGET_M = 0.005
+STEP_RATIO_RANGE = (0.8, 1.25)
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One input run with every method.
+
+    Attributes:
+        name: Short name (file names of the plots).
+        title: What it is, for the report.
+        spec: Source spec for ``client.sources.open_source``.
+        kind: ``"walking"`` or ``"standing"`` (which targets apply).
+        paper: Which of the paper's experiments it stands for, or ``""``.
+        height_variation: Whether the CoM height varies (CoM height plot).
+    """
+
+    name: str
+    title: str
+    spec: str
+    kind: str
+    paper: str = ""
+    height_variation: bool = False
+
+
+def synthetic_experiments(duration_s: float | None = None) -> list[Experiment]:
+    """The experiments on the project's own synthetic motions."""
+    suffix = "" if duration_s is None else f"?duration={duration_s:g}"
+    return [
+        Experiment(
+            "ideal-double-loop", "ideal double loop (synthetic figure-eight, 1 m/s)",
+            f"synthetic:figure8{suffix}", "walking", paper="5.1 ideal double loop",
+        ),
+        Experiment(
+            "double-loop-height", "double loop with CoM height variation of 0.25 m (synthetic)",
+            f"synthetic:figure8-height{suffix}", "walking", paper="5.3 height variation",
+            height_variation=True,
+        ),
+        Experiment(
+            "synthetic-standing", "standing at a bench, hand work and reaches (synthetic)",
+            f"synthetic:standing{suffix}", "standing",
+        ),
+        Experiment(
+            "synthetic-squat", "squats and pick-ups, 0.40 m deep (synthetic)",
+            f"synthetic:squat{suffix}", "standing", height_variation=True,
+        ),
+    ]
+
+
+def _clip_kind(path: Path) -> tuple[str, str]:
+    """(kind, paper experiment) of a clip from its JSON sidecar, else from its name."""
+    sidecar = path.with_suffix(".json")
+    label = ""
+    steps = None
+    if sidecar.is_file():
+        try:
+            info = json.loads(sidecar.read_text())
+            label = str(info.get("kind", ""))
+            steps = info.get("steps_total")
+        except (OSError, ValueError):
+            label = ""
+    text = f"{label} {path.stem}".lower()
+    standing = (label.startswith("b") and not steps) or (steps == 0) or "stand" in path.stem
+    kind = "standing" if standing else "walking"
+    paper = ""
+    if "figure-eight" in text or "figure8" in text:
+        paper = "5.1 motion-capture double loop"
+    elif kind == "standing":
+        paper = "5.2 motion-capture standing"
+    return kind, paper
+
+
+def clip_experiments(data: Path) -> list[Experiment]:
+    """Every tracking clip under ``data`` (searched recursively), in name order."""
+    clips = sorted(
+        path for path in data.rglob("*") if path.suffix.lower() in CLIP_SUFFIXES and path.is_file()
+    )
+    experiments = []
+    for path in clips:
+        kind, paper = _clip_kind(path)
+        experiments.append(
+            Experiment(path.stem, f"clip {path.name}", str(path), kind, paper=paper,
+                       height_variation=False)
+        )
+    return experiments
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``footfall eval``."""
+    parser.description = (
+        "Run the paper's experiments (ideal and motion-capture double loop, standing "
+        "balance, height variation) and every clip of the data folder with the three "
+        "methods; write results.json, report.md and plots like the paper's Figures 9-16."
+    )
+    parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    parser.add_argument(
+        "--data", metavar="DIR",
+        help="folder searched recursively for tracking clips (.csv, .bvh, .c3d), "
+        "e.g. ../shared/data/mocap; without it only the synthetic experiments run",
+    )
+    parser.add_argument(
+        "--methods", nargs="+", choices=METHODS, default=list(METHODS), help="methods to run"
+    )
+    parser.add_argument(
+        "--only", nargs="+", metavar="NAME", help="run only the experiments with these names"
+    )
+    parser.add_argument(
+        "--duration", type=float, metavar="S",
+        help="length of the synthetic motions, s (their defaults otherwise)",
+    )
+    parser.add_argument("--height", type=float, default=1.75, metavar="M", help="avatar height")
+    parser.add_argument("--no-plots", action="store_true", help="skip the figures")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _fail(message: str) -> int:
+    print(f"footfall eval: {message}", file=sys.stderr)
+    return 2
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``footfall eval``; returns the exit code (2 on bad input)."""
+    from client.sources import open_source
+
+    out = Path(args.out)
+    experiments = synthetic_experiments(args.duration)
+    if args.duration is not None and not (1.0 <= args.duration <= 600.0):
+        return _fail(f"--duration: expected a length in [1, 600] s, got {args.duration}")
+    if args.data:
+        data = Path(args.data)
+        if not data.is_dir():
+            return _fail(f"--data: no such folder {data}")
+        experiments += clip_experiments(data)
+    if args.only:
+        unknown = sorted(set(args.only) - {experiment.name for experiment in experiments})
+        if unknown:
+            names = ", ".join(experiment.name for experiment in experiments)
+            return _fail(f"--only: unknown experiment {', '.join(unknown)} (choose from {names})")
+        experiments = [experiment for experiment in experiments if experiment.name in args.only]
+    out.mkdir(parents=True, exist_ok=True)
+    total = len(experiments) * len(args.methods)
+    results: list[dict[str, object]] = []
+    started = time.perf_counter()
+    done = 0
+    for experiment in experiments:
+        try:
+            source = open_source(experiment.spec)
+            frames = list(source.frames())
+            source.close()
+        except ValueError as error:
+            return _fail(f"{experiment.name}: {error}")
+        traces: dict[str, Trace] = {}
+        runs: dict[str, dict[str, float | None]] = {}
+        for method in args.methods:
+            label = f"[{done + 1}/{total}] {experiment.name} {method}"
+            config = AvatarConfig(method=method, height_m=args.height)
+            result = reconstruct(frames, config, ProgressBar(label, enabled=not args.quiet))
+            traces[method] = result.trace
+            runs[method] = json_ready(result.metrics)
+            done += 1
+        if not args.no_plots:
+            from client.eval_plots import plot_experiment
+
+            plot_experiment(out, experiment, traces)
+        results.append(
+            {
+                "name": experiment.name,
+                "title": experiment.title,
+                "spec": experiment.spec,
+                "kind": experiment.kind,
+                "paper": experiment.paper,
+                "runs": runs,
+            }
+        )
+    document = {
+        "command": "footfall eval " + " ".join(sys.argv[2:]) if len(sys.argv) > 2 else "",
+        "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
+        "python": platform.python_version(),
+        "wall_time_s": time.perf_counter() - started,
+        "targets": {
+            "walking_contact_stability": WALKING_STABILITY_TARGET,
+            "standing_contact_stability": STANDING_STABILITY_TARGET,
+            "spurious_steps_per_17s": SPURIOUS_STEPS_TARGET_PER_17S,
+            "foot_skating_m": SKATING_TARGET_M,
+            "step_count_ratio": list(STEP_RATIO_RANGE),
+        },
+        "experiments": results,
+    }
+    (out / "results.json").write_text(json.dumps(document, indent=2) + "\n")
+    (out / "report.md").write_text(report(results, args.methods))
+    if not args.no_plots and results:
+        from client.eval_plots import plot_summary
+
+        plot_summary(out, results, args.methods)
+    if not args.quiet:
+        print(f"wrote {out / 'results.json'}, {out / 'report.md'} and plots", file=sys.stderr)
+    return 0
+
+
+def _cell(value: object, digits: int = 3, scale: float = 1.0) -> str:
+    if not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+        return "–"
+    return f"{float(value) * scale:.{digits}f}"
+
+
+def target_checks(kind: str, metrics: dict[str, float | None]) -> list[tuple[str, bool]]:
+    """The targets that apply to one cps run and whether each is met."""
+    def number(key: str) -> float:
+        value = metrics.get(key)
+        return float(value) if isinstance(value, (int, float)) else math.nan
+
+    stability = number("contact_stability")
+    checks = []
+    if kind == "standing":
+        checks.append((f"stability >= {STANDING_STABILITY_TARGET}",
+                       stability >= STANDING_STABILITY_TARGET))
+    else:
+        checks.append((f"stability >= {WALKING_STABILITY_TARGET}",
+                       stability >= WALKING_STABILITY_TARGET))
+    spurious = number("spurious_steps_per_17s")
+    if math.isfinite(spurious) and number("standing_s") >= 3.0:
+        checks.append(("<= 1 step / 17 s standing", spurious <= SPURIOUS_STEPS_TARGET_PER_17S))
+    checks.append(("skating <= 5 mm", number("foot_skating_m") <= SKATING_TARGET_M))
+    ratio = number("step_count_ratio")
+    if kind == "walking" and math.isfinite(ratio):
+        low, high = STEP_RATIO_RANGE
+        checks.append((f"steps {low}-{high}x truth", low <= ratio <= high))
+    return checks
+
+
+def report(results: Iterable[dict[str, object]], methods: list[str]) -> str:
+    """The markdown report: one table of every run, then the cps targets."""
+    rows = list(results)
+    lines = [
+        "# Footfall evaluation",
+        "",
+        "Contact stability uses the fixed reference estimator of SPEC §7 (waist resampled to "
+        "100 Hz, zero-phase 2nd-order Butterworth at 6 Hz, central differences). Steps per "
+        "17 s count avatar landings while the operator stands (no recorded step, or a still "
+        "waist without recorded feet).",
+        "",
+        "| experiment | kind | paper | method | contact stability | steps | truth steps | "
+        "ratio | spurious / 17 s | skating mm | infeasible | landing err m | tick ms median |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        runs = cast(dict[str, dict[str, float | None]], row["runs"])
+        for method in methods:
+            metrics = runs.get(method, {})
+            lines.append(
+                "| "
+                + " | ".join(
+                    [
+                        str(row["name"]),
+                        str(row["kind"]),
+                        str(row["paper"]) or "–",
+                        method,
+                        _cell(metrics.get("contact_stability")),
+                        _cell(metrics.get("steps"), 0),
+                        _cell(metrics.get("truth_steps"), 0),
+                        _cell(metrics.get("step_count_ratio"), 2),
+                        _cell(metrics.get("spurious_steps_per_17s"), 1),
+                        _cell(metrics.get("foot_skating_m"), 1, 1000.0),
+                        _cell(metrics.get("infeasible_fraction")),
+                        _cell(metrics.get("landing_error_mean_m")),
+                        _cell(metrics.get("tick_ms_median"), 2),
+                    ]
+                )
+                + " |"
+            )
+    lines += ["", "## Targets (cps)", "", "| experiment | target | met |", "|---|---|---|"]
+    for row in rows:
+        runs = cast(dict[str, dict[str, float | None]], row["runs"])
+        if "cps" not in runs:
+            continue
+        for label, met in target_checks(str(row["kind"]), runs["cps"]):
+            lines.append(f"| {row['name']} | {label} | {'yes' if met else '**no**'} |")
+        stabilities = {
+            method: runs[method].get("contact_stability") for method in methods if method in runs
+        }
+        others = [value for method, value in stabilities.items() if method != "cps"]
+        cps = stabilities.get("cps")
+        if others and isinstance(cps, (int, float)):
+            numbers = [float(v) for v in others if isinstance(v, (int, float))]
+            if all(cps > v for v in numbers):
+                verdict = "yes"
+            elif all(cps >= v for v in numbers):
+                verdict = "tie"
+            else:
+                verdict = "**no**"
+            lines.append(f"| {row['name']} | cps beats the baselines | {verdict} |")
+    return "\n".join(lines) + "\n"
+
+
+def stability_series(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
+    """Reference ZMP ``(T, 2)`` and per-tick inside flags ``(T,)`` of a run."""
+    from client.reference import reference_zmp
+
+    zmp = reference_zmp(trace.times, trace.waist_positions, trace.ground_z)
+    return zmp, zmp_inside(zmp, trace.support_polygons)

@@ -1,0 +1,138 @@
+"""``footfall reconstruct``: legs (and body) for a whole tracking recording, with metrics.
+
+Runs the avatar causally over every frame of a file or synthetic source,
+writes the result (``client.result`` ``.npz``), the metrics as JSON and,
+on request, a BVH of the body.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from client.avatar import AvatarConfig
+from client.reconstruct import reconstruct
+from client.result import save_result
+from client.state import METHODS
+
+REQUIRED_METRICS: tuple[str, ...] = (
+    "frames",
+    "duration_s",
+    "contact_stability",
+    "steps",
+    "step_period_mean_s",
+    "infeasible_fraction",
+    "foot_skating_m",
+    "bad_frames",
+    "tick_ms_median",
+    "tick_ms_p99",
+)
+"""Keys every METRICS.json has (plus ``truth_steps`` and ``landing_error_mean_m``
+when the input has recorded feet)."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``footfall reconstruct``."""
+    parser.description = (
+        "Reconstruct balanced legs (and the body) from an upper-body tracking recording: "
+        "a tracking CSV, BVH or C3D file, or a synthetic motion (figure8, standing, "
+        "figure8-height, squat, or synthetic:NAME?key=value). The avatar runs causally, "
+        "tick by tick, exactly as it would live."
+    )
+    parser.add_argument("input", metavar="INPUT", help="tracking file or synthetic motion name")
+    parser.add_argument(
+        "--method", choices=METHODS, default="cps", help="balance method (SPEC §4 and baselines)"
+    )
+    parser.add_argument("--out", required=True, metavar="RESULT.npz", help="result file to write")
+    parser.add_argument(
+        "--metrics", metavar="METRICS.json", help="write the metrics here (also printed)"
+    )
+    parser.add_argument("--height", type=float, default=1.75, metavar="M", help="user height, m")
+    parser.add_argument("--mass", type=float, default=70.0, metavar="KG", help="user mass, kg")
+    parser.add_argument("--rate", type=float, default=100.0, metavar="HZ", help="tick rate, Hz")
+    parser.add_argument("--user", default="operator", help="user name stored in the result")
+    parser.add_argument("--bvh", metavar="OUT.bvh", help="also write the body motion as BVH")
+    parser.add_argument("--seed", type=int, default=0, help="seed of synthetic motions")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _fail(message: str) -> int:
+    print(f"footfall reconstruct: {message}", file=sys.stderr)
+    return 2
+
+
+def json_ready(metrics: dict[str, float]) -> dict[str, float | None]:
+    """Metrics with NaN replaced by ``None`` (strict JSON has no NaN)."""
+    return {
+        key: (None if isinstance(value, float) and not math.isfinite(value) else value)
+        for key, value in metrics.items()
+    }
+
+
+class ProgressBar:
+    """A one-line text progress bar on stderr."""
+
+    def __init__(self, label: str, enabled: bool = True, width: int = 30) -> None:
+        self.label = label
+        self.enabled = enabled
+        self.width = width
+
+    def __call__(self, done: int, total: int) -> None:
+        """Redraw the bar at ``done`` out of ``total``."""
+        if not self.enabled or total <= 0:
+            return
+        filled = int(self.width * done / total)
+        bar = "#" * filled + "-" * (self.width - filled)
+        end = "\n" if done >= total else ""
+        print(f"\r{self.label} [{bar}] {done}/{total}", end=end, file=sys.stderr, flush=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``footfall reconstruct``; returns the exit code (2 on bad input)."""
+    from client.sources import open_source
+
+    try:
+        config = AvatarConfig(
+            user=args.user,
+            method=args.method,
+            height_m=args.height,
+            mass_kg=args.mass,
+            rate_hz=args.rate,
+        )
+    except ValueError as error:
+        return _fail(str(error))
+    out = Path(args.out)
+    if out.suffix != ".npz":
+        return _fail(f"--out: expected a .npz file name, got {args.out!r}")
+    try:
+        source = open_source(args.input, rate_hz=args.rate, seed=args.seed)
+        try:
+            frames = list(source.frames())
+        finally:
+            source.close()
+    except ValueError as error:
+        return _fail(str(error))
+    if not frames:
+        return _fail(f"{args.input}: no tracking frames")
+    try:
+        result = reconstruct(frames, config, ProgressBar(out.stem, enabled=not args.quiet))
+    except ValueError as error:
+        return _fail(str(error))
+    save_result(out, result.skeleton, result.states, result.metrics)
+    metrics = json_ready(result.metrics)
+    text = json.dumps(metrics, indent=2, sort_keys=True)
+    if args.metrics:
+        path = Path(args.metrics)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text + "\n")
+    if args.bvh:
+        if not result.poses:
+            return _fail("--bvh: this build has no body to export")
+        from client.bvh_export import write_bvh
+
+        write_bvh(args.bvh, result.skeleton, result.poses, 1.0 / args.rate)
+    print(text)
+    return 0

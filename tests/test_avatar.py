@@ -1,0 +1,118 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from client.avatar import Avatar, AvatarConfig
+from client.sources import open_source
+from client.state import METHODS, AvatarState
+from client.tracking import PELVIS, TrackingFrame
+
+
+def frames(spec: str) -> list[TrackingFrame]:
+    source = open_source(spec)
+    try:
+        return list(source.frames())
+    finally:
+        source.close()
+
+
+@pytest.fixture(scope="module")
+def walk() -> list[TrackingFrame]:
+    return frames("synthetic:figure8?duration=6")
+
+
+def run(avatar: Avatar, sequence: list[TrackingFrame]) -> list[AvatarState]:
+    return [avatar.step(frame) for frame in sequence]
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_a_tick_fills_every_field_of_the_avatar_state(walk, method):
+    """Shapes and bookkeeping; the body's upper-body error is reported, not hidden."""
+    avatar = Avatar(AvatarConfig(user="ada", method=method, height_m=1.75, mass_kg=55.0))
+    states = run(avatar, walk[:150])
+    skeleton = avatar.skeleton
+    segments, joints = len(skeleton.segment_names), len(skeleton.joint_names)
+    assert segments > 10 and joints > 40
+    assert skeleton.height_m == 1.75
+    for index, state in enumerate(states):
+        assert state.user == "ada" and state.method == method
+        assert state.session_id == avatar.session_id
+        assert state.sequence == index
+        assert state.tracking_time_s == walk[index].time_s
+        assert state.segment_positions.shape == (segments, 3)
+        assert state.segment_orientations.shape == (segments, 4)
+        assert state.joint_angles.shape == (joints,)
+        assert np.array_equal(state.com_tracked, walk[index].positions[PELVIS])
+        assert state.zmp.shape == (3,) and np.all(np.isfinite(state.zmp))
+        assert state.support_polygon.ndim == 2 and state.support_polygon.shape[1] == 2
+        assert state.plan.status in ("feasible", "fallback", "captured")
+        assert math.isfinite(state.send_time_s)
+        assert set(state.metrics) >= {"steps", "contact_stability", "upper_body_error_max_m"}
+    errors = [state.metrics["upper_body_error_max_m"] for state in states]
+    assert all(math.isfinite(error) and error >= 0.0 for error in errors)
+    assert avatar.last_pose is not None
+    assert avatar.last_pose.upper_body_error_max_m == errors[-1]
+
+
+def test_walking_takes_steps_and_standing_does_not(walk):
+    walking = run(Avatar(AvatarConfig()), walk)
+    assert walking[-1].metrics["steps"] >= 4
+    assert any(not foot.in_contact for state in walking for foot in state.feet)
+    standing = run(Avatar(AvatarConfig()), frames("synthetic:standing?duration=6"))
+    assert standing[-1].metrics["steps"] == 0
+    assert all(foot.in_contact for state in standing for foot in state.feet)
+
+
+def test_feet_in_contact_stay_put_and_on_the_ground(walk):
+    states = run(Avatar(AvatarConfig()), walk)
+    for previous, state in zip(states, states[1:], strict=False):
+        for before, after in zip(previous.feet, state.feet, strict=True):
+            assert after.position[2] >= -1e-9
+            if before.in_contact and after.in_contact:
+                assert np.array_equal(before.position, after.position)
+
+
+def test_the_avatar_is_causal(walk):
+    """A tick depends only on the frames seen so far."""
+    full = run(Avatar(AvatarConfig()), walk[:300])
+    cut = run(Avatar(AvatarConfig()), walk[:200])
+    for a, b in zip(full[:200], cut, strict=True):
+        assert np.array_equal(a.feet[0].position, b.feet[0].position)
+        assert np.array_equal(a.zmp, b.zmp)
+
+
+def test_untracked_waist_is_held_and_time_going_back_is_repaired(walk):
+    avatar = Avatar(AvatarConfig())
+    first = avatar.step(walk[0])
+    blank = walk[1].positions.copy()
+    blank[PELVIS] = np.nan
+    second = avatar.step(TrackingFrame(walk[1].time_s, blank, walk[1].orientations,
+                                       walk[1].truth, walk[1].flags))
+    assert np.array_equal(second.com_tracked, first.com_tracked)
+    third = avatar.step(walk[1])  # the same timestamp again
+    assert third.tracking_time_s > second.tracking_time_s
+    fresh = Avatar(AvatarConfig())
+    with pytest.raises(ValueError, match=r"^frame: expected a tracked pelvis \(waist\) position"):
+        fresh.step(TrackingFrame(0.0, blank, walk[0].orientations, walk[0].truth))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"method": "walk"}, "method: expected one of cps, cps-fixed, capture-point, got 'walk'"),
+        ({"height_m": 3.0}, "height_m: expected a human height in [0.5, 2.5] m, got 3.0"),
+        ({"mass_kg": -1.0}, "mass_kg: expected a finite value > 0, got -1.0"),
+        ({"user": ""}, "user: expected a non-empty name, got ''"),
+        (
+            {"colour": (2.0, 0.0, 0.0)},
+            "colour: expected three values in [0, 1], got (2.0, 0.0, 0.0)",
+        ),
+    ],
+)
+def test_config_validation(kwargs, message):
+    with pytest.raises(ValueError) as error:
+        AvatarConfig(**kwargs)
+    assert str(error.value) == message

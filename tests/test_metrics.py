@@ -1,0 +1,236 @@
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from client.metrics import (
+    Trace,
+    compute_metrics,
+    foot_penetration,
+    foot_skating,
+    match_steps,
+    runs,
+    standing_mask,
+    step_events,
+    truth_footsteps,
+    zmp_inside,
+)
+from client.tracking import FrameFlag
+from solver.polygons import convex_hull, sole_polygon
+
+DT = 0.01
+
+
+def make_trace(
+    count: int,
+    waist=None,
+    feet=None,
+    contact=None,
+    truth=None,
+    statuses=None,
+    flags=None,
+) -> Trace:
+    times = np.arange(count) * DT
+    waist = np.tile([0.0, 0.0, 0.9], (count, 1)) if waist is None else waist
+    if feet is None:
+        feet = np.zeros((count, 2, 3))
+        feet[:, 0, 1], feet[:, 1, 1] = 0.08, -0.08
+    contact = np.ones((count, 2), dtype=bool) if contact is None else contact
+    polygons = []
+    for index in range(count):
+        corners = [
+            sole_polygon(feet[index, foot, :2], 0.0, 0.25, 0.10)
+            for foot in (0, 1)
+            if contact[index, foot]
+        ]
+        polygons.append(convex_hull(np.vstack(corners)) if corners else np.zeros((0, 2)))
+    return Trace(
+        times=times,
+        waist_positions=waist,
+        feet_positions=feet,
+        feet_yaw=np.zeros((count, 2)),
+        feet_contact=contact,
+        support_polygons=tuple(polygons),
+        plan_statuses=np.array(["captured"] * count if statuses is None else statuses, object),
+        flags=np.zeros(count, dtype=np.int64) if flags is None else flags,
+        truth=np.full((count, 4, 3), np.nan) if truth is None else truth,
+        tick_s=np.full(count, 0.0005),
+        upper_body_errors=np.full(count, np.nan),
+    )
+
+
+def walking_feet(count: int, step_every: int = 60, swing: int = 30, length: float = 0.5):
+    """Feet that alternate steps of `length` along x; returns positions and contacts."""
+    feet = np.zeros((count, 2, 3))
+    feet[:, 0, 1], feet[:, 1, 1] = 0.08, -0.08
+    contact = np.ones((count, 2), dtype=bool)
+    x = [0.0, 0.0]
+    for start in range(10, count - swing - 1, step_every):
+        foot = (start // step_every) % 2
+        for k in range(swing):
+            feet[start + k, foot, 0] = x[foot] + length * (k + 1) / swing
+            feet[start + k, foot, 2] = 0.1 * math.sin(math.pi * (k + 1) / swing)
+            contact[start + k, foot] = False
+        x[foot] += length
+        feet[start + swing :, foot, 0] = x[foot]
+    return feet, contact
+
+
+def test_runs():
+    assert runs(np.array([0, 1, 1, 0, 1], dtype=bool)) == [(1, 3), (4, 5)]
+    assert runs(np.zeros(3, dtype=bool)) == []
+
+
+def test_step_events_period_and_length():
+    feet, contact = walking_feet(400)
+    trace = make_trace(400, feet=feet, contact=contact)
+    events = step_events(trace)
+    assert len(events) == 6
+    assert [event.foot for event in events] == [0, 1, 0, 1, 0, 1]
+    assert all(event.length_m == pytest.approx(0.5) for event in events)
+    metrics = compute_metrics(trace)
+    assert metrics["steps"] == 6
+    assert metrics["step_period_mean_s"] == pytest.approx(0.6)
+    assert metrics["step_duration_mean_s"] == pytest.approx(0.31)
+    assert metrics["foot_skating_m"] == 0.0
+
+
+def test_foot_skating_is_the_mean_slide_per_stance():
+    feet, contact = walking_feet(400)
+    feet[:, 1, 0] += np.linspace(0.0, 0.04, 400)  # the right foot slides 4 cm over the run
+    trace = make_trace(400, feet=feet, contact=contact)
+    stances = len(runs(contact[:, 0])) + len(runs(contact[:, 1]))
+    right_slide = sum(
+        0.04 / 399 * (stop - start - 1) for start, stop in runs(contact[:, 1])
+    )
+    assert foot_skating(trace) == pytest.approx(right_slide / stances)
+
+
+def test_foot_penetration():
+    feet, contact = walking_feet(200)
+    feet[50, 0, 2] = -0.012
+    assert foot_penetration(make_trace(200, feet=feet, contact=contact)) == pytest.approx(0.012)
+    assert foot_penetration(make_trace(200)) == 0.0
+
+
+def test_contact_stability_and_infeasible_fraction():
+    statuses = ["captured"] * 150 + ["fallback"] * 50
+    assert compute_metrics(make_trace(200, statuses=statuses))["contact_stability"] == 1.0
+    metrics = compute_metrics(make_trace(200, statuses=statuses))
+    assert metrics["infeasible_fraction"] == 0.25
+    contact = np.ones((200, 2), dtype=bool)
+    contact[100:] = False
+    trace = make_trace(200, contact=contact)
+    assert compute_metrics(trace)["contact_stability"] == pytest.approx(0.5)
+    zmp = np.zeros((200, 2))
+    assert zmp_inside(zmp, trace.support_polygons).sum() == 100
+
+
+def test_lost_frames_do_not_count_toward_contact_stability():
+    contact = np.ones((200, 2), dtype=bool)
+    contact[100:] = False
+    flags = np.zeros(200, dtype=np.int64)
+    flags[100:] = FrameFlag.LOST
+    metrics = compute_metrics(make_trace(200, contact=contact, flags=flags))
+    assert metrics["contact_stability"] == 1.0
+    assert metrics["bad_frames"] == 100
+
+
+def test_spurious_steps_while_the_operator_stands():
+    feet, contact = walking_feet(1700, step_every=400)
+    trace = make_trace(1700, feet=feet, contact=contact)  # the waist never moves
+    assert standing_mask(trace).all()
+    metrics = compute_metrics(trace)
+    assert metrics["standing_s"] == pytest.approx(17.0)
+    assert metrics["spurious_steps"] == 5
+    assert metrics["spurious_steps_per_17s"] == pytest.approx(5.0)
+
+
+def test_walking_waist_is_not_standing():
+    waist = np.tile([0.0, 0.0, 0.9], (600, 1))
+    waist[:, 0] = np.arange(600) * DT * 1.0
+    mask = standing_mask(make_trace(600, waist=waist))
+    assert not mask.any()
+
+
+def truth_walk(count: int, step_every: int = 60, length: float = 0.5):
+    """Recorded ankles and toes of alternating steps along x (toe 0.15 m ahead)."""
+    feet, _ = walking_feet(count, step_every=step_every, swing=30, length=length)
+    truth = np.zeros((count, 4, 3))
+    truth[:, 0:2] = feet
+    truth[:, 2:4] = feet + np.array([0.15, 0.0, 0.0])
+    return truth
+
+
+def test_truth_footsteps_follow_the_readme_rules():
+    truth = truth_walk(400)
+    steps = truth_footsteps(np.arange(400) * DT, truth)
+    assert len(steps) == 6
+    assert [step.foot for step in steps] == [0, 1, 0, 1, 0, 1]
+    assert steps[0].position == pytest.approx([0.5 + 0.075, 0.08], abs=1e-9)
+    # an in-place shift of 5 cm is not a step
+    short = truth_walk(400, length=0.05)
+    assert truth_footsteps(np.arange(400) * DT, short) == []
+
+
+def test_truth_comparison_metrics():
+    truth = truth_walk(400)
+    feet, contact = walking_feet(400)
+    waist = np.tile([0.0, 0.0, 0.9], (400, 1))
+    waist[:, 0] = np.linspace(0.0, 1.5, 400)
+    trace = make_trace(400, waist=waist, feet=feet, contact=contact, truth=truth)
+    metrics = compute_metrics(trace)
+    assert metrics["truth_steps"] == 6
+    assert metrics["step_count_ratio"] == pytest.approx(1.0)
+    assert metrics["matched_steps"] == 6
+    # avatar soles land on the ankle positions, the truth foot is the ankle-toe middle
+    assert metrics["landing_error_mean_m"] == pytest.approx(0.075, abs=1e-9)
+    assert metrics["timing_error_mean_s"] < 0.1
+    assert 0.0 <= metrics["truth_contact_stability"] <= 1.0
+    pairs = match_steps(step_events(trace), truth_footsteps(trace.times, truth))
+    assert all(event.foot == step.foot for event, step in pairs)
+
+
+def test_metrics_are_json_ready_and_named():
+    metrics = compute_metrics(make_trace(50))
+    for key in ("frames", "duration_s", "contact_stability", "steps", "step_period_mean_s",
+                "infeasible_fraction", "foot_skating_m", "bad_frames", "tick_ms_median",
+                "tick_ms_p99", "upper_body_error_max_m"):
+        assert key in metrics
+    assert metrics["tick_ms_median"] == pytest.approx(0.5)
+    json.dumps(metrics)
+
+
+def test_trace_validation():
+    trace = make_trace(10)
+    with pytest.raises(ValueError, match=r"^feet_yaw: expected shape \(10, 2\), got \(9, 2\)$"):
+        Trace(**{**trace.__dict__, "feet_yaw": np.zeros((9, 2))})
+    with pytest.raises(ValueError, match=r"^support_polygons: expected 10 polygons, got 3$"):
+        Trace(**{**trace.__dict__, "support_polygons": trace.support_polygons[:3]})
+
+
+WALKING_CLIPS = (
+    "pymo_figure8_walk",
+    "bandai2_walk_normal",
+    "bandai2_walk_elderly",
+    "bandai2_walk_turn_left",
+    "bandai2_walk_turn_right",
+    "mct_walk2_markers",
+    "cmu13_10_reach_tiptoe_daz",
+)
+
+
+@pytest.mark.parametrize("clip", WALKING_CLIPS)
+def test_truth_footsteps_reproduce_the_readme_counts(shared_data, clip):
+    from client.sources.csv import read_tracking_csv
+
+    path = shared_data / "mocap" / f"{clip}.csv"
+    if not path.is_file():
+        pytest.skip(f"{path} not present")
+    info = json.loads(path.with_suffix(".json").read_text())
+    raw = read_tracking_csv(path)
+    steps = truth_footsteps(raw.times, raw.truth)
+    assert len(steps) == info["steps_total"]
