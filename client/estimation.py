@@ -42,16 +42,16 @@ class ComEstimate:
     """Filtered CoM state at one tick (world frame).
 
     Attributes:
-        time_s: Time of the estimate, in s.
         position: ``(3,)`` CoM position, in m.
         velocity: ``(3,)`` CoM velocity, in m/s.
         acceleration: ``(3,)`` CoM acceleration, in m/s².
+        time_s: Time of the estimate, in s.
     """
 
-    time_s: float
     position: np.ndarray
     velocity: np.ndarray
     acceleration: np.ndarray
+    time_s: float = float("nan")
 
 
 def _transition(dt: float) -> np.ndarray:
@@ -118,7 +118,7 @@ class ComEstimator:
 
     def _estimate(self) -> ComEstimate:
         return ComEstimate(
-            float(self._time), self._state[0].copy(), self._state[1].copy(), self._state[2].copy()
+            self._state[0].copy(), self._state[1].copy(), self._state[2].copy(), float(self._time)
         )
 
     def update(self, time_s: float, waist_position: np.ndarray) -> ComEstimate:
