@@ -208,7 +208,7 @@ class MasterServer:
             )
             self._reject(identity, source, verdict, notify=False)
             return None
-        message = pb.ClientMessage()
+        message = pb.ClientMessageView()
         try:
             message.ParseFromString(payload)
         except (DecodeError, RuntimeError, ValueError) as error:
@@ -241,13 +241,14 @@ class MasterServer:
         return avatar
 
     def _handle_state(
-        self, identity: bytes, source: str, state: pb.AvatarState, now_s: float, wall_s: float
+        self, identity: bytes, source: str, state: pb.AvatarStateView, now_s: float, wall_s: float
     ) -> bytes | None:
         known = self.scene.avatars.get(state.user)
         segments = joints = None
-        if known is not None and known.session_id == state.session_id:
+        same_session = known is not None and known.session_id == state.session_id
+        if known is not None and same_session:
             segments, joints = known.segment_count, known.joint_count
-        verdict = check_state(state, segments, joints, self.config.limits)
+        verdict = check_state(state, segments, joints, self.config.limits, same_session)
         if verdict is not None:
             label = f"{source} ({state.user})" if state.user else source
             self._reject(identity, label, verdict, notify=True)
@@ -255,6 +256,7 @@ class MasterServer:
         avatar = self._claim(identity, source, state.user, state.session_id, now_s)
         if avatar is None:
             return None
+        state.DiscardUnknownFields()  # forward exactly what was checked
         encoded = state.SerializeToString()
         if not self.scene.accept_state(avatar, state.sequence, encoded, now_s):
             verdict = Verdict(

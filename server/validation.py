@@ -13,7 +13,7 @@ import math
 from collections import Counter
 from collections.abc import Iterable
 from dataclasses import dataclass
-from itertools import chain
+from functools import lru_cache
 
 import numpy as np
 
@@ -102,119 +102,162 @@ def _name(value: str, field: str, limits: Limits) -> Verdict | None:
     return None
 
 
-def check_state(
-    state: pb.AvatarState,
-    segment_count: int | None = None,
-    joint_count: int | None = None,
-    limits: Limits = DEFAULT_LIMITS,
-) -> Verdict | None:
-    """Check one avatar state on its own and against its skeleton's sizes.
+def as_view(state: pb.AvatarState) -> pb.AvatarStateView:
+    """The ``AvatarStateView`` of a parsed state (for tools and tests)."""
+    return pb.AvatarStateView.FromString(state.SerializeToString())
 
-    Args:
-        state: The parsed state.
-        segment_count: ``S`` of the session's skeleton, ``None`` when unknown.
-        joint_count: ``J`` of the session's skeleton, ``None`` when unknown.
-        limits: Plausibility bounds.
 
-    Returns:
-        ``None`` when acceptable, else the first failure found.
-    """
-    verdict = _name(state.user, "user", limits) or _name(state.session_id, "session_id", limits)
-    if verdict:
-        return verdict
-    if (
-        state.method not in _METHODS
-        or state.plan.status not in _PLAN_STATUSES
-        or state.plan.swing_foot not in _FEET
-    ):
-        return Verdict("unknown_enum", "method, plan.status or plan.swing_foot not in the schema")
-    positions = state.segment_positions
-    orientations = state.segment_orientations
-    count = len(positions) // 3
-    shapes = (
-        ("root_position", len(state.root_position), 3),
-        ("root_orientation", len(state.root_orientation), 4),
-        ("com_tracked", len(state.com_tracked), 3),
-        ("com_body", len(state.com_body), 3),
-        ("zmp", len(state.zmp), 3),
-        ("left_foot.position", len(state.left_foot.position), 3),
-        ("right_foot.position", len(state.right_foot.position), 3),
-        ("plan.landing", len(state.plan.landing), 3),
-        ("segment_positions", len(positions), 3 * count),
-        ("segment_orientations", len(orientations), 4 * count),
+@lru_cache(maxsize=256)
+def _bounds(count: int, joints: int, vertices: int, limits: Limits) -> np.ndarray:
+    """Largest magnitude of every value in ``_numbers`` order."""
+    positions = 3 * count + 3 * 7 + 2 * vertices  # segments, 7 vectors, polygon
+    return np.concatenate(
+        (
+            np.full(positions, limits.max_abs_position_m),
+            np.full(4 * (count + 1), 1.0 + limits.quaternion_norm_tolerance),
+            np.full(joints, limits.max_abs_angle_rad),
+        )
     )
-    for name, got, expected in shapes:
-        if got != expected:
-            return Verdict("bad_shape", f"{name} has {got} values, expected {expected}")
-    if count > limits.max_segments or len(state.joint_angles) > limits.max_joints:
-        return Verdict("absurd_value", "too many segments or joints")
-    if segment_count is not None and count != segment_count:
-        return Verdict("bad_shape", f"{count} segments, the skeleton has {segment_count}")
-    if joint_count is not None and len(state.joint_angles) != joint_count:
-        return Verdict(
-            "bad_shape", f"{len(state.joint_angles)} joint angles, the skeleton has {joint_count}"
-        )
-    polygon = state.support_polygon
-    if len(polygon) % 2 or len(polygon) // 2 > limits.max_polygon_vertices:
-        return Verdict("bad_shape", f"support_polygon has {len(polygon)} values")
-    if len(state.metrics) > limits.max_metrics:
-        return Verdict(
-            "absurd_value", f"{len(state.metrics)} metrics, at most {limits.max_metrics}"
-        )
-    position_fields = (
-        ("segment_positions", positions),
+
+
+def _position_fields(state: pb.AvatarStateView) -> tuple[tuple[str, bytes], ...]:
+    return (
+        ("segment_positions", state.segment_positions),
         ("root_position", state.root_position),
         ("com_tracked", state.com_tracked),
         ("com_body", state.com_body),
         ("zmp", state.zmp),
-        ("support_polygon", polygon),
         ("left_foot.position", state.left_foot.position),
         ("right_foot.position", state.right_foot.position),
         ("plan.landing", state.plan.landing),
+        ("support_polygon", state.support_polygon),
     )
-    all_positions = np.fromiter(chain.from_iterable(field for _, field in position_fields), float)
-    bound = limits.max_abs_position_m
-    if not (np.abs(all_positions) <= bound).all():  # false for NaN too
-        for name, values in position_fields:  # slow path: name the field
-            verdict = _finite_and_bounded(values, bound, name)
-            if verdict:
-                return verdict
-    angle = limits.max_abs_angle_rad
+
+
+def _name_the_bad_value(state: pb.AvatarStateView, limits: Limits) -> Verdict:
+    """Slow path once a vectorized check failed: which field, and why."""
+    fields = (
+        *((name, raw, limits.max_abs_position_m) for name, raw in _position_fields(state)),
+        ("root_orientation", state.root_orientation, 1.0 + limits.quaternion_norm_tolerance),
+        (
+            "segment_orientations",
+            state.segment_orientations,
+            1.0 + limits.quaternion_norm_tolerance,
+        ),
+        ("joint_angles", state.joint_angles, limits.max_abs_angle_rad),
+    )
+    for name, raw, bound in fields:
+        verdict = _finite_and_bounded(np.frombuffer(raw, dtype="<f8").tolist(), bound, name)
+        if verdict:
+            return verdict
+    return Verdict("absurd_value", "a value is out of range")  # pragma: no cover
+
+
+def check_state(
+    state: pb.AvatarStateView,
+    segment_count: int | None = None,
+    joint_count: int | None = None,
+    limits: Limits = DEFAULT_LIMITS,
+    names_checked: bool = False,
+) -> Verdict | None:
+    """Check one avatar state on its own and against its skeleton's sizes.
+
+    Works on the wire-compatible ``AvatarStateView`` (arrays as raw
+    little-endian bytes, see ``footfall.proto``) so that all numbers are
+    checked by a handful of vectorized operations.
+
+    Args:
+        state: The parsed view of the state.
+        segment_count: ``S`` of the session's skeleton, ``None`` when unknown.
+        joint_count: ``J`` of the session's skeleton, ``None`` when unknown.
+        limits: Plausibility bounds.
+        names_checked: The user and session were already accepted (they
+            name a live session), skip their checks.
+
+    Returns:
+        ``None`` when acceptable, else the first failure found.
+    """
+    if not names_checked:
+        verdict = _name(state.user, "user", limits) or _name(state.session_id, "session_id", limits)
+        if verdict:
+            return verdict
     plan = state.plan
+    if (
+        state.method not in _METHODS
+        or plan.status not in _PLAN_STATUSES
+        or plan.swing_foot not in _FEET
+    ):
+        return Verdict("unknown_enum", "method, plan.status or plan.swing_foot not in the schema")
+    fields = _position_fields(state)
+    root_orientation = state.root_orientation
+    orientations = state.segment_orientations
+    joints_raw = state.joint_angles
+    count = len(fields[0][1]) // 24
+    expected = (24 * count, 24, 24, 24, 24, 24, 24, 24)
+    for (name, raw), size in zip(fields, expected, strict=False):
+        if len(raw) != size:
+            return Verdict("bad_shape", f"{name} has {len(raw) / 8:g} values, expected {size // 8}")
+    if len(root_orientation) != 32 or len(orientations) != 32 * count:
+        return Verdict(
+            "bad_shape",
+            f"root_orientation / segment_orientations have {len(root_orientation) / 8:g} / "
+            f"{len(orientations) / 8:g} values, expected 4 / {4 * count}",
+        )
+    polygon = fields[-1][1]
+    if len(joints_raw) % 8 or len(polygon) % 16:
+        return Verdict("bad_shape", "joint_angles or support_polygon has a partial value")
+    joints, vertices = len(joints_raw) // 8, len(polygon) // 16
+    if count > limits.max_segments or joints > limits.max_joints:
+        return Verdict("absurd_value", "too many segments or joints")
+    if vertices > limits.max_polygon_vertices:
+        return Verdict("bad_shape", f"support_polygon has {vertices} vertices")
+    if segment_count is not None and count != segment_count:
+        return Verdict("bad_shape", f"{count} segments, the skeleton has {segment_count}")
+    if joint_count is not None and joints != joint_count:
+        return Verdict("bad_shape", f"{joints} joint angles, the skeleton has {joint_count}")
+    metrics = state.metrics
+    if len(metrics) > limits.max_metrics:
+        return Verdict("absurd_value", f"{len(metrics)} metrics, at most {limits.max_metrics}")
+    raw = b"".join((*(raw for _, raw in fields), root_orientation, orientations, joints_raw))
+    values = np.frombuffer(raw, dtype="<f8")
+    if not (np.abs(values) <= _bounds(count, joints, vertices, limits)).all():  # NaN fails too
+        return _name_the_bad_value(state, limits)
+    start = 3 * count + 21 + 2 * vertices
+    quaternions = values[start : start + 4 * (count + 1)].reshape(-1, 4)
+    squared = np.einsum("ij,ij->i", quaternions, quaternions)
+    tolerance = limits.quaternion_norm_tolerance
+    low, high = (1.0 - tolerance) ** 2, (1.0 + tolerance) ** 2
+    if not ((squared >= low) & (squared <= high)).all():
+        worst = int(np.argmax(np.abs(squared - 1.0)))
+        name = "root_orientation" if worst == 0 else f"segment_orientations[{worst - 1}]"
+        return Verdict("absurd_value", f"{name} is not a unit quaternion")
+    left_yaw, right_yaw = state.left_foot.yaw, state.right_foot.yaw
+    duration = plan.duration_s  # +inf: no contact switch planned (captured)
     scalars = (
         state.tracking_time_s,
         state.send_time_s,
         plan.alpha,
         plan.omega_i,
+        left_yaw,
+        right_yaw,
     )
-    verdict = (
-        _finite_and_bounded(state.joint_angles, angle, "joint_angles")
-        or _finite_and_bounded((state.left_foot.yaw, state.right_foot.yaw), angle, "foot yaw")
-        or _finite_and_bounded(state.metrics.values(), 1e12, "metrics")
-    )
-    if verdict:
-        return verdict
-    if not math.isfinite(sum(scalars)):
-        return Verdict("not_finite", "a time or plan scalar holds NaN or infinity")
-    duration = plan.duration_s  # +inf: no contact switch planned (captured)
-    if math.isnan(duration):
-        return Verdict("not_finite", "plan.duration_s is NaN")
+    if not math.isfinite(sum(scalars)) or math.isnan(duration):
+        return Verdict("not_finite", "a time, foot yaw or plan scalar holds NaN or infinity")
+    angle = limits.max_abs_angle_rad
+    if abs(left_yaw) > angle or abs(right_yaw) > angle:
+        return Verdict("absurd_value", f"foot yaw exceeds +-{angle:g}")
     if state.send_time_s <= 0.0 or not (0.0 <= duration <= 1e3 or duration == math.inf):
         return Verdict("absurd_value", "send_time_s or plan.duration_s out of range")
     if abs(plan.omega_i) > 1e3 or abs(plan.alpha) > 1e3:
         return Verdict("absurd_value", "plan.omega_i or plan.alpha out of range")
-    for key in state.metrics:
-        verdict = _name(key, "metrics key", limits)
+    if metrics:
+        verdict = _finite_and_bounded(metrics.values(), 1e12, "metrics")
         if verdict:
             return verdict
-    quaternions = np.fromiter(chain(state.root_orientation, orientations), float).reshape(-1, 4)
-    if not np.isfinite(quaternions).all():
-        return Verdict("not_finite", "root_orientation or segment_orientations holds NaN or inf")
-    norms = np.sqrt(np.einsum("ij,ij->i", quaternions, quaternions))
-    worst = int(np.argmax(np.abs(norms - 1.0)))
-    if abs(norms[worst] - 1.0) > limits.quaternion_norm_tolerance:
-        name = "root_orientation" if worst == 0 else f"segment_orientations[{worst - 1}]"
-        return Verdict("absurd_value", f"{name} is not a unit quaternion")
+        for key in metrics:
+            verdict = _name(key, "metrics key", limits)
+            if verdict:
+                return verdict
     return None
 
 

@@ -124,6 +124,7 @@ def test_hostile_input_is_rejected_counted_and_leaves_others_served(server, cont
     alice = [a for a in reply.avatars if a.user == "alice"]
     assert len(alice) == 1 and alice[0].session_id == "s-alice"
     assert not [a for a in reply.avatars if a.user == "mallory"]
+
     def thief_told():
         thief.publish(make_state("alice", 10_001, session_id="s-thief"))  # reads replies
         return thief.rejections.get("user_taken")

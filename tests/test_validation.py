@@ -6,7 +6,12 @@ from avatar_factory import make_skeleton, make_state
 
 from proto.footfall.v1 import footfall_pb2 as pb
 from server import codec
-from server.validation import REASONS, RejectionLog, Verdict, check_skeleton, check_state
+from server.validation import REASONS, RejectionLog, Verdict, as_view, check_skeleton
+from server.validation import check_state as check_view
+
+
+def check_state(message, *args):
+    return check_view(as_view(message), *args)
 
 
 def state_message():

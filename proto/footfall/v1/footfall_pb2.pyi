@@ -310,3 +310,108 @@ class ControlReply(_message.Message):
     probe: ProbeReply
     rejection: Rejection
     def __init__(self, probe: _Optional[_Union[ProbeReply, _Mapping]] = ..., rejection: _Optional[_Union[Rejection, _Mapping]] = ...) -> None: ...
+
+class FootStateView(_message.Message):
+    __slots__ = ("position", "yaw", "in_contact")
+    POSITION_FIELD_NUMBER: _ClassVar[int]
+    YAW_FIELD_NUMBER: _ClassVar[int]
+    IN_CONTACT_FIELD_NUMBER: _ClassVar[int]
+    position: bytes
+    yaw: float
+    in_contact: bool
+    def __init__(self, position: _Optional[bytes] = ..., yaw: _Optional[float] = ..., in_contact: _Optional[bool] = ...) -> None: ...
+
+class StepPlanView(_message.Message):
+    __slots__ = ("status", "swing_foot", "landing", "duration_s", "alpha", "omega_i", "region_index")
+    STATUS_FIELD_NUMBER: _ClassVar[int]
+    SWING_FOOT_FIELD_NUMBER: _ClassVar[int]
+    LANDING_FIELD_NUMBER: _ClassVar[int]
+    DURATION_S_FIELD_NUMBER: _ClassVar[int]
+    ALPHA_FIELD_NUMBER: _ClassVar[int]
+    OMEGA_I_FIELD_NUMBER: _ClassVar[int]
+    REGION_INDEX_FIELD_NUMBER: _ClassVar[int]
+    status: PlanStatus
+    swing_foot: Foot
+    landing: bytes
+    duration_s: float
+    alpha: float
+    omega_i: float
+    region_index: int
+    def __init__(self, status: _Optional[_Union[PlanStatus, str]] = ..., swing_foot: _Optional[_Union[Foot, str]] = ..., landing: _Optional[bytes] = ..., duration_s: _Optional[float] = ..., alpha: _Optional[float] = ..., omega_i: _Optional[float] = ..., region_index: _Optional[int] = ...) -> None: ...
+
+class AvatarStateView(_message.Message):
+    __slots__ = ("user", "session_id", "sequence", "tracking_time_s", "send_time_s", "method", "root_position", "root_orientation", "joint_angles", "segment_positions", "segment_orientations", "left_foot", "right_foot", "com_tracked", "com_body", "zmp", "support_polygon", "plan", "metrics")
+    class MetricsEntry(_message.Message):
+        __slots__ = ("key", "value")
+        KEY_FIELD_NUMBER: _ClassVar[int]
+        VALUE_FIELD_NUMBER: _ClassVar[int]
+        key: str
+        value: float
+        def __init__(self, key: _Optional[str] = ..., value: _Optional[float] = ...) -> None: ...
+    USER_FIELD_NUMBER: _ClassVar[int]
+    SESSION_ID_FIELD_NUMBER: _ClassVar[int]
+    SEQUENCE_FIELD_NUMBER: _ClassVar[int]
+    TRACKING_TIME_S_FIELD_NUMBER: _ClassVar[int]
+    SEND_TIME_S_FIELD_NUMBER: _ClassVar[int]
+    METHOD_FIELD_NUMBER: _ClassVar[int]
+    ROOT_POSITION_FIELD_NUMBER: _ClassVar[int]
+    ROOT_ORIENTATION_FIELD_NUMBER: _ClassVar[int]
+    JOINT_ANGLES_FIELD_NUMBER: _ClassVar[int]
+    SEGMENT_POSITIONS_FIELD_NUMBER: _ClassVar[int]
+    SEGMENT_ORIENTATIONS_FIELD_NUMBER: _ClassVar[int]
+    LEFT_FOOT_FIELD_NUMBER: _ClassVar[int]
+    RIGHT_FOOT_FIELD_NUMBER: _ClassVar[int]
+    COM_TRACKED_FIELD_NUMBER: _ClassVar[int]
+    COM_BODY_FIELD_NUMBER: _ClassVar[int]
+    ZMP_FIELD_NUMBER: _ClassVar[int]
+    SUPPORT_POLYGON_FIELD_NUMBER: _ClassVar[int]
+    PLAN_FIELD_NUMBER: _ClassVar[int]
+    METRICS_FIELD_NUMBER: _ClassVar[int]
+    user: str
+    session_id: str
+    sequence: int
+    tracking_time_s: float
+    send_time_s: float
+    method: Method
+    root_position: bytes
+    root_orientation: bytes
+    joint_angles: bytes
+    segment_positions: bytes
+    segment_orientations: bytes
+    left_foot: FootStateView
+    right_foot: FootStateView
+    com_tracked: bytes
+    com_body: bytes
+    zmp: bytes
+    support_polygon: bytes
+    plan: StepPlanView
+    metrics: _containers.ScalarMap[str, float]
+    def __init__(self, user: _Optional[str] = ..., session_id: _Optional[str] = ..., sequence: _Optional[int] = ..., tracking_time_s: _Optional[float] = ..., send_time_s: _Optional[float] = ..., method: _Optional[_Union[Method, str]] = ..., root_position: _Optional[bytes] = ..., root_orientation: _Optional[bytes] = ..., joint_angles: _Optional[bytes] = ..., segment_positions: _Optional[bytes] = ..., segment_orientations: _Optional[bytes] = ..., left_foot: _Optional[_Union[FootStateView, _Mapping]] = ..., right_foot: _Optional[_Union[FootStateView, _Mapping]] = ..., com_tracked: _Optional[bytes] = ..., com_body: _Optional[bytes] = ..., zmp: _Optional[bytes] = ..., support_polygon: _Optional[bytes] = ..., plan: _Optional[_Union[StepPlanView, _Mapping]] = ..., metrics: _Optional[_Mapping[str, float]] = ...) -> None: ...
+
+class ClientMessageView(_message.Message):
+    __slots__ = ("state", "skeleton", "heartbeat")
+    STATE_FIELD_NUMBER: _ClassVar[int]
+    SKELETON_FIELD_NUMBER: _ClassVar[int]
+    HEARTBEAT_FIELD_NUMBER: _ClassVar[int]
+    state: AvatarStateView
+    skeleton: Skeleton
+    heartbeat: Heartbeat
+    def __init__(self, state: _Optional[_Union[AvatarStateView, _Mapping]] = ..., skeleton: _Optional[_Union[Skeleton, _Mapping]] = ..., heartbeat: _Optional[_Union[Heartbeat, _Mapping]] = ...) -> None: ...
+
+class SceneStateView(_message.Message):
+    __slots__ = ("server_time_s", "sequence", "avatars", "skeletons", "removed", "kind", "keyframe")
+    SERVER_TIME_S_FIELD_NUMBER: _ClassVar[int]
+    SEQUENCE_FIELD_NUMBER: _ClassVar[int]
+    AVATARS_FIELD_NUMBER: _ClassVar[int]
+    SKELETONS_FIELD_NUMBER: _ClassVar[int]
+    REMOVED_FIELD_NUMBER: _ClassVar[int]
+    KIND_FIELD_NUMBER: _ClassVar[int]
+    KEYFRAME_FIELD_NUMBER: _ClassVar[int]
+    server_time_s: float
+    sequence: int
+    avatars: _containers.RepeatedCompositeFieldContainer[AvatarStateView]
+    skeletons: _containers.RepeatedCompositeFieldContainer[Skeleton]
+    removed: _containers.RepeatedScalarFieldContainer[str]
+    kind: SceneKind
+    keyframe: bool
+    def __init__(self, server_time_s: _Optional[float] = ..., sequence: _Optional[int] = ..., avatars: _Optional[_Iterable[_Union[AvatarStateView, _Mapping]]] = ..., skeletons: _Optional[_Iterable[_Union[Skeleton, _Mapping]]] = ..., removed: _Optional[_Iterable[str]] = ..., kind: _Optional[_Union[SceneKind, str]] = ..., keyframe: _Optional[bool] = ...) -> None: ...

@@ -1,0 +1,376 @@
+"""``footfall bench network``: N clients at R Hz through a real server subprocess.
+
+Layout: the server runs as ``footfall server`` in its own process; load
+generators (``--generators`` processes, forked) each drive a share of the
+clients, one DEALER socket per client, sending pre-built ``AvatarState``
+messages (only the sequence and timestamps are appended per send: protobuf's
+last-field-wins rule) spread evenly over the tick; the benchmark process is
+the viewer, subscribed to full scenes and update batches.
+
+Measured: end-to-end latency from the client stamping ``send_time_s`` just
+before sending to the viewer receiving the first scene message that holds
+that state (p50/p99/max, ms); states lost (sent during the measured window
+and never seen by the viewer); server CPU as a fraction of one core, from
+``/proc/PID/stat`` (utime + stime) over the measured window.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing
+import os
+import signal
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+from multiprocessing.connection import Connection
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+TARGET = {"clients": 64, "rate_hz": 100.0, "lost": 0, "latency_ms_p99": 5.0, "cpu": 0.5}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``footfall bench network``."""
+    parser.add_argument("--clients", type=int, default=64, help="simulated clients")
+    parser.add_argument("--rate", type=float, default=100.0, help="states per client per s")
+    parser.add_argument("--seconds", type=float, default=10.0, help="measured duration, s")
+    parser.add_argument("--warmup", type=float, default=2.0, help="unmeasured start, s")
+    parser.add_argument("--generators", type=int, default=2, help="load generator processes")
+    parser.add_argument("--segments", type=int, default=17, help="segments per avatar")
+    parser.add_argument("--port", type=int, default=0, help="base port (0: pick a free one)")
+    parser.add_argument("--json", type=Path, metavar="OUT", help="also write the results here")
+
+
+def _free_base_port() -> int:
+    import socket
+
+    for _ in range(100):
+        with socket.socket() as probe:
+            probe.bind(("127.0.0.1", 0))
+            base = probe.getsockname()[1]
+        if base > 65000:
+            continue
+        holders = []
+        try:
+            for port in (base, base + 1, base + 2):
+                holder = socket.socket()
+                holders.append(holder)
+                holder.bind(("127.0.0.1", port))
+            return base
+        except OSError:
+            continue
+        finally:
+            for holder in holders:
+                holder.close()
+    raise RuntimeError("no free port triple on 127.0.0.1")
+
+
+def _messages(user: str, segments: int) -> tuple[bytes, bytes]:
+    """Encoded Skeleton ClientMessage and the AvatarState base of one client."""
+    from proto.footfall.v1 import footfall_pb2 as pb
+
+    session = f"bench-{user}"
+    rng = np.random.default_rng(abs(hash(user)) % 2**32)
+    skeleton = pb.Skeleton(
+        user=user,
+        session_id=session,
+        segment_names=[f"segment_{k}" for k in range(segments)],
+        parents=[-1] + [k // 2 for k in range(1, segments)],
+        distal_offsets=[0.0, 0.0, -0.2] * segments,
+        radii=[0.05] * segments,
+        lengths=[0.2] * segments,
+        masses=[70.0 / segments] * segments,
+        joint_names=[f"joint_{k}" for k in range(2 * segments)],
+        height_m=1.75,
+        mass_kg=70.0,
+        colour=[0.5, 0.5, 0.5],
+    )
+    quaternions = rng.normal(size=(segments, 4))
+    quaternions /= np.linalg.norm(quaternions, axis=1, keepdims=True)
+    state = pb.AvatarState(
+        user=user,
+        session_id=session,
+        method=pb.METHOD_CPS,
+        root_position=[0.0, 0.0, 0.95],
+        root_orientation=[1.0, 0.0, 0.0, 0.0],
+        joint_angles=rng.uniform(-1, 1, 2 * segments).tolist(),
+        segment_positions=rng.uniform(-1, 1, 3 * segments).tolist(),
+        segment_orientations=quaternions.ravel().tolist(),
+        com_tracked=[0.0, 0.0, 0.95],
+        com_body=[0.0, 0.0, 0.97],
+        zmp=[0.0, 0.0, 0.0],
+        support_polygon=[0.1, 0.1, -0.1, 0.1, -0.1, -0.1, 0.1, -0.1],
+        metrics={"contact_stability": 0.98, "steps": 3.0},
+    )
+    state.left_foot.position[:] = [0.0, 0.1, 0.0]
+    state.right_foot.position[:] = [0.0, -0.1, 0.0]
+    state.plan.status = pb.PLAN_STATUS_CAPTURED
+    state.plan.landing[:] = [0.0, 0.0, 0.0]
+    state.plan.duration_s = math.inf
+    state.plan.alpha = 0.5
+    state.plan.omega_i = 3.2
+    state.plan.region_index = -1
+    return pb.ClientMessage(skeleton=skeleton).SerializeToString(), state.SerializeToString()
+
+
+def _generate(
+    ingest: str,
+    users: list[str],
+    phases: list[float],
+    rate_hz: float,
+    segments: int,
+    start_at: float,
+    stop_at: float,
+    connection: Connection,
+) -> None:
+    """One load generator process: send every user's states on schedule."""
+    import zmq
+
+    from server import wire
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    context = zmq.Context()
+    sockets = []
+    bases = []
+    for user in users:
+        socket = context.socket(zmq.DEALER)
+        socket.setsockopt(zmq.LINGER, 0)
+        socket.setsockopt(zmq.SNDHWM, 10_000)
+        socket.connect(ingest)
+        skeleton, base = _messages(user, segments)
+        socket.send(skeleton)
+        sockets.append(socket)
+        bases.append(base)
+    period = 1.0 / rate_hz
+    due = [start_at + phase * period for phase in phases]
+    sequences = [0] * len(users)
+    sent: list[list[tuple[int, float]]] = [[] for _ in users]
+    dropped = 0
+    tag_sequence, tag_tracking, tag_send = (
+        wire.varint(3 << 3),
+        wire.varint(4 << 3 | 1),
+        wire.varint(5 << 3 | 1),
+    )
+    pack = struct.pack
+    while True:
+        now = time.time()
+        if now >= stop_at:
+            break
+        earliest = min(due)
+        if earliest > now:
+            time.sleep(min(earliest - now, 0.001))
+            continue
+        for index, when in enumerate(due):
+            if when > now:
+                continue
+            due[index] = when + period
+            sequence = sequences[index]
+            sequences[index] = sequence + 1
+            stamp = time.time()
+            packed = pack("<d", stamp)
+            inner = (
+                bases[index]
+                + tag_sequence
+                + wire.varint(sequence)
+                + tag_tracking
+                + packed
+                + tag_send
+                + packed
+            )
+            try:
+                sockets[index].send(b"\x0a" + wire.varint(len(inner)) + inner, zmq.NOBLOCK)
+            except zmq.Again:
+                dropped += 1
+                continue
+            sent[index].append((sequence, stamp))
+    connection.send({"users": users, "sent": sent, "dropped": dropped})
+    connection.close()
+    for socket in sockets:
+        socket.close(linger=0)
+    context.term()
+
+
+def _cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def measure(args: argparse.Namespace) -> dict[str, Any]:
+    """Run the benchmark; the results dictionary."""
+    base = args.port or _free_base_port()
+    server_log = tempfile.TemporaryFile()
+    server = subprocess.Popen(
+        [sys.executable, "-m", "footfall.cli", "server", "--port", str(base), "--quiet"],
+        stdout=subprocess.DEVNULL,
+        stderr=server_log,
+        start_new_session=True,
+    )
+    generators: list[Any] = []
+    try:
+        users = [f"bench-{k:03d}" for k in range(args.clients)]
+        phases = [k / args.clients for k in range(args.clients)]
+        start_at = time.time() + 1.0
+        measure_from = start_at + args.warmup
+        stop_at = measure_from + args.seconds
+        fork = multiprocessing.get_context("fork")
+        pipes = []
+        for g in range(args.generators):
+            receiver, sender = fork.Pipe(duplex=False)
+            process = fork.Process(
+                target=_generate,
+                args=(
+                    f"tcp://127.0.0.1:{base}",
+                    users[g :: args.generators],
+                    phases[g :: args.generators],
+                    args.rate,
+                    args.segments,
+                    start_at,
+                    stop_at,
+                    sender,
+                ),
+                daemon=True,
+            )
+            process.start()
+            generators.append(process)
+            pipes.append(receiver)
+        import zmq
+
+        from proto.footfall.v1 import footfall_pb2 as pb
+        from server import transport
+        from server.probe_cli import query
+
+        context = zmq.Context()
+        viewer = context.socket(zmq.SUB)
+        viewer.setsockopt(zmq.LINGER, 0)
+        viewer.setsockopt(zmq.RCVHWM, 100_000)
+        viewer.setsockopt(zmq.SUBSCRIBE, transport.UPDATE_TOPIC)
+        address = transport.ServerAddress("127.0.0.1", base)
+        viewer.connect(address.scene)
+        first_seen: dict[tuple[str, int], float] = {}
+        message = pb.SceneState()
+        cpu_start = cpu_end = None
+        wall_start = wall_end = 0.0
+        deadline = stop_at + 1.0
+        print(
+            f"bench network: {args.clients} clients x {args.rate:g} Hz for {args.seconds:g} s "
+            f"(+{args.warmup:g} s warm-up), server on {address.ingest}",
+            file=sys.stderr,
+        )
+        while True:
+            now = time.time()
+            if cpu_start is None and now >= measure_from:
+                cpu_start, wall_start = _cpu_seconds(server.pid), time.monotonic()
+            if cpu_end is None and now >= stop_at:
+                cpu_end, wall_end = _cpu_seconds(server.pid), time.monotonic()
+            if now >= deadline:
+                break
+            if server.poll() is not None:
+                server_log.seek(0)
+                raise RuntimeError(f"the server exited early: {server_log.read().decode()}")
+            if not viewer.poll(10, zmq.POLLIN):
+                continue
+            for _ in range(1000):
+                try:
+                    frames = viewer.recv_multipart(zmq.NOBLOCK)
+                except zmq.Again:
+                    break
+                received = time.time()
+                message.ParseFromString(frames[1])
+                for state in message.avatars:
+                    key = (state.user, state.sequence)
+                    if key not in first_seen:
+                        first_seen[key] = received - state.send_time_s
+        probe = query(address, 2.0, context=context)
+        viewer.close(linger=0)
+        context.term()
+        reports = [pipe.recv() for pipe in pipes if pipe.poll(10.0)]
+    finally:
+        for process in generators:
+            process.join(timeout=5)
+            if process.is_alive():
+                process.kill()
+        if server.poll() is None:
+            server.send_signal(signal.SIGTERM)
+            try:
+                server.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                server.kill()
+                server.wait(timeout=5)
+    if len(reports) != args.generators:
+        raise RuntimeError("a load generator did not report")
+    measured_sent = 0
+    lost = 0
+    latencies = []
+    dropped = sum(report["dropped"] for report in reports)
+    for report in reports:
+        for user, sent in zip(report["users"], report["sent"], strict=True):
+            for sequence, stamp in sent:
+                if not measure_from <= stamp < stop_at:
+                    continue
+                measured_sent += 1
+                latency = first_seen.get((user, sequence))
+                if latency is None:
+                    lost += 1
+                else:
+                    latencies.append(latency * 1000.0)
+    values = np.asarray(latencies) if latencies else np.full(1, np.nan)
+    p50, p99 = np.percentile(values, [50, 99])
+    cpu_fraction = (
+        (cpu_end - cpu_start) / (wall_end - wall_start)
+        if cpu_start is not None and cpu_end is not None
+        else math.nan
+    )
+    results = {
+        "clients": args.clients,
+        "rate_hz": args.rate,
+        "seconds": args.seconds,
+        "segments": args.segments,
+        "generators": args.generators,
+        "sent": measured_sent,
+        "received": len(latencies),
+        "lost": lost + dropped,
+        "dropped_at_clients": dropped,
+        "latency_ms_p50": round(float(p50), 4),
+        "latency_ms_p99": round(float(p99), 4),
+        "latency_ms_max": round(float(values.max()), 4),
+        "server_cpu_fraction": round(float(cpu_fraction), 4),
+        "server_rejected": dict(probe.rejected) if probe is not None else None,
+        "server_accepted": probe.accepted if probe is not None else None,
+        "cpu_count": os.cpu_count(),
+        "load_average_1min": round(os.getloadavg()[0], 2),
+    }
+    results["meets_target"] = bool(
+        results["lost"] == 0
+        and results["latency_ms_p99"] <= TARGET["latency_ms_p99"]
+        and results["server_cpu_fraction"] <= TARGET["cpu"]
+    )
+    return results
+
+
+def run(args: argparse.Namespace) -> int:
+    """Measure and print; 2 on bad options."""
+    if not (1 <= args.clients <= 1000 and 0 < args.rate <= 1000 and args.seconds > 0):
+        print(
+            "footfall bench network: expected 1..1000 clients, 0 < rate <= 1000, seconds > 0",
+            file=sys.stderr,
+        )
+        return 2
+    if not 1 <= args.generators <= args.clients or args.warmup < 0.5:
+        print(
+            "footfall bench network: expected 1 <= generators <= clients, warm-up >= 0.5 s",
+            file=sys.stderr,
+        )
+        return 2
+    results = measure(args)
+    text = json.dumps(results, indent=2)
+    print(text)
+    if args.json is not None:
+        args.json.write_text(text + "\n")
+    return 0
