@@ -476,7 +476,7 @@ class PlannerConfig:
     Attributes:
         method: ``"cps"`` (α-optimized), ``"cps-fixed"`` or ``"capture-point"``.
         target_period_s: Step period the α search aims its t_c at, in s.
-        fixed_alpha: The α of ``cps-fixed``, in (0, 1).
+        fixed_alpha: The α of ``cps-fixed``, in (alpha_min, alpha_max).
         n: Number of segments of the uniform s-partition, >= 2.
         g: Gravity, in m/s².
         h_min: Lowest CoM height above the contact, in m (λ_max = g/h_min).
@@ -511,7 +511,7 @@ class PlannerConfig:
 
     method: str = "cps"
     target_period_s: float = 0.5
-    fixed_alpha: float = 0.5
+    fixed_alpha: float = 0.8
     n: int = 10
     g: float = 9.81
     h_min: float = 0.45
@@ -557,8 +557,11 @@ class PlannerConfig:
                 "alpha_min, alpha_max: expected 0 < alpha_min < alpha_max < 1, got "
                 f"{self.alpha_min}, {self.alpha_max}"
             )
-        if not 0.0 < self.fixed_alpha < 1.0:
-            raise ValueError(f"fixed_alpha: expected a value in (0, 1), got {self.fixed_alpha}")
+        if not self.alpha_min < self.fixed_alpha < self.alpha_max:
+            raise ValueError(
+                f"fixed_alpha: expected a value in (alpha_min, alpha_max) = ({self.alpha_min}, "
+                f"{self.alpha_max}), got {self.fixed_alpha}"
+            )
         for name, low in (("n", 2), ("levels", 1), ("alpha_candidates", 1),
                           ("capture_candidates", 1)):
             value = getattr(self, name)

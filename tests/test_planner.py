@@ -451,7 +451,8 @@ def test_non_convex_or_non_nested_regions_are_rejected() -> None:
     [
         ({"method": "magic"}, "method: expected one of cps, cps-fixed, capture-point, got 'magic'"),
         ({"h_min": 2.0}, "h_min: expected less than h_max=1.4, got 2.0"),
-        ({"fixed_alpha": 1.0}, "fixed_alpha: expected a value in (0, 1), got 1.0"),
+        ({"fixed_alpha": 0.5},
+         "fixed_alpha: expected a value in (alpha_min, alpha_max) = (0.5, 0.98), got 0.5"),
         ({"n": 1}, "n: expected an integer >= 2, got 1"),
         ({"target_period_s": -0.5}, "target_period_s: expected a positive finite number, got -0.5"),
     ],
