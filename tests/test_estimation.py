@@ -151,3 +151,17 @@ def test_heading_walking_backwards_keeps_facing_forward() -> None:
         )
         heading = estimator.update(t, positions)
     assert abs(heading) < np.radians(5.0)
+
+
+@pytest.mark.parametrize(
+    ("jerk_density", "lag_s", "noise"),
+    [(10.0, 0.060, 0.33), (30.0, 0.049, 0.53), (100.0, 0.039, 0.87), (300.0, 0.032, 1.36)],
+)
+def test_documented_lag_noise_trade_off(jerk_density: float, lag_s: float, noise: float) -> None:
+    estimator = ComEstimator(jerk_density=jerk_density)
+    for frequency in (1.0, 2.0):
+        assert estimator.lag_s(frequency)[2] == pytest.approx(lag_s, abs=0.002)
+    rng = np.random.default_rng(0)
+    times = np.arange(3000) / RATE
+    states = _run(estimator, times, rng.normal(0.0, 0.001, (len(times), 3)))[500:]
+    assert np.std(states[:, 2]) == pytest.approx(noise, rel=0.1)
