@@ -77,3 +77,30 @@ def test_unknown_fields_from_a_newer_schema_survive_parsing():
     extra = state.SerializeToString() + bytes([0xA8, 0x1F, 0x07])  # field 501, varint 7
     parsed = pb.AvatarState.FromString(extra)
     assert (parsed.user, parsed.sequence) == ("alice", 3)
+
+
+VIEWS = {
+    "AvatarStateView": "AvatarState",
+    "FootStateView": "FootState",
+    "StepPlanView": "StepPlan",
+    "ClientMessageView": "ClientMessage",
+    "SceneStateView": "SceneState",
+}
+
+
+@pytest.mark.parametrize(("view_name", "message_name"), sorted(VIEWS.items()))
+def test_views_stay_wire_compatible_with_the_messages_they_view(view_name, message_name):
+    from google.protobuf.descriptor import FieldDescriptor as F
+
+    view = pb.DESCRIPTOR.message_types_by_name[view_name]
+    message = pb.DESCRIPTOR.message_types_by_name[message_name]
+    assert [(f.number, f.name) for f in view.fields] == [(f.number, f.name) for f in message.fields]
+    for mine, theirs in zip(view.fields, message.fields, strict=True):
+        if theirs.type == F.TYPE_DOUBLE and theirs.is_repeated:
+            assert mine.type == F.TYPE_BYTES and not mine.is_repeated, mine.name
+        elif theirs.type == F.TYPE_MESSAGE:
+            assert mine.type == F.TYPE_MESSAGE
+            inner = mine.message_type.name
+            assert inner == theirs.message_type.name or VIEWS.get(inner) == theirs.message_type.name
+        else:
+            assert (mine.type, mine.is_repeated) == (theirs.type, theirs.is_repeated), mine.name

@@ -135,6 +135,42 @@ def test_hostile_input_is_rejected_counted_and_leaves_others_served(server, cont
     hostile.close(linger=0)
 
 
+def test_unpacked_doubles_smuggled_beside_the_packed_ones_never_reach_viewers(server, context):
+    import itertools
+    import struct
+
+    from server import wire
+
+    hostile = raw_client(context, server)
+    hostile.send(client_message(skeleton=make_skeleton(), user="sly", session="s-sly"))
+    viewer = context.socket(zmq.SUB)
+    viewer.setsockopt(zmq.LINGER, 0)
+    viewer.setsockopt(zmq.SUBSCRIBE, transport.UPDATE_TOPIC)
+    viewer.connect(address(server).scene)
+    seen = []
+    sequences = itertools.count()
+
+    def forwarded():
+        state = codec.state_to_proto(make_state("sly", next(sequences), session_id="s-sly"))
+        smuggled = (
+            state.SerializeToString() + wire.varint(10 << 3 | 1) + struct.pack("<d", math.nan)
+        )
+        assert len(pb.AvatarState.FromString(smuggled).segment_positions) == 40  # a plain parser
+        hostile.send(wire.length_field(1, smuggled))
+        while viewer.poll(50, zmq.POLLIN):
+            update = pb.SceneState.FromString(viewer.recv_multipart()[1])
+            seen.extend(update.avatars)
+        seen.append(None)
+        return [a for a in seen if a is not None]
+
+    states = wait_for(forwarded, 10, "the smuggling client's states to be forwarded")
+    for state in states:
+        assert len(state.segment_positions) == 39
+        assert all(math.isfinite(value) for value in state.segment_positions)
+    hostile.close(linger=0)
+    viewer.close(linger=0)
+
+
 def test_a_frame_above_the_transport_cap_drops_that_peer_only(server, context):
     good = Publisher(address(server), make_skeleton(), context=context)
     hostile = raw_client(context, server)
