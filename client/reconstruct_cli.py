@@ -107,6 +107,11 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.suffix != ".npz":
         return _fail(f"--out: expected a .npz file name, got {args.out!r}")
+    if args.bvh:
+        try:
+            from client.bvh_export import write_bvh
+        except ModuleNotFoundError:
+            return _fail("--bvh: this build has no client.bvh_export")
     try:
         source = open_source(args.input, rate_hz=args.rate, seed=args.seed)
         try:
@@ -129,10 +134,6 @@ def run(args: argparse.Namespace) -> int:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(text + "\n")
     if args.bvh:
-        if not result.poses:
-            return _fail("--bvh: this build has no body to export")
-        from client.bvh_export import write_bvh
-
         write_bvh(args.bvh, result.skeleton, result.poses, 1.0 / args.rate)
     print(text)
     return 0

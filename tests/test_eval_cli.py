@@ -1,0 +1,99 @@
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from client.eval_cli import clip_experiments, report, synthetic_experiments, target_checks
+from client.eval_plots import running_fraction
+from client.sources import load_recording
+from client.sources.csv import write_tracking_csv
+from footfall.cli import main
+
+
+def test_eval_runs_experiments_and_clips_with_every_method(tmp_path, capsys):
+    data = tmp_path / "data"
+    data.mkdir()
+    recording = load_recording("synthetic:standing?duration=2")
+    write_tracking_csv(data / "quiet.csv", recording.times, recording.positions,
+                       recording.orientations)
+    (data / "quiet.json").write_text(json.dumps({"kind": "b: standing", "steps_total": 0}))
+    out = tmp_path / "eval"
+    code = main(["eval", "--out", str(out), "--data", str(data), "--duration", "2",
+                 "--only", "ideal-double-loop", "double-loop-height", "quiet"])
+    assert code == 0
+    document = json.loads((out / "results.json").read_text())
+    names = [experiment["name"] for experiment in document["experiments"]]
+    assert names == ["ideal-double-loop", "double-loop-height", "quiet"]
+    for experiment in document["experiments"]:
+        assert set(experiment["runs"]) == {"cps", "cps-fixed", "capture-point"}
+        for metrics in experiment["runs"].values():
+            assert 0.0 <= metrics["contact_stability"] <= 1.0
+    assert document["experiments"][2]["kind"] == "standing"
+    assert document["experiments"][2]["paper"] == "5.2 motion-capture standing"
+    text = (out / "report.md").read_text()
+    assert "| ideal-double-loop | walking | 5.1 ideal double loop | cps |" in text
+    assert "## Targets (cps)" in text
+    for name in ("ideal-double-loop_zmp.png", "ideal-double-loop_stability.png",
+                 "double-loop-height_com_height.png", "quiet_zmp.png", "contact_stability.png"):
+        assert (out / name).stat().st_size > 1000
+    assert "[1/9] ideal-double-loop cps [" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        (["--data", "nowhere"], "footfall eval: --data: no such folder nowhere"),
+        (["--only", "moon-walk"], "footfall eval: --only: unknown experiment moon-walk"),
+        (["--duration", "0.1"], "footfall eval: --duration: expected a length in [1, 600] s"),
+    ],
+)
+def test_bad_arguments_exit_2(tmp_path, capsys, arguments, message):
+    assert main(["eval", "--out", str(tmp_path / "o"), *arguments]) == 2
+    assert capsys.readouterr().err.startswith(message)
+
+
+def test_experiments_cover_the_paper():
+    papers = {experiment.paper for experiment in synthetic_experiments()}
+    assert {"5.1 ideal double loop", "5.3 height variation"} <= papers
+
+
+def test_clips_are_classified_from_their_sidecar(tmp_path):
+    for name, info in (("walk", {"kind": "a: walking", "steps_total": 9}),
+                       ("figure8_walk", {"kind": "a: figure-eight walk", "steps_total": 16}),
+                       ("stand", {"kind": "b: standing", "steps_total": 0})):
+        (tmp_path / f"{name}.csv").write_text("t\n")
+        (tmp_path / f"{name}.json").write_text(json.dumps(info))
+    kinds = {e.name: (e.kind, e.paper) for e in clip_experiments(tmp_path)}
+    assert kinds == {
+        "figure8_walk": ("walking", "5.1 motion-capture double loop"),
+        "stand": ("standing", "5.2 motion-capture standing"),
+        "walk": ("walking", ""),
+    }
+
+
+def test_target_checks_and_report():
+    walking = {"contact_stability": 0.96, "foot_skating_m": 0.0, "step_count_ratio": 1.4,
+               "spurious_steps_per_17s": None, "standing_s": 0.0}
+    assert target_checks("walking", walking) == [
+        ("stability >= 0.95", True), ("skating <= 5 mm", True), ("steps 0.8-1.25x truth", False)
+    ]
+    standing = {"contact_stability": 0.97, "foot_skating_m": 0.0,
+                "spurious_steps_per_17s": 0.5, "standing_s": 20.0}
+    assert target_checks("standing", standing)[:2] == [
+        ("stability >= 0.98", False), ("<= 1 step / 17 s standing", True)
+    ]
+    rows = [{"name": "a", "kind": "standing", "paper": "", "runs": {
+        "cps": standing, "capture-point": {"contact_stability": 0.5}}}]
+    text = report(rows, ["cps", "capture-point"])
+    assert "| a | cps beats the baselines | yes |" in text
+    assert "| a | stability >= 0.98 | **no** |" in text
+
+
+def test_running_fraction():
+    times = np.arange(10) * 0.5
+    inside = np.array([1, 1, 0, 0, 1, 1, 1, 1, 0, 1], dtype=bool)
+    fraction = running_fraction(inside, times, window_s=1.0)
+    assert fraction[0] == 1.0
+    assert fraction[3] == pytest.approx(1 / 3)

@@ -1,0 +1,88 @@
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from client.reconstruct_cli import REQUIRED_METRICS
+from client.result import load_result
+from client.sources.csv import write_tracking_csv
+from footfall.cli import main
+
+
+def test_reconstruct_a_synthetic_motion_in_a_subprocess(tmp_path):
+    out, metrics = tmp_path / "run.npz", tmp_path / "metrics.json"
+    completed = subprocess.run(
+        [sys.executable, "-m", "footfall.cli", "reconstruct", "synthetic:figure8?duration=4",
+         "--out", str(out), "--metrics", str(metrics), "--height", "1.7", "--mass", "60"],
+        capture_output=True, text=True, timeout=120, check=False,
+    )
+    assert completed.returncode == 0, completed.stderr
+    figures = json.loads(metrics.read_text())
+    for key in (*REQUIRED_METRICS, "upper_body_error_max_m"):
+        assert key in figures
+    assert figures["frames"] == 401
+    assert figures["duration_s"] == pytest.approx(4.0)
+    assert 0.0 <= figures["contact_stability"] <= 1.0
+    assert "truth_steps" not in figures  # synthetic: no recorded feet
+    assert json.loads(completed.stdout) == figures
+    assert "run [" in completed.stderr  # the progress bar
+    result = load_result(out)
+    assert len(result.states) == 401
+    assert result.skeleton.height_m == 1.7
+    assert result.metrics["steps"] == figures["steps"]
+
+
+def test_reconstruct_a_csv_with_feet_reports_truth_and_writes_bvh(tmp_path, capsys):
+    import importlib.util
+
+    from client.sources import load_recording
+
+    recording = load_recording("synthetic:standing?duration=2")
+    truth = recording.truth.copy()
+    truth[:, 0] = [0.0, 0.1, 0.07]
+    truth[:, 1] = [0.0, -0.1, 0.07]
+    truth[:, 2] = [0.15, 0.1, 0.0]
+    truth[:, 3] = [0.15, -0.1, 0.0]
+    path = tmp_path / "clip.csv"
+    write_tracking_csv(path, recording.times, recording.positions, recording.orientations, truth)
+    out, metrics, bvh = tmp_path / "clip.npz", tmp_path / "m.json", tmp_path / "clip.bvh"
+    with_bvh = importlib.util.find_spec("client.bvh_export") is not None
+    extra = ["--bvh", str(bvh)] if with_bvh else []
+    code = main(["reconstruct", str(path), "--method", "capture-point", "--out", str(out),
+                 "--metrics", str(metrics), "--quiet", *extra])
+    assert code == 0
+    figures = json.loads(metrics.read_text())
+    assert figures["truth_steps"] == 0
+    assert "landing_error_mean_m" in figures
+    if with_bvh:
+        assert bvh.read_text().startswith("HIERARCHY")
+    assert load_result(out).states[0].method == "capture-point"
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        (["missing.csv", "--out", "x.npz"], "footfall reconstruct: missing.csv: no such file"),
+        (["figure8", "--out", "x.txt"], "footfall reconstruct: --out: expected a .npz file name"),
+        (["figure8", "--out", "x.npz", "--height", "9"],
+         "footfall reconstruct: height_m: expected a human height in [0.5, 2.5] m, got 9.0"),
+    ],
+)
+def test_bad_input_exits_2_with_a_message(tmp_path, monkeypatch, capsys, arguments, message):
+    monkeypatch.chdir(tmp_path)
+    assert main(["reconstruct", *arguments]) == 2
+    error = capsys.readouterr().err
+    assert error.startswith(message)
+    assert "Traceback" not in error
+
+
+def test_help_explains_the_command(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["reconstruct", "--help"])
+    assert exit_info.value.code == 0
+    text = capsys.readouterr().out
+    assert "--method {cps,cps-fixed,capture-point}" in text
+    assert "--bvh" in text and "--metrics" in text
