@@ -61,7 +61,6 @@ LINEAR_TOLERANCE = 1e-12
 """Largest violation of a linear constraint, relative to max(1, max φ), of an optimal solution."""
 
 
-
 def _finite_scalar(name: str, value: Any) -> float:
     try:
         number = float(value)
@@ -167,9 +166,7 @@ class CaptureProblem:
         missing = [name for name in (*SCALAR_PARAMETERS, "delta") if name not in params]
         if missing:
             raise ValueError(f"params is missing {', '.join(missing)}")
-        return cls(
-            **{name: params[name] for name in SCALAR_PARAMETERS}, delta=params["delta"]
-        )
+        return cls(**{name: params[name] for name in SCALAR_PARAMETERS}, delta=params["delta"])
 
     def parameters(self) -> dict[str, float]:
         """The scalar parameters as a dict (the keyword arguments of ``solve_batch``)."""
@@ -389,9 +386,7 @@ def derive_numpy(
         )
         lambda_ = stiffnesses(phi, delta)
         cost = np.sum(np.diff(lambda_, axis=-1) ** 2, axis=-1)
-        omega_i = np.where(
-            np.isfinite(phi[:, -1]), np.sqrt(np.maximum(phi[:, -1], 0.0)), np.nan
-        )
+        omega_i = np.where(np.isfinite(phi[:, -1]), np.sqrt(np.maximum(phi[:, -1], 0.0)), np.nan)
     return residual, violation, lambda_, cost, omega_i
 
 
@@ -405,24 +400,64 @@ def _backend(name: str) -> Any:
     return get_backend(name)
 
 
-
 def _broadcast_parameters(
     delta: np.ndarray, parameters: Mapping[str, Any]
 ) -> tuple[np.ndarray, np.ndarray]:
     """Broadcast the scalars (and δ) to B problems; validate; return (delta (B,n), table (B,8))."""
+    values = [parameters[name] for name in SCALAR_PARAMETERS]
+    if all(type(value) is float or type(value) is int for value in values):
+        # Common case (one problem, or one set of scalars for a (B, n) delta): checked in Python.
+        g, lambda_min, lambda_max, omega_i_min, omega_i_max, z_bar, zd_bar, z_f = values
+        table = np.empty((delta.shape[0] if delta.ndim == 2 else 1, len(values)))
+        table[:] = values
+        if not (
+            math.isfinite(lambda_max + omega_i_max + zd_bar)
+            and 0.0 < g < math.inf
+            and 0.0 < z_bar < math.inf
+            and 0.0 < z_f < math.inf
+            and 0.0 <= lambda_min <= lambda_max
+            and 0.0 <= omega_i_min <= omega_i_max
+        ):
+            _explain_bad_table(table)
+    else:
+        table = _parameter_table(delta, values)
+        _check_table(table)
+    if delta.ndim == 2:
+        return delta, table
+    return np.ascontiguousarray(np.broadcast_to(delta, (table.shape[0], delta.shape[-1]))), table
+
+
+def _check_table(table: np.ndarray) -> None:
+    """Raise ValueError (naming the parameter) unless every row is a valid problem."""
+    if not (
+        np.isfinite(table).all()
+        and (table[:, _POSITIVE] > 0.0).all()
+        and (table[:, _NON_NEGATIVE] >= 0.0).all()
+        and (table[:, 1] <= table[:, 2]).all()
+        and (table[:, 3] <= table[:, 4]).all()
+    ):
+        _explain_bad_table(table)
+
+
+_POSITIVE = [SCALAR_PARAMETERS.index(name) for name in ("g", "z_bar", "z_f")]
+_NON_NEGATIVE = [SCALAR_PARAMETERS.index(name) for name in ("lambda_min", "omega_i_min")]
+
+
+def _parameter_table(delta: np.ndarray, values: list[Any]) -> np.ndarray:
+    """(B, 8) table of scalars or (B,) arrays broadcast together (and with a (B, n) delta)."""
     columns = []
-    for name in SCALAR_PARAMETERS:
+    for name, value in zip(SCALAR_PARAMETERS, values, strict=True):
         try:
-            value = np.asarray(parameters[name], dtype=float)
+            column = np.asarray(value, dtype=float)
         except (TypeError, ValueError):
             raise ValueError(
-                f"{name} must be a real number or an array of them, got {parameters[name]!r}"
+                f"{name} must be a real number or an array of them, got {value!r}"
             ) from None
-        if value.ndim > 1:
-            raise ValueError(f"{name} must be a scalar or have shape (B,), got shape {value.shape}")
-        if not np.all(np.isfinite(value)):
-            raise ValueError(f"{name} must be finite, got a NaN or infinite value")
-        columns.append(value)
+        if column.ndim > 1:
+            raise ValueError(
+                f"{name} must be a scalar or have shape (B,), got shape {column.shape}"
+            )
+        columns.append(column)
     shapes = {name: column.shape for name, column in zip(SCALAR_PARAMETERS, columns, strict=True)}
     if delta.ndim == 2:
         shapes["delta"] = delta.shape[:1]
@@ -434,25 +469,38 @@ def _broadcast_parameters(
     table = np.empty((size, len(SCALAR_PARAMETERS)))
     for index, column in enumerate(columns):
         table[:, index] = column
+    return table
+
+
+def _explain_bad_table(table: np.ndarray) -> None:
+    """Raise the ValueError naming the first parameter of the table that breaks its rule."""
     values = {name: table[:, index] for index, name in enumerate(SCALAR_PARAMETERS)}
+    for name, column in values.items():
+        bad = np.flatnonzero(~np.isfinite(column))
+        if bad.size:
+            raise ValueError(
+                f"{name} must be finite, got {float(column[bad[0]])!r} at index {bad[0]}"
+            )
     for name in ("g", "z_bar", "z_f"):
         bad = np.flatnonzero(~(values[name] > 0.0))
         if bad.size:
-            raise ValueError(f"{name} must be > 0, got {values[name][bad[0]]!r} at index {bad[0]}")
+            raise ValueError(
+                f"{name} must be > 0, got {float(values[name][bad[0]])!r} at index {bad[0]}"
+            )
     for name in ("lambda_min", "omega_i_min"):
         bad = np.flatnonzero(~(values[name] >= 0.0))
         if bad.size:
-            raise ValueError(f"{name} must be >= 0, got {values[name][bad[0]]!r} at index {bad[0]}")
+            raise ValueError(
+                f"{name} must be >= 0, got {float(values[name][bad[0]])!r} at index {bad[0]}"
+            )
     for low, high in (("lambda_min", "lambda_max"), ("omega_i_min", "omega_i_max")):
         bad = np.flatnonzero(values[low] > values[high])
         if bad.size:
             k = bad[0]
             raise ValueError(
-                f"{low} must be <= {high}, got {low}={values[low][k]!r} > "
-                f"{high}={values[high][k]!r} at index {k}"
+                f"{low} must be <= {high}, got {low}={float(values[low][k])!r} > "
+                f"{high}={float(values[high][k])!r} at index {k}"
             )
-    full_delta = np.ascontiguousarray(np.broadcast_to(delta, (size, delta.shape[-1])))
-    return full_delta, table
 
 
 def _finish(

@@ -30,6 +30,7 @@
 #define PHASE1_STEP_TOLERANCE 1e-9
 #define STATIONARITY_STOP 1e-9
 #define BOUNDEDNESS_STOP 1e-12
+#define MULTIPLIER_RESET 1e-6
 #define DUAL_TOLERANCE 1e-10
 #define SINGULAR 1e-13
 
@@ -628,12 +629,47 @@ static int newton_banded(const Problem *pr, Work *w, int k, int r, double y, con
     return EQP_OK;
 }
 
+/* _least_squares_multipliers over the free set (w->free_index, k entries); nu = 0 without slab */
+static void least_squares_multipliers(const Problem *pr, const Work *w, int k, int slab,
+                                      double *y, double *nu)
+{
+    double cc = 0.0, ca = 0.0, aa = 0.0, eg = 0.0, ea = 0.0;
+    for (int s = 0; s < k; s++) {
+        int i = w->free_index[s];
+        double c = w->c[i], a = pr->a[i], g = w->g0[i];
+        cc += c * c;
+        ca += c * a;
+        aa += a * a;
+        eg -= c * g;
+        ea -= a * g;
+    }
+    if (slab) {
+        double det = cc * aa - ca * ca;
+        if (fabs(det) > SINGULAR * (fabs(cc * aa) + ca * ca) && fabs(det) > 1e-300) {
+            *y = (eg * aa - ca * ea) / det;
+            *nu = (cc * ea - ca * eg) / det;
+            return;
+        }
+    }
+    *nu = 0.0;
+    *y = cc <= 1e-300 ? 0.0 : eg / cc;
+}
+
 /* _phase2: Newton on the exact KKT system; v and box are modified (pass copies). Returns converged. */
 static int phase2(const Problem *pr, Work *w, double *v, int *box, int slab_state, double y,
                   int64_t *count)
 {
     int m = pr->m;
     double nu = 0.0;
+    if (fabs(boundedness(pr, v, w)) > MULTIPLIER_RESET) {
+        cost_gradient(pr, v, w->g0);
+        boundedness_derivatives(pr, v, w, 0);
+        int k = 0;
+        for (int j = 0; j < m; j++) {
+            if (box[j] == FREE) w->free_index[k++] = j;
+        }
+        least_squares_multipliers(pr, w, k, slab_state != FREE, &y, &nu);
+    }
     for (int iteration = 1; iteration <= PHASE2_MAX_ITERATIONS; iteration++) {
         (*count)++;
         cost_gradient(pr, v, w->g0);

@@ -9,7 +9,6 @@ def solve(
     iterations_out: Any,
     converged_out: Any,
 ) -> None: ...
-
 def derive(
     size: int,
     n: int,

@@ -49,6 +49,8 @@ STATIONARITY_STOP = 1e-9
 """Phase-2 stop: |∇L| on the free variables relative to 1 + |∇cost|."""
 BOUNDEDNESS_STOP = 1e-12
 """Phase-2 stop: |b| in s."""
+MULTIPLIER_RESET = 1e-6
+"""Phase 2 starts from least-squares multipliers, not phase 1's μ²b, when |b| exceeds this (s)."""
 DUAL_TOLERANCE = 1e-10
 SINGULAR = 1e-13
 """A 2 x 2 Schur complement is singular when |det| <= SINGULAR * (|s00 s11| + |s01 s10|)."""
@@ -172,44 +174,47 @@ class _Problem:
         return b, c, self.transfer.T @ hessian_phi @ self.transfer
 
 
+EQP_OK, EQP_NOT_DEFINITE, EQP_SINGULAR = 1, 0, -1
+_EMPTY = np.zeros(0)
+
+
 def _eqp(
     h: np.ndarray, rhs: np.ndarray, columns: np.ndarray, d: np.ndarray, eps: np.ndarray
-) -> tuple[np.ndarray, np.ndarray] | None:
+) -> tuple[int, np.ndarray, np.ndarray]:
     """Solve H x + C y = rhs, Cᵀx − diag(eps) y = d by Cholesky and Schur complement.
 
-    C has r <= 2 columns. Returns None when H is not positive definite or the
-    Schur complement is singular (an over-determined working set).
+    C has r <= 2 columns. Returns ``(status, x, y)``: status ``EQP_OK``,
+    ``EQP_NOT_DEFINITE`` (H not positive definite) or ``EQP_SINGULAR`` (the
+    Schur complement is singular: an over-determined working set).
     """
     k = h.shape[0]
     r = columns.shape[1]
     if k == 0:
-        schur = -np.diag(eps)
         if r and np.any(eps == 0.0):
-            return None
-        y = np.linalg.solve(schur, d) if r else np.zeros(0)
-        return np.zeros(0), y
+            return EQP_SINGULAR, _EMPTY, _EMPTY
+        return EQP_OK, np.zeros(0), -d / eps
     try:
         factor = np.linalg.cholesky(h)
     except np.linalg.LinAlgError:
-        return None
+        return EQP_NOT_DEFINITE, _EMPTY, _EMPTY
 
     def back(b: np.ndarray) -> np.ndarray:
         return np.linalg.solve(factor.T, np.linalg.solve(factor, b))
 
     x0 = back(rhs)
     if r == 0:
-        return x0, np.zeros(0)
+        return EQP_OK, x0, np.zeros(0)
     z = back(columns)
     schur = columns.T @ z + np.diag(eps)
     if r == 1:
         if abs(schur[0, 0]) <= 1e-300:
-            return None
+            return EQP_SINGULAR, _EMPTY, _EMPTY
         y = (columns.T @ x0 - d) / schur[0, 0]
     else:
         determinant = schur[0, 0] * schur[1, 1] - schur[0, 1] * schur[1, 0]
         size = abs(schur[0, 0] * schur[1, 1]) + abs(schur[0, 1] * schur[1, 0])
         if abs(determinant) <= SINGULAR * size or abs(determinant) <= 1e-300:
-            return None
+            return EQP_SINGULAR, _EMPTY, _EMPTY
         e = columns.T @ x0 - d
         y = np.array(
             [
@@ -217,7 +222,7 @@ def _eqp(
                 (schur[0, 0] * e[1] - schur[1, 0] * e[0]) / determinant,
             ]
         )
-    return x0 - z @ y, y
+    return EQP_OK, x0 - z @ y, y
 
 
 def _blocking(
@@ -309,11 +314,11 @@ def _qp(
             eps.append(0.0)
         h = problem.hessian
         rhs = -(g0[free] + h[np.ix_(free, fixed)] @ p[fixed])
-        result = _eqp(h[np.ix_(free, free)], rhs, np.stack(columns, axis=1), np.array(d),
-                      np.array(eps))
-        if result is None:
+        status, x, y = _eqp(
+            h[np.ix_(free, free)], rhs, np.stack(columns, axis=1), np.array(d), np.array(eps)
+        )
+        if status != EQP_OK:
             break
-        x, y = result
         w = float(y[0])
         nu = float(y[1]) if len(y) > 1 else 0.0
         candidate = p_fixed.copy()
@@ -404,6 +409,24 @@ def _phase1(
     return v, box, slab_state, w, iterations
 
 
+def _least_squares_multipliers(
+    g0: np.ndarray, c: np.ndarray, a: np.ndarray | None
+) -> tuple[float, float]:
+    """(y, ν) minimizing ‖g0 + y c + ν a‖ (ν = 0 without a, or when [c a] is rank-deficient)."""
+    cc = float(c @ c)
+    if a is not None:
+        ca = float(c @ a)
+        aa = float(a @ a)
+        determinant = cc * aa - ca * ca
+        if abs(determinant) > SINGULAR * (abs(cc * aa) + ca * ca) and abs(determinant) > 1e-300:
+            eg = -float(c @ g0)
+            ea = -float(a @ g0)
+            return (eg * aa - ca * ea) / determinant, (cc * ea - ca * eg) / determinant
+    if cc <= 1e-300:
+        return 0.0, 0.0
+    return -float(c @ g0) / cc, 0.0
+
+
 def _phase2(
     problem: _Problem, v: np.ndarray, box: np.ndarray, slab_state: int, y: float
 ) -> tuple[np.ndarray, bool, int]:
@@ -416,6 +439,13 @@ def _phase2(
     v = v.copy()
     box = box.copy()
     nu = 0.0
+    if abs(problem.boundedness(v)) > MULTIPLIER_RESET:
+        _, g0 = problem.cost_gradient(v)
+        _, c, _ = problem.boundedness_derivatives(v, second=False)
+        free = box == FREE
+        y, nu = _least_squares_multipliers(
+            g0[free], c[free], problem.a[free] if slab_state != FREE else None
+        )
     for iteration in range(1, PHASE2_MAX_ITERATIONS + 1):
         free = box == FREE
         _, g0 = problem.cost_gradient(v)
@@ -451,16 +481,16 @@ def _phase2(
         d_array = np.array(d)
         eps = np.zeros(len(d))
         h = (problem.hessian + y * curvature)[np.ix_(free, free)]
-        result = _eqp(h, rhs, stacked, d_array, eps)
+        status, step_free, multipliers = _eqp(h, rhs, stacked, d_array, eps)
         rho = 1.0
-        while result is None and rho <= 1e12:
-            result = _eqp(
+        while status == EQP_NOT_DEFINITE and rho <= 1e12:
+            # W + ρCCᵀ is positive definite for ρ large when W is on the null space of Cᵀ.
+            status, step_free, multipliers = _eqp(
                 h + rho * stacked @ stacked.T, rhs + rho * stacked @ d_array, stacked, d_array, eps
             )
             rho *= 100.0
-        if result is None:
+        if status != EQP_OK:
             return v, False, iteration
-        step_free, multipliers = result
         step = np.zeros(m)
         step[free] = step_free
         y = float(multipliers[0])
@@ -496,7 +526,14 @@ def solve_one(
     """
     problem = _Problem(
         np.asarray(delta, dtype=float),
-        g, lambda_min, lambda_max, omega_i_min, omega_i_max, z_bar, zd_bar, z_f,
+        g,
+        lambda_min,
+        lambda_max,
+        omega_i_min,
+        omega_i_max,
+        z_bar,
+        zd_bar,
+        z_f,
     )
     v = _initial_point(problem)
     if v is None:

@@ -39,14 +39,15 @@ def prepare(n: int) -> Any:
     lambda_ = casadi.vertcat(*[(phi[j + 1] - phi[j]) / delta[j] for j in range(n)])
     cost = casadi.sumsqr(lambda_[1:] - lambda_[:-1])
     root = casadi.sqrt(phi)
-    boundedness = casadi.sum1(
-        casadi.vertcat(*[delta[j] / (root[j + 1] + root[j]) for j in range(n)])
-    ) - (zd_bar + root[n] * z_bar) / g
-    constraints = casadi.vertcat(
-        *[phi[j + 1] - phi[j] for j in range(1, n)], phi[n], boundedness
+    boundedness = (
+        casadi.sum1(casadi.vertcat(*[delta[j] / (root[j + 1] + root[j]) for j in range(n)]))
+        - (zd_bar + root[n] * z_bar) / g
     )
+    constraints = casadi.vertcat(*[phi[j + 1] - phi[j] for j in range(1, n)], phi[n], boundedness)
     return casadi.nlpsol(
-        f"capture_{n}", "ipopt", {"x": x, "p": parameters, "f": cost, "g": constraints},
+        f"capture_{n}",
+        "ipopt",
+        {"x": x, "p": parameters, "f": cost, "g": constraints},
         IPOPT_OPTIONS,
     )
 
@@ -57,8 +58,9 @@ def _solve_one(solver: Any, delta: np.ndarray, row: np.ndarray) -> tuple[np.ndar
     )
     n = delta.shape[0]
     phi_1 = delta[0] * g / z_f
-    problem = _Problem(delta, g, lambda_min, lambda_max, omega_i_min, omega_i_max, z_bar,
-                       zd_bar, z_f)
+    problem = _Problem(
+        delta, g, lambda_min, lambda_max, omega_i_min, omega_i_max, z_bar, zd_bar, z_f
+    )
     start = _initial_point(problem)
     if start is None:
         start = np.full(n - 1, lambda_min)
