@@ -192,7 +192,7 @@ class MasterServer:
             wall_s: Wall-clock time, in s.
         """
         identity = frames[0]
-        source = f"connection {identity.hex()}"
+        source = f"connection {identity[:8].hex()}"
         if len(frames) != 2:
             size = sum(len(frame) for frame in frames[1:])
             if size > self.config.max_message_bytes:
