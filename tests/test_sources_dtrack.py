@@ -244,3 +244,20 @@ def test_send_recording_replays_a_synthetic_motion_into_a_live_source(
     np.testing.assert_allclose(
         np.abs(last.orientations[PELVIS] @ recording.orientations[-1, PELVIS]), 1.0, atol=1e-5
     )
+
+
+def test_tracker_clock_restart_is_rebased_not_dropped(
+    live: tuple[DTrackSource, socket.socket],
+) -> None:
+    source, sender = live
+    sender.sendto(format_datagram(1000, 86399.99, _bodies(0.0)), source.address)
+    frames = source.frames()
+    next(frames)
+    sender.sendto(format_datagram(1001, 0.005, _bodies(0.01)), source.address)  # midnight wrap
+    wrapped = next(frames)
+    assert wrapped.flags & FrameFlag.TIME
+    assert wrapped.positions[PELVIS, 0] >= 0.01 - 1e-9  # accepted, not held
+    sender.sendto(format_datagram(1002, 0.015, _bodies(0.02)), source.address)
+    after = next(frames)
+    assert after.positions[PELVIS, 0] >= 0.02 - 1e-9
+    assert source.stats["clock_resets"] == 1 and source.stats["dropped_samples"] == 0

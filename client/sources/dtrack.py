@@ -28,8 +28,9 @@ Timing: ``frames()`` ticks at ``rate_hz`` on the wall clock (it always
 paces; a live source has no "as fast as possible"). It waits for the first
 datagram in which the waist is tracked, then at every tick drains the
 socket, repairs every new sample (``SampleRepairer``: DTrack ``ts`` orders
-samples, so repeated or backward timestamps are dropped and flagged
-``TIME``; untracked bodies and jumps are held or extrapolated) and yields
+samples, so repeated or slightly backward timestamps are dropped and
+flagged ``TIME``, while a jump back by more than ``CLOCK_RESET_S`` (tracker
+restarted, midnight wrap) re-bases the time line; untracked bodies and jumps are held or extrapolated) and yields
 the newest pose, extrapolated linearly from the last two samples for at
 most ``RepairConfig.extrapolate_max_s`` after it arrived. No datagram for
 longer than ``stall_gap_s`` flags ``STALLED`` (the pose is held), longer
@@ -65,6 +66,11 @@ DEFAULT_BODIES: dict[str, int] = {"pelvis": 0, "head": 1, "left_hand": 2, "right
 """Default DTrack body id of each tracked part."""
 
 MAX_DATAGRAM = 65536
+
+CLOCK_RESET_S = 1.0
+"""A ``ts`` this far behind the last accepted sample is a restarted (or, at
+midnight, wrapped) tracker clock, not a late datagram: the time line is
+continued from there (flagged ``TIME``, counted in ``clock_resets``)."""
 
 _BLOCK = re.compile(r"\[([^\[\]]*)\]")
 
@@ -297,7 +303,8 @@ class DTrackSource:
         self._socket.setblocking(False)
         self._closed = False
         self._repairer = SampleRepairer(self._repair)
-        self._counts = {"datagrams": 0, "malformed": 0}
+        self._counts = {"datagrams": 0, "malformed": 0, "clock_resets": 0}
+        self._time_offset = 0.0
         self._flag_totals = flag_counts(np.zeros(0, dtype=np.int64))
         self._latest: tuple[np.ndarray, np.ndarray] | None = None
         self._previous_position: np.ndarray | None = None
@@ -364,7 +371,9 @@ class DTrackSource:
 
     @property
     def stats(self) -> dict[str, int]:
-        """Frames and repairs by kind, plus ``datagrams``, ``malformed``, ``dropped_samples``."""
+        """Frames and repairs by kind, plus ``datagrams``, ``malformed``,
+        ``clock_resets`` and ``dropped_samples``.
+        """
         stats = dict(self._flag_totals)
         stats.update(self._counts)
         stats["dropped_samples"] = self._repairer.counters.dropped
@@ -394,9 +403,20 @@ class DTrackSource:
                 continue
             positions[p] = self._axis_change @ body.position_m
             orientations[p] = quaternion_from_matrix(self._axis_change @ body.rotation)
-        sample_time = frame.timestamp_s if np.isfinite(frame.timestamp_s) else arrival
+        raw_time = frame.timestamp_s if np.isfinite(frame.timestamp_s) else arrival
         if self._latest is None and not np.isfinite(positions[PELVIS]).all():
             return  # wait for a first sample with the waist
+        sample_time = raw_time + self._time_offset
+        last_time = self._repairer.last_time
+        if np.isfinite(last_time) and sample_time < last_time - CLOCK_RESET_S:
+            # The tracker's clock restarted (or ts wrapped at midnight): continue the time line.
+            period = self._sample_times[1] - self._sample_times[0]
+            if not (np.isfinite(period) and period > 0):
+                period = 1.0 / self._rate_hz
+            self._time_offset = last_time + period - raw_time
+            sample_time = raw_time + self._time_offset
+            self._pending_flags |= FrameFlag.TIME
+            self._counts["clock_resets"] += 1
         result = self._repairer.push(sample_time, positions, orientations)
         if result is None:
             self._pending_flags |= self._repairer.take_pending_flags()
