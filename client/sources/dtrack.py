@@ -30,9 +30,10 @@ datagram in which the waist is tracked, then at every tick drains the
 socket, repairs every new sample (``SampleRepairer``: DTrack ``ts`` orders
 samples, so repeated or slightly backward timestamps are dropped and
 flagged ``TIME``, while a jump back by more than ``CLOCK_RESET_S`` (tracker
-restarted, midnight wrap) re-bases the time line; untracked bodies and jumps are held or extrapolated) and yields
-the newest pose, extrapolated linearly from the last two samples for at
-most ``RepairConfig.extrapolate_max_s`` after it arrived. No datagram for
+restarted, midnight wrap) re-bases the time line; untracked bodies and
+jumps are held or extrapolated) and yields the newest pose, extrapolated
+linearly from the last two samples for at most
+``RepairConfig.extrapolate_max_s`` after it arrived. No datagram for
 longer than ``stall_gap_s`` flags ``STALLED`` (the pose is held), longer
 than ``hold_max_s`` also ``LOST``. Frame times start at 0 with the first
 frame and advance by ``1 / rate_hz``.
@@ -371,9 +372,7 @@ class DTrackSource:
 
     @property
     def stats(self) -> dict[str, int]:
-        """Frames and repairs by kind, plus ``datagrams``, ``malformed``,
-        ``clock_resets`` and ``dropped_samples``.
-        """
+        """Counters: frames and repairs by kind, datagrams, malformed, clock resets, drops."""
         stats = dict(self._flag_totals)
         stats.update(self._counts)
         stats["dropped_samples"] = self._repairer.counters.dropped
