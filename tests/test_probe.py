@@ -1,0 +1,111 @@
+"""``footfall probe`` against a real server subprocess."""
+
+import json
+import math
+import signal
+
+import pytest
+from avatar_factory import make_skeleton, make_state
+from network_helpers import Processes, free_base_port, wait_for
+
+from client.publisher import Publisher
+from proto.footfall.v1 import footfall_pb2 as pb
+from server import codec, transport
+from server.probe_cli import query
+
+
+@pytest.fixture
+def processes(tmp_path):
+    with Processes(tmp_path) as group:
+        yield group
+
+
+def test_probe_reports_avatars_rates_latency_and_rejections(processes):
+    base = free_base_port()
+    address = transport.ServerAddress("127.0.0.1", base)
+    server = processes.start("server", "--port", str(base), name="server")
+    wait_for(lambda: query(address, 1.0), 60, "the server to answer")
+    publisher = Publisher(address, make_skeleton())
+    sequence = 0
+
+    def publish_some():
+        nonlocal sequence
+        for _ in range(5):
+            publisher.publish(make_state("alice", sequence))
+            sequence += 1
+        reply = query(address, 1.0)
+        return reply and any(a.has_skeleton for a in reply.avatars)
+
+    wait_for(publish_some, 20, "alice to join")
+    bad = codec.state_to_proto(make_state("alice", 10**9))
+    bad.zmp[0] = math.nan
+    publisher._send(pb.ClientMessage(state=bad).SerializeToString())
+    probe = processes.start(
+        "probe", "--server", f"127.0.0.1:{base}", "--json", "--seconds", "1.5", name="probe"
+    )
+    while probe.poll() is None:
+        publish_some()
+    assert probe.returncode == 0, processes.log(probe)
+    data = json.loads(processes.log(probe))
+    assert [a["user"] for a in data["avatars"]] == ["alice"]
+    alice = data["avatars"][0]
+    assert alice["rate_hz"] > 0 and alice["age_s"] >= 0 and alice["has_skeleton"]
+    assert data["latency_ms"]["samples"] > 0
+    assert 0 < data["latency_ms"]["p50"] <= data["latency_ms"]["p99"]
+    assert data["rejected"] == {"not_finite": 1}
+    assert data["curve"] is False
+    text = processes.start("probe", "--server", f"127.0.0.1:{base}", "--seconds", "0", name="text")
+    assert text.wait(timeout=30) == 0
+    out = processes.log(text)
+    assert "CURVE OFF (unauthenticated)" in out and "alice" in out and "not_finite 1" in out
+    publisher.close()
+    processes.kill(server, signal.SIGTERM)
+
+
+def test_probe_without_a_server_says_so_and_exits_1(processes):
+    base = free_base_port()
+    probe = processes.start(
+        "probe", "--server", f"127.0.0.1:{base}", "--timeout", "0.3", name="nobody"
+    )
+    assert probe.wait(timeout=30) == 1
+    assert processes.log(probe).strip() == (
+        f"footfall probe: no server answered at tcp://127.0.0.1:{base + 2} within 0.3 s"
+    )
+
+
+def test_probe_rejects_a_bad_address_with_exit_2(processes):
+    probe = processes.start("probe", "--server", "localhost:http", name="bad")
+    assert probe.wait(timeout=30) == 2
+    assert processes.log(probe).strip() == (
+        "footfall probe: server: expected an integer PORT in HOST[:PORT], got 'localhost:http'"
+    )
+
+
+@pytest.mark.parametrize(
+    ("spec", "expected"),
+    [
+        (None, ("127.0.0.1", 5570)),
+        ("", ("127.0.0.1", 5570)),
+        ("example.org", ("example.org", 5570)),
+        ("10.0.0.2:6000", ("10.0.0.2", 6000)),
+        ("tcp://host:7000", ("host", 7000)),
+        ("[::1]:7100", ("::1", 7100)),
+    ],
+)
+def test_server_specs(spec, expected):
+    address = transport.parse_server(spec)
+    assert (address.host, address.port) == expected
+    assert address.scene.endswith(f":{expected[1] + 1}")
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        (":5570", "server: expected HOST[:PORT], got ':5570'"),
+        ("host:0", "server: expected PORT in 1..65533, got 0"),
+        ("host:65535", "server: expected PORT in 1..65533, got 65535"),
+    ],
+)
+def test_bad_server_specs(spec, message):
+    with pytest.raises(ValueError, match=f"^{message}$".replace("[", r"\[").replace("]", r"\]")):
+        transport.parse_server(spec)
