@@ -22,6 +22,9 @@ from client.body.scalar import Matrix, Vector
 PREFERRED_SUPINATION_RAD = 0.5
 """Forearm twist from the palms-down rest that the elbow swivel aims for, rad."""
 
+CLAVICLE_REACH_BAND = 0.08
+"""Fraction of arm reach over which the clavicle comes in as the wrist goes out of reach."""
+
 _HIP_AXES, _HIP_SIGNS = (1, 0, 2), (-1.0, 1.0, 1.0)
 _ANKLE_AXES, _ANKLE_SIGNS = (1, 0, 2), (-1.0, -1.0, 1.0)
 _SHOULDER_AXES, _SHOULDER_SIGNS = (0, 2, 1), (1.0, -1.0, 1.0)
@@ -192,8 +195,27 @@ def solve_arm(
         rotation; elbow flexion; forearm supination; wrist flexion, radial deviation.
     """
     clavicle_origin = scalar.add(thorax_position, scalar.apply(thorax_rotation, clavicle_offset))
+    shoulder = scalar.add(clavicle_origin, scalar.apply(thorax_rotation, clavicle_vector))
+    # The clavicle stays at rest unless the wrist is nearly out of reach; then it turns
+    # the shoulder toward the target (protraction forward, elevation up), fully once
+    # the target is CLAVICLE_REACH_BAND beyond the arm's reach.
+    reach = upper_arm_length + forearm_length
+    overreach = (
+        scalar.norm(scalar.sub(wrist_target, shoulder)) - (1.0 - CLAVICLE_REACH_BAND) * reach
+    )
+    clavicle_angles = [0.0, 0.0]
     clavicle = thorax_rotation
-    shoulder = scalar.add(clavicle_origin, scalar.apply(clavicle, clavicle_vector))
+    if overreach > 0.0:
+        share = min(1.0, overreach / (CLAVICLE_REACH_BAND * reach))
+        local = scalar.apply_transpose(thorax_rotation, scalar.sub(wrist_target, clavicle_origin))
+        protraction = math.atan2(local[0], max(local[1], 1e-9))
+        rest_elevation = math.atan2(clavicle_vector[2], clavicle_vector[1])
+        elevation = math.atan2(local[2], math.hypot(local[0], local[1])) - rest_elevation
+        clavicle_angles = _clipped([share * protraction, share * elevation], lower[:2], upper[:2])
+        clavicle = scalar.matmul(
+            thorax_rotation, scalar.joint_rotation((2, 0), (-1.0, 1.0), clavicle_angles)
+        )
+        shoulder = scalar.add(clavicle_origin, scalar.apply(clavicle, clavicle_vector))
     default_direction = scalar.apply(thorax_rotation, (-0.35, 0.35, -1.0))
     if hand_rotation is None:
         pole = default_direction
@@ -229,7 +251,7 @@ def solve_arm(
             scalar.transpose_matmul(forearm, hand_rotation), _WRIST_AXES, _WRIST_SIGNS
         )
     wrist_angles = _clipped(wrist_angles, lower[6:], upper[6:])
-    return [0.0, 0.0, *shoulder_angles, elbow_angle, *wrist_angles]
+    return [*clavicle_angles, *shoulder_angles, elbow_angle, *wrist_angles]
 
 
 class SpineSolver:

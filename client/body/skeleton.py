@@ -139,7 +139,7 @@ _LEG = {
     "foot": (
         "shank",
         (
-            DofSpec("ankle_dorsiflexion", Y, -1.0, -50.0, 30.0),
+            DofSpec("ankle_dorsiflexion", Y, -1.0, -50.0, 40.0),
             DofSpec("ankle_inversion", X, -1.0, -20.0, 30.0),
             DofSpec("ankle_adduction", Z, 1.0, -15.0, 15.0),
         ),
