@@ -1,0 +1,90 @@
+"""``footfall client`` as a subprocess: no server, late server, clean stops, bad input."""
+
+import re
+import signal
+
+import pytest
+from network_helpers import Processes, free_base_port, wait_for
+
+from server import transport
+from server.probe_cli import query
+
+SOURCE = "synthetic:figure8?duration=600"
+
+
+@pytest.fixture
+def processes(tmp_path):
+    with Processes(tmp_path) as group:
+        yield group
+
+
+def test_client_runs_without_a_server_joins_when_it_starts_and_stops_on_sigterm(processes):
+    base = free_base_port()
+    address = transport.ServerAddress("127.0.0.1", base)
+    client = processes.start(
+        "client",
+        "--server",
+        f"127.0.0.1:{base}",
+        "--user",
+        "early",
+        "--source",
+        SOURCE,
+        name="client",
+    )
+    wait_for(lambda: "publishing to" in processes.log(client), 60, "the client to start")
+    assert client.poll() is None  # no server: it keeps running
+    processes.start("server", "--port", str(base), name="server")
+
+    def joined():
+        reply = query(address, 1.0)
+        return reply and [(a.user, a.has_skeleton) for a in reply.avatars] == [("early", True)]
+
+    wait_for(joined, 60, "the client to reach the late server by itself")
+    processes.kill(client, signal.SIGTERM)
+    assert client.returncode == 0
+    log = processes.log(client)
+    assert "connected to the server" in log and "stopped after" in log
+    assert "Traceback" not in log
+
+
+def test_ctrl_c_stops_the_client_cleanly(processes):
+    base = free_base_port()
+    client = processes.start(
+        "client", "--server", f"127.0.0.1:{base}", "--source", "standing", name="client"
+    )
+    wait_for(lambda: "publishing to" in processes.log(client), 60, "the client to start")
+    processes.kill(client, signal.SIGINT)
+    assert client.returncode == 0 and "stopped after" in processes.log(client)
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        (("--source", "no-such-motion"), "footfall client: spec: expected "),
+        (("--source", "figure8", "--server", "host:x"), "expected an integer PORT"),
+        (("--source", "figure8", "--rate", "0"), "--rate: expected 1..1000 Hz, got 0.0"),
+        (("--source", "figure8", "--colour", "2,0,0"), "expected R,G,B with each in [0, 1]"),
+        (("--source", "figure8", "--curve", "/nonexistent"), "curve: expected the key file"),
+    ],
+)
+def test_bad_input_exits_2_with_a_message(processes, arguments, message):
+    client = processes.start("client", *arguments, name="bad")
+    assert client.wait(timeout=60) == 2
+    log = processes.log(client)
+    assert message in log and "Traceback" not in log
+
+
+def test_once_stops_at_the_end_of_a_short_source(processes):
+    base = free_base_port()
+    client = processes.start(
+        "client",
+        "--server",
+        f"127.0.0.1:{base}",
+        "--source",
+        "synthetic:standing?duration=0.5",
+        "--once",
+        name="short",
+    )
+    assert client.wait(timeout=60) == 0
+    ticks = re.search(r"stopped after (\d+) ticks", processes.log(client))
+    assert ticks is not None and 50 <= int(ticks.group(1)) <= 51  # 0.5 s at 100 Hz
