@@ -255,3 +255,63 @@ def framing(camera: Camera, points: np.ndarray, aspect: float, margin: float = 1
     fit = radius * margin / math.sin(min(half_fov, half_fov_x))
     distance = min(MAX_DISTANCE_M, max(MIN_DISTANCE_M, fit))
     return replace(camera.looking_at(centre), distance_m=distance)
+
+
+@dataclass
+class CameraDirector:
+    """Moves a camera smoothly to keep the scene (or one avatar) in view.
+
+    Each ``update`` frames the given points (all avatars' segment origins, or
+    those of the followed avatar) with ``framing`` and moves the current
+    camera toward that framing by first-order smoothing, target and distance
+    alike, so that avatars joining or leaving do not make the view jump. The
+    first update with points jumps straight to the framing.
+
+    Attributes:
+        camera: The current camera (its angles and lens are kept).
+        time_constant_s: Smoothing time constant, s (0: no smoothing).
+        follow_distance_m: Distance kept while following one avatar, m.
+    """
+
+    camera: Camera = Camera()
+    time_constant_s: float = 0.6
+    follow_distance_m: float = 4.0
+    _framed: bool = False
+
+    def update(
+        self, points: np.ndarray | None, aspect: float, dt_s: float, follow: bool = False
+    ) -> Camera:
+        """The camera for the next frame.
+
+        Args:
+            points: ``(N, 3)`` world points to keep in view, m, or None (keep the camera).
+            aspect: Viewport width over height.
+            dt_s: Time since the previous update, s (>= 0).
+            follow: Keep ``follow_distance_m`` and centre on the points'
+                centroid instead of fitting them all.
+        """
+        if dt_s < 0.0:
+            raise ValueError(f"dt_s: expected >= 0, got {dt_s}")
+        if points is None or len(points) == 0:
+            return self.camera
+        if follow:
+            finite = np.asarray(points, float).reshape(-1, 3)
+            finite = finite[np.isfinite(finite).all(axis=1)]
+            if len(finite) == 0:
+                return self.camera
+            goal = replace(
+                self.camera.looking_at(finite.mean(axis=0)), distance_m=self.follow_distance_m
+            )
+        else:
+            goal = framing(self.camera, points, aspect)
+        if not self._framed or self.time_constant_s <= 0.0:
+            self.camera = goal
+            self._framed = True
+            return self.camera
+        gain = 1.0 - math.exp(-dt_s / self.time_constant_s)
+        distance = self.camera.distance_m + gain * (goal.distance_m - self.camera.distance_m)
+        self.camera = replace(
+            self.camera.following(np.asarray(goal.target), dt_s, self.time_constant_s),
+            distance_m=distance,
+        )
+        return self.camera

@@ -147,19 +147,48 @@ def user_colours(scene: SceneState) -> dict[str, tuple[float, float, float]]:
     return colours
 
 
-def _avatar_ok(positions: np.ndarray, orientations: np.ndarray, skeleton: Skeleton) -> bool:
+@dataclass(frozen=True)
+class _SkeletonArrays:
+    skeleton: Skeleton
+    colour: tuple[float, float, float]
+    count: int
+    offsets: np.ndarray
+    radii: np.ndarray
+    rgb: np.ndarray
+    ok: bool
+
+
+def _skeleton_arrays(skeleton: Skeleton, colour: tuple[float, float, float]) -> _SkeletonArrays:
     count = len(skeleton.segment_names)
-    return (
-        positions.shape == (count, 3)
-        and orientations.shape == (count, 4)
-        and np.shape(skeleton.distal_offsets) == (count, 3)
-        and np.shape(skeleton.radii) == (count,)
+    offsets = np.asarray(skeleton.distal_offsets, dtype=float)
+    radii = np.asarray(skeleton.radii, dtype=float)
+    ok = offsets.shape == (count, 3) and radii.shape == (count,)
+    rgb = np.broadcast_to(np.asarray(colour, dtype=float), (count, 3))
+    return _SkeletonArrays(skeleton, colour, count, offsets, radii, rgb, ok)
+
+
+def _same(arrays: _SkeletonArrays, skeleton: Skeleton) -> bool:
+    """Whether ``skeleton`` draws like the cached one (the same object, or equal arrays)."""
+    if arrays.skeleton is skeleton:
+        return True
+    same = (
+        len(skeleton.segment_names) == arrays.count
+        and np.array_equal(skeleton.distal_offsets, arrays.offsets)
+        and np.array_equal(skeleton.radii, arrays.radii)
     )
+    if same:
+        object.__setattr__(arrays, "skeleton", skeleton)
+    return same
+
+
+SkeletonCache = dict[str, _SkeletonArrays]
+"""Per-user arrays derived from skeletons, kept between frames by the caller."""
 
 
 def segment_instances(
     scene: SceneState,
     colours: Mapping[str, tuple[float, float, float]],
+    cache: SkeletonCache | None = None,
 ) -> SegmentInstances:
     """Segment instances of all avatars of a scene, in one vectorized pass.
 
@@ -170,10 +199,15 @@ def segment_instances(
     Args:
         scene: The scene to draw.
         colours: RGB by user (``user_colours``).
+        cache: Arrays derived from each user's skeleton, reused while the
+            skeleton object and colour stay the same (updated in place).
 
     Returns:
         The instances, users in sorted order.
     """
+    cache = {} if cache is None else cache
+    for user in [user for user in cache if user not in scene.skeletons]:
+        del cache[user]
     positions: list[np.ndarray] = []
     orientations: list[np.ndarray] = []
     offsets: list[np.ndarray] = []
@@ -185,19 +219,28 @@ def segment_instances(
     for user in sorted(scene.avatars):
         avatar = scene.avatars[user]
         skeleton = scene.skeletons.get(user)
-        avatar_positions = np.asarray(avatar.segment_positions, dtype=float)
-        avatar_orientations = np.asarray(avatar.segment_orientations, dtype=float)
-        if skeleton is None or not _avatar_ok(avatar_positions, avatar_orientations, skeleton):
+        if skeleton is None:
             skipped.append(user)
             continue
-        count = len(skeleton.segment_names)
+        arrays = cache.get(user)
+        if arrays is None or arrays.colour != colours[user] or not _same(arrays, skeleton):
+            arrays = cache[user] = _skeleton_arrays(skeleton, colours[user])
+        avatar_positions = avatar.segment_positions
+        avatar_orientations = avatar.segment_orientations
+        if (
+            not arrays.ok
+            or np.shape(avatar_positions) != (arrays.count, 3)
+            or np.shape(avatar_orientations) != (arrays.count, 4)
+        ):
+            skipped.append(user)
+            continue
         positions.append(avatar_positions)
         orientations.append(avatar_orientations)
-        offsets.append(np.asarray(skeleton.distal_offsets, dtype=float))
-        radii.append(np.asarray(skeleton.radii, dtype=float))
-        rgb.append(np.broadcast_to(np.asarray(colours[user], dtype=float), (count, 3)))
+        offsets.append(arrays.offsets)
+        radii.append(arrays.radii)
+        rgb.append(arrays.rgb)
         users.append(user)
-        counts.append(count)
+        counts.append(arrays.count)
     if not positions:
         return SegmentInstances(np.zeros((0, INSTANCE_FLOATS), np.float32), (), (), tuple(skipped))
     start = np.concatenate(positions)
@@ -302,3 +345,28 @@ def box_mesh() -> Mesh:
             triangles.append((base, base + 1, base + 2))
             triangles.append((base, base + 2, base + 3))
     return Mesh(np.asarray(rows, np.float32), np.asarray(triangles, np.int32))
+
+
+def scene_points(scene: SceneState | None, follow: str | None = None) -> np.ndarray | None:
+    """Points for the camera to keep in view: segment origins of every avatar.
+
+    Args:
+        scene: The scene, or None.
+        follow: A user to keep in view alone; when that user is not in the
+            scene, every avatar is taken.
+
+    Returns:
+        ``(N, 3)`` world points, m, or None when there is no avatar.
+    """
+    if scene is None or not scene.avatars:
+        return None
+    if follow is not None and follow in scene.avatars:
+        avatars = [scene.avatars[follow]]
+    else:
+        avatars = list(scene.avatars.values())
+    points = [
+        np.asarray(avatar.segment_positions, float).reshape(-1, 3)
+        for avatar in avatars
+        if np.size(avatar.segment_positions) % 3 == 0
+    ]
+    return np.concatenate(points) if points else None

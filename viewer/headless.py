@@ -10,6 +10,12 @@ encodes them into an H.264 MP4 with PyAV.
 
 from __future__ import annotations
 
+import math
+import os
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
 from types import TracebackType
@@ -17,6 +23,13 @@ from types import TracebackType
 import moderngl
 import numpy as np
 from PIL import Image
+
+from client.state import SceneState
+from viewer.camera import CameraDirector
+from viewer.geometry import scene_points
+from viewer.overlays import OverlayToggles, ViewerStatus
+from viewer.renderer import Renderer, RendererConfig
+from viewer.sources import FileSource, LiveSource
 
 
 class HeadlessError(RuntimeError):
@@ -84,10 +97,19 @@ class OffscreenTarget:
             self._ms_depth.release()
 
 
-def save_png(image: np.ndarray, path: Path) -> None:
-    """Write an ``(H, W, 3)`` uint8 image as PNG (parent folders created)."""
+def save_png(image: np.ndarray, path: Path, compress_level: int = 6) -> None:
+    """Write an ``(H, W, 3)`` uint8 image as PNG, atomically (parent folders created).
+
+    The picture goes to a temporary file beside ``path`` first and is then
+    renamed, so a reader never sees a half-written file. ``compress_level``
+    is zlib's (1 fast and larger, 9 slow and smallest).
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(np.ascontiguousarray(image)).save(path)
+    partial = path.with_name(f".{path.name}.partial")
+    Image.fromarray(np.ascontiguousarray(image)).save(
+        partial, format="PNG", compress_level=compress_level
+    )
+    os.replace(partial, path)
 
 
 class FrameWriter:
@@ -133,7 +155,7 @@ class FrameWriter:
     def write(self, image: np.ndarray) -> None:
         """Add one ``(H, W, 3)`` uint8 frame."""
         if self.out_dir is not None:
-            save_png(image, self.out_dir / f"frame_{self.frames:05d}.png")
+            save_png(image, self.out_dir / f"frame_{self.frames:05d}.png", compress_level=1)
         if self._stream is not None:
             import av
 
@@ -161,3 +183,197 @@ class FrameWriter:
         traceback: TracebackType | None,
     ) -> None:
         self.close()
+
+
+@dataclass(frozen=True)
+class HeadlessOptions:
+    """What a headless run renders and writes.
+
+    Attributes:
+        width: Frame width, px.
+        height: Frame height, px.
+        samples: Multisampling samples (0: none).
+        fps: Frame rate of the output, frames/s; also the pace of a live run.
+        frames: Number of frames, or None (see ``seconds``).
+        seconds: Length of the run, s (frames = ceil(seconds * fps)), or None:
+            a file plays to its end, a snapshot alone is one frame.
+        out_dir: Folder for numbered PNG frames, or None.
+        video: MP4 file to encode, or None.
+        snapshot: PNG of the last frame rendered, or None.
+        follow: User the camera follows, or None to frame every avatar.
+        start_s: Time into a file where playback starts, s; None for 0 (or
+            the middle of the file for a snapshot alone).
+        speed: Playback speed of a file (1 = real time).
+        wait_s: A live run first waits this long for a scene, s.
+        toggles: Overlays to draw.
+    """
+
+    width: int = 1280
+    height: int = 720
+    samples: int = 4
+    fps: float = 30.0
+    frames: int | None = None
+    seconds: float | None = None
+    out_dir: Path | None = None
+    video: Path | None = None
+    snapshot: Path | None = None
+    follow: str | None = None
+    start_s: float | None = None
+    speed: float = 1.0
+    wait_s: float = 10.0
+    toggles: OverlayToggles = field(default_factory=OverlayToggles)
+
+    def __post_init__(self) -> None:
+        if self.fps <= 0.0:
+            raise ValueError(f"fps: expected > 0, got {self.fps}")
+        if self.frames is not None and self.frames < 1:
+            raise ValueError(f"frames: expected >= 1, got {self.frames}")
+        if self.seconds is not None and not self.seconds > 0.0:
+            raise ValueError(f"seconds: expected > 0, got {self.seconds}")
+        if self.speed <= 0.0:
+            raise ValueError(f"speed: expected > 0, got {self.speed}")
+        if self.out_dir is None and self.video is None and self.snapshot is None:
+            raise ValueError("output: expected at least one of out_dir, video, snapshot")
+
+    @property
+    def frame_limit(self) -> int | None:
+        """Frames to render, or None for 'until the file ends'."""
+        if self.frames is not None:
+            return self.frames
+        if self.seconds is not None:
+            return max(1, math.ceil(self.seconds * self.fps - 1e-9))
+        if self.out_dir is None and self.video is None:
+            return 1
+        return None
+
+
+def _say(message: str) -> None:
+    print(f"footfall viewer: {message}", file=sys.stderr, flush=True)
+
+
+def run_headless(
+    source: LiveSource | FileSource,
+    options: HeadlessOptions,
+    config: RendererConfig | None = None,
+    say: Callable[[str], None] = _say,
+) -> int:
+    """Render frames of a source offscreen and write them.
+
+    A file is played along its own clock (frame ``i`` shows the scene at
+    ``start + i * speed / fps``); a live server is sampled at ``fps`` in wall
+    time, after waiting up to ``wait_s`` for its first scene. The camera
+    frames every avatar (or follows one), smoothly.
+
+    Returns:
+        0 when every frame was written; 1 when a live server sent no scene at
+        all (the frames then show the "disconnected" state).
+    """
+    limit = options.frame_limit
+    if options.video is not None and (options.width % 2 or options.height % 2):
+        raise ValueError(
+            f"size: expected even width and height for video, got {options.width}x{options.height}"
+        )
+    ctx = standalone_context()
+    target = OffscreenTarget(ctx, options.width, options.height, options.samples)
+    renderer = Renderer(ctx, config)
+    director = CameraDirector()
+    aspect = options.width / options.height
+    step_s = 1.0 / options.fps
+    start_s = options.start_s
+    if isinstance(source, FileSource):
+        if start_s is None:
+            start_s = 0.5 * source.duration_s() if limit == 1 and options.frames is None else 0.0
+        # steps of the last seconds before the start join the footprints
+        for k in range(int(min(start_s, 3.0) * options.fps), 0, -1):
+            renderer.observe(source.scene_at(start_s - k * step_s * options.speed))
+    elif options.wait_s > 0.0:
+        deadline = time.monotonic() + options.wait_s
+        while source.latest is None and time.monotonic() < deadline:
+            source.poll(min(0.1, max(0.0, deadline - time.monotonic())))
+        if source.latest is None:
+            say(f"no scene from {source.name} within {options.wait_s:g} s")
+    image = None
+    frame = 0
+    rendered_times: list[float] = []
+    begin = time.monotonic()
+    last_progress = begin
+    scene: SceneState | None = None
+    try:
+        with FrameWriter(options.out_dir, options.video, options.fps, target.size) as writer:
+            while limit is None or frame < limit:
+                if isinstance(source, FileSource):
+                    playback_s = (start_s or 0.0) + frame * step_s * options.speed
+                    scene = source.scene_at(playback_s)
+                    if (
+                        limit is None
+                        and source.finished
+                        and frame > 0
+                        and (scene.server_time_s - source.start_time_s < playback_s - step_s)
+                    ):
+                        break
+                    status = ViewerStatus(
+                        source=source.name, fps=_rate(rendered_times), playback_time_s=playback_s
+                    )
+                else:
+                    due = begin + frame * step_s
+                    while True:
+                        source.poll(max(0.0, min(0.05, due - time.monotonic())))
+                        if time.monotonic() >= due:
+                            break
+                    scene = source.latest
+                    age = None if scene is None else max(0.0, time.time() - scene.server_time_s)
+                    status = ViewerStatus(
+                        source=source.name,
+                        fps=_rate(rendered_times),
+                        connected=source.connected,
+                        scene_age_s=age,
+                    )
+                camera = director.update(
+                    scene_points(scene, options.follow),
+                    aspect,
+                    step_s * options.speed,
+                    follow=options.follow is not None
+                    and scene is not None
+                    and options.follow in scene.avatars,
+                )
+                renderer.render(
+                    target.framebuffer,
+                    scene,
+                    camera,
+                    toggles=options.toggles,
+                    status=status,
+                    now_s=frame * step_s,
+                )
+                image = target.read()
+                writer.write(image)
+                rendered_times.append(time.monotonic())
+                frame += 1
+                now = time.monotonic()
+                if now - last_progress >= 2.0:
+                    last_progress = now
+                    total = "" if limit is None else f"/{limit}"
+                    say(f"frame {frame}{total} ({_rate(rendered_times) or 0.0:.0f} frames/s)")
+        if options.snapshot is not None and image is not None:
+            save_png(image, options.snapshot)
+    finally:
+        error = ctx.error
+        renderer.release()
+        target.release()
+        ctx.release()
+    written = [str(p) for p in (options.out_dir, options.video, options.snapshot) if p is not None]
+    say(f"rendered {frame} frame(s) into {', '.join(written)}")
+    if error != "GL_NO_ERROR":
+        say(f"OpenGL reported {error}")
+        return 1
+    if isinstance(source, LiveSource) and source.latest is None:
+        return 1
+    return 0
+
+
+def _rate(times: list[float], window: int = 30) -> float | None:
+    """Frames per second over the last ``window`` frame times, or None."""
+    if len(times) < 2:
+        return None
+    recent = times[-window:]
+    span = recent[-1] - recent[0]
+    return (len(recent) - 1) / span if span > 0 else None

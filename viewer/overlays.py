@@ -35,6 +35,7 @@ COM_COLOUR = (0.08, 0.08, 0.10, 0.95)
 SOLE_LENGTH_PER_HEIGHT = 0.15
 SOLE_WIDTH_PER_HEIGHT = 0.055
 _LAYER_M = 0.003
+_SWING = {"left": 0, "right": 1}
 
 
 @dataclass(frozen=True)
@@ -83,7 +84,8 @@ class FootprintHistory:
     """The last steps of every avatar, updated scene by scene.
 
     A landing is a foot whose ``in_contact`` turns from False to True. Users
-    that leave the scene are forgotten.
+    that leave the scene, or whose client restarted (new ``session_id``), are
+    forgotten.
 
     Attributes:
         max_steps: Footprints kept per user (>= 1).
@@ -93,6 +95,9 @@ class FootprintHistory:
     _steps: dict[str, deque[Footprint]] = field(default_factory=dict)
     _contact: dict[str, tuple[bool, bool]] = field(default_factory=dict)
     _session: dict[str, str] = field(default_factory=dict)
+    _version: int = 0
+    _packed_key: tuple[object, ...] = ()
+    _packed: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def __post_init__(self) -> None:
         if self.max_steps < 1:
@@ -113,24 +118,60 @@ class FootprintHistory:
             for index, name in enumerate(("left", "right")):
                 if contact[index] and not before[index]:
                     foot = avatar.feet[index]
-                    position = np.asarray(foot.position, dtype=float)
+                    position = _point(foot.position, 3)
                     if np.isfinite(position).all() and math.isfinite(foot.yaw):
                         steps.append(
-                            Footprint(
-                                position.copy(), float(foot.yaw), avatar.tracking_time_s, name
-                            )
+                            Footprint(position, float(foot.yaw), avatar.tracking_time_s, name)
                         )
+                        self._version += 1
             self._contact[user] = contact
 
     def forget(self, user: str) -> None:
         """Drop everything remembered about ``user``."""
-        self._steps.pop(user, None)
+        if self._steps.pop(user, None):
+            self._version += 1
         self._contact.pop(user, None)
         self._session.pop(user, None)
 
     def steps(self, user: str) -> tuple[Footprint, ...]:
         """The remembered footprints of ``user``, oldest first."""
         return tuple(self._steps.get(user, ()))
+
+    def packed(self, users: Sequence[str]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The footprints of ``users`` as arrays (cached until the next landing).
+
+        Returns:
+            ``(F, 3)`` sole centres (m), ``(F,)`` yaws (rad), ``(F,)`` index of
+            the owner in ``users`` and ``(F,)`` freshness in (0, 1] (1 for the
+            latest step of its user).
+        """
+        key = (tuple(users), self._version)
+        if self._packed is None or key != self._packed_key:
+            positions, yaws, owners, freshness = [], [], [], []
+            for k, user in enumerate(users):
+                steps = self._steps.get(user, ())
+                for age, step in enumerate(reversed(steps)):
+                    positions.append(step.position)
+                    yaws.append(step.yaw)
+                    owners.append(k)
+                    freshness.append(1.0 - age / (len(steps) + 1.0))
+            self._packed_key = key
+            self._packed = (
+                np.array(positions, float).reshape(-1, 3),
+                np.array(yaws, float),
+                np.array(owners, int),
+                np.array(freshness, float),
+            )
+        return self._packed
+
+
+def _point(value: object, size: int) -> np.ndarray:
+    """The first ``size`` coordinates of ``value`` as floats, NaN when it has fewer."""
+    try:
+        array = np.asarray(value, dtype=float).reshape(-1)
+    except (ValueError, TypeError):
+        return np.full(size, np.nan)
+    return array[:size] if array.size >= size else np.full(size, np.nan)
 
 
 def _vertices(positions: np.ndarray, rgba: np.ndarray) -> np.ndarray:
@@ -259,29 +300,34 @@ def polygon_outlines(
 def pad_polygons(polygons: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """Stack polygons of different vertex counts into ``(N, K, 2)`` counter-clockwise.
 
-    Shorter polygons repeat their last vertex; clockwise ones are reversed.
+    Shorter polygons repeat their last vertex (which adds only zero-length
+    edges); clockwise ones are reversed.
 
     Returns:
         The padded vertices and ``(N,)`` bool, True where the polygon has at
         least 3 finite vertices and a non-zero area (others are all zeros).
     """
     count = len(polygons)
-    width = max([3, *(len(polygon) for polygon in polygons)])
+    shapes = [np.shape(polygon) for polygon in polygons]
+    width = max([3, *(shape[0] for shape in shapes if len(shape) == 2)])
     padded = np.zeros((count, width, 2))
     valid = np.zeros(count, bool)
     for k, polygon in enumerate(polygons):
-        points = np.asarray(polygon, dtype=float).reshape(-1, 2)
-        if len(points) < 3 or not np.isfinite(points).all():
+        shape = shapes[k]
+        if len(shape) != 2 or shape[1] != 2 or shape[0] < 3:
             continue
-        x, y = points[:, 0], points[:, 1]
-        area = 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
-        if abs(area) < 1e-9:
-            continue
-        if area < 0.0:
-            points = points[::-1]
-        padded[k, : len(points)] = points
-        padded[k, len(points) :] = points[-1]
+        padded[k, : shape[0]] = polygon
+        padded[k, shape[0] :] = polygon[-1]
         valid[k] = True
+    finite = np.isfinite(padded).all(axis=(1, 2))
+    padded[~finite] = 0.0
+    x, y = padded[..., 0], padded[..., 1]
+    x_next, y_next = np.roll(x, -1, axis=1), np.roll(y, -1, axis=1)
+    area = 0.5 * (x * y_next - y * x_next).sum(axis=1)
+    valid &= finite & (np.abs(area) > 1e-9)
+    clockwise = valid & (area < 0.0)
+    padded[clockwise] = padded[clockwise, ::-1]
+    padded[~valid] = 0.0
     return padded, valid
 
 
@@ -335,15 +381,23 @@ def ground_triangles(
     heights = np.array(
         [scene.skeletons[u].height_m if u in scene.skeletons else 1.75 for u in users], float
     )
-    feet = np.array(
-        [[np.asarray(foot.position, float)[:3] for foot in avatar.feet] for avatar in avatars]
-    )  # (N, 2, 3)
-    feet_yaw = np.array([[foot.yaw for foot in avatar.feet] for avatar in avatars], float)
-    contact = np.array([[foot.in_contact for foot in avatar.feet] for avatar in avatars], bool)
+    try:
+        feet = np.array(
+            [[avatar.feet[0].position, avatar.feet[1].position] for avatar in avatars], float
+        ).reshape(len(users), 2, 3)
+        zmp = np.array([avatar.zmp[:2] for avatar in avatars], float).reshape(len(users), 2)
+        com = np.array([avatar.com_body[:2] for avatar in avatars], float).reshape(len(users), 2)
+    except (ValueError, TypeError, IndexError):  # a malformed avatar: take them one by one
+        feet = np.array([[_point(f.position, 3) for f in avatar.feet] for avatar in avatars])
+        zmp = np.array([_point(avatar.zmp, 2) for avatar in avatars])
+        com = np.array([_point(avatar.com_body, 2) for avatar in avatars])
+    feet_yaw = np.array([[avatar.feet[0].yaw, avatar.feet[1].yaw] for avatar in avatars], float)
+    contact = np.array(
+        [[avatar.feet[0].in_contact, avatar.feet[1].in_contact] for avatar in avatars], bool
+    )
     foot_z = feet[..., 2]
     finite_z = np.isfinite(foot_z)
     ground = np.where(finite_z.any(axis=1), np.min(np.where(finite_z, foot_z, np.inf), axis=1), 0.0)
-    zmp = np.array([np.asarray(avatar.zmp, float).reshape(-1)[:2] for avatar in avatars])
     padded, valid = pad_polygons([avatar.support_polygon for avatar in avatars])
     inside = points_inside(padded, valid, zmp)
     rgb = np.array([colours[user] for user in users], np.float32)
@@ -356,24 +410,14 @@ def ground_triangles(
         fill = np.where(inside[:, None], INSIDE_FILL, OUTSIDE_FILL)[valid]
         parts.append(filled_polygons(padded[valid], layer(1)[valid], fill))
     if toggles.footprints and history is not None:
-        centres, yaws, sizes, tints = [], [], [], []
-        for k, user in enumerate(users):
-            steps = history.steps(user)
-            for age, step in enumerate(reversed(steps)):
-                centres.append(step.position[:2])
-                yaws.append(step.yaw)
-                sizes.append(heights[k])
-                tints.append((*rgb[k], 0.55 * (1.0 - age / (len(steps) + 1.0))))
-        if centres:
-            size = np.asarray(sizes)
+        positions, yaws, owners, freshness = history.packed(users)
+        if len(owners):
+            size = heights[owners]
             corners = rectangle_corners(
-                np.asarray(centres),
-                np.asarray(yaws),
-                SOLE_LENGTH_PER_HEIGHT * size,
-                SOLE_WIDTH_PER_HEIGHT * size,
+                positions[:, :2], yaws, SOLE_LENGTH_PER_HEIGHT * size, SOLE_WIDTH_PER_HEIGHT * size
             )
-            z = np.repeat(ground, [len(history.steps(user)) for user in users]) + 2 * _LAYER_M
-            parts.append(filled_polygons(corners, z, np.asarray(tints)))
+            tints = np.concatenate((rgb[owners], 0.55 * freshness[:, None]), axis=1)
+            parts.append(filled_polygons(corners, ground[owners] + 2 * _LAYER_M, tints))
     if toggles.support_polygon:
         if valid.any():
             edge = np.where(inside[:, None], INSIDE_EDGE, OUTSIDE_EDGE)[valid]
@@ -397,34 +441,32 @@ def ground_triangles(
                 )
             )
     if toggles.plan:
-        landing, landing_yaw, landing_size, landing_rgb, landing_z = [], [], [], [], []
-        for k, avatar in enumerate(avatars):
-            plan = avatar.plan
-            if plan.swing_foot not in ("left", "right") or plan.status == "none":
-                continue
-            point = np.asarray(plan.landing, float).reshape(-1)[:3]
-            if not np.isfinite(point).all():
-                continue
-            swing = 0 if plan.swing_foot == "left" else 1
-            landing.append(point[:2])
-            landing_yaw.append(feet_yaw[k, swing] if np.isfinite(feet_yaw[k, swing]) else 0.0)
-            landing_size.append(heights[k])
-            landing_rgb.append((*rgb[k], 0.95))
-            landing_z.append(ground[k] + 4 * _LAYER_M)
-        if landing:
-            landing_centres = np.asarray(landing)
-            size = np.asarray(landing_size)
-            corners = rectangle_corners(
-                landing_centres,
-                np.asarray(landing_yaw),
-                SOLE_LENGTH_PER_HEIGHT * size,
-                SOLE_WIDTH_PER_HEIGHT * size,
+        swing = np.array(
+            [
+                _SWING.get(avatar.plan.swing_foot, -1) if avatar.plan.status != "none" else -1
+                for avatar in avatars
+            ]
+        )
+        try:
+            landing = np.array([avatar.plan.landing[:2] for avatar in avatars], float).reshape(
+                len(users), 2
             )
-            tint = np.asarray(landing_rgb)
-            parts.append(polygon_outlines(corners, 0.014, np.asarray(landing_z), tint))
-            parts.append(discs(landing_centres, 0.025, np.asarray(landing_z), tint, sides=12))
+        except (ValueError, TypeError, IndexError):
+            landing = np.array([_point(avatar.plan.landing, 2) for avatar in avatars])
+        ok = (swing >= 0) & np.isfinite(landing).all(axis=1)
+        if ok.any():
+            index = np.flatnonzero(ok)
+            yaw = feet_yaw[index, swing[index]]
+            yaw = np.where(np.isfinite(yaw), yaw, 0.0)
+            size = heights[index]
+            corners = rectangle_corners(
+                landing[index], yaw, SOLE_LENGTH_PER_HEIGHT * size, SOLE_WIDTH_PER_HEIGHT * size
+            )
+            tint = np.concatenate((rgb[index], np.full((len(index), 1), 0.95)), axis=1)
+            z = layer(4)[index]
+            parts.append(polygon_outlines(corners, 0.014, z, tint))
+            parts.append(discs(landing[index], 0.025, z, tint, sides=12))
     if toggles.com:
-        com = np.array([np.asarray(avatar.com_body, float).reshape(-1)[:2] for avatar in avatars])
         ok = np.isfinite(com).all(axis=1)
         if ok.any():
             arm = 0.07

@@ -29,6 +29,7 @@ from viewer.camera import Camera, project_to_pixels
 from viewer.geometry import (
     INSTANCE_FLOATS,
     SegmentInstances,
+    SkeletonCache,
     box_mesh,
     capsule_mesh,
     segment_instances,
@@ -339,6 +340,7 @@ class Renderer:
         self._background_colour: moderngl.Renderbuffer | None = None
         self._background_key: tuple[object, ...] = ()
         self._last_scene: SceneState | None = None
+        self._skeleton_cache: SkeletonCache = {}
         self._colour_key: tuple[object, ...] = ()
         self._colours: dict[str, tuple[float, float, float]] = {}
         self._hud_time_s = -math.inf
@@ -358,7 +360,11 @@ class Renderer:
             self._colours = user_colours(scene)
         return self._colours
 
-    def _observe(self, scene: SceneState | None) -> None:
+    def observe(self, scene: SceneState | None) -> None:
+        """Take note of a scene without drawing it (its steps join the footprints).
+
+        ``render`` calls this itself; call it for scenes that are skipped.
+        """
         if scene is None or scene is self._last_scene:
             return
         self._last_scene = scene
@@ -396,14 +402,14 @@ class Renderer:
         ctx.viewport = (0, 0, width, height)
         view_projection = camera.view_projection(width / height)
         vp_bytes = view_projection.T.astype(np.float32).tobytes()
-        self._observe(scene)
+        self.observe(scene)
         colours = self.colours(scene) if scene is not None else {}
         self._draw_background(framebuffer, camera, vp_bytes, toggles.grid)
         ctx.enable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
         ctx.disable(moderngl.BLEND)
 
         instances = (
-            segment_instances(scene, colours)
+            segment_instances(scene, colours, self._skeleton_cache)
             if scene is not None
             else SegmentInstances(np.zeros((0, INSTANCE_FLOATS), np.float32), (), (), ())
         )

@@ -1,0 +1,156 @@
+"""``footfall bench viewer``: offscreen frame rate at 1280x720 with all overlays.
+
+Renders a synthetic scene of N walking stick figures (``viewer.synthetic``,
+19 segments each) through the real renderer into an offscreen EGL
+framebuffer, every overlay on (grid, support polygons, footprints, plan,
+ZMP, CoM, names, HUD), a new scene every frame (so every buffer is rewritten
+each frame, as with a live server), and waits for the GPU (``ctx.finish``)
+after each frame. The scenes are made before timing starts: the figure is
+the viewer's, not the scene generator's.
+
+Reported: frames per second (wall clock), milliseconds per frame (mean and
+95th percentile), and the process CPU time per frame (Python plus the Mesa
+llvmpipe worker threads, which is less sensitive to other processes on a
+shared machine than the wall clock).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+TARGETS_FPS = {16: 120.0, 64: 60.0}
+"""The issue's goals on this machine's software renderer, by avatar count."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``footfall bench viewer``."""
+    parser.add_argument("--avatars", type=int, default=16, help="number of avatars in the scene")
+    parser.add_argument("--seconds", type=float, default=5.0, help="how long to render, s")
+    parser.add_argument("--width", type=int, default=1280, help="framebuffer width, px")
+    parser.add_argument("--height", type=int, default=720, help="framebuffer height, px")
+    parser.add_argument(
+        "--mesh", choices=("capsule", "box"), default="capsule", help="segment shape"
+    )
+    parser.add_argument("--samples", type=int, default=0, help="multisampling samples (0: none)")
+    parser.add_argument(
+        "--orbit",
+        action="store_true",
+        help="turn the camera a little every frame (the floor is then redrawn every frame)",
+    )
+    parser.add_argument("--json", type=Path, default=None, metavar="OUT", help="write results here")
+
+
+def _fail(message: str) -> int:
+    print(f"footfall bench viewer: {message}", file=sys.stderr)
+    return 2
+
+
+def run(args: argparse.Namespace) -> int:
+    """Render for ``--seconds`` and report the frame rate."""
+    if args.avatars < 0:
+        return _fail(f"--avatars: expected >= 0, got {args.avatars}")
+    if not args.seconds > 0.0:
+        return _fail(f"--seconds: expected > 0, got {args.seconds}")
+    if args.width < 16 or args.height < 16:
+        return _fail(f"--width/--height: expected >= 16, got {args.width}x{args.height}")
+    from viewer.camera import Camera, framing
+    from viewer.headless import HeadlessError, OffscreenTarget, standalone_context
+    from viewer.overlays import OverlayToggles, ViewerStatus
+    from viewer.renderer import Renderer, RendererConfig
+    from viewer.synthetic import synthetic_scene
+
+    period = 60
+    print(f"making {period} scenes of {args.avatars} avatars ...", file=sys.stderr)
+    scenes = [synthetic_scene(args.avatars, k / 30.0, k) for k in range(period)]
+    try:
+        ctx = standalone_context()
+    except HeadlessError as error:
+        return _fail(str(error))
+    target = OffscreenTarget(ctx, args.width, args.height, samples=args.samples)
+    renderer = Renderer(ctx, RendererConfig(mesh=args.mesh))
+    aspect = args.width / args.height
+    points = [
+        scene.avatars[user].segment_positions for scene in scenes[:1] for user in scene.avatars
+    ]
+    camera = framing(Camera(), np.concatenate(points) if points else np.zeros((0, 3)), aspect)
+    toggles = OverlayToggles()
+    status = ViewerStatus(source="bench", fps=0.0, scene_age_s=0.0)
+    for k in range(10):  # warm up: shaders compiled, atlas filled, buffers sized
+        renderer.render(
+            target.framebuffer,
+            scenes[k % period],
+            camera,
+            toggles=toggles,
+            status=status,
+            now_s=time.perf_counter(),
+        )
+        ctx.finish()
+    times: list[float] = []
+    report = None
+    print(f"rendering {args.width}x{args.height} for {args.seconds:g} s ...", file=sys.stderr)
+    cpu_start = time.process_time()
+    start = time.perf_counter()
+    while time.perf_counter() - start < args.seconds:
+        index = len(times)
+        if args.orbit:
+            camera = camera.orbit(0.002, 0.0)
+        fps = len(times) / max(time.perf_counter() - start, 1e-9)
+        status = ViewerStatus(source="bench", fps=fps, scene_age_s=0.0)
+        frame_start = time.perf_counter()
+        report = renderer.render(
+            target.framebuffer,
+            scenes[index % period],
+            camera,
+            toggles=toggles,
+            status=status,
+            now_s=frame_start,
+        )
+        ctx.finish()
+        times.append(time.perf_counter() - frame_start)
+    elapsed = time.perf_counter() - start
+    cpu = time.process_time() - cpu_start
+    gl_error = ctx.error
+    frame_ms = 1000.0 * np.asarray(times)
+    result = {
+        "avatars": args.avatars,
+        "fps": len(times) / elapsed,
+        "frames": len(times),
+        "seconds": elapsed,
+        "frame_ms_mean": float(frame_ms.mean()),
+        "frame_ms_p95": float(np.percentile(frame_ms, 95)),
+        "cpu_ms_per_frame": 1000.0 * cpu / len(times),
+        "width": args.width,
+        "height": args.height,
+        "mesh": args.mesh,
+        "samples": args.samples,
+        "orbit": bool(args.orbit),
+        "segments": report.segments if report else 0,
+        "ground_vertices": report.ground_vertices if report else 0,
+        "text_quads": report.text_quads if report else 0,
+        "gl_renderer": ctx.info.get("GL_RENDERER", ""),
+        "gl_error": gl_error,
+    }
+    target_fps = TARGETS_FPS.get(args.avatars)
+    if target_fps is not None:
+        result["target_fps"] = target_fps
+        result["meets_target"] = bool(result["fps"] >= target_fps)
+    print(
+        f"viewer {args.width}x{args.height}, {args.avatars} avatars ({result['segments']} segments,"
+        f" mesh {args.mesh}), all overlays: {result['fps']:.1f} FPS, "
+        f"{result['frame_ms_mean']:.2f} ms/frame (p95 {result['frame_ms_p95']:.2f}), "
+        f"CPU {result['cpu_ms_per_frame']:.2f} ms/frame, {result['gl_renderer']}"
+        + (f", target {target_fps:.0f} FPS" if target_fps else "")
+    )
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(result, indent=2) + "\n")
+    renderer.release()
+    target.release()
+    ctx.release()
+    return 0 if gl_error == "GL_NO_ERROR" else 1
