@@ -106,22 +106,25 @@ class ComEstimator:
             :, 0
         ]
         """Steady-state Kalman gain ``(3,)`` for (position, velocity, acceleration)."""
-        self._state = np.zeros((3, 3))  # rows: position, velocity, acceleration; columns: x y z
-        self._time = -np.inf
+        self._gains = tuple(float(k) for k in self.gain)
+        # State per axis as plain floats: [position, velocity, acceleration] for x, y, z.
+        self._state = [[0.0, 0.0, 0.0] for _ in range(3)]
+        self._time = -math.inf
         self._started = False
-        self._cached_dt = dt
-        self._cached_transition = transition
-        self._gain_column = self.gain[:, None].copy()
 
     def reset(self) -> None:
         """Forget the state; the next update starts from rest at its position."""
-        self._state = np.zeros((3, 3))
-        self._time = -np.inf
+        self._state = [[0.0, 0.0, 0.0] for _ in range(3)]
+        self._time = -math.inf
         self._started = False
 
     def _estimate(self) -> ComEstimate:
+        state = self._state
         return ComEstimate(
-            self._state[0].copy(), self._state[1].copy(), self._state[2].copy(), float(self._time)
+            np.array([state[0][0], state[1][0], state[2][0]]),
+            np.array([state[0][1], state[1][1], state[2][1]]),
+            np.array([state[0][2], state[1][2], state[2][2]]),
+            float(self._time),
         )
 
     def update(self, time_s: float, waist_position: np.ndarray) -> ComEstimate:
@@ -144,26 +147,32 @@ class ComEstimator:
         measurement = np.asarray(waist_position, dtype=float)
         if measurement.shape != (3,):
             raise ValueError(f"waist_position: expected shape (3,), got {measurement.shape}")
-        finite = bool(np.isfinite(measurement).all())
+        values = measurement.tolist()
+        time_s = float(time_s)
+        finite = all(math.isfinite(v) for v in values)
         if not self._started:
-            if not finite or not np.isfinite(time_s):
+            if not finite or not math.isfinite(time_s):
                 return self._estimate()
-            self._state = np.zeros((3, 3))
-            self._state[0] = measurement
-            self._time = float(time_s)
+            self._state = [[v, 0.0, 0.0] for v in values]
+            self._time = time_s
             self._started = True
             return self._estimate()
-        if not np.isfinite(time_s) or time_s <= self._time:
+        if not math.isfinite(time_s) or time_s <= self._time:
             return self._estimate()
-        dt = float(time_s) - self._time
-        if dt != self._cached_dt:
-            self._cached_dt = dt
-            self._cached_transition = _transition(dt)
-        self._state = self._cached_transition @ self._state
-        if finite:
-            innovation = measurement - self._state[0]
-            self._state += self._gain_column * innovation
-        self._time = float(time_s)
+        dt = time_s - self._time
+        half_dt2 = 0.5 * dt * dt
+        k_position, k_velocity, k_acceleration = self._gains
+        for axis in range(3):
+            position, velocity, acceleration = self._state[axis]
+            position += velocity * dt + acceleration * half_dt2
+            velocity += acceleration * dt
+            if finite:
+                innovation = values[axis] - position
+                position += k_position * innovation
+                velocity += k_velocity * innovation
+                acceleration += k_acceleration * innovation
+            self._state[axis] = [position, velocity, acceleration]
+        self._time = time_s
         return self._estimate()
 
     def frequency_response(self, frequency_hz: float) -> tuple[complex, complex, complex]:
@@ -246,11 +255,12 @@ class HeadingConfig:
     head_orientation_weight: float = 0.5
 
 
-def _unit(vector: np.ndarray) -> tuple[np.ndarray, float]:
-    norm = float(np.hypot(vector[0], vector[1]))
-    if not np.isfinite(norm) or norm < 1e-12:
-        return np.zeros(2), 0.0
-    return vector[:2] / norm, norm
+def _unit(x: float, y: float) -> tuple[float, float, float]:
+    """Unit vector and norm of a horizontal vector; zeros for a null or non-finite one."""
+    norm = math.hypot(x, y)
+    if not math.isfinite(norm) or norm < 1e-12:
+        return 0.0, 0.0, 0.0
+    return x / norm, y / norm, norm
 
 
 class HeadingEstimator:
@@ -273,17 +283,17 @@ class HeadingEstimator:
 
     def __init__(self, config: HeadingConfig | None = None, initial_heading: float = 0.0) -> None:
         self.config = config or HeadingConfig()
-        self._direction = np.array([np.cos(initial_heading), np.sin(initial_heading)])
-        self._time = -np.inf
-        self._pelvis = np.full(2, np.nan)
-        self._velocity = np.zeros(2)
+        self._direction = (math.cos(initial_heading), math.sin(initial_heading))
+        self._time = -math.inf
+        self._pelvis: tuple[float, float] | None = None
+        self._velocity = (0.0, 0.0)
         self._started = False
         self._informed = False
 
     @property
     def heading(self) -> float:
         """Current heading, in rad (-π, π]."""
-        return float(np.arctan2(self._direction[1], self._direction[0]))
+        return math.atan2(self._direction[1], self._direction[0])
 
     def update(
         self,
@@ -303,73 +313,84 @@ class HeadingEstimator:
 
         Returns:
             The heading after this frame.
+
+        Raises:
+            ValueError: When ``positions`` is not ``(4, 3)``.
         """
         config = self.config
-        positions = np.asarray(positions, dtype=float)
-        if positions.shape != (4, 3):
-            raise ValueError(f"positions: expected shape (4, 3), got {positions.shape}")
-        if not np.isfinite(time_s) or time_s <= self._time:
+        array = np.asarray(positions, dtype=float)
+        if array.shape != (4, 3):
+            raise ValueError(f"positions: expected shape (4, 3), got {array.shape}")
+        time_s = float(time_s)
+        if not math.isfinite(time_s) or time_s <= self._time:
             return self.heading
         dt = time_s - self._time if self._started else 0.0
-        pelvis = positions[PELVIS, :2]
+        rows = array.tolist()
+        pelvis = (rows[PELVIS][0], rows[PELVIS][1])
+        pelvis_finite = math.isfinite(pelvis[0]) and math.isfinite(pelvis[1])
         if velocity is not None:
-            planar_velocity = np.asarray(velocity, dtype=float)[:2]
-        elif (
-            self._started
-            and dt > 0
-            and np.isfinite(pelvis).all()
-            and np.isfinite(self._pelvis).all()
-        ):
-            smoothing = min(1.0, dt / 0.1)
-            self._velocity += smoothing * ((pelvis - self._pelvis) / dt - self._velocity)
-            planar_velocity = self._velocity
+            planar = np.asarray(velocity, dtype=float).tolist()
+            travel_x, travel_y = float(planar[0]), float(planar[1])
         else:
-            planar_velocity = self._velocity
-        if np.isfinite(pelvis).all():
-            self._pelvis = pelvis.copy()
-        self._time = float(time_s)
+            if self._started and dt > 0 and pelvis_finite and self._pelvis is not None:
+                smoothing = min(1.0, dt / 0.1)
+                vx = (pelvis[0] - self._pelvis[0]) / dt
+                vy = (pelvis[1] - self._pelvis[1]) / dt
+                self._velocity = (
+                    self._velocity[0] + smoothing * (vx - self._velocity[0]),
+                    self._velocity[1] + smoothing * (vy - self._velocity[1]),
+                )
+            travel_x, travel_y = self._velocity
+        if pelvis_finite:
+            self._pelvis = pelvis
+        self._time = time_s
         self._started = True
 
-        target = np.zeros(2)
-        pelvis_heading = float("nan")
+        target_x = target_y = 0.0
+        pelvis_heading = math.nan
+        quaternions = None
         if orientations is not None:
-            orientations = np.asarray(orientations, dtype=float)
-            pelvis_heading = heading_from_quaternion(orientations[PELVIS])
-        if np.isfinite(pelvis_heading):
-            target = np.array([np.cos(pelvis_heading), np.sin(pelvis_heading)])
+            quaternions = np.asarray(orientations, dtype=float)
+            pelvis_heading = heading_from_quaternion(quaternions[PELVIS])
+        if math.isfinite(pelvis_heading):
+            target_x, target_y = math.cos(pelvis_heading), math.sin(pelvis_heading)
         else:
-            travel, speed = _unit(planar_velocity)
+            ux, uy, speed = _unit(travel_x, travel_y)
             if speed > config.travel_speed_min_mps:
+                span = max(config.travel_speed_full_mps - config.travel_speed_min_mps, 1e-9)
                 weight = config.travel_weight * min(
-                    1.0,
-                    (speed - config.travel_speed_min_mps)
-                    / max(config.travel_speed_full_mps - config.travel_speed_min_mps, 1e-9),
+                    1.0, (speed - config.travel_speed_min_mps) / span
                 )
-                if float(travel @ self._direction) < -0.5:
-                    travel = -travel
-                target += weight * travel
-            lateral, width = _unit(positions[LEFT_HAND] - positions[RIGHT_HAND])
+                if ux * self._direction[0] + uy * self._direction[1] < -0.5:
+                    ux, uy = -ux, -uy
+                target_x += weight * ux
+                target_y += weight * uy
+            left, right = rows[LEFT_HAND], rows[RIGHT_HAND]
+            lx, ly, width = _unit(left[0] - right[0], left[1] - right[1])
             if width > config.hands_width_min_m:
                 weight = config.hands_weight * min(1.0, width / config.hands_width_min_m - 1.0)
-                target += weight * np.array([lateral[1], -lateral[0]])
-            offset, distance = _unit(positions[HEAD] - positions[PELVIS])
+                target_x += weight * ly
+                target_y -= weight * lx
+            head = rows[HEAD]
+            ox, oy, distance = _unit(head[0] - pelvis[0], head[1] - pelvis[1])
             if distance > config.head_offset_min_m:
-                target += config.head_offset_weight * offset
-            if orientations is not None:
-                head_heading = heading_from_quaternion(orientations[HEAD])
-                if np.isfinite(head_heading):
-                    target += config.head_orientation_weight * np.array(
-                        [np.cos(head_heading), np.sin(head_heading)]
-                    )
-        goal, strength = _unit(target)
+                target_x += config.head_offset_weight * ox
+                target_y += config.head_offset_weight * oy
+            if quaternions is not None:
+                head_heading = heading_from_quaternion(quaternions[HEAD])
+                if math.isfinite(head_heading):
+                    target_x += config.head_orientation_weight * math.cos(head_heading)
+                    target_y += config.head_orientation_weight * math.sin(head_heading)
+        goal_x, goal_y, strength = _unit(target_x, target_y)
         if strength < 1e-6:
             return self.heading
         if not self._informed:
-            self._direction = goal
+            self._direction = (goal_x, goal_y)
             self._informed = True
             return self.heading
         blend = min(1.0, dt / max(config.time_constant_s, 1e-9))
-        mixed = self._direction + blend * (goal - self._direction)
-        unit, norm = _unit(mixed)
-        self._direction = unit if norm > 1e-9 else goal
+        mixed_x = self._direction[0] + blend * (goal_x - self._direction[0])
+        mixed_y = self._direction[1] + blend * (goal_y - self._direction[1])
+        unit_x, unit_y, norm = _unit(mixed_x, mixed_y)
+        self._direction = (unit_x, unit_y) if norm > 1e-9 else (goal_x, goal_y)
         return self.heading
