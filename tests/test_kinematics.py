@@ -1,0 +1,162 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from client.body.kinematics import Kinematics, forward_kinematics
+from client.body.rotations import axis_rotation
+from client.body.skeleton import SEGMENT_INDEX, build_model
+
+MODEL = build_model(1.75, 70.0)
+KINEMATICS = Kinematics(MODEL)
+
+
+def reference_forward(model, q):
+    """Segment-by-segment forward kinematics written independently of the vectorized one."""
+    rotations, positions = [], []
+    for k in range(model.n_segments):
+        local = np.eye(3)
+        for slot in range(3):
+            dof = model.slot_dof[k, slot]
+            if dof >= 0:
+                local = local @ axis_rotation(
+                    int(model.slot_axis[k, slot]), model.slot_sign[k, slot] * q[dof]
+                )
+        parent = model.parents[k]
+        if parent < 0:
+            rotations.append(local)
+            positions.append(q[:3].copy())
+        else:
+            rotations.append(rotations[parent] @ local)
+            positions.append(positions[parent] + rotations[parent] @ model.joint_offsets[k])
+    return np.array(rotations), np.array(positions)
+
+
+def random_q(rng, fraction=1.0):
+    q = MODEL.rest_pose()
+    q[:3] += rng.normal(0.0, 0.5, 3)
+    q[3:6] = rng.uniform(-np.pi, np.pi, 3) * np.array([1.0, 0.4, 0.4])
+    span = MODEL.upper[6:] - MODEL.lower[6:]
+    middle = 0.5 * (MODEL.upper[6:] + MODEL.lower[6:])
+    q[6:] = middle + fraction * span * rng.uniform(-0.5, 0.5, MODEL.n_dofs - 6)
+    return q
+
+
+@settings(max_examples=25, derandomize=True, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_vectorized_fk_matches_segment_by_segment_fk(seed):
+    q = random_q(np.random.default_rng(seed))
+    state = KINEMATICS.forward(q)
+    rotations, positions = reference_forward(MODEL, q)
+    np.testing.assert_allclose(state.rotations, rotations, atol=1e-12)
+    np.testing.assert_allclose(state.positions, positions, atol=1e-12)
+
+
+def single_joint(name, degrees):
+    q = MODEL.rest_pose()
+    q[MODEL.dof_index(name)] = np.radians(degrees)
+    state = KINEMATICS.forward(q)
+    return state, KINEMATICS.distal_points(state)
+
+
+@pytest.mark.parametrize("side, sign", [("left", 1.0), ("right", -1.0)])
+def test_positive_angles_are_the_same_anatomical_motion_on_both_sides(side, sign):
+    index = SEGMENT_INDEX
+    # Knee flexion: the ankle goes back; hip flexion: the knee goes forward.
+    state, distal = single_joint(f"{side}_knee_flexion", 90.0)
+    assert distal[index[f"{side}_shank"]][0] < -0.3
+    state, distal = single_joint(f"{side}_hip_flexion", 90.0)
+    assert distal[index[f"{side}_thigh"]][0] > 0.3
+    # Hip abduction: the knee goes outward.
+    state, distal = single_joint(f"{side}_hip_abduction", 30.0)
+    thigh = index[f"{side}_thigh"]
+    assert sign * (distal[thigh][1] - state.positions[thigh][1]) > 0.1
+    # Elbow flexion (palms-down T-pose): the wrist comes forward.
+    state, _ = single_joint(f"{side}_elbow_flexion", 90.0)
+    assert state.positions[index[f"{side}_hand"]][0] > 0.2
+    # Shoulder abduction: the arm goes up; clavicle elevation: the shoulder goes up.
+    state, _ = single_joint(f"{side}_shoulder_abduction", 60.0)
+    assert state.positions[index[f"{side}_hand"]][2] > 1.8
+    state, _ = single_joint(f"{side}_clavicle_elevation", 20.0)
+    assert state.positions[index[f"{side}_upper_arm"]][2] > 1.5
+    # Ankle dorsiflexion: the toes go up.
+    state, distal = single_joint(f"{side}_ankle_dorsiflexion", 20.0)
+    assert distal[index[f"{side}_foot"]][2] > 0.03
+    # Forearm supination turns the palm up: the hand's dorsal axis (z) goes down.
+    state, _ = single_joint(f"{side}_forearm_supination", 180.0)
+    assert state.rotations[index[f"{side}_hand"]][2, 2] == pytest.approx(-1.0)
+
+
+def test_mirrored_angles_give_a_mirror_image_body():
+    rng = np.random.default_rng(3)
+    q = random_q(rng)
+    q[:6] = MODEL.rest_pose()[:6]
+    for j, name in enumerate(MODEL.joint_names):
+        if name.startswith("left_"):
+            q[MODEL.dof_index("right_" + name[5:])] = q[j]
+        elif name.split("_")[-1] in ("bending", "rotation") and not name.startswith("right_"):
+            q[j] = 0.0  # midline joints: no lateral bending or twist
+    state = KINEMATICS.forward(q)
+    for k, name in enumerate(MODEL.segment_names):
+        if name.startswith("left_"):
+            right = SEGMENT_INDEX["right_" + name[5:]]
+            mirrored = state.positions[k] * np.array([1.0, -1.0, 1.0])
+            np.testing.assert_allclose(state.positions[right], mirrored, atol=1e-12)
+
+
+@settings(max_examples=10, derandomize=True, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_joint_axes_give_the_finite_difference_jacobian(seed):
+    from client.body.ik import DlsSolver
+
+    rng = np.random.default_rng(seed)
+    q = random_q(rng, 0.8)
+    solver = DlsSolver(KINEMATICS)
+    segments = np.array([SEGMENT_INDEX[n] for n in ("head", "left_hand", "right_foot")])
+    local = rng.normal(0.0, 0.1, (3, 3))
+    state = KINEMATICS.forward(q)
+    linear, angular = solver.jacobians(state, segments, KINEMATICS.points(state, segments, local))
+    step = 1e-6
+    for j in range(MODEL.n_dofs):
+        plus, minus = q.copy(), q.copy()
+        plus[j] += step
+        minus[j] -= step
+        state_plus, state_minus = KINEMATICS.forward(plus), KINEMATICS.forward(minus)
+        numeric = (
+            KINEMATICS.points(state_plus, segments, local)
+            - KINEMATICS.points(state_minus, segments, local)
+        ) / (2 * step)
+        np.testing.assert_allclose(linear[:, :, j], numeric, atol=1e-6)
+        rotation_rate = (
+            (state_plus.rotations[segments] - state_minus.rotations[segments])
+            / (2 * step)
+            @ np.swapaxes(state.rotations[segments], 1, 2)
+        )
+        omega = np.stack(
+            [rotation_rate[:, 2, 1], rotation_rate[:, 0, 2], rotation_rate[:, 1, 0]], axis=1
+        )
+        np.testing.assert_allclose(angular[:, :, j], omega, atol=1e-6)
+
+
+def test_whole_body_com_is_the_mass_weighted_mean_of_segment_coms():
+    rng = np.random.default_rng(7)
+    q = random_q(rng)
+    state = KINEMATICS.forward(q)
+    rotations, positions = reference_forward(MODEL, q)
+    coms = positions + np.einsum("kij,kj->ki", rotations, MODEL.com_local)
+    expected = (MODEL.masses[:, None] * coms).sum(axis=0) / MODEL.masses.sum()
+    np.testing.assert_allclose(KINEMATICS.com(state), expected, atol=1e-12)
+
+
+def test_standing_com_is_above_the_feet_at_about_55_percent_of_height():
+    state = KINEMATICS.forward(MODEL.rest_pose())
+    com = KINEMATICS.com(state)
+    assert abs(com[1]) < 1e-12
+    assert abs(com[0]) < 0.03
+    assert 0.53 * 1.75 < com[2] < 0.60 * 1.75
+
+
+def test_bad_q_shape_is_rejected():
+    with pytest.raises(ValueError) as error:
+        forward_kinematics(MODEL, np.zeros(5))
+    assert str(error.value) == "q: expected shape (52,), got (5,)"
