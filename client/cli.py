@@ -118,13 +118,6 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as error:
         print(f"footfall client: {error}", file=sys.stderr)
         return 2
-    stop = threading.Event()
-
-    def on_signal(signum: int, frame: FrameType | None) -> None:
-        stop.set()
-
-    signal.signal(signal.SIGTERM, on_signal)
-    signal.signal(signal.SIGINT, on_signal)
     try:
         avatar = Avatar(config)
         publisher = Publisher(address, avatar.skeleton, args.curve)
@@ -132,6 +125,12 @@ def run(args: argparse.Namespace) -> int:
         source.close()
         print(f"footfall client: {error}", file=sys.stderr)
         return 2
+    stop = threading.Event()
+
+    def on_signal(signum: int, frame: FrameType | None) -> None:
+        stop.set()
+
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGTERM, signal.SIGINT)}
     if args.curve is None:
         logger.warning("CURVE is OFF: this client's traffic is unauthenticated and unencrypted")
     logger.info(
@@ -174,6 +173,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         publisher.close()
         source.close()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     logger.info(
         "stopped after %d ticks: %d sent, %d dropped, %d frames skipped",
         ticks,

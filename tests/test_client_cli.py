@@ -67,11 +67,15 @@ def test_ctrl_c_stops_the_client_cleanly(processes):
         (("--source", "figure8", "--curve", "/nonexistent"), "curve: expected the key file"),
     ],
 )
-def test_bad_input_exits_2_with_a_message(processes, arguments, message):
-    client = processes.start("client", *arguments, name="bad")
-    assert client.wait(timeout=60) == 2
-    log = processes.log(client)
-    assert message in log and "Traceback" not in log
+def test_bad_input_exits_2_with_a_message(capsys, arguments, message):
+    from footfall.cli import main
+
+    try:
+        status = main(["client", *arguments])
+    except SystemExit as error:  # argparse's own errors
+        status = error.code
+    assert status == 2
+    assert message in capsys.readouterr().err
 
 
 def test_once_stops_at_the_end_of_a_short_source(processes):
