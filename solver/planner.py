@@ -924,10 +924,11 @@ class Planner:
         fractions = exit_fraction_halfplanes(
             tick.support_normals, tick.support_offsets, tick.zmp_initial, targets
         )
-        times = np.where(optimal, switch_time(np.where(optimal[:, None], phi, 0.0), self.grid,
-                                              step_alphas, fractions), np.nan)
-        gap = np.where(optimal, np.abs(times - self.config.target_period_s), np.inf)
-        gap = np.where(np.isnan(gap), np.inf, gap)
+        times = np.full(step_alphas.size, np.nan)
+        solved = np.flatnonzero(optimal)
+        times[solved] = switch_time(phi[solved], self.grid, step_alphas[solved], fractions[solved])
+        gap = np.abs(times - self.config.target_period_s)
+        gap[np.isnan(gap)] = np.inf
         finite = np.isfinite(gap)
         if not np.any(finite):
             # every solution keeps the ZMP inside the support: no switch needed
