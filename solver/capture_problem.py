@@ -111,7 +111,7 @@ def validate_delta(delta: Any, *, batch: bool = False) -> np.ndarray:
     if not np.all(np.isfinite(array)):
         raise ValueError("delta must be finite, got a NaN or infinite entry")
     if not np.all(array > 0.0):
-        raise ValueError(f"delta must be > 0 everywhere, got min(delta) = {array.min()!r}")
+        raise ValueError(f"delta must be > 0 everywhere, got min(delta) = {float(array.min())!r}")
     return array
 
 

@@ -917,6 +917,9 @@ done:
     return result;
 }
 
+/* sqrt(max(x, 0)) that keeps NaN (as numpy's maximum does) */
+static double root_of_positive_part(double x) { return sqrt(x > 0.0 ? x : (x == x ? 0.0 : x)); }
+
 /* One problem's derived quantities and constraint check (twin of capture_problem._derive_numpy). */
 static void derive_one(const double *delta, int n, const double *row, const double *phi,
                        double *residual, double *violation, double *lambda, double *cost,
@@ -928,9 +931,9 @@ static void derive_one(const double *delta, int n, const double *row, const doub
         if (!isfinite(phi[k])) finite = 0;
         if (fabs(phi[k]) > scale) scale = fabs(phi[k]);
     }
-    double sum = 0.0, previous = sqrt(phi[0] > 0.0 ? phi[0] : 0.0);
+    double sum = 0.0, previous = root_of_positive_part(phi[0]);
     for (int j = 0; j < n; j++) {
-        double root = sqrt(phi[j + 1] > 0.0 ? phi[j + 1] : 0.0);
+        double root = root_of_positive_part(phi[j + 1]);
         sum += delta[j] / (root + previous);
         previous = root;
     }

@@ -23,6 +23,7 @@ IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.constr_viol_tol": 1e-11,
     "ipopt.max_iter": 500,
     "ipopt.mu_strategy": "adaptive",
+    "ipopt.bound_relax_factor": 0.0,
 }
 
 

@@ -1,0 +1,107 @@
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from footfall.cli import main
+
+PARAMS = {
+    "g": 9.80665,
+    "lambda_min": 0.980665,
+    "lambda_max": 19.6133,
+    "omega_i_min": 2.7492602295351802,
+    "omega_i_max": 3.5004454562949268,
+    "z_bar": 0.9130777447173796,
+    "zd_bar": -0.17413705390465162,
+    "z_f": 0.8,
+    "delta": [0.01, 0.03, 0.05, 0.07, 0.09, 0.11, 0.13, 0.15, 0.17, 0.19],
+}
+KEYS = {"id", "status", "phi", "lambda", "omega_i", "cost", "boundedness_residual", "iterations"}
+
+
+def test_solves_a_cps_file_in_a_real_subprocess(shared_data, tmp_path):
+    source = shared_data / "cps" / "resampled.json"
+    out = tmp_path / "solutions.json"
+    result = subprocess.run(
+        [sys.executable, "-m", "footfall.cli", "solve", str(source), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    assert "24 problems (17 optimal, 7 infeasible) with backend fast" in result.stderr
+    records = json.loads(out.read_text())
+    instances = json.loads(source.read_text())["instances"]
+    assert [record["id"] for record in records] == [instance["id"] for instance in instances]
+    for record, instance in zip(records, instances, strict=True):
+        assert set(record) == KEYS
+        n = instance["n"]
+        assert len(record["phi"]) == n + 1 and len(record["lambda"]) == n
+        if record["status"] == "optimal":
+            assert record["phi"][0] == 0.0
+            assert abs(record["boundedness_residual"]) <= 1e-9
+            reference = np.array(instance["cps"]["phi"])
+            error = np.max(np.abs(np.array(record["phi"]) - reference))
+            assert error <= 1e-6 * np.max(np.abs(reference))
+    without_point = [record for record in records if record["phi"][1] is None]
+    assert without_point and all(record["status"] == "infeasible" for record in without_point)
+
+
+@pytest.mark.parametrize("backend", ["fast", "numpy", "casadi"])
+def test_solves_a_plain_list_with_each_backend(tmp_path, capsys, backend):
+    source = tmp_path / "problems.json"
+    source.write_text(json.dumps([PARAMS, {**PARAMS, "delta": [0.25] * 4}, PARAMS]))
+    out = tmp_path / "solutions.json"
+    assert main(["solve", str(source), "--out", str(out), "--backend", backend]) == 0
+    records = json.loads(out.read_text())
+    assert [record["id"] for record in records] == [0, 1, 2]
+    assert [len(record["phi"]) for record in records] == [11, 5, 11]
+    assert records[0]["status"] == "optimal"
+    assert records[0]["phi"] == pytest.approx(records[2]["phi"], abs=0.0)
+    assert f"with backend {backend}" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("{not json", "is not valid JSON"),
+        ('{"a": 1}', "expected an object with 'instances' or a list of params objects"),
+        ('"text"', "expected an object with 'instances' or a list of params objects, got str"),
+        ('{"instances": 3}', "'instances' must be a list, got int"),
+        ('{"instances": [{"id": "x"}]}', "instance 0 must be an object with 'params'"),
+        (
+            json.dumps({"instances": [{"id": "p", "params": {**PARAMS, "z_f": -1}}]}),
+            "problem 0 (id 'p'): z_f must be > 0, got -1.0",
+        ),
+        (json.dumps([PARAMS, {**PARAMS, "delta": [0.5]}]), "problem 1 (id 1): delta must have"),
+    ],
+)
+def test_malformed_files_exit_2_with_a_message(tmp_path, capsys, content, message):
+    source = tmp_path / "bad.json"
+    source.write_text(content)
+    assert main(["solve", str(source), "--out", str(tmp_path / "out.json")]) == 2
+    error = capsys.readouterr().err
+    assert error.startswith("footfall solve: ")
+    assert message in error
+    assert "Traceback" not in error
+    assert not (tmp_path / "out.json").exists()
+
+
+def test_missing_file_and_unwritable_output_exit_2(tmp_path, capsys):
+    assert main(["solve", str(tmp_path / "none.json"), "--out", str(tmp_path / "o.json")]) == 2
+    assert "cannot read" in capsys.readouterr().err
+    source = tmp_path / "problems.json"
+    source.write_text(json.dumps([PARAMS]))
+    target = tmp_path / "missing-dir" / "o.json"
+    assert main(["solve", str(source), "--out", str(target)]) == 2
+    assert f"cannot write {target}" in capsys.readouterr().err
+
+
+def test_help_explains_the_command(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["solve", "--help"])
+    assert stop.value.code == 0
+    text = capsys.readouterr().out
+    assert "PROBLEMS.json" in text and "--backend" in text and "instances" in text
