@@ -14,6 +14,19 @@ from solver.capture_problem import CaptureProblem, boundedness_residual
 
 CPS_FILES = ("original.json", "resampled.json", "random_feasible_sample.json")
 
+P01_PARAMS: dict[str, Any] = {
+    "g": 9.80665,
+    "lambda_min": 0.980665,
+    "lambda_max": 19.6133,
+    "omega_i_min": 2.7492602295351802,
+    "omega_i_max": 3.5004454562949268,
+    "z_bar": 0.9130777447173796,
+    "zd_bar": -0.17413705390465162,
+    "z_f": 0.8,
+    "delta": [0.01, 0.03, 0.05, 0.07, 0.09, 0.11, 0.13, 0.15, 0.17, 0.19],
+}
+"""CPS's Problem01 (its test data), n = 10."""
+
 
 def load_cps(shared_data: Path) -> list[dict[str, Any]]:
     """Every instance record of the shared ``data/cps`` files."""

@@ -3,7 +3,13 @@ import re
 
 import numpy as np
 import pytest
-from capture_cases import expected_status, feasible_problems, kkt_violation, load_cps
+from capture_cases import (
+    P01_PARAMS,
+    expected_status,
+    feasible_problems,
+    kkt_violation,
+    load_cps,
+)
 from hypothesis import HealthCheck, given, settings
 
 import solver.capture_problem as capture_problem
@@ -24,17 +30,7 @@ PROPERTY = settings(
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
 )
 
-P01 = {
-    "g": 9.80665,
-    "lambda_min": 0.980665,
-    "lambda_max": 19.6133,
-    "omega_i_min": 2.7492602295351802,
-    "omega_i_max": 3.5004454562949268,
-    "z_bar": 0.9130777447173796,
-    "zd_bar": -0.17413705390465162,
-    "z_f": 0.8,
-    "delta": [0.01, 0.03, 0.05, 0.07, 0.09, 0.11, 0.13, 0.15, 0.17, 0.19],
-}
+P01 = P01_PARAMS
 
 
 def problem_with(**changes):

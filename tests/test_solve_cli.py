@@ -4,20 +4,11 @@ import sys
 
 import numpy as np
 import pytest
+from capture_cases import P01_PARAMS
 
 from footfall.cli import main
 
-PARAMS = {
-    "g": 9.80665,
-    "lambda_min": 0.980665,
-    "lambda_max": 19.6133,
-    "omega_i_min": 2.7492602295351802,
-    "omega_i_max": 3.5004454562949268,
-    "z_bar": 0.9130777447173796,
-    "zd_bar": -0.17413705390465162,
-    "z_f": 0.8,
-    "delta": [0.01, 0.03, 0.05, 0.07, 0.09, 0.11, 0.13, 0.15, 0.17, 0.19],
-}
+PARAMS = P01_PARAMS
 KEYS = {"id", "status", "phi", "lambda", "omega_i", "cost", "boundedness_residual", "iterations"}
 
 
