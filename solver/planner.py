@@ -17,7 +17,7 @@ Each tick the planner takes the tracked CoM state and the current support
 4. The α search: one batched capture-problem solve (``BatchSolver``, built
    once) for the candidate α of the captured test and of R_k; r_f from
    (FINAL), the exit fraction μ of r_i -> r_f from the support, the switch time
-   t_c (``solver.timing.switch_time``); the α with t_c nearest
+   t_c (``solver.timing.SwitchTimer``); the α with t_c nearest
    ``target_period_s`` wins.
 5. When R_K admits nothing: a ``fallback`` step to the capture point
    projected onto R_K (flagged: not guaranteed balanced).
@@ -50,7 +50,7 @@ from solver.polygons import (
     project_inside_halfplanes,
 )
 from solver.step_plan import PlannerInput, StepPlan
-from solver.timing import partition_from_delta, switch_time, uniform_partition
+from solver.timing import SwitchTimer, partition_from_delta, uniform_partition
 from solver.zmp import capture_point, final_zmp
 
 REFERENCE_HEIGHT_M = 1.75
@@ -528,8 +528,8 @@ class PlannerConfig:
     region_margin_m: float = 0.002
     alpha_min: float = 0.5
     alpha_max: float = 0.98
-    alpha_candidates: int = 16
-    capture_candidates: int = 4
+    alpha_candidates: int = 12
+    capture_candidates: int = 2
     fallback_duration_s: float = 0.35
     backend: str = "fast"
     regions: tuple[tuple[tuple[float, float], ...], ...] | None = field(default=None)
@@ -705,6 +705,7 @@ class Planner:
         self.omega_max = math.sqrt(self.config.g / self.config.h_min)
         self.lambda_min = self.config.g / self.config.h_max
         self.lambda_max = self.config.g / self.config.h_min
+        self._switch_time = SwitchTimer(self.grid)
         self._vertical = VerticalRange(
             self.delta, g=self.config.g, lambda_min=self.lambda_min, lambda_max=self.lambda_max
         )
@@ -926,7 +927,7 @@ class Planner:
         )
         times = np.full(step_alphas.size, np.nan)
         solved = np.flatnonzero(optimal)
-        times[solved] = switch_time(phi[solved], self.grid, step_alphas[solved], fractions[solved])
+        times[solved] = self._switch_time(phi[solved], step_alphas[solved], fractions[solved])
         gap = np.abs(times - self.config.target_period_s)
         gap[np.isnan(gap)] = np.inf
         finite = np.isfinite(gap)

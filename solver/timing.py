@@ -204,6 +204,62 @@ def _full_segment_times(
     return np.asarray(factor * ratio)
 
 
+class SwitchTimer:
+    """``switch_time`` for one partition, with the grid's constants computed once.
+
+    Args:
+        grid: ``(n+1,)`` s_0 = 0 < ... < s_n = 1, n >= 2.
+    """
+
+    def __init__(self, grid: np.ndarray) -> None:
+        self.grid = np.asarray(grid, dtype=float)
+        self.squares = self.grid**2
+        self.widths = np.diff(self.squares)
+        self.n = self.grid.shape[0] - 1
+
+    def __call__(
+        self, phi: np.ndarray, alpha: np.ndarray, exit_fraction: np.ndarray
+    ) -> np.ndarray:
+        """Switch times t_c, in s, of ``(B, n+1)`` solutions with ``(B,)`` α and μ.
+
+        See ``switch_time`` for the definition and the limits.
+        """
+        count = phi.shape[0]
+        n = self.n
+        grid, squares = self.grid, self.squares
+        remaining = np.clip(1.0 - exit_fraction, 0.0, 1.0)
+        smooth = alpha < 1.0
+        exponent = np.divide(2.0 * (1.0 - alpha), alpha, out=np.zeros(count), where=smooth)
+        weight = np.where(smooth, remaining**exponent, (remaining > 0.0).astype(float))
+        final = phi[:, -1]
+        target = np.minimum(np.maximum(final * weight, 0.0), final)
+        roots = np.sqrt(np.maximum(phi, 0.0))
+        stiffness_root = np.sqrt(np.maximum(np.diff(phi, axis=1) / self.widths, 0.0))
+        # durations of the full segments 1..n-1; t(s_j) = sum of those >= j
+        durations = _full_segment_times(
+            grid[1:-1], grid[2:], roots[:, 1:-1], roots[:, 2:], stiffness_root[:, 1:]
+        )
+        node = np.zeros((count, n + 1))
+        node[:, 1:-1] = np.cumsum(durations[:, ::-1], axis=1)[:, ::-1]
+        # φ is increasing: the segment j with φ_j <= target <= φ_(j+1)
+        segment = np.minimum((phi[:, 1:] < target[:, None]).sum(axis=1), n - 1)
+        rows = np.arange(count)
+        above = segment + 1
+        phi_lower = phi[rows, segment]
+        width = self.widths[segment]
+        lam = (phi[rows, above] - phi_lower) / width
+        s_square = squares[segment] + np.divide(
+            target - phi_lower, lam, out=width.copy(), where=lam > 0.0
+        )
+        s_c = np.sqrt(np.minimum(np.maximum(s_square, squares[segment]), squares[above]))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inside = _full_segment_times(
+                s_c, grid[above], np.sqrt(target), roots[rows, above],
+                stiffness_root[rows, segment],
+            )
+        return np.asarray(np.where(target > 0.0, node[rows, above] + inside, np.inf))
+
+
 def switch_time(
     phi: np.ndarray,
     grid: np.ndarray,
@@ -231,40 +287,8 @@ def switch_time(
     values = np.asarray(phi, dtype=float)
     single = values.ndim == 1
     values = np.atleast_2d(values)
-    count, size = values.shape
-    n = size - 1
+    count = values.shape[0]
     shape_alpha = np.broadcast_to(np.asarray(alpha, dtype=float), (count,))
-    remaining = np.clip(1.0 - np.broadcast_to(np.asarray(exit_fraction, dtype=float), (count,)),
-                        0.0, 1.0)
-    final = values[:, -1]
-    smooth = shape_alpha < 1.0
-    exponent = np.divide(2.0 * (1.0 - shape_alpha), shape_alpha, out=np.zeros(count),
-                         where=smooth)
-    weight = np.where(smooth, remaining**exponent, np.where(remaining > 0.0, 1.0, 0.0))
-    target = np.clip(final * weight, 0.0, final)
-    squares = grid**2
-    roots = np.sqrt(np.maximum(values, 0.0))
-    stiffness_root = np.sqrt(np.maximum(np.diff(values, axis=1) / np.diff(squares), 0.0))
-    # durations of the full segments 1..n-1, and the time t(s_j) = sum over segments >= j
-    durations = _full_segment_times(
-        grid[1:-1], grid[2:], roots[:, 1:-1], roots[:, 2:], stiffness_root[:, 1:]
-    )
-    node = np.zeros((count, size))
-    node[:, 1:-1] = np.cumsum(durations[:, ::-1], axis=1)[:, ::-1]
-    # φ is increasing: the segment j with φ_j <= target <= φ_(j+1)
-    segment = np.minimum((values[:, 1:] < target[:, None]).sum(axis=1), n - 1)
-    rows = np.arange(count)
-    phi_lower = values[rows, segment]
-    lam = (values[rows, segment + 1] - phi_lower) / (squares[segment + 1] - squares[segment])
-    s_square = squares[segment] + np.divide(
-        target - phi_lower, lam, out=squares[segment + 1] - squares[segment], where=lam > 0.0
-    )
-    s_c = np.sqrt(np.clip(s_square, squares[segment], squares[segment + 1]))
-    root_target = np.sqrt(target)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inside = _full_segment_times(
-            s_c, grid[segment + 1], root_target, roots[rows, segment + 1],
-            stiffness_root[rows, segment],
-        )
-    times = np.where(target > 0.0, node[rows, segment + 1] + inside, np.inf)
+    fraction = np.broadcast_to(np.asarray(exit_fraction, dtype=float), (count,))
+    times = SwitchTimer(grid)(values, shape_alpha, fraction)
     return times[0] if single else times
