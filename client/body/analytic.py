@@ -123,8 +123,8 @@ def solve_leg(
     forward = scalar.column(foot_rotation, 0)
     target_rotation = foot_rotation
     angles: list[float] = []
-    for _ in range(2):
-        # Second pass only when the ankle could not hold the foot's orientation: the
+    for _ in range(3):
+        # Later passes only when the ankle could not hold the foot's orientation: the
         # sole centre is then aimed at with the foot as the clipped ankle leaves it.
         ankle = scalar.sub(sole_target, scalar.apply(target_rotation, sole_centre_local))
         knee, ankle_reached, axis_unit, bend = two_bone(
@@ -196,13 +196,11 @@ def solve_arm(
     """
     clavicle_origin = scalar.add(thorax_position, scalar.apply(thorax_rotation, clavicle_offset))
     shoulder = scalar.add(clavicle_origin, scalar.apply(thorax_rotation, clavicle_vector))
-    # The clavicle stays at rest unless the wrist is nearly out of reach; then it turns
-    # the shoulder toward the target (protraction forward, elevation up), fully once
-    # the target is CLAVICLE_REACH_BAND beyond the arm's reach.
+    # The clavicle stays at rest unless the wrist is out of the arm's reach; then it
+    # turns the shoulder toward the target (protraction forward, elevation up), fully
+    # once the target is CLAVICLE_REACH_BAND of the reach beyond it.
     reach = upper_arm_length + forearm_length
-    overreach = (
-        scalar.norm(scalar.sub(wrist_target, shoulder)) - (1.0 - CLAVICLE_REACH_BAND) * reach
-    )
+    overreach = scalar.norm(scalar.sub(wrist_target, shoulder)) - reach
     clavicle_angles = [0.0, 0.0]
     clavicle = thorax_rotation
     if overreach > 0.0:

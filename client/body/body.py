@@ -42,10 +42,10 @@ UPPER_BODY_TARGETS: tuple[str, ...] = ("waist", "head", "left_hand", "right_hand
 """The targets whose largest error is ``BodyPose.upper_body_error_max_m``."""
 TRUNK_TWIST_SHARE = 0.4
 """Share of the head's yaw relative to the pelvis taken by the trunk (the rest by neck, head)."""
-REFINE_MAX_ITERATIONS = 12
+REFINE_MAX_ITERATIONS = 10
 """Iteration cap of the DLS refinement inside a tick."""
-REFINE_BACKOFF_TICKS = 10
-"""Ticks without refinement after one that did not pay (an unreachable target)."""
+HEAD_WEIGHT = 10.0
+"""Weight of the head position against a hand's in the refinement (the head leads)."""
 ORIENTATION_WEIGHT_M_PER_RAD = 0.1
 """Weight of orientation errors against position errors in the DLS, m per rad."""
 MAX_PELVIS_DROP_FRACTION = 0.5
@@ -276,7 +276,6 @@ class Body:
         spine_lengths = [model.joint_offsets[index[n], 2] for n in ("thorax", "neck", "head")]
         self._spine_reach = float(sum(spine_lengths))
         self._refined_last = False
-        self._refine_backoff = 0
         self._q = model.rest_pose()
 
     def _free_mask(self) -> np.ndarray:
@@ -293,7 +292,6 @@ class Body:
         """Forget the last pose (the next solve starts from the T-pose)."""
         self._q = self.model.rest_pose()
         self._refined_last = False
-        self._refine_backoff = 0
 
     # -- solve -----------------------------------------------------------------
     def solve(self, targets: BodyTargets) -> BodyPose:
@@ -330,15 +328,11 @@ class Body:
             refined_errors = self._measure(refined_state, goals)
             refined_upper = _largest(refined_errors, TRACKER_TARGETS)
             before = _largest(errors, TRACKER_TARGETS)
-            if refined_upper < before:
+            head_kept = refined_errors["head"] <= max(errors["head"], self.config.tolerance_m)
+            if refined_upper < before and (head_kept or not math.isfinite(errors["head"])):
                 q, state, errors = refined_q, refined_state, refined_errors
                 upper = _largest(errors, UPPER_BODY_TARGETS)
                 refined = True
-            # Back off for a while when refining did not pay (an unreachable target).
-            helped = refined_upper < 0.9 * before or refined_upper <= self.config.tolerance_m
-            self._refine_backoff = 0 if helped else REFINE_BACKOFF_TICKS
-        elif self._refine_backoff > 0:
-            self._refine_backoff -= 1
         self._refined_last = refined
         self._q = q
         return BodyPose(
@@ -496,11 +490,14 @@ class Body:
             ("left_hand", goals.hand_positions[0], goals.hand_rotations[0]),
             ("right_hand", goals.hand_positions[1], goals.hand_rotations[1]),
         ):
+            weight = HEAD_WEIGHT if name == "head" else 1.0
             if position is not None:
-                positions.append(PositionTask(index[name], np.zeros(3), np.array(position), 1.0))
+                positions.append(PositionTask(index[name], np.zeros(3), np.array(position), weight))
             if rotation is not None:
                 orientations.append(
-                    OrientationTask(index[name], _array(rotation), ORIENTATION_WEIGHT_M_PER_RAD)
+                    OrientationTask(
+                        index[name], _array(rotation), weight * ORIENTATION_WEIGHT_M_PER_RAD
+                    )
                 )
         feet = (targets.left_foot, targets.right_foot)
         for side, name in enumerate(("left_foot", "right_foot")):
@@ -521,8 +518,6 @@ class Body:
         """Whether the DLS refinement may improve on the closed forms this tick."""
         if self.config.method != "hybrid" or not self.config.refine:
             return False
-        if self._refine_backoff > 0:
-            return False
         names = [name for name in TRACKER_TARGETS if errors[name] > self.config.tolerance_m]
         if names == ["head"] and goals.head_position is not None:
             # The head alone misses: refining helps only if the spine could reach it.
@@ -541,11 +536,14 @@ class Body:
             ("left_hand", goals.hand_positions[0], goals.hand_rotations[0]),
             ("right_hand", goals.hand_positions[1], goals.hand_rotations[1]),
         ):
+            weight = HEAD_WEIGHT if name == "head" else 1.0
             if position is not None:
-                positions.append(PositionTask(index[name], np.zeros(3), np.array(position), 1.0))
+                positions.append(PositionTask(index[name], np.zeros(3), np.array(position), weight))
             if rotation is not None:
                 orientations.append(
-                    OrientationTask(index[name], _array(rotation), ORIENTATION_WEIGHT_M_PER_RAD)
+                    OrientationTask(
+                        index[name], _array(rotation), weight * ORIENTATION_WEIGHT_M_PER_RAD
+                    )
                 )
         return self._upper_dls.solve(start, positions, orientations).q
 
