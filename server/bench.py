@@ -343,6 +343,12 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         "server_cpu_fraction": round(float(cpu_fraction), 4),
         "server_rejected": dict(probe.rejected) if probe is not None else None,
         "server_accepted": probe.accepted if probe is not None else None,
+        "server_ingest_latency_ms_p50": (
+            round(probe.ingest_latency.p50_ms, 4) if probe is not None else None
+        ),
+        "server_ingest_latency_ms_p99": (
+            round(probe.ingest_latency.p99_ms, 4) if probe is not None else None
+        ),
         "cpu_count": os.cpu_count(),
         "load_average_1min": round(os.getloadavg()[0], 2),
     }

@@ -54,6 +54,9 @@ class ServerConfig:
         curve_dir: ``footfall keys`` folder; ``None`` runs unauthenticated.
         record_path: Scene recording file; ``None`` records nothing.
         viewer_high_water_mark: Messages queued per viewer before dropping.
+        batch_interval_s: Least time between two ingest wake-ups, in s: under
+            load, states that arrive meanwhile are handled and forwarded as one
+            batch (fewer wake-ups and sends; adds at most this to latency).
         limits: Plausibility bounds of ``server.validation``.
     """
 
@@ -66,6 +69,7 @@ class ServerConfig:
     curve_dir: Path | None = None
     record_path: Path | None = None
     viewer_high_water_mark: int = 32
+    batch_interval_s: float = 0.001
     limits: Limits = field(default=DEFAULT_LIMITS)
 
     def __post_init__(self) -> None:
@@ -83,6 +87,8 @@ class ServerConfig:
                 f"max_message_bytes: expected 1024..{transport.TRANSPORT_MAX_MESSAGE_BYTES}, "
                 f"got {self.max_message_bytes}"
             )
+        if not 0.0 <= self.batch_interval_s <= 0.1:
+            raise ValueError(f"batch_interval_s: expected 0..0.1, got {self.batch_interval_s}")
         if self.viewer_high_water_mark < 1:
             raise ValueError(
                 f"viewer_high_water_mark: expected >= 1, got {self.viewer_high_water_mark}"
@@ -397,6 +403,7 @@ class MasterServer:
         while not self.stop_event.is_set():
             timeout_ms = max(0.0, (next_scene - time.monotonic()) * 1000.0)
             events = dict(poller.poll(math.ceil(min(timeout_ms, 100.0))))
+            woke_s = time.monotonic()
             if self.ingest in events:
                 self._drain_ingest(pending)
                 if pending:
@@ -428,6 +435,10 @@ class MasterServer:
                 next_scene += period
                 if next_scene < now_s:  # fell behind: do not burst to catch up
                     next_scene = now_s + period
+            if self.ingest in events:  # under load: let a batch gather
+                rest = config.batch_interval_s - (time.monotonic() - woke_s)
+                if rest > 0:
+                    time.sleep(max(0.0, min(rest, next_scene - time.monotonic())))
 
     def close(self) -> None:
         """Close sockets, the recording and the CURVE handler."""
