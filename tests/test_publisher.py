@@ -1,0 +1,94 @@
+import dataclasses
+import time
+
+import pytest
+import zmq
+from avatar_factory import make_skeleton, make_state
+from network_helpers import free_base_port
+
+from client.publisher import Publisher
+from proto.footfall.v1 import footfall_pb2 as pb
+from server import transport
+
+
+def test_publish_without_a_server_drops_at_once_and_never_blocks():
+    base = free_base_port()
+    with Publisher(f"127.0.0.1:{base}", make_skeleton()) as publisher:
+        started = time.monotonic()
+        results = [publisher.publish(make_state("a", k)) for k in range(500)]
+        elapsed = time.monotonic() - started
+    assert not any(results)
+    assert publisher.dropped == 501 and publisher.sent == 0  # 500 states and the skeleton
+    assert elapsed < 30  # a bound against hanging, not a speed claim
+
+
+def test_first_message_is_the_skeleton_then_states_stamped_at_send():
+    base = free_base_port()
+    context = zmq.Context()
+    router = context.socket(zmq.ROUTER)
+    router.setsockopt(zmq.LINGER, 0)
+    router.bind(f"tcp://127.0.0.1:{base}")
+    publisher = Publisher(
+        transport.ServerAddress("127.0.0.1", base), make_skeleton(), context=context
+    )
+    try:
+        received = []
+        deadline = time.monotonic() + 10
+        sequence = 0
+        while len(received) < 3 and time.monotonic() < deadline:
+            publisher.publish(make_state("a", sequence, send_time_s=1.0))
+            sequence += 1
+            while router.poll(20, zmq.POLLIN):
+                received.append(pb.ClientMessage.FromString(router.recv_multipart()[1]))
+        kinds = [message.WhichOneof("body") for message in received]
+        assert kinds[0] == "skeleton" and "state" in kinds
+        state = next(m.state for m in received if m.WhichOneof("body") == "state")
+        assert state.send_time_s > 1e9  # the publisher's wall clock, not the tick's 1.0
+    finally:
+        publisher.close()
+        router.close(linger=0)
+        context.term()
+
+
+def test_answers_a_skeleton_request():
+    base = free_base_port()
+    context = zmq.Context()
+    router = context.socket(zmq.ROUTER)
+    router.setsockopt(zmq.LINGER, 0)
+    router.bind(f"tcp://127.0.0.1:{base}")
+    publisher = Publisher(f"127.0.0.1:{base}", make_skeleton(), context=context)
+    try:
+        sequence = 0
+        identity = None
+        deadline = time.monotonic() + 10
+        while identity is None and time.monotonic() < deadline:
+            publisher.publish(make_state("a", sequence))
+            sequence += 1
+            if router.poll(20, zmq.POLLIN):
+                identity = router.recv_multipart()[0]
+        request = pb.ServerMessage(skeleton_request=pb.SkeletonRequest(user="a"))
+        router.send_multipart([identity, request.SerializeToString()])
+        skeletons = 0
+        deadline = time.monotonic() + 10
+        while skeletons < 2 and time.monotonic() < deadline:  # the join one, then the answer
+            publisher.publish(make_state("a", sequence))
+            sequence += 1
+            while router.poll(20, zmq.POLLIN):
+                message = pb.ClientMessage.FromString(router.recv_multipart()[1])
+                skeletons += message.WhichOneof("body") == "skeleton"
+        assert skeletons >= 2
+    finally:
+        publisher.close()
+        router.close(linger=0)
+        context.term()
+
+
+def test_a_publisher_serves_one_user_and_session():
+    base = free_base_port()
+    with Publisher(f"127.0.0.1:{base}", make_skeleton()) as publisher:
+        publisher.publish(make_state("a", 0))
+        other = dataclasses.replace(make_state("a", 1), session_id="another")
+        with pytest.raises(
+            ValueError, match="^state: expected user/session a/session-alice, got a/another$"
+        ):
+            publisher.publish(other)

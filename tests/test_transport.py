@@ -1,0 +1,31 @@
+import pytest
+
+from server import transport
+
+
+def test_make_keys_then_load_them(tmp_path):
+    created = transport.make_keys(tmp_path, ("client", "bob"))
+    assert {p.name for p in created} >= {"server.key_secret", "client.key_secret", "bob.key"}
+    server = transport.load_server_keys(tmp_path)
+    client = transport.load_client_keys(tmp_path)
+    bob = transport.load_client_keys(tmp_path, "bob")
+    assert client.server_public == server.public
+    assert server.authorized == {client.public, bob.public}
+    assert transport.make_keys(tmp_path, ("client",)) == []
+
+
+def test_missing_keys_are_named(tmp_path):
+    with pytest.raises(ValueError, match=r"^curve: expected the key file .*server.key_secret"):
+        transport.load_server_keys(tmp_path)
+    transport.make_keys(tmp_path)
+    with pytest.raises(ValueError, match=r"^curve: expected the client key .*carol.key_secret"):
+        transport.load_client_keys(tmp_path, "carol")
+    ephemeral = transport.load_client_keys(tmp_path, "carol", ephemeral=True)
+    assert len(ephemeral.public) == 40
+
+
+def test_scene_address_forms():
+    assert transport.parse_scene_address(None) == "tcp://127.0.0.1:5571"
+    assert transport.parse_scene_address("host:6000") == "tcp://host:6001"
+    assert transport.parse_scene_address("tcp://host:6001") == "tcp://host:6001"
+    assert transport.parse_scene_address("ipc:///tmp/x") == "ipc:///tmp/x"
