@@ -88,7 +88,13 @@ class OffscreenTarget:
         return np.frombuffer(data, np.uint8).reshape(height, width, 3)[::-1]
 
     def release(self) -> None:
-        """Free the framebuffers."""
+        """Free the framebuffers (binding the default framebuffer first).
+
+        moderngl re-binds the current framebuffer after creating a new one;
+        were that one of ours, already deleted, GL would report
+        GL_INVALID_OPERATION.
+        """
+        self.ctx.detect_framebuffer(0).use()
         for resource in (self.resolved, self._colour, self._depth):
             resource.release()
         if self.samples:

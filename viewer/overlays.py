@@ -481,9 +481,9 @@ def ground_triangles(
         ok = np.isfinite(zmp).all(axis=1)
         if ok.any():
             z = layer(6)[ok]
-            parts.append(discs(zmp[ok], 0.045, z, np.asarray(ZMP_RIM), sides=16))
+            parts.append(discs(zmp[ok], 0.06, z, np.asarray(ZMP_RIM), sides=16))
             parts.append(
-                discs(zmp[ok], 0.032, z + 0.5 * _LAYER_M, np.asarray(ZMP_COLOUR), sides=16)
+                discs(zmp[ok], 0.045, z + 0.5 * _LAYER_M, np.asarray(ZMP_COLOUR), sides=16)
             )
     vertices = np.concatenate(parts) if parts else np.zeros((0, GROUND_FLOATS), np.float32)
     return GroundBatch(vertices, {user: bool(inside[k]) for k, user in enumerate(users)})
@@ -530,6 +530,8 @@ class ViewerStatus:
     playback_time_s: float | None = None
 
 
+MAX_SCENE_AGE_S = 3600.0
+"""Scene ages beyond this (a replay of an old recording) are shown as unknown."""
 HUD_WHITE = (0.95, 0.95, 0.95)
 HUD_WARNING = (1.0, 0.35, 0.30)
 
@@ -550,7 +552,11 @@ def hud_lines(
     parts = [f"avatars {count}"]
     parts.append("fps --" if status.fps is None else f"fps {status.fps:.0f}")
     if status.scene_age_s is not None:
-        parts.append(f"scene age {1000.0 * status.scene_age_s:.0f} ms")
+        age = status.scene_age_s
+        # a replayed recording keeps its old timestamps: no meaningful age then
+        parts.append(
+            f"scene age {1000.0 * age:.0f} ms" if 0.0 <= age < MAX_SCENE_AGE_S else "scene age --"
+        )
     if status.playback_time_s is not None:
         parts.append(f"t {status.playback_time_s:.1f} s")
     if status.source:

@@ -23,12 +23,11 @@ from pathlib import Path
 from typing import Any
 
 import moderngl_window
-import numpy as np
 
 from client.state import SceneState
 from viewer.camera import CameraDirector
 from viewer.geometry import scene_points
-from viewer.headless import save_png
+from viewer.headless import OffscreenTarget, save_png
 from viewer.overlays import OverlayToggles, ViewerStatus
 from viewer.renderer import Renderer, RendererConfig
 from viewer.sources import FileSource, LiveSource
@@ -102,6 +101,7 @@ class ViewerWindow:
         self.paused = False
         self.playback_s = options.start_s
         self.frame_times: list[float] = []
+        self._status = ViewerStatus(source=source.name)
         keys = self.window.keys
         self._keys = keys
         self.window.key_event_func = self.on_key
@@ -168,9 +168,25 @@ class ViewerWindow:
         self.auto_frame = self.follow is None
 
     def _snapshot(self) -> None:
-        width, height = self.window.fbo.size
-        data = self.window.fbo.read(components=3, alignment=1)
-        image = np.frombuffer(data, np.uint8).reshape(height, width, 3)[::-1]
+        """Render the current view once more into an offscreen target and save it.
+
+        (Reading the window's own framebuffer back is not reliable across
+        platforms; an offscreen framebuffer of the same size is.)
+        """
+        width, height = self.window.buffer_size
+        target = OffscreenTarget(self.ctx, max(16, width), max(16, height), self.options.samples)
+        try:
+            self.renderer.render(
+                target.framebuffer,
+                self._scene(),
+                self.director.camera,
+                toggles=self.toggles,
+                status=self._status,
+                now_s=time.monotonic(),
+            )
+            image = target.read()
+        finally:
+            target.release()
         path = self.options.snapshot_dir / time.strftime("footfall-viewer-%Y%m%d-%H%M%S.png")
         save_png(image, path)
         print(f"footfall viewer: saved {path}", flush=True)
@@ -213,6 +229,7 @@ class ViewerWindow:
         following = self.follow is not None and scene is not None and self.follow in scene.avatars
         if following or self.auto_frame:
             self.director.update(scene_points(scene, self.follow), aspect, dt_s, follow=following)
+        self._status = status
         self.renderer.render(
             self.window.fbo,
             scene,
