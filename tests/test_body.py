@@ -288,3 +288,34 @@ def test_solve_rejects_what_is_not_targets(body):
     with pytest.raises(ValueError) as error:
         body.solve("targets")  # type: ignore[arg-type]
     assert str(error.value) == "targets: expected BodyTargets, got str"
+
+
+@pytest.mark.parametrize("left_foot", [(0.3, -0.12), (0.25, -0.09), (0.2, -0.05), (-0.25, -0.1)])
+def test_a_leg_crossing_in_front_of_the_other_does_not_go_through_it(body, left_foot):
+    from client.body import scalar
+
+    body.reset()
+    # The left sole lands across the right one (the right foot is at y = -0.09).
+    pose = body.solve(
+        standing_targets(
+            body, waist=(0.05, 0.0, 0.88), left_foot=left_foot, right_foot=(0.0, -0.09)
+        )
+    )
+    assert pose.errors["left_foot"] < 1e-3 and pose.errors["right_foot"] < 1e-3
+    state = body.kinematics.forward(pose.joint_angles)
+    ends = body.kinematics.distal_points(state)
+    radii = body.skeleton.radii
+
+    def gap(a, b):
+        i, k = INDEX[a], INDEX[b]
+        return (
+            scalar.segment_distance(
+                tuple(state.positions[i]), tuple(ends[i]), tuple(state.positions[k]), tuple(ends[k])
+            )
+            - radii[i]
+            - radii[k]
+        )
+
+    assert gap("left_shank", "right_shank") >= 0.0
+    assert gap("left_shank", "right_thigh") >= 0.0
+    assert gap("left_thigh", "right_shank") >= 0.0

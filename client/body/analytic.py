@@ -96,7 +96,8 @@ def solve_leg(
     foot_rotation: Matrix,
     lower: list[float],
     upper: list[float],
-) -> list[float]:
+    swivel: float = 0.0,
+) -> tuple[list[float], tuple[Vector, Vector, Vector]]:
     """Hip (3), knee (1) and ankle (3) angles of a left leg.
 
     The knee bends in the plane through hip and ankle that contains the foot's
@@ -114,10 +115,14 @@ def solve_leg(
         foot_rotation: Foot rotation target.
         lower: Lower limits of hip (3), knee, ankle (3), rad.
         upper: Upper limits, rad.
+        swivel: Rotation of the knee's plane about the hip-ankle line away from the
+            foot's forward axis, rad (positive turns the knee outward); the ankle's
+            inversion and adduction take up the difference.
 
     Returns:
-        Angles: hip flexion, abduction, external rotation, knee flexion, ankle
-        dorsiflexion, inversion, adduction.
+        ``(angles, (hip, knee, ankle))``: hip flexion, abduction, external
+        rotation, knee flexion, ankle dorsiflexion, inversion, adduction; and the
+        joint centres of the solution (before limits), m.
     """
     hip = scalar.add(pelvis_position, scalar.apply(pelvis_rotation, hip_offset))
     forward = scalar.column(foot_rotation, 0)
@@ -127,8 +132,14 @@ def solve_leg(
         # Later passes only when the ankle could not hold the foot's orientation: the
         # sole centre is then aimed at with the foot as the clipped ankle leaves it.
         ankle = scalar.sub(sole_target, scalar.apply(target_rotation, sole_centre_local))
+        pole = forward
+        if swivel != 0.0:
+            # The hip-ankle line points down: turning by -swivel about it turns the pole
+            # to the left of the foot's forward axis, the outside of a left leg.
+            axis = scalar.unit(scalar.sub(ankle, hip))
+            pole = scalar.apply(scalar.axis_angle_rotation(axis, -swivel), forward)
         knee, ankle_reached, axis_unit, bend = two_bone(
-            hip, ankle, forward, thigh_length, shank_length
+            hip, ankle, pole, thigh_length, shank_length
         )
         thigh_z = scalar.scale(scalar.sub(hip, knee), 1.0 / thigh_length)
         thigh_y = scalar.unit(scalar.cross(bend, axis_unit))
@@ -156,7 +167,7 @@ def solve_leg(
         target_rotation = scalar.matmul(
             shank, scalar.joint_rotation(_ANKLE_AXES, _ANKLE_SIGNS, ankle_angles)
         )
-    return angles
+    return angles, (hip, knee, ankle_reached)
 
 
 def solve_arm(

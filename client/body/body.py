@@ -44,6 +44,8 @@ TRUNK_TWIST_SHARE = 0.4
 """Share of the head's yaw relative to the pelvis taken by the trunk (the rest by neck, head)."""
 REFINE_MAX_ITERATIONS = 10
 """Iteration cap of the DLS refinement inside a tick."""
+LEG_SWIVEL_STEPS_RAD = (0.15, 0.3, 0.45, 0.6)
+"""Outward knee swivels tried, in order, when the legs cross and touch, rad."""
 HEAD_WEIGHT = 10.0
 """Weight of the head position against a hand's in the refinement (the head leads)."""
 ORIENTATION_WEIGHT_M_PER_RAD = 0.1
@@ -247,6 +249,8 @@ class Body:
         self._sole_left = model.sole_centre_local
         self._sole_local = np.stack([model.sole_centre_local, MIRROR @ model.sole_centre_local])
         self._foot_segments = np.array([index["left_foot"], index["right_foot"]])
+        self._thigh_radius = float(model.radii[index["left_thigh"]])
+        self._shank_radius = float(model.radii[index["left_shank"]])
         self._hip_tuple = _as_vector(self._hip_offset)
         self._hip_tuples = (self._hip_tuple, scalar.mirror_vector(self._hip_tuple))
         self._sole_tuples = (_as_vector(self._sole_local[0]), _as_vector(self._sole_local[1]))
@@ -368,20 +372,12 @@ class Body:
         pelvis_position = (waist[0], waist[1], waist[2] - drop)
         q[:3] = pelvis_position
         q[3:6] = _root_angles(pelvis_rotation, q[3:6])
+        legs = []
         for side in range(2):
-            angles = solve_leg(
-                mirrored[side](pelvis_position),
-                mirrored_matrix[side](pelvis_rotation),
-                self._hip_tuple,
-                self._thigh_length,
-                self._shank_length,
-                self._sole_tuples[0],
-                mirrored[side](soles[side]),
-                mirrored_matrix[side](foot_rotations[side]),
-                self._leg_lower,
-                self._leg_upper,
-            )
-            q[self._leg_dofs[side]] = angles
+            legs.append(self._solve_leg(side, pelvis_position, pelvis_rotation, goals, 0.0))
+        legs = self._uncross_legs(legs, pelvis_position, pelvis_rotation, goals)
+        for side in range(2):
+            q[self._leg_dofs[side]] = legs[side][0]
         q[self._toe_dofs] = 0.0
         lumbar_position = scalar.add(
             pelvis_position, scalar.apply(pelvis_rotation, self._lumbar_tuple)
@@ -439,6 +435,89 @@ class Body:
             )
             q[self._arm_dofs[side]] = angles
         return q
+
+    def _solve_leg(
+        self,
+        side: int,
+        pelvis_position: scalar.Vector,
+        pelvis_rotation: scalar.Matrix,
+        goals: _Goals,
+        swivel: float,
+    ) -> tuple[list[float], tuple[scalar.Vector, scalar.Vector, scalar.Vector]]:
+        """One leg's angles and world joint centres (the right one solved mirrored)."""
+        if side == 0:
+            return solve_leg(
+                pelvis_position,
+                pelvis_rotation,
+                self._hip_tuple,
+                self._thigh_length,
+                self._shank_length,
+                self._sole_tuples[0],
+                goals.soles[0],
+                goals.foot_rotations[0],
+                self._leg_lower,
+                self._leg_upper,
+                swivel,
+            )
+        angles, joints = solve_leg(
+            scalar.mirror_vector(pelvis_position),
+            scalar.mirror_matrix(pelvis_rotation),
+            self._hip_tuple,
+            self._thigh_length,
+            self._shank_length,
+            self._sole_tuples[0],
+            scalar.mirror_vector(goals.soles[1]),
+            scalar.mirror_matrix(goals.foot_rotations[1]),
+            self._leg_lower,
+            self._leg_upper,
+            swivel,
+        )
+        hip, knee, ankle = (scalar.mirror_vector(point) for point in joints)
+        return angles, (hip, knee, ankle)
+
+    def _leg_clearance(
+        self, joints: list[tuple[scalar.Vector, scalar.Vector, scalar.Vector]]
+    ) -> float:
+        """Smallest gap between the legs' surfaces around the knees, m (negative: overlap).
+
+        Thigh against thigh is left out: the thighs meet at the crotch in any stance.
+        """
+        (left_hip, left_knee, left_ankle), (right_hip, right_knee, right_ankle) = joints
+        thigh, shank = self._thigh_radius, self._shank_radius
+        return min(
+            scalar.segment_distance(left_knee, left_ankle, right_knee, right_ankle) - 2 * shank,
+            scalar.segment_distance(left_knee, left_ankle, right_hip, right_knee) - shank - thigh,
+            scalar.segment_distance(left_hip, left_knee, right_knee, right_ankle) - shank - thigh,
+        )
+
+    def _uncross_legs(
+        self,
+        legs: list[tuple[list[float], tuple[scalar.Vector, scalar.Vector, scalar.Vector]]],
+        pelvis_position: scalar.Vector,
+        pelvis_rotation: scalar.Matrix,
+        goals: _Goals,
+    ) -> list[tuple[list[float], tuple[scalar.Vector, scalar.Vector, scalar.Vector]]]:
+        """Turn the knees outward, as little as needed, when one leg crosses the other."""
+        # Only when the ankles are closer sideways than two shanks (or swapped).
+        left_ankle, right_ankle = legs[0][1][2], legs[1][1][2]
+        sideways = scalar.apply_transpose(pelvis_rotation, scalar.sub(left_ankle, right_ankle))[1]
+        if sideways > 2.0 * self._shank_radius + 0.05:
+            return legs
+        clearance = self._leg_clearance([legs[0][1], legs[1][1]])
+        if clearance >= 0.0:
+            return legs
+        best = (clearance, legs)
+        for swivel in LEG_SWIVEL_STEPS_RAD:
+            candidate = [
+                self._solve_leg(side, pelvis_position, pelvis_rotation, goals, swivel)
+                for side in range(2)
+            ]
+            gap = self._leg_clearance([candidate[0][1], candidate[1][1]])
+            if gap > best[0]:
+                best = (gap, candidate)
+            if gap >= 0.0:
+                break
+        return best[1]
 
     def _heading_rotation(self, targets: BodyTargets) -> scalar.Matrix:
         """Pelvis rotation when the waist orientation is not given: upright, feet's mean yaw."""

@@ -216,3 +216,33 @@ def from_quaternion(w: float, x: float, y: float, z: float) -> Matrix:
         2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
         2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
     )  # fmt: skip
+
+
+def segment_distance(p1: Vector, q1: Vector, p2: Vector, q2: Vector) -> float:
+    """Shortest distance between segments p1-q1 and p2-q2 (closest points, clamped)."""
+    d1 = sub(q1, p1)
+    d2 = sub(q2, p2)
+    r = sub(p1, p2)
+    a = dot(d1, d1)
+    e = dot(d2, d2)
+    f = dot(d2, r)
+    if a < 1e-18 and e < 1e-18:
+        return norm(r)
+    if a < 1e-18:
+        s, t = 0.0, clip(f / e, 0.0, 1.0)
+    else:
+        c = dot(d1, r)
+        if e < 1e-18:
+            s, t = clip(-c / a, 0.0, 1.0), 0.0
+        else:
+            b = dot(d1, d2)
+            denominator = a * e - b * b
+            s = clip((b * f - c * e) / denominator, 0.0, 1.0) if denominator > 1e-18 else 0.0
+            t = (b * s + f) / e
+            if t < 0.0:
+                s, t = clip(-c / a, 0.0, 1.0), 0.0
+            elif t > 1.0:
+                s, t = clip((b - c) / a, 0.0, 1.0), 1.0
+    closest_1 = add(p1, scale(d1, s))
+    closest_2 = add(p2, scale(d2, t))
+    return norm(sub(closest_1, closest_2))
