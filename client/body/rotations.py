@@ -52,26 +52,24 @@ def axis_rotation(axis: int, angle: float) -> np.ndarray:
 def quaternion_from_matrix(rotation: np.ndarray) -> np.ndarray:
     """Unit quaternions ``(..., 4)`` (w, x, y, z), w >= 0, of rotation matrices ``(..., 3, 3)``.
 
-    Each component's magnitude from the diagonal, its sign from the
-    off-diagonal differences (w >= 0), then normalized.
+    From the trace where w is large (turns up to ~145 degrees, the usual case),
+    by Shepperd's method (largest component first) elsewhere.
     """
     r = np.asarray(rotation, dtype=float)
-    m00, m11, m22 = r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]
-    w = 0.5 * np.sqrt(np.maximum(0.0, 1.0 + m00 + m11 + m22))
-    x = 0.5 * np.sqrt(np.maximum(0.0, 1.0 + m00 - m11 - m22))
-    y = 0.5 * np.sqrt(np.maximum(0.0, 1.0 - m00 + m11 - m22))
-    z = 0.5 * np.sqrt(np.maximum(0.0, 1.0 - m00 - m11 + m22))
-    x = np.copysign(x, r[..., 2, 1] - r[..., 1, 2])
-    y = np.copysign(y, r[..., 0, 2] - r[..., 2, 0])
-    z = np.copysign(z, r[..., 1, 0] - r[..., 0, 1])
-    # w ~ 0 (half turns): the difference signs vanish; fix the signs from the sums.
-    small = w < 1e-6
+    w = 0.5 * np.sqrt(np.maximum(0.0, 1.0 + r[..., 0, 0] + r[..., 1, 1] + r[..., 2, 2]))
+    quarter = 0.25 / np.maximum(w, 1e-300)
+    out = np.stack(
+        [
+            w,
+            (r[..., 2, 1] - r[..., 1, 2]) * quarter,
+            (r[..., 0, 2] - r[..., 2, 0]) * quarter,
+            (r[..., 1, 0] - r[..., 0, 1]) * quarter,
+        ],
+        axis=-1,
+    )
+    small = w < 0.3
     if np.any(small):
-        q = _quaternion_shepperd(r[small])
-        out = np.stack([w, x, y, z], axis=-1)
-        out[small] = q
-        return out / np.linalg.norm(out, axis=-1, keepdims=True)
-    out = np.stack([w, x, y, z], axis=-1)
+        out[small] = _quaternion_shepperd(r[small])
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
 
 

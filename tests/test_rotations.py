@@ -1,0 +1,86 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from client.body.rotations import (
+    axis_rotation,
+    elementary_rotations,
+    euler_from_matrix,
+    matrix_from_quaternion,
+    quaternion_from_matrix,
+    rotation_angle,
+    rotation_between,
+    rotation_vector,
+    two_axis_from_matrix,
+    yaw_of,
+)
+
+SEQUENCES = [(0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0)]
+
+
+def test_elementary_rotations_follow_the_right_hand_rule():
+    quarter = np.pi / 2
+    np.testing.assert_allclose(axis_rotation(2, quarter) @ [1, 0, 0], [0, 1, 0], atol=1e-15)
+    np.testing.assert_allclose(axis_rotation(0, quarter) @ [0, 1, 0], [0, 0, 1], atol=1e-15)
+    np.testing.assert_allclose(axis_rotation(1, quarter) @ [0, 0, 1], [1, 0, 0], atol=1e-15)
+    batch = elementary_rotations(np.array([0, 1, 2]), np.array([0.1, 0.2, 0.3]))
+    np.testing.assert_allclose(batch[1], axis_rotation(1, 0.2))
+
+
+@pytest.mark.parametrize("axes", SEQUENCES)
+def test_euler_angles_round_trip_for_every_tait_bryan_sequence(axes):
+    rng = np.random.default_rng(0)
+    angles = rng.uniform(-1.5, 1.5, (50, 3)) * np.array([2.0, 1.0, 2.0])
+    matrices = elementary_rotations(np.array(axes)[None, :], angles)
+    rotation = matrices[:, 0] @ matrices[:, 1] @ matrices[:, 2]
+    np.testing.assert_allclose(euler_from_matrix(rotation, axes), angles, atol=1e-12)
+    two = matrices[:, 0] @ matrices[:, 1]
+    np.testing.assert_allclose(two_axis_from_matrix(two, axes[:2]), angles[:, :2], atol=1e-12)
+
+
+def test_repeated_axes_are_rejected():
+    with pytest.raises(ValueError) as error:
+        euler_from_matrix(np.eye(3), (0, 0, 1))
+    assert str(error.value) == "axes: expected three distinct axes, got (0, 0, 1)"
+
+
+@settings(max_examples=50, derandomize=True, deadline=None)
+@given(
+    st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(lambda v: np.linalg.norm(v) > 0.1)
+)
+def test_quaternions_round_trip_through_matrices(values):
+    q = np.array(values) / np.linalg.norm(values)
+    q = q if q[0] >= 0 else -q
+    rotation = matrix_from_quaternion(q)
+    np.testing.assert_allclose(rotation @ rotation.T, np.eye(3), atol=1e-12)
+    back = quaternion_from_matrix(rotation)
+    assert np.allclose(back, q, atol=1e-9) or np.allclose(back, -q, atol=1e-9)
+
+
+def test_half_turns_give_their_quaternions():
+    for axis in range(3):
+        q = quaternion_from_matrix(axis_rotation(axis, np.pi))
+        expected = np.zeros(4)
+        expected[1 + axis] = 1.0
+        np.testing.assert_allclose(np.abs(q), expected, atol=1e-9)
+
+
+def test_rotation_vector_angle_and_yaw():
+    rotation = axis_rotation(2, 0.7) @ axis_rotation(1, 0.0)
+    np.testing.assert_allclose(rotation_vector(rotation), [0.0, 0.0, 0.7], atol=1e-12)
+    assert rotation_angle(rotation) == pytest.approx(0.7)
+    assert yaw_of(rotation) == pytest.approx(0.7)
+    np.testing.assert_allclose(rotation_vector(np.eye(3)), np.zeros(3), atol=1e-12)
+
+
+def test_rotation_between_takes_one_direction_to_another():
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        a, b = rng.normal(size=(2, 3))
+        a /= np.linalg.norm(a)
+        b /= np.linalg.norm(b)
+        np.testing.assert_allclose(rotation_between(a, b) @ a, b, atol=1e-12)
+    flip = rotation_between(np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -1.0]))
+    np.testing.assert_allclose(flip @ [0.0, 0.0, 1.0], [0.0, 0.0, -1.0], atol=1e-12)
+    np.testing.assert_allclose(flip @ flip.T, np.eye(3), atol=1e-12)
