@@ -1,0 +1,147 @@
+import math
+
+import numpy as np
+import pytest
+
+from client.body import scalar
+from client.body.analytic import SpineSolver, solve_arm, solve_leg, two_bone
+from client.body.kinematics import Kinematics
+from client.body.skeleton import SEGMENT_INDEX, build_model
+
+MODEL = build_model(1.75, 70.0)
+KINEMATICS = Kinematics(MODEL)
+INDEX = SEGMENT_INDEX
+
+
+def dofs(segments):
+    flat = np.concatenate([MODEL.slot_dof[INDEX[name]] for name in segments])
+    return flat[flat >= 0]
+
+
+LEG = dofs(("left_thigh", "left_shank", "left_foot"))
+ARM = dofs(("left_clavicle", "left_upper_arm", "left_forearm", "left_hand"))
+
+
+@pytest.mark.parametrize("distance", [0.2, 0.5, 0.8, 1.5])
+def test_two_bone_keeps_bone_lengths_and_bends_toward_the_pole(distance):
+    root, target = (0.0, 0.0, 1.0), (distance, 0.0, 1.0)
+    middle, end, axis, bend = two_bone(root, target, (0.0, 0.0, -1.0), 0.45, 0.4)
+    assert scalar.norm(scalar.sub(middle, root)) == pytest.approx(0.45)
+    assert scalar.norm(scalar.sub(end, middle)) == pytest.approx(0.4, abs=1e-6)
+    assert middle[2] <= 1.0 + 1e-12  # toward the pole
+    expected = min(distance, 0.85 * (1 - 1e-9))
+    assert scalar.norm(scalar.sub(end, root)) == pytest.approx(expected, abs=1e-6)
+
+
+def test_flat_foot_is_reached_exactly_and_the_knee_points_forward():
+    rest = MODEL.rest_pose()
+    pelvis = (0.0, 0.0, float(rest[2]) - 0.15)
+    hip = tuple(MODEL.joint_offsets[INDEX["left_thigh"]])
+    sole = (0.1, 0.1, 0.0)
+    foot = scalar.axis_rotation(2, 0.2)
+    angles, (hip_point, knee, ankle) = solve_leg(
+        pelvis,
+        scalar.IDENTITY,
+        hip,
+        float(-MODEL.joint_offsets[INDEX["left_shank"], 2]),
+        float(-MODEL.joint_offsets[INDEX["left_foot"], 2]),
+        tuple(MODEL.sole_centre_local),
+        sole,
+        foot,
+        MODEL.lower[LEG].tolist(),
+        MODEL.upper[LEG].tolist(),
+    )
+    q = rest.copy()
+    q[:3] = pelvis
+    q[LEG] = angles
+    state = KINEMATICS.forward(q)
+    reached = KINEMATICS.points(
+        state, np.array([INDEX["left_foot"]]), MODEL.sole_centre_local[None]
+    )
+    np.testing.assert_allclose(reached[0], sole, atol=1e-9)
+    np.testing.assert_allclose(
+        state.rotations[INDEX["left_foot"]], np.array(foot).reshape(3, 3), atol=1e-9
+    )
+    assert angles[3] > 0.3  # knee flexion
+    assert knee[0] > 0.5 * (hip_point[0] + ankle[0])
+
+
+def test_swivel_turns_the_knee_outward():
+    rest = MODEL.rest_pose()
+    common = dict(
+        pelvis_position=(0.0, 0.0, float(rest[2]) - 0.15),
+        pelvis_rotation=scalar.IDENTITY,
+        hip_offset=tuple(MODEL.joint_offsets[INDEX["left_thigh"]]),
+        thigh_length=float(-MODEL.joint_offsets[INDEX["left_shank"], 2]),
+        shank_length=float(-MODEL.joint_offsets[INDEX["left_foot"], 2]),
+        sole_centre_local=tuple(MODEL.sole_centre_local),
+        sole_target=(0.0, 0.09, 0.0),
+        foot_rotation=scalar.IDENTITY,
+        lower=MODEL.lower[LEG].tolist(),
+        upper=MODEL.upper[LEG].tolist(),
+    )
+    _, (_, straight_knee, _) = solve_leg(**common)
+    _, (_, turned_knee, _) = solve_leg(**common, swivel=0.4)
+    assert turned_knee[1] > straight_knee[1] + 0.02
+
+
+def test_arm_reaches_wrist_position_and_hand_orientation_exactly():
+    rest = MODEL.rest_pose()
+    state = KINEMATICS.forward(rest)
+    thorax = INDEX["thorax"]
+    q = rest.copy()
+    truth = {
+        "left_shoulder_flexion": 0.8,
+        "left_elbow_flexion": 1.2,
+        "left_forearm_supination": 0.6,
+    }
+    for name, value in truth.items():
+        q[MODEL.dof_index(name)] = value
+    target_state = KINEMATICS.forward(q)
+    wrist = tuple(target_state.positions[INDEX["left_hand"]])
+    hand = tuple(target_state.rotations[INDEX["left_hand"]].reshape(-1))
+    angles = solve_arm(
+        tuple(state.positions[thorax]),
+        tuple(state.rotations[thorax].reshape(-1)),
+        tuple(MODEL.joint_offsets[INDEX["left_clavicle"]]),
+        tuple(MODEL.joint_offsets[INDEX["left_upper_arm"]]),
+        float(MODEL.joint_offsets[INDEX["left_forearm"], 1]),
+        float(MODEL.joint_offsets[INDEX["left_hand"], 1]),
+        wrist,
+        hand,
+        MODEL.lower[ARM].tolist(),
+        MODEL.upper[ARM].tolist(),
+    )
+    solved = rest.copy()
+    solved[ARM] = angles
+    got = KINEMATICS.forward(solved)
+    np.testing.assert_allclose(got.positions[INDEX["left_hand"]], wrist, atol=1e-9)
+    np.testing.assert_allclose(
+        got.rotations[INDEX["left_hand"]], np.array(hand).reshape(3, 3), atol=1e-9
+    )
+
+
+def test_spine_flexion_shrinks_the_chain_monotonically_and_aims_the_head():
+    lengths = [float(MODEL.joint_offsets[INDEX[n], 2]) for n in ("thorax", "neck", "head")]
+    spine = SpineSolver(*lengths, max_flexion=math.radians(45.0))
+    full = sum(lengths)
+    assert spine.flexion_for_distance(full + 0.1) == 0.0
+    thetas = [spine.flexion_for_distance(full * f) for f in (0.99, 0.95, 0.9)]
+    assert thetas == sorted(thetas)
+    lumbar = (0.0, 0.0, 1.0)
+    target = (0.15, 0.05, 1.0 + 0.9 * full)
+    spine_dofs = dofs(("abdomen", "thorax", "neck", "head"))
+    angles, _, _ = spine.solve(
+        lumbar,
+        scalar.IDENTITY,
+        target,
+        None,
+        0.4,
+        MODEL.lower[spine_dofs].tolist(),
+        MODEL.upper[spine_dofs].tolist(),
+    )
+    q = MODEL.rest_pose()
+    q[:3] = (0.0, 0.0, 1.0 - MODEL.joint_offsets[INDEX["abdomen"], 2])
+    q[spine_dofs] = angles
+    head = KINEMATICS.forward(q).positions[INDEX["head"]]
+    np.testing.assert_allclose(head, target, atol=1e-6)
