@@ -36,7 +36,7 @@ from server.validation import check_state as check_state
 
 logger = logging.getLogger("footfall.server")
 
-_DRAIN_LIMIT = 4096
+_DRAIN_LIMIT = 256
 """Most ingest messages handled per wake-up before publishing again."""
 
 
@@ -303,13 +303,12 @@ class MasterServer:
             self._send_client(avatar.identity, pb.ServerMessage(skeleton_request=request))
 
     def _drain_ingest(self, pending: list[bytes]) -> None:
-        now_s, wall_s = time.monotonic(), time.time()
         for _ in range(_DRAIN_LIMIT):
             try:
                 frames = self.ingest.recv_multipart(zmq.NOBLOCK)
             except zmq.Again:
                 return
-            encoded = self.handle_frames(frames, now_s, wall_s)
+            encoded = self.handle_frames(frames, time.monotonic(), time.time())
             if encoded is not None:
                 pending.append(encoded)
 

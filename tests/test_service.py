@@ -276,3 +276,29 @@ def test_config_is_validated():
         ServerConfig(timeout_s=math.nan)
     with pytest.raises(ValueError, match="^port: expected 1..65533, got 65535$"):
         ServerConfig(port=65535)
+
+
+def test_ingest_latency_is_taken_at_each_message_not_once_per_batch(context, monkeypatch):
+    import server.service as service
+
+    base = free_base_port()
+    master = MasterServer(ServerConfig(port=base))
+    try:
+        socket = raw_client(context, master)
+        socket.send(client_message(skeleton=make_skeleton(), user="a", session="s-a"))
+        for sequence in range(5):
+            socket.send(
+                client_message(make_state("a", sequence, session_id="s-a", send_time_s=1.0))
+            )
+        wait_for(lambda: master.ingest.poll(0, zmq.POLLIN), 10, "queued messages")
+        time.sleep(0.2)  # let all six arrive
+        ticks = iter(range(1000, 2000))
+        monkeypatch.setattr(service.time, "time", lambda: float(next(ticks)))
+        pending: list[bytes] = []
+        master._drain_ingest(pending)
+        monkeypatch.undo()
+        latencies = master.latency._values[: master.latency._count]
+        assert len(pending) == 5 and len(set(latencies.tolist())) == 5
+        socket.close(linger=0)
+    finally:
+        master.close()
