@@ -51,11 +51,12 @@ def _pose_arrays(
         positions = np.asarray(poses[0], dtype=float)
         quaternions = np.asarray(poses[1], dtype=float)
     else:
-        if len(poses) == 0:
+        items: list[Any] = list(poses)
+        if len(items) == 0:
             raise ValueError("poses: expected at least one pose, got none")
         try:
-            positions = np.stack([np.asarray(p.segment_positions, dtype=float) for p in poses])
-            quaternions = np.stack([np.asarray(p.segment_orientations, dtype=float) for p in poses])
+            positions = np.stack([np.asarray(p.segment_positions, dtype=float) for p in items])
+            quaternions = np.stack([np.asarray(p.segment_orientations, dtype=float) for p in items])
         except AttributeError as error:
             raise ValueError(
                 "poses: expected objects with segment_positions and segment_orientations "
