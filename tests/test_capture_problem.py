@@ -331,3 +331,28 @@ def test_fast_and_reference_backends_agree(problem):
         assert violation["stationarity"] <= 1e-5 and violation["sign"] <= 1e-5
     else:
         assert reference.status != "optimal"
+
+
+@pytest.mark.parametrize("backend", ["fast", "numpy"])
+def test_active_omega_bound_at_an_ill_conditioned_vertex(backend):
+    # n = 3: two free stiffnesses, both equalities (b = 0, φ_n = ω_min²) active with
+    # nearly parallel normals. Newton only stirred rounding noise around the vertex
+    # and φ_n missed ω_min² by 1e-10 (rejected by the check); φ_n is now put
+    # exactly on the bound after each step. IPOPT finds the same optimum.
+    problem = CaptureProblem(
+        g=9.80665,
+        lambda_min=0.2263392413949075,
+        lambda_max=14.09093721818623,
+        omega_i_min=2.392836620086655,
+        omega_i_max=3.6158756543144124,
+        z_bar=1.28568087176265,
+        zd_bar=0.3899056140146846,
+        z_f=0.9957514891788346,
+        delta=np.array([0.18043328, 0.45534373, 0.364223]),
+    )
+    solution = solve(problem, backend=backend)
+    assert solution.status == "optimal"
+    assert solution.omega_i == pytest.approx(problem.omega_i_min, rel=1e-12)
+    reference = solve(problem, backend="casadi")
+    assert reference.status == "optimal"
+    np.testing.assert_allclose(solution.phi, reference.phi, rtol=0, atol=1e-7)

@@ -31,6 +31,9 @@
 #define STATIONARITY_STOP 1e-9
 #define BOUNDEDNESS_STOP 1e-12
 #define MULTIPLIER_RESET 1e-6
+#define SLAB_STOP 1e-13
+#define RELAXED_AFTER 10
+#define RELAX_FACTOR 100.0
 #define DUAL_TOLERANCE 1e-10
 #define SINGULAR 1e-13
 
@@ -690,8 +693,9 @@ static int phase2(const Problem *pr, Work *w, double *v, int *box, int slab_stat
                 if (value > stationarity || value != value) stationarity = value;
             }
         }
-        if (stationarity <= STATIONARITY_STOP * scale && fabs(b) <= BOUNDEDNESS_STOP &&
-            fabs(slab_gap) <= BOUNDEDNESS_STOP * (1.0 + fabs(pr->slab_upper))) {
+        double relax = iteration > RELAXED_AFTER ? RELAX_FACTOR : 1.0;
+        if (stationarity <= STATIONARITY_STOP * relax * scale && fabs(b) <= BOUNDEDNESS_STOP * relax &&
+            fabs(slab_gap) <= SLAB_STOP * (1.0 + fabs(pr->base) + fabs(pr->slab_upper))) {
             int release =
                 worst_multiplier(w->gradient, box, m, slab_state, nu, DUAL_TOLERANCE * scale);
             if (release == NO_BLOCK) return 1;
@@ -759,6 +763,21 @@ static int phase2(const Problem *pr, Work *w, double *v, int *box, int slab_stat
             v[index] = bound_of(pr, side);
         } else if (index == SLAB) {
             slab_state = side;
+        }
+        if (slab_state != FREE) {
+            /* the omega bound is linear: put phi_n exactly on it (a rounding-level move) */
+            double aa = 0.0, av = dot(pr->a, v, m);
+            for (int j = 0; j < m; j++) {
+                if (box[j] == FREE) aa += pr->a[j] * pr->a[j];
+            }
+            double gap = slab_target(pr, slab_state) - av;
+            if (aa > 0.0) {
+                for (int j = 0; j < m; j++) {
+                    if (box[j] == FREE) v[j] += gap * pr->a[j] / aa;
+                }
+            }
+            total = 0.0;
+            for (int j = 0; j < m; j++) total += v[j];
         }
         if (!isfinite(total)) return 0;
     }

@@ -49,6 +49,11 @@ STATIONARITY_STOP = 1e-9
 """Phase-2 stop: |∇L| on the free variables relative to 1 + |∇cost|."""
 BOUNDEDNESS_STOP = 1e-12
 """Phase-2 stop: |b| in s."""
+SLAB_STOP = 1e-13
+"""Phase-2 stop: |ω bound gap| on φ_n relative to 1 + ω_max² (tighter than the final check)."""
+RELAXED_AFTER = 10
+RELAX_FACTOR = 100.0
+"""After RELAXED_AFTER phase-2 iterations the stop tolerances grow by RELAX_FACTOR."""
 MULTIPLIER_RESET = 1e-6
 """Phase 2 starts from least-squares multipliers, not phase 1's μ²b, when |b| exceeds this (s)."""
 DUAL_TOLERANCE = 1e-10
@@ -456,10 +461,13 @@ def _phase2(
         slab_gap = _slab_target(problem, slab_state) - float(problem.a @ v) if active_slab else 0.0
         gradient = g0 + y * c + (nu * problem.a if active_slab else 0.0)
         scale = 1.0 + float(np.max(np.abs(g0)))
+        # Strict stop; after RELAXED_AFTER iterations (an ill-conditioned working set whose
+        # Newton steps only stir rounding noise) a looser one, still inside the final check.
+        relax = RELAX_FACTOR if iteration > RELAXED_AFTER else 1.0
         if (
-            float(np.max(np.abs(gradient[free]))) <= STATIONARITY_STOP * scale
-            and abs(b) <= BOUNDEDNESS_STOP
-            and abs(slab_gap) <= BOUNDEDNESS_STOP * (1.0 + abs(problem.slab_upper))
+            float(np.max(np.abs(gradient[free]))) <= STATIONARITY_STOP * relax * scale
+            and abs(b) <= BOUNDEDNESS_STOP * relax
+            and abs(slab_gap) <= SLAB_STOP * (1.0 + abs(problem.base) + abs(problem.slab_upper))
         ):
             release, _ = _worst_multiplier(gradient, box, slab_state, nu, DUAL_TOLERANCE * scale)
             if release == -2:
@@ -502,6 +510,12 @@ def _phase2(
             v[index] = _bound(problem, side)
         elif index == -1:
             slab_state = side
+        if slab_state != FREE:
+            # The ω bound is linear: put φ_n exactly on it (a rounding-level move).
+            free = box == FREE
+            a_free = problem.a[free]
+            gap = _slab_target(problem, slab_state) - float(problem.a @ v)
+            v[free] += gap * a_free / float(a_free @ a_free)
         if not math.isfinite(float(np.sum(v))):
             return v, False, iteration
     return v, False, PHASE2_MAX_ITERATIONS
