@@ -131,14 +131,14 @@ def omega_bounds(
     """
     shape_alpha = np.asarray(alpha, dtype=float)[..., None]
     factor = u - shape_alpha * v
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = w / factor
-    lower = np.max(np.where(factor > 0.0, ratio, -np.inf), axis=-1)
-    upper = np.min(np.where(factor < 0.0, ratio, np.inf), axis=-1)
-    impossible = np.any((factor == 0.0) & (w > 0.0), axis=-1)
-    lower = np.where(impossible, np.inf, np.maximum(lower, omega_min))
-    upper = np.minimum(upper, omega_max)
-    return np.asarray(lower), np.asarray(upper)
+    positive, negative = factor > 0.0, factor < 0.0
+    lower_ratio = np.divide(w, factor, out=np.full(factor.shape, -np.inf), where=positive)
+    upper_ratio = np.divide(w, factor, out=np.full(factor.shape, np.inf), where=negative)
+    # a row with factor 0 and w > 0 can hold for no ω_i
+    lower_ratio[~(positive | negative) & (w > 0.0)] = np.inf
+    lower = np.maximum(lower_ratio.max(axis=-1), omega_min)
+    upper = np.minimum(upper_ratio.min(axis=-1), omega_max)
+    return lower, upper
 
 
 def alpha_interval_table(
@@ -164,6 +164,17 @@ def alpha_interval_table(
         each elementary interval; empty where lower >= upper.
     """
     full_u, full_v, full_w = _with_omega_rows(u, v, w, omega_min, omega_max)
+    return _alpha_table_rows(full_u, full_v, full_w)
+
+
+def _alpha_table_rows(
+    full_u: np.ndarray, full_v: np.ndarray, full_w: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``alpha_interval_table`` on rows that already hold the ω rows.
+
+    Rows with u = v = 0 and w <= 0 hold for every (α, ω_i): they may pad a
+    stack of regions with different edge counts.
+    """
     breakpoints = np.divide(full_u, full_v, out=np.ones_like(full_u), where=full_v != 0.0)
     breakpoints[(breakpoints <= 0.0) | (breakpoints >= 1.0)] = 1.0
     breakpoints.sort(axis=-1)
@@ -823,22 +834,25 @@ class Planner:
         """
         if tick.omega_low > tick.omega_high:
             return _Candidates.none()
-        support_normals = tick.support_normals
-        support_offsets = tick.support_offsets - self.config.support_margin_m
-        rows = max(support_normals.shape[0], tick.region_normals.shape[1])
-        normals = np.empty((1 + self.regions.levels, rows, 2))
-        offsets = np.empty((1 + self.regions.levels, rows))
-        count = support_normals.shape[0]
-        normals[0, :count], offsets[0, :count] = support_normals, support_offsets
-        normals[0, count:], offsets[0, count:] = support_normals[-1], support_offsets[-1]
-        width = tick.region_normals.shape[1]
-        normals[1:, :width], offsets[1:, :width] = tick.region_normals, tick.region_offsets
-        normals[1:, width:] = tick.region_normals[:, -1:]
-        offsets[1:, width:] = tick.region_offsets[:, -1:]
-        u, v, w = region_coefficients(
-            normals, offsets, tick.zmp_initial, tick.com_position, tick.com_velocity
+        # rows (u, v, w) of every region; padding rows (0, 0, -1) always hold
+        support_u, support_v, support_w = region_coefficients(
+            tick.support_normals, tick.support_offsets - self.config.support_margin_m,
+            tick.zmp_initial, tick.com_position, tick.com_velocity,
         )
-        lower, upper = alpha_interval_table(u, v, w, tick.omega_low, tick.omega_high)
+        region_u, region_v, region_w = region_coefficients(
+            tick.region_normals, tick.region_offsets, tick.zmp_initial,
+            tick.com_position, tick.com_velocity,
+        )
+        count, width = support_u.shape[0], region_u.shape[1]
+        rows = max(count, width) + 2
+        u = np.zeros((1 + self.regions.levels, rows))
+        v = np.zeros_like(u)
+        w = np.full_like(u, -1.0)
+        u[0, :count], v[0, :count], w[0, :count] = support_u, support_v, support_w
+        u[1:, :width], v[1:, :width], w[1:, :width] = region_u, region_v, region_w
+        u[:, -2], w[:, -2] = 1.0, tick.omega_low  # ω_i >= omega_low
+        u[:, -1], w[:, -1] = -1.0, -tick.omega_high  # ω_i <= omega_high
+        lower, upper = _alpha_table_rows(u, v, w)
         lower = np.maximum(lower, self.config.alpha_min)
         upper = np.minimum(upper, self.config.alpha_max)
         fixed = self.config.method == "cps-fixed"

@@ -7,6 +7,9 @@ path every half gait cycle (single support; the swing foot is the other one).
 The measured ZMP comes from the CoM's analytic acceleration (SPEC §1). Every
 tick times ``Planner.plan`` end to end: validation, r_i, the captured test,
 the R search, the α search with its one batched capture-problem solve, t_c.
+Wall time (``tick_ms_*``) and this thread's CPU time (``tick_cpu_ms_*``, which
+leaves out the time the thread waited for a core on a shared machine) are both
+reported, with the 1-minute load average at the end of the run.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from collections import Counter
@@ -120,17 +124,19 @@ def run(args: argparse.Namespace) -> int:
           f"backend {args.backend}, {args.repeat} passes", file=sys.stderr)
     for planner_input in inputs[:50]:  # warm-up
         planner.plan(planner_input)
-    samples = []
+    samples, cpu_samples = [], []
     statuses: Counter[str] = Counter()
     for repeat in range(args.repeat):
         for planner_input in inputs:
-            start = time.perf_counter()
+            start, cpu_start = time.perf_counter(), time.thread_time()
             plan = planner.plan(planner_input)
+            cpu_samples.append(time.thread_time() - cpu_start)
             samples.append(time.perf_counter() - start)
             if repeat == 0:
                 statuses[plan.status] += 1
         print(f"  pass {repeat + 1}/{args.repeat} done", file=sys.stderr)
     milliseconds = np.array(samples) * 1e3
+    cpu_milliseconds = np.array(cpu_samples) * 1e3
     figures: dict[str, object] = {
         "target": "planner",
         "sequence": "synthetic-walk",
@@ -142,6 +148,9 @@ def run(args: argparse.Namespace) -> int:
         "tick_ms_p90": float(np.percentile(milliseconds, 90)),
         "tick_ms_p99": float(np.percentile(milliseconds, 99)),
         "tick_ms_max": float(np.max(milliseconds)),
+        "tick_cpu_ms_median": float(np.median(cpu_milliseconds)),
+        "tick_cpu_ms_p99": float(np.percentile(cpu_milliseconds, 99)),
+        "load_average_1min": float(os.getloadavg()[0]),
         "feasible_fraction": statuses["feasible"] / len(inputs),
         "captured_fraction": statuses["captured"] / len(inputs),
         "fallback_fraction": statuses["fallback"] / len(inputs),

@@ -120,14 +120,15 @@ def halfplanes(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             "vertices: expected a convex polygon, got a right turn at vertex "
             f"{(int(np.argmin(turns)) + 1) % len(turns)}"
         )
-    total_turn = float(np.arctan2(turns, (directions * next_directions).sum(axis=1)).sum())
-    if abs(total_turn - 2.0 * np.pi) > 1e-6:
+    normals = np.column_stack((directions[:, 1], -directions[:, 0]))
+    offsets = (normals * polygon).sum(axis=1)
+    # only left turns, yet a vertex beyond an edge line: the edges wind more than once
+    if (polygon @ normals.T - offsets > GEOMETRY_TOLERANCE * scale).any():
+        total_turn = float(np.arctan2(turns, (directions * next_directions).sum(axis=1)).sum())
         raise ValueError(
             "vertices: expected a convex polygon winding once, got a total turn of "
             f"{total_turn / (2.0 * np.pi):.3g} turns"
         )
-    normals = np.column_stack((directions[:, 1], -directions[:, 0]))
-    offsets = (normals * polygon).sum(axis=1)
     return normals, offsets
 
 

@@ -192,18 +192,6 @@ def index_at_time(t: np.ndarray, phi: np.ndarray, grid: np.ndarray) -> np.ndarra
     return np.asarray(np.clip(np.where(np.isfinite(result), result, 0.0), 0.0, 1.0))
 
 
-def _full_segment_times(
-    lower: np.ndarray, upper: np.ndarray, root_lower: np.ndarray, root_upper: np.ndarray,
-    root_stiffness: np.ndarray,
-) -> np.ndarray:
-    """``_segment_time`` for segments with sqrt(φ) > 0 at both ends (no 0/0 possible)."""
-    span = (upper - lower) * (1.0 + root_stiffness * (upper + lower) / (root_lower + root_upper))
-    ratio = span / (root_stiffness * lower + root_lower)
-    scaled = root_stiffness * ratio
-    factor = np.divide(np.log1p(scaled), scaled, out=1.0 - 0.5 * scaled, where=scaled > 1e-12)
-    return np.asarray(factor * ratio)
-
-
 class SwitchTimer:
     """``switch_time`` for one partition, with the grid's constants computed once.
 
@@ -222,7 +210,10 @@ class SwitchTimer:
     ) -> np.ndarray:
         """Switch times t_c, in s, of ``(B, n+1)`` solutions with ``(B,)`` α and μ.
 
-        See ``switch_time`` for the definition and the limits.
+        See ``switch_time`` for the definition and the limits. Segment times
+        use the logarithm of SPEC §2 directly, which needs λ_j > 0: capture
+        problem solutions have λ_j >= λ_min > 0 (j >= 1) and λ_0 = g/z̄_f > 0
+        (a λ_j below 1e-12 1/s² is taken as 1e-12).
         """
         count = phi.shape[0]
         n = self.n
@@ -232,31 +223,28 @@ class SwitchTimer:
         exponent = np.divide(2.0 * (1.0 - alpha), alpha, out=np.zeros(count), where=smooth)
         weight = np.where(smooth, remaining**exponent, (remaining > 0.0).astype(float))
         final = phi[:, -1]
-        target = np.minimum(np.maximum(final * weight, 0.0), final)
-        roots = np.sqrt(np.maximum(phi, 0.0))
-        stiffness_root = np.sqrt(np.maximum(np.diff(phi, axis=1) / self.widths, 0.0))
-        # durations of the full segments 1..n-1; t(s_j) = sum of those >= j
-        durations = _full_segment_times(
-            grid[1:-1], grid[2:], roots[:, 1:-1], roots[:, 2:], stiffness_root[:, 1:]
-        )
+        target = np.minimum(final * weight, final)
+        roots = np.sqrt(phi)
+        stiffness = np.maximum(np.diff(phi, axis=1) / self.widths, 1e-12)
+        stiffness_root = np.sqrt(stiffness)
+        # log-terms of every segment j >= 1: ln(√λ_j s_(j+1) + √φ_(j+1)) - ln(√λ_j s_j + √φ_j)
+        upper_terms = stiffness_root[:, 1:] * grid[2:] + roots[:, 2:]
+        lower_terms = stiffness_root[:, 1:] * grid[1:-1] + roots[:, 1:-1]
+        durations = np.log(upper_terms / lower_terms) / stiffness_root[:, 1:]
         node = np.zeros((count, n + 1))
         node[:, 1:-1] = np.cumsum(durations[:, ::-1], axis=1)[:, ::-1]
         # φ is increasing: the segment j with φ_j <= target <= φ_(j+1)
         segment = np.minimum((phi[:, 1:] < target[:, None]).sum(axis=1), n - 1)
         rows = np.arange(count)
         above = segment + 1
-        phi_lower = phi[rows, segment]
-        width = self.widths[segment]
-        lam = (phi[rows, above] - phi_lower) / width
-        s_square = squares[segment] + np.divide(
-            target - phi_lower, lam, out=width.copy(), where=lam > 0.0
-        )
+        lam = stiffness[rows, segment]
+        root = stiffness_root[rows, segment]
+        s_square = squares[segment] + (target - phi[rows, segment]) / lam
         s_c = np.sqrt(np.minimum(np.maximum(s_square, squares[segment]), squares[above]))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inside = _full_segment_times(
-                s_c, grid[above], np.sqrt(target), roots[rows, above],
-                stiffness_root[rows, segment],
-            )
+        with np.errstate(divide="ignore"):
+            inside = np.log(
+                (root * grid[above] + roots[rows, above]) / (root * s_c + np.sqrt(target))
+            ) / root
         return np.asarray(np.where(target > 0.0, node[rows, above] + inside, np.inf))
 
 
