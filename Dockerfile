@@ -1,13 +1,17 @@
 # Footfall: one image for every role (server, client, viewer, probe, keys);
 # the compose file picks the role with the command, e.g. `footfall server`.
 #
-# Elsewhere (a registry reachable):   docker build -t footfall .
+# Elsewhere (a registry reachable):   docker build -t footfall:local .
 # On a machine without a registry:    docker/build-images.sh
 #   (builds a local Debian base with debootstrap + docker import, then this
-#    file with --build-arg BASE_IMAGE=footfall-base:local; see docker/README.md)
+#    file with --build-arg BASE_IMAGE=<that base>; see docker/README.md)
+#
+# Three stages on one base: `runtime` (Python venv with the dependencies),
+# `build` (adds a C compiler and builds Footfall's wheel, compiled solver
+# kernel included) and the final image (runtime + the wheel, no compiler).
 ARG BASE_IMAGE=python:3.11-slim
-FROM ${BASE_IMAGE}
 
+FROM ${BASE_IMAGE} AS runtime
 ENV DEBIAN_FRONTEND=noninteractive \
     LANG=C.UTF-8 \
     PYTHONUNBUFFERED=1 \
@@ -28,8 +32,8 @@ RUN set -eu; \
         rm -rf /var/lib/apt/lists/*; \
     fi
 
-# Run as an ordinary user; /out (viewer output) and /keys (CURVE certificates)
-# are volume mount points it owns.
+# An ordinary user runs everything; /out (viewer output) and /keys (CURVE
+# certificates) are volume mount points it owns.
 RUN useradd --create-home --uid 1000 --shell /bin/sh footfall \
     && mkdir -p /out /keys \
     && chown footfall:footfall /out /keys
@@ -38,8 +42,8 @@ RUN useradd --create-home --uid 1000 --shell /bin/sh footfall \
 RUN python3 -m venv /opt/footfall
 ENV PATH=/opt/footfall/bin:$PATH
 
-# Dependencies first, from pyproject.toml alone, so that a change of source
-# reuses this (slow, large) layer and only a change of dependencies reruns it.
+# Dependencies from pyproject.toml alone, so that a change of source reuses
+# this (slow, large) layer and only a change of dependencies reruns it.
 COPY pyproject.toml /tmp/footfall-deps/pyproject.toml
 RUN python -c "import tomllib; project = tomllib.load(open('/tmp/footfall-deps/pyproject.toml', 'rb'))['project']; print('\n'.join(project['dependencies']))" \
         > /tmp/footfall-deps/requirements.txt \
@@ -47,13 +51,27 @@ RUN python -c "import tomllib; project = tomllib.load(open('/tmp/footfall-deps/p
     && pip install --quiet "setuptools>=68" wheel -r /tmp/footfall-deps/requirements.txt \
     && rm -rf /tmp/footfall-deps
 
+
+FROM runtime AS build
+# A C compiler and Python's headers for the solver's compiled kernel.
+RUN set -eu; \
+    headers=$(python -c "import os, sysconfig; print(os.path.exists(os.path.join(sysconfig.get_paths()['include'], 'Python.h')))"); \
+    packages="gcc libc6-dev"; \
+    [ "$headers" = True ] || packages="$packages python3-dev"; \
+    apt-get update -qq; \
+    apt-get install -y -qq --no-install-recommends $packages >/dev/null; \
+    rm -rf /var/lib/apt/lists/*
+COPY . /src/footfall
+RUN pip wheel --quiet --no-deps --no-build-isolation --wheel-dir /wheels /src/footfall
+
+
+FROM runtime
 WORKDIR /home/footfall
 ENTRYPOINT ["footfall"]
 CMD ["--help"]
-
-# The project itself last: a change of source rebuilds only these steps.
-COPY . /src/footfall
-RUN pip install --quiet --no-deps --no-build-isolation /src/footfall \
-    && rm -rf /src/footfall \
+COPY --from=build /wheels /wheels
+RUN pip install --quiet --no-deps /wheels/*.whl \
+    && rm -rf /wheels \
+    && python -c "from solver.backends.fast import COMPILED; assert COMPILED, 'no compiled solver kernel'" \
     && footfall --help >/dev/null
 USER footfall

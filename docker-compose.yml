@@ -37,7 +37,7 @@ x-client: &client
     test: ['CMD-SHELL', 'footfall probe --server server:5570 --seconds 0 --json | python -c
       "import json, os, sys; users = [a[''user''] for a in json.load(sys.stdin)[''avatars'']];
       sys.exit(0 if os.environ[''FOOTFALL_USER''] in users else 1)"']
-    interval: 5s
+    interval: 10s
     timeout: 5s
     retries: 3
     start_period: 30s
@@ -83,9 +83,11 @@ services:
 
   viewer:
     <<: *footfall
-    # Headless (EGL on Mesa llvmpipe): renders a video and a snapshot of the
-    # live scene into the viewer-out volume, then starts over.
+    # Headless (EGL on Mesa llvmpipe): renders 10 s of the live scene at
+    # 10 frames/s into the viewer-out volume, /out/scene.mp4 and its last frame
+    # /out/scene.png, exits, and is started again (a fresh clip every ~10 s).
     command: ["viewer", "--server", "server:5570", "--headless", "--seconds", "10",
+              "--fps", "10", "--wait", "60",
               "--video", "/out/scene.mp4", "--snapshot", "/out/scene.png"]
     restart: unless-stopped
     depends_on:

@@ -6,8 +6,8 @@
 #   BASE_IMAGE=python:3.11-slim docker/build-images.sh   a public base instead
 #
 # <hash> is a content hash of everything that goes into the image: the base
-# image's id, Dockerfile, .dockerignore, pyproject.toml, README.md and every
-# file of the packages. An unchanged tree reuses the image on the machine; a
+# image's id, Dockerfile, .dockerignore, pyproject.toml, setup.py, README.md
+# and every file of the packages (what .dockerignore lets into the context). An unchanged tree reuses the image on the machine; a
 # changed one rebuilds, and Docker's layer cache still skips the dependency
 # layer unless pyproject.toml changed. The tag footfall:local always points at
 # the newest build (docker-compose.yml uses it by default).
@@ -29,6 +29,7 @@ content_hash=$(
   {
     printf 'base %s\n' "$base_id"
     sha256sum Dockerfile .dockerignore pyproject.toml README.md
+    [ ! -f setup.py ] || sha256sum setup.py
     find "${packages[@]}" -type f ! -path '*/__pycache__/*' ! -name '*.pyc' ! -name '*.so' -print0 \
       | LC_ALL=C sort -z | xargs -0 sha256sum
   } | sha256sum | cut -c1-12
