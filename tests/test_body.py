@@ -186,11 +186,21 @@ def test_squat_reaches_the_waist_depth_with_knees_bending_forward(body):
 def test_waist_above_the_legs_reach_drops_the_pelvis_and_keeps_the_knee_straight(body):
     body.reset()
     rest = body.model.rest_pose()
-    pose = body.solve(standing_targets(body, waist=(0.0, 0.0, rest[2] + 0.1)))
+    pose = body.solve(standing_targets(body, waist=(0.0, 0.0, rest[2] + 0.05)))
     assert pose.errors["left_foot"] < 1e-3 and pose.errors["right_foot"] < 1e-3
-    assert 0.1 - 1e-9 <= pose.errors["waist"] < 0.105
+    assert 0.05 - 1e-9 <= pose.errors["waist"] < 0.055
     for side in ("left", "right"):
         assert pose.joint_angles[body.model.dof_index(f"{side}_knee_flexion")] >= 0.0
+
+
+def test_pelvis_drops_at_most_a_tenth_of_the_leg_then_the_feet_report_the_rest(body):
+    body.reset()
+    rest = body.model.rest_pose()
+    pose = body.solve(standing_targets(body, waist=(0.0, 0.0, rest[2] + 0.3)))
+    leg = body._leg_reach
+    assert pose.errors["waist"] == pytest.approx(0.1 * leg, abs=1e-6)
+    assert pose.errors["left_foot"] > 0.3 - 0.1 * leg - 0.01
+    assert within_limits(body, pose.joint_angles)
 
 
 def test_swing_foot_out_of_reach_is_reported_not_forced(body):

@@ -50,8 +50,12 @@ HEAD_WEIGHT = 10.0
 """Weight of the head position against a hand's in the refinement (the head leads)."""
 ORIENTATION_WEIGHT_M_PER_RAD = 0.1
 """Weight of orientation errors against position errors in the DLS, m per rad."""
-MAX_PELVIS_DROP_FRACTION = 0.5
-"""Largest lowering of the pelvis below the waist target, as a fraction of leg length."""
+MAX_PELVIS_DROP_FRACTION = 0.1
+"""Largest lowering of the pelvis below the waist target, as a fraction of leg length.
+
+A stance foot the legs cannot reach from the tracked waist pulls the pelvis down by
+at most this much (a tracked waist is a measurement, a planned foot is a model
+output); beyond it the foot error is reported."""
 TRACKER_TARGETS: tuple[str, ...] = ("head", "left_hand", "right_hand")
 """The targets the DLS refinement works for (the pelvis stays on the waist)."""
 ORIENTATION_ERROR_NAMES: tuple[str, ...] = (
@@ -279,6 +283,9 @@ class Body:
         )
         spine_lengths = [model.joint_offsets[index[n], 2] for n in ("thorax", "neck", "head")]
         self._spine_reach = float(sum(spine_lengths))
+        self._arm_reach = float(
+            np.linalg.norm(self._clavicle_vector) + self._upper_arm_length + self._forearm_length
+        )
         self._refined_last = False
         self._q = model.rest_pose()
 
@@ -598,12 +605,22 @@ class Body:
         if self.config.method != "hybrid" or not self.config.refine:
             return False
         names = [name for name in TRACKER_TARGETS if errors[name] > self.config.tolerance_m]
-        if names == ["head"] and goals.head_position is not None:
-            # The head alone misses: refining helps only if the spine could reach it.
-            lumbar = state.positions[SEGMENT_INDEX["abdomen"]].tolist()
-            if math.dist(lumbar, goals.head_position) > self._spine_reach:
-                return False
-        return bool(names)
+        # A target beyond its chain's full reach from where the root and legs put the
+        # body cannot be helped by the trunk and arms: only the others count.
+        positions = state.positions
+        reachable = []
+        for name in names:
+            if name == "head" and goals.head_position is not None:
+                lumbar = positions[SEGMENT_INDEX["abdomen"]].tolist()
+                reachable.append(math.dist(lumbar, goals.head_position) <= self._spine_reach)
+                continue
+            side = 0 if name == "left_hand" else 1
+            wrist = goals.hand_positions[side]
+            if wrist is None:
+                continue
+            clavicle = positions[SEGMENT_INDEX[f"{name.split('_')[0]}_clavicle"]].tolist()
+            reachable.append(math.dist(clavicle, wrist) <= self._arm_reach)
+        return any(reachable)
 
     def _refine(self, goals: _Goals, start: np.ndarray) -> np.ndarray:
         """DLS over trunk and arms toward head and hands (root and legs stay as solved)."""
