@@ -403,7 +403,11 @@ def _backend(name: str) -> Any:
 def _broadcast_parameters(
     delta: np.ndarray, parameters: Mapping[str, Any]
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Broadcast the scalars (and δ) to B problems; validate; return (delta (B,n), table (B,8))."""
+    """Broadcast and validate the scalars for B problems: (delta unchanged, table (B, 8)).
+
+    B is 1 for scalars with an (n,) delta, the length of the arrays, or the
+    first axis of a (B, n) delta.
+    """
     values = [parameters[name] for name in SCALAR_PARAMETERS]
     if all(type(value) is float or type(value) is int for value in values):
         # Common case (one problem, or one set of scalars for a (B, n) delta): checked in Python.
@@ -422,31 +426,34 @@ def _broadcast_parameters(
     else:
         table = _parameter_table(delta, values)
         _check_table(table)
-    if delta.ndim == 2:
-        return delta, table
-    return np.ascontiguousarray(np.broadcast_to(delta, (table.shape[0], delta.shape[-1]))), table
+    return delta, table
 
 
 def _check_table(table: np.ndarray) -> None:
     """Raise ValueError (naming the parameter) unless every row is a valid problem."""
+    low = table.min(axis=0)
+    high = table.max(axis=0)
+    gaps = (table[:, 2] - table[:, 1]).min(), (table[:, 4] - table[:, 3]).min()
     if not (
-        np.isfinite(table).all()
-        and (table[:, _POSITIVE] > 0.0).all()
-        and (table[:, _NON_NEGATIVE] >= 0.0).all()
-        and (table[:, 1] <= table[:, 2]).all()
-        and (table[:, 3] <= table[:, 4]).all()
+        np.isfinite(low).all()
+        and np.isfinite(high).all()
+        and low[0] > 0.0
+        and low[5] > 0.0
+        and low[7] > 0.0
+        and low[1] >= 0.0
+        and low[3] >= 0.0
+        and gaps[0] >= 0.0
+        and gaps[1] >= 0.0
     ):
         _explain_bad_table(table)
 
 
-_POSITIVE = [SCALAR_PARAMETERS.index(name) for name in ("g", "z_bar", "z_f")]
-_NON_NEGATIVE = [SCALAR_PARAMETERS.index(name) for name in ("lambda_min", "omega_i_min")]
-
-
 def _parameter_table(delta: np.ndarray, values: list[Any]) -> np.ndarray:
     """(B, 8) table of scalars or (B,) arrays broadcast together (and with a (B, n) delta)."""
-    columns = []
+    arrays: dict[str, np.ndarray] = {}
     for name, value in zip(SCALAR_PARAMETERS, values, strict=True):
+        if type(value) is float or type(value) is int:
+            continue
         try:
             column = np.asarray(value, dtype=float)
         except (TypeError, ValueError):
@@ -457,8 +464,8 @@ def _parameter_table(delta: np.ndarray, values: list[Any]) -> np.ndarray:
             raise ValueError(
                 f"{name} must be a scalar or have shape (B,), got shape {column.shape}"
             )
-        columns.append(column)
-    shapes = {name: column.shape for name, column in zip(SCALAR_PARAMETERS, columns, strict=True)}
+        arrays[name] = column
+    shapes = {name: column.shape for name, column in arrays.items()}
     if delta.ndim == 2:
         shapes["delta"] = delta.shape[:1]
     try:
@@ -467,8 +474,8 @@ def _parameter_table(delta: np.ndarray, values: list[Any]) -> np.ndarray:
         listing = ", ".join(f"{name} {shape}" for name, shape in shapes.items())
         raise ValueError(f"parameters must broadcast to one batch size B, got {listing}") from None
     table = np.empty((size, len(SCALAR_PARAMETERS)))
-    for index, column in enumerate(columns):
-        table[:, index] = column
+    for index, name in enumerate(SCALAR_PARAMETERS):
+        table[:, index] = arrays.get(name, values[index])
     return table
 
 
@@ -552,6 +559,7 @@ class BatchSolver:
         self.backend_name = backend
         self._backend = _backend(backend)
         self._prepared = self._backend.prepare(self.delta.shape[-1])
+        self._tiled: dict[int, np.ndarray] = {}  # (n,) delta repeated for a batch size
 
     @property
     def n(self) -> int:
@@ -588,6 +596,14 @@ class BatchSolver:
                 "z_f": z_f,
             },
         )
+        if delta.ndim == 1:
+            size = table.shape[0]
+            tiled = self._tiled.get(size)
+            if tiled is None:
+                tiled = np.ascontiguousarray(np.broadcast_to(delta, (size, delta.shape[0])))
+                tiled.setflags(write=False)
+                self._tiled[size] = tiled
+            delta = tiled
         raw = self._backend.solve_raw(self._prepared, delta, table)
         return _finish(raw, delta, table, self.backend_name)
 
