@@ -314,7 +314,7 @@ def run_headless(
                         limit is None
                         and source.finished
                         and frame > 0
-                        and (scene.server_time_s - source.start_time_s < playback_s - step_s)
+                        and (scene.server_time_s - source.start_time_s < playback_s - 0.5 * step_s)
                     ):
                         break
                     status = ViewerStatus(

@@ -1,0 +1,33 @@
+import json
+
+from footfall.cli import main
+
+
+def test_bench_writes_the_frame_rate_as_json(tmp_path, capsys):
+    out = tmp_path / "viewer.json"
+    arguments = [
+        "bench",
+        "viewer",
+        "--avatars",
+        "3",
+        "--seconds",
+        "0.3",
+        "--width",
+        "160",
+        "--height",
+        "96",
+    ]
+    assert main([*arguments, "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert result["avatars"] == 3 and result["segments"] == 57
+    assert result["fps"] > 0 and result["frames"] >= 1
+    assert result["gl_error"] == "GL_NO_ERROR"
+    assert result["ground_vertices"] > 0 and result["text_quads"] > 0  # all overlays on
+    assert "3 avatars (57 segments" in capsys.readouterr().out
+
+
+def test_bench_refuses_bad_numbers(capsys):
+    assert main(["bench", "viewer", "--avatars", "-1"]) == 2
+    assert (
+        capsys.readouterr().err.strip() == "footfall bench viewer: --avatars: expected >= 0, got -1"
+    )
