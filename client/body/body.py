@@ -102,16 +102,19 @@ class BodyConfig:
             raise ValueError(f"method: expected 'hybrid' or 'dls', got {self.method!r}")
 
 
-def _vector(name: str, value: np.ndarray, size: int, allow_nan: bool) -> np.ndarray:
+def _vector(name: str, value: np.ndarray, size: int, allow_nan: bool) -> list[float]:
+    """The values of a ``(size,)`` vector, checked (plain floats: cheap for tiny arrays)."""
     array = np.asarray(value, dtype=float)
     if array.shape != (size,):
         raise ValueError(f"{name}: expected shape ({size},), got {array.shape}")
-    if allow_nan:
-        if np.isinf(array).any() or (np.isnan(array).any() and not np.isnan(array).all()):
-            raise ValueError(f"{name}: expected finite values or all NaN, got {array.tolist()}")
-    elif not np.isfinite(array).all():
-        raise ValueError(f"{name}: expected finite values, got {array.tolist()}")
-    return array
+    values = array.tolist()
+    finite = [math.isfinite(v) for v in values]
+    if all(finite):
+        return values
+    if allow_nan and all(math.isnan(v) for v in values):
+        return values
+    expected = "finite values or all NaN" if allow_nan else "finite values"
+    raise ValueError(f"{name}: expected {expected}, got {values}")
 
 
 def _foot(name: str, foot: FootState) -> FootState:
@@ -162,10 +165,9 @@ class BodyTargets:
             "right_hand_orientation",
         ):
             quaternion = _vector(name, getattr(self, name), 4, allow_nan=True)
-            if np.isfinite(quaternion).all() and not 0.5 < np.linalg.norm(quaternion) < 1.5:
-                raise ValueError(
-                    f"{name}: expected a unit quaternion, got norm {np.linalg.norm(quaternion):.3g}"
-                )
+            length = math.sqrt(sum(v * v for v in quaternion))
+            if math.isfinite(length) and not 0.5 < length < 1.5:
+                raise ValueError(f"{name}: expected a unit quaternion, got norm {length:.3g}")
         _foot("left_foot", self.left_foot)
         _foot("right_foot", self.right_foot)
 
