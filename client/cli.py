@@ -155,6 +155,7 @@ def run(args: argparse.Namespace) -> int:
                 skipped += 1
                 if skipped == 1:
                     logger.warning("skipping frames the avatar cannot use: %s", error)
+                publisher.heartbeat()  # still alive (once a state went out)
                 continue
             publisher.publish(state)
             ticks += 1
