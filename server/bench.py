@@ -45,6 +45,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--generators", type=int, default=2, help="load generator processes")
     parser.add_argument("--segments", type=int, default=17, help="segments per avatar")
     parser.add_argument("--port", type=int, default=0, help="base port (0: pick a free one)")
+    parser.add_argument(
+        "--server-nice",
+        type=int,
+        default=0,
+        metavar="N",
+        help="run the server at this nice value (negative needs root; shields it from a "
+        "loaded machine, the CPU figure stays its own)",
+    )
     parser.add_argument("--json", type=Path, metavar="OUT", help="also write the results here")
 
 
@@ -211,6 +219,7 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         stdout=subprocess.DEVNULL,
         stderr=server_log,
         start_new_session=True,
+        preexec_fn=(lambda: os.nice(args.server_nice)) if args.server_nice else None,
     )
     generators: list[Any] = []
     try:
@@ -333,6 +342,7 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         "seconds": args.seconds,
         "segments": args.segments,
         "generators": args.generators,
+        "server_nice": args.server_nice,
         "sent": measured_sent,
         "received": len(latencies),
         "lost": lost + dropped,

@@ -1,0 +1,52 @@
+import json
+import subprocess
+import sys
+
+from network_helpers import REPO
+
+
+def test_bench_network_writes_the_promised_keys(tmp_path):
+    out = tmp_path / "bench.json"
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "footfall.cli",
+            "bench",
+            "network",
+            "--clients",
+            "2",
+            "--rate",
+            "20",
+            "--seconds",
+            "1",
+            "--warmup",
+            "0.5",
+            "--json",
+            str(out),
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    data = json.loads(out.read_text())
+    for key in ("latency_ms_p50", "latency_ms_p99", "lost", "server_cpu_fraction"):
+        assert isinstance(data[key], int | float), key
+    assert (
+        data["sent"] > 0
+        and data["received"] + data["lost"] - data["dropped_at_clients"] == data["sent"]
+    )
+    assert data["server_rejected"] == {}  # the generated states are all valid
+
+
+def test_bench_network_refuses_bad_options():
+    result = subprocess.run(
+        [sys.executable, "-m", "footfall.cli", "bench", "network", "--clients", "0"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert result.returncode == 2 and "expected 1..1000 clients" in result.stderr
