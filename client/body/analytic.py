@@ -290,6 +290,8 @@ class SpineSolver:
         # Distance falls as theta grows: store ascending distance for bisection.
         self._distances = distances[::-1]
         self._thetas = thetas[::-1]
+        self.shortest_distance = self._distances[0]
+        """Lumbar-to-head distance of the fully curled chain, m."""
 
     def _chain_end(self, theta: float) -> Vector:
         first, second, third = self.lengths

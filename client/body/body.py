@@ -46,6 +46,10 @@ REFINE_MAX_ITERATIONS = 10
 """Iteration cap of the DLS refinement inside a tick."""
 LEG_SWIVEL_STEPS_RAD = (0.15, 0.3, 0.45, 0.6)
 """Outward knee swivels tried, in order, when the legs cross and touch, rad."""
+REFINE_RETRY_TICKS = 25
+"""Ticks after a rejected refinement before it is tried again on similar misses."""
+REFINE_RETRY_CHANGE_M = 0.005
+"""Change of a closed-form miss that makes a rejected refinement worth trying again, m."""
 HEAD_WEIGHT = 10.0
 """Weight of the head position against a hand's in the refinement (the head leads)."""
 ORIENTATION_WEIGHT_M_PER_RAD = 0.1
@@ -285,10 +289,13 @@ class Body:
         )
         spine_lengths = [model.joint_offsets[index[n], 2] for n in ("thorax", "neck", "head")]
         self._spine_reach = float(sum(spine_lengths))
+        self._spine_shortest = self._spine.shortest_distance
         self._arm_reach = float(
             np.linalg.norm(self._clavicle_vector) + self._upper_arm_length + self._forearm_length
         )
         self._refined_last = False
+        self._rejected_errors: list[float] | None = None
+        self._rejected_ticks = 0
         self._q = model.rest_pose()
 
     def _free_mask(self) -> np.ndarray:
@@ -305,6 +312,8 @@ class Body:
         """Forget the last pose (the next solve starts from the T-pose)."""
         self._q = self.model.rest_pose()
         self._refined_last = False
+        self._rejected_errors = None
+        self._rejected_ticks = 0
 
     # -- solve -----------------------------------------------------------------
     def solve(self, targets: BodyTargets) -> BodyPose:
@@ -331,7 +340,7 @@ class Body:
         state = self.kinematics.forward(q)
         errors = self._measure(state, goals)
         upper = _largest(errors, UPPER_BODY_TARGETS)
-        if self._should_refine(errors, goals, state):
+        if self._should_refine(errors, goals, state) and self._refine_due(errors):
             start = q.copy()
             if self._refined_last:
                 # Warm start: last tick's refined trunk and arms on this tick's root and legs.
@@ -346,6 +355,10 @@ class Body:
                 q, state, errors = refined_q, refined_state, refined_errors
                 upper = _largest(errors, UPPER_BODY_TARGETS)
                 refined = True
+            else:
+                # Rejected: remember what the closed forms missed, to skip similar ticks.
+                self._rejected_errors = [errors[name] for name in TRACKER_TARGETS]
+                self._rejected_ticks = 0
         self._refined_last = refined
         self._q = q
         return BodyPose(
@@ -614,7 +627,9 @@ class Body:
         for name in names:
             if name == "head" and goals.head_position is not None:
                 lumbar = positions[SEGMENT_INDEX["abdomen"]].tolist()
-                reachable.append(math.dist(lumbar, goals.head_position) <= self._spine_reach)
+                distance = math.dist(lumbar, goals.head_position)
+                # Beyond the straight spine, or closer than its full curl.
+                reachable.append(self._spine_shortest <= distance <= self._spine_reach)
                 continue
             side = 0 if name == "left_hand" else 1
             wrist = goals.hand_positions[side]
@@ -623,6 +638,27 @@ class Body:
             clavicle = positions[SEGMENT_INDEX[f"{name.split('_')[0]}_clavicle"]].tolist()
             reachable.append(math.dist(clavicle, wrist) <= self._arm_reach)
         return any(reachable)
+
+    def _refine_due(self, errors: dict[str, float]) -> bool:
+        """False while the closed forms miss like they did when a refinement last failed.
+
+        A rejected refinement leaves the body on the closed-form branch; skipping the
+        same hopeless refinement on the next, similar ticks keeps it there (no jump)
+        and costs nothing. It is tried again when the misses change by more than
+        ``REFINE_RETRY_CHANGE_M`` or after ``REFINE_RETRY_TICKS`` ticks.
+        """
+        if self._refined_last or self._rejected_errors is None:
+            return True
+        self._rejected_ticks += 1
+        if self._rejected_ticks >= REFINE_RETRY_TICKS:
+            return True
+        current = [errors[name] for name in TRACKER_TARGETS]
+        for now, then in zip(current, self._rejected_errors, strict=True):
+            if math.isfinite(now) != math.isfinite(then):
+                return True
+            if math.isfinite(now) and abs(now - then) > REFINE_RETRY_CHANGE_M:
+                return True
+        return False
 
     def _refine(self, goals: _Goals, start: np.ndarray) -> np.ndarray:
         """DLS over trunk and arms toward head and hands (root and legs stay as solved)."""
