@@ -63,8 +63,12 @@ def _solve_one(solver: Any, delta: np.ndarray, row: np.ndarray) -> tuple[np.ndar
         delta, g, lambda_min, lambda_max, omega_i_min, omega_i_max, z_bar, zd_bar, z_f
     )
     start = _initial_point(problem)
-    if start is None:
-        start = np.full(n - 1, lambda_min)
+    if start is None:  # no point satisfies the linear constraints
+        return np.full(n + 1, np.nan), 0, False
+    if lambda_min == lambda_max:
+        # No degree of freedom: φ is fixed by the linear equalities (IPOPT would only
+        # complain that the NLP is over-constrained); the check decides on b = 0.
+        return problem.phi(start), 0, True
     x0 = problem.phi(start)[1:]
     lower_x = np.full(n, phi_1)
     upper_x = np.full(n, np.inf)
