@@ -31,3 +31,15 @@ def test_ipopt_reference_matches_cps_on_a_subset(shared_data):
 def test_one_nlp_per_n_is_built_once():
     assert casadi_ipopt.prepare(6) is casadi_ipopt.prepare(6)
     assert casadi_ipopt.prepare(6) is not casadi_ipopt.prepare(7)
+
+
+def test_degenerate_problems_need_no_ipopt_call(capfd):
+    from capture_cases import P01_PARAMS
+
+    fixed = CaptureProblem.from_params({**P01_PARAMS, "lambda_min": 10.0, "lambda_max": 10.0})
+    solution = solve(fixed, backend="casadi")
+    assert solution.status == "infeasible" and solution.iterations == 0
+    np.testing.assert_allclose(solution.lambda_[1:], 10.0)
+    assert "overconstrained" not in capfd.readouterr().err
+    unreachable = CaptureProblem.from_params({**P01_PARAMS, "omega_i_min": 5.0, "omega_i_max": 6.0})
+    assert np.all(np.isnan(solve(unreachable, backend="casadi").phi))
