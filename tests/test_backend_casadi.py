@@ -1,5 +1,5 @@
 import numpy as np
-from capture_cases import expected_status, load_cps
+from capture_cases import P01_PARAMS, expected_status, load_cps
 
 from solver.backends import casadi_ipopt
 from solver.capture_problem import CaptureProblem, solve
@@ -34,8 +34,6 @@ def test_one_nlp_per_n_is_built_once():
 
 
 def test_degenerate_problems_need_no_ipopt_call(capfd):
-    from capture_cases import P01_PARAMS
-
     fixed = CaptureProblem.from_params({**P01_PARAMS, "lambda_min": 10.0, "lambda_max": 10.0})
     solution = solve(fixed, backend="casadi")
     assert solution.status == "infeasible" and solution.iterations == 0
