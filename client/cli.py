@@ -64,6 +64,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--curve", type=Path, metavar="DIR", help="folder with server.key and client.key_secret"
     )
+    parser.add_argument(
+        "--key",
+        default="client",
+        metavar="NAME",
+        help="client pair NAME.key_secret in the --curve folder (footfall keys --client NAME)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of synthetic motions")
     parser.add_argument(
         "--once", action="store_true", help="stop at the end of a file or synthetic source"
@@ -120,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
         return 2
     try:
         avatar = Avatar(config)
-        publisher = Publisher(address, avatar.skeleton, args.curve)
+        publisher = Publisher(address, avatar.skeleton, args.curve, key_name=args.key)
     except ValueError as error:
         source.close()
         print(f"footfall client: {error}", file=sys.stderr)

@@ -45,7 +45,7 @@ def test_keys_refuses_a_bad_client_name(tmp_path, processes):
 
 def test_only_allow_listed_clients_publish_and_viewers_need_the_server_key(tmp_path, processes):
     allowed_dir, stranger_dir = tmp_path / "keys", tmp_path / "stranger"
-    transport.make_keys(allowed_dir)
+    transport.make_keys(allowed_dir, ("friend",))
     transport.make_keys(stranger_dir)  # its own client pair, unknown to the server
     shutil.copyfile(allowed_dir / "server.key", stranger_dir / "server.key")
     base = free_base_port()
