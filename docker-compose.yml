@@ -84,10 +84,11 @@ services:
   viewer:
     <<: *footfall
     # Headless (EGL on Mesa llvmpipe): renders 10 s of the live scene at
-    # 10 frames/s into the viewer-out volume, /out/scene.mp4 and its last frame
+    # 5 frames/s, 960x540, into the viewer-out volume, /out/scene.mp4 and its last frame
     # /out/scene.png, exits, and is started again (a fresh clip every ~10 s).
     command: ["viewer", "--server", "server:5570", "--headless", "--seconds", "10",
-              "--fps", "10", "--wait", "60",
+              "--fps", "5", "--width", "960", "--height", "540", "--samples", "0",
+              "--wait", "60",
               "--video", "/out/scene.mp4", "--snapshot", "/out/scene.png"]
     restart: unless-stopped
     depends_on:

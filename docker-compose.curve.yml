@@ -1,0 +1,65 @@
+# CURVE on: authenticated and encrypted traffic between every container.
+#
+#   docker-compose -f docker-compose.yml -f docker-compose.curve.yml up -d
+#
+# A one-shot `keys` service runs `footfall keys /keys` into the `keys` volume
+# (existing keys are kept, so the server's identity survives restarts): the
+# server's pair, one client pair and authorized/ (the client keys the server
+# accepts). The server then admits only allow-listed clients; the viewer and
+# the healthchecks need the server's public key. To probe from the host:
+#   mkdir -p footfall-keys
+#   docker cp "$(docker-compose ps -q server)":/keys/server.key footfall-keys/
+#   footfall probe --curve footfall-keys --json
+# Clients on other machines get server.key and a client pair of their own
+# (`footfall keys DIR --client NAME`, its NAME.key copied into authorized/).
+
+x-curve-client: &curve-client
+  volumes: ["keys:/keys:ro"]
+  healthcheck:
+    test: ['CMD-SHELL', 'footfall probe --server server:5570 --curve /keys --seconds 0 --json
+      | python -c "import json, os, sys; users = [a[''user''] for a in
+      json.load(sys.stdin)[''avatars'']]; sys.exit(0 if os.environ[''FOOTFALL_USER''] in users
+      else 1)"']
+
+services:
+  keys:
+    image: ${FOOTFALL_IMAGE:-footfall:local}
+    command: ["keys", "/keys"]
+    network_mode: none
+    restart: "no"
+    volumes: ["keys:/keys"]
+
+  server:
+    command: ["server", "--bind", "0.0.0.0", "--port", "5570", "--curve", "/keys"]
+    volumes: ["keys:/keys:ro"]
+    depends_on:
+      keys:
+        condition: service_completed_successfully
+    healthcheck:
+      test: ["CMD", "footfall", "probe", "--server", "127.0.0.1:5570", "--curve", "/keys",
+             "--seconds", "0", "--json"]
+
+  client-ada:
+    <<: *curve-client
+    command: ["client", "--server", "server:5570", "--curve", "/keys", "--user", "ada",
+              "--source", "figure8", "--colour", "0.10,0.70,0.75"]
+
+  client-ben:
+    <<: *curve-client
+    command: ["client", "--server", "server:5570", "--curve", "/keys", "--user", "ben",
+              "--source", "standing", "--colour", "0.25,0.35,0.95"]
+
+  client-cleo:
+    <<: *curve-client
+    command: ["client", "--server", "server:5570", "--curve", "/keys", "--user", "cleo",
+              "--source", "figure8-height", "--colour", "0.85,0.30,0.75"]
+
+  viewer:
+    command: ["viewer", "--server", "server:5570", "--curve-dir", "/keys", "--headless",
+              "--seconds", "10", "--fps", "5", "--width", "960", "--height", "540",
+              "--samples", "0", "--wait", "60",
+              "--video", "/out/scene.mp4", "--snapshot", "/out/scene.png"]
+    volumes: ["keys:/keys:ro", "viewer-out:/out"]
+
+volumes:
+  keys: {}

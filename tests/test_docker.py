@@ -1,0 +1,384 @@
+"""docker-compose.yml end to end: images, health, streaming, viewer output, failures.
+
+Builds the images with docker/build-images.sh (the local debootstrap base and
+the Footfall image, each reused when an image of the same content hash is
+already on the machine), brings the whole stack up under a project name of
+its own with host ports of its own, and checks through ``footfall probe``
+(run on the host against the server's 127.0.0.1 ports) what a team would
+see: three avatars streaming, a viewer rendering them, a killed client
+removed and back, clients surviving a server restart, a client cut off the
+network and back. The stack is always torn down (``down -v --remove-orphans``).
+
+Skipped, with the reason, only where no Docker engine or no Compose answers.
+"""
+
+from __future__ import annotations
+
+import colorsys
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from functools import partial
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+import pytest
+
+from footfall.demo import OPERATORS, free_base_port
+from footfall.processes import run_captured
+
+pytestmark = pytest.mark.docker
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+USERS = {operator.user for operator in OPERATORS}
+CLIENT_RATE_HZ = 100.0
+MIN_RATE_FRACTION = 0.2
+"""Floor of the rate the server measures for each client, as a fraction of
+its 100 Hz: a liveness floor far below the nominal rate (two cores carry
+three clients, the server, a software-rendering viewer and the healthchecks),
+not a performance figure; `footfall bench network` measures that."""
+BUILD_TIMEOUT_S = 1200.0
+STEP_TIMEOUT_S = 90.0
+
+T = TypeVar("T")
+
+
+def docker_answers() -> str | None:
+    """None when a Docker engine answers, else why not."""
+    if shutil.which("docker") is None:
+        return "no docker command on PATH"
+    try:
+        result = subprocess.run(
+            ["docker", "info", "--format", "{{.ServerVersion}}"],
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
+    except subprocess.TimeoutExpired:
+        return "the Docker engine did not answer 'docker info' within 30 s"
+    if result.returncode != 0:
+        return f"no Docker engine answers: {result.stderr.strip() or result.stdout.strip()}"
+    return None
+
+
+def compose_command() -> list[str] | None:
+    """``docker compose`` (v2) when it works, else ``docker-compose`` (v1), else None."""
+    for command in (["docker", "compose"], ["docker-compose"]):
+        if shutil.which(command[0]) is None:
+            continue
+        result = subprocess.run(
+            [*command, "version"], capture_output=True, text=True, timeout=30, check=False
+        )
+        if result.returncode == 0:
+            return command
+    return None
+
+
+def run(argv: list[str], timeout_s: float = 120.0, env: dict[str, str] | None = None) -> str:
+    """Run a command to completion; its stdout; AssertionError with its output on failure."""
+    result = subprocess.run(
+        argv, capture_output=True, text=True, timeout=timeout_s, env=env, cwd=REPO_ROOT
+    )
+    if result.returncode != 0:
+        raise AssertionError(
+            f"{' '.join(argv)} exited {result.returncode}:\n{result.stdout}\n{result.stderr}"
+        )
+    return result.stdout
+
+
+def wait_until(what: str, check: Callable[[], T | None], timeout_s: float = STEP_TIMEOUT_S) -> T:
+    """Call ``check`` every 0.5 s until it returns a value other than None/False."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        value = check()
+        if value is not None and value is not False:
+            return value
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
+        time.sleep(0.5)
+
+
+@dataclass
+class Stack:
+    """A running compose project and how to talk to it."""
+
+    compose: list[str]
+    project: str
+    env: dict[str, str]
+    base_port: int
+    image: str
+    last_probe: dict[str, Any] | None = None
+    accepted: dict[tuple[str, str], int] = field(default_factory=dict)
+
+    def compose_run(self, *arguments: str, timeout_s: float = 180.0) -> str:
+        return run(
+            [*self.compose, "-p", self.project, "-f", "docker-compose.yml", *arguments],
+            timeout_s=timeout_s,
+            env=self.env,
+        )
+
+    def container(self, service: str) -> str:
+        identifier = self.compose_run("ps", "-q", service).strip()
+        if not identifier:
+            raise AssertionError(f"no container for service {service}")
+        return identifier
+
+    def inspect(self, service: str) -> dict[str, Any]:
+        data = json.loads(run(["docker", "inspect", self.container(service)]))
+        return dict(data[0])
+
+    def health(self, service: str) -> str:
+        state = self.inspect(service)["State"]
+        return str(state.get("Health", {}).get("Status", "none"))
+
+    @property
+    def network(self) -> str:
+        return f"{self.project}_footfall"
+
+    def probe(self) -> dict[str, Any] | None:
+        """``footfall probe --json`` from the host; None when the server does not answer."""
+        argv = [
+            sys.executable, "-m", "footfall.cli", "probe",
+            "--server", f"127.0.0.1:{self.base_port}", "--seconds", "0", "--json",
+        ]  # fmt: skip
+        try:
+            result = run_captured(argv, timeout_s=20.0)
+        except subprocess.TimeoutExpired:
+            return None
+        if result.returncode != 0:
+            return None
+        self.last_probe = json.loads(result.stdout)
+        return self.last_probe
+
+    def rates(self) -> dict[str, float]:
+        """Rate (Hz) of every avatar the server sees; empty when it does not answer."""
+        report = self.probe()
+        if report is None:
+            return {}
+        return {str(a["user"]): float(a["rate_hz"]) for a in report["avatars"]}
+
+    def streaming(self) -> set[str]:
+        """Users whose accepted-state count grew since the previous call, and fresh.
+
+        Compares two probes, so it does not depend on the machine's speed.
+        """
+        report = self.probe()
+        if report is None:
+            self.accepted = {}
+            return set()
+        now = {
+            (str(a["user"]), str(a["session_id"])): int(a["accepted"])
+            for a in report["avatars"]
+            if a["has_skeleton"] and float(a["age_s"]) < float(report["timeout_s"])
+        }
+        grew = {key[0] for key, count in now.items() if count > self.accepted.get(key, count)}
+        self.accepted = now
+        return grew
+
+    def wait_streaming(self, users: set[str], what: str) -> set[str]:
+        def check() -> set[str] | None:
+            seen = self.streaming()
+            return seen if seen >= users else None
+
+        self.accepted = {}
+        try:
+            return wait_until(what, check)
+        except AssertionError as error:
+            raise AssertionError(f"{error}; last probe: {self.last_probe}") from None
+
+    def wait_absent(self, user: str, what: str) -> None:
+        def check() -> bool:
+            report = self.probe()
+            return report is not None and user not in {a["user"] for a in report["avatars"]}
+
+        wait_until(what, check)
+
+    def logs(self) -> str:
+        try:
+            return self.compose_run("logs", "--no-color", "--tail", "30", timeout_s=60.0)
+        except (AssertionError, subprocess.TimeoutExpired) as error:
+            return f"(no logs: {error})"
+
+
+@pytest.fixture(scope="module")
+def compose() -> list[str]:
+    reason = docker_answers()
+    if reason is not None:
+        pytest.skip(reason)
+    command = compose_command()
+    if command is None:
+        pytest.skip("neither 'docker compose' nor 'docker-compose' answers 'version'")
+    return command
+
+
+@pytest.fixture(scope="module")
+def image(compose: list[str]) -> str:
+    """footfall:<content hash>, built unless already on the machine."""
+    started = time.monotonic()
+    tag = run([str(REPO_ROOT / "docker" / "build-images.sh")], timeout_s=BUILD_TIMEOUT_S).strip()
+    print(f"image {tag} ready in {time.monotonic() - started:.0f} s", file=sys.stderr)
+    return tag
+
+
+@pytest.fixture(scope="module")
+def stack(compose: list[str], image: str) -> Iterator[Stack]:
+    base_port = free_base_port("127.0.0.1", 15570)
+    project = f"footfalltest{os.getpid()}"
+    env = {
+        **os.environ,
+        "FOOTFALL_IMAGE": image,
+        "FOOTFALL_PORT": str(base_port),
+        "FOOTFALL_SCENE_PORT": str(base_port + 1),
+        "FOOTFALL_CONTROL_PORT": str(base_port + 2),
+    }
+    running = Stack(compose, project, env, base_port, image)
+    try:
+        running.compose_run("up", "-d", "--no-build")
+        yield running
+    except BaseException:
+        print(running.logs(), file=sys.stderr)
+        raise
+    finally:
+        running.compose_run("down", "-v", "--remove-orphans", "-t", "5", timeout_s=180.0)
+
+
+@pytest.fixture()
+def all_streaming(stack: Stack, request: pytest.FixtureRequest) -> Iterator[Stack]:
+    """The stack with all three avatars streaming; its logs printed when a test fails."""
+    stack.wait_streaming(USERS, "all three avatars to stream")
+    yield stack
+
+
+def test_stack_gets_healthy_and_three_avatars_stream_at_their_rate(all_streaming: Stack) -> None:
+    stack = all_streaming
+    wait_until("the server to be healthy", lambda: stack.health("server") == "healthy")
+    rates = stack.rates()
+    print(f"rates measured by the server, Hz: {rates}", file=sys.stderr)
+    assert set(rates) == USERS
+    for user, rate in rates.items():
+        assert rate >= MIN_RATE_FRACTION * CLIENT_RATE_HZ, f"{user} streams at {rate} Hz"
+    report = stack.last_probe
+    assert report is not None and report["rejected"] == {}
+    for operator in OPERATORS:
+        service = f"client-{operator.user}"
+        wait_until(f"{service} to be healthy", partial(is_healthy, stack, service))
+
+
+def is_healthy(stack: Stack, service: str) -> bool:
+    return stack.health(service) == "healthy"
+
+
+def user_colours_of_the_live_scene(stack: Stack) -> dict[str, tuple[float, float, float]]:
+    """The colour the viewer gives each user, from the live scene's skeletons."""
+    from server.subscriber import SceneSubscriber
+    from viewer.geometry import user_colours
+
+    with SceneSubscriber(f"127.0.0.1:{stack.base_port}") as subscriber:
+
+        def complete() -> Any:
+            scene = subscriber.poll(0.5)
+            if scene is not None and set(scene.avatars) == USERS and set(scene.skeletons) >= USERS:
+                return scene
+            return None
+
+        scene = wait_until("a full scene with three skeletons", complete, timeout_s=30.0)
+    return user_colours(scene)
+
+
+def colour_pixel_counts(
+    image: np.ndarray, colours: dict[str, tuple[float, float, float]]
+) -> dict[str, int]:
+    """Pixels of ``image`` (H, W, 3 uint8) whose hue is that of each user's colour.
+
+    Only strongly saturated pixels count (shaded avatar segments), so the HUD's
+    pale name labels in the same hues do not.
+    """
+    rgb = image.reshape(-1, 3).astype(float) / 255.0
+    high = rgb.max(axis=1)
+    low = rgb.min(axis=1)
+    saturation = np.where(high > 0, (high - low) / np.maximum(high, 1e-9), 0.0)
+    strong = (saturation > 0.6) & (high > 0.25)
+    pixels = rgb[strong]
+    hues = np.array([colorsys.rgb_to_hsv(*p)[0] for p in pixels]) if len(pixels) else np.zeros(0)
+    counts = {}
+    for user, colour in colours.items():
+        hue = colorsys.rgb_to_hsv(*colour)[0]
+        distance = np.abs((hues - hue + 0.5) % 1.0 - 0.5)
+        counts[user] = int(np.count_nonzero(distance < 0.03))
+    return counts
+
+
+def test_viewer_output_shows_the_three_avatars(all_streaming: Stack, tmp_path: Path) -> None:
+    from PIL import Image
+
+    stack = all_streaming
+    colours = user_colours_of_the_live_scene(stack)
+    assert set(colours) == USERS
+    copied = tmp_path / "scene.png"
+    last_counts: dict[str, int] = {}
+
+    def three_colours() -> bool:
+        nonlocal last_counts
+        copied.unlink(missing_ok=True)
+        result = subprocess.run(
+            ["docker", "cp", f"{stack.container('viewer')}:/out/scene.png", str(copied)],
+            capture_output=True,
+            timeout=60,
+        )
+        if result.returncode != 0 or not copied.exists():
+            return False
+        try:
+            image = np.asarray(Image.open(copied).convert("RGB"))
+        except OSError:  # caught while being written
+            return False
+        last_counts = colour_pixel_counts(image, colours)
+        return all(count >= 50 for count in last_counts.values())
+
+    try:
+        wait_until("a viewer snapshot showing all three user colours", three_colours, 120.0)
+    except AssertionError as error:
+        raise AssertionError(f"{error}; pixels per user colour: {last_counts}") from None
+
+
+def test_killed_client_is_removed_and_comes_back(all_streaming: Stack) -> None:
+    stack = all_streaming
+    run(["docker", "kill", stack.container("client-ben")])
+    stack.wait_absent("ben", "the killed client's avatar to be removed")
+    stack.wait_streaming(USERS - {"ben"}, "the other two to keep streaming")
+    stack.compose_run("start", "client-ben")
+    stack.wait_streaming(USERS, "ben to come back after a restart")
+
+
+def test_clients_survive_a_server_restart_and_reappear(all_streaming: Stack) -> None:
+    stack = all_streaming
+    clients = [f"client-{operator.user}" for operator in OPERATORS]
+    before = {service: stack.inspect(service)["State"]["StartedAt"] for service in clients}
+    stack.compose_run("stop", "-t", "5", "server")
+    wait_until("the server to stop answering", lambda: stack.probe() is None, timeout_s=30.0)
+    time.sleep(2.0)  # the clients keep ticking with nobody to publish to
+    for service in clients:
+        state = stack.inspect(service)["State"]
+        assert state["Running"], f"{service} stopped with the server: {state}"
+    stack.compose_run("start", "server")
+    stack.wait_streaming(USERS, "every avatar to reappear when the server returns")
+    after = {service: stack.inspect(service)["State"]["StartedAt"] for service in clients}
+    assert after == before, "a client container was restarted instead of reconnecting"
+
+
+def test_client_cut_off_the_network_and_back(all_streaming: Stack) -> None:
+    stack = all_streaming
+    container = stack.container("client-cleo")
+    run(["docker", "network", "disconnect", stack.network, container])
+    try:
+        stack.wait_absent("cleo", "the disconnected client's avatar to be removed")
+        stack.wait_streaming(USERS - {"cleo"}, "the other two to keep streaming")
+        assert stack.inspect("client-cleo")["State"]["Running"]
+    finally:
+        run(["docker", "network", "connect", "--alias", "client-cleo", stack.network, container])
+    stack.wait_streaming(USERS, "cleo to come back after the network returns")
