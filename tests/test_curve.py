@@ -55,7 +55,15 @@ def test_only_allow_listed_clients_publish_and_viewers_need_the_server_key(tmp_p
     )
     common = ("--server", f"127.0.0.1:{base}", "--source", SOURCE)
     processes.start(
-        "client", *common, "--user", "friend", "--curve", str(allowed_dir), name="friend"
+        "client",
+        *common,
+        "--user",
+        "friend",
+        "--curve",
+        str(allowed_dir),
+        "--key",
+        "friend",
+        name="friend",
     )
     stranger = processes.start(
         "client", *common, "--user", "stranger", "--curve", str(stranger_dir), name="stranger"
