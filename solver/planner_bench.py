@@ -1,6 +1,7 @@
 """``footfall bench planner``: per-tick step planning time on a walking sequence.
 
-The sequence is a deterministic synthetic walk made here (no files): the CoM
+By default the sequence is a deterministic synthetic walk made here (no files;
+``--clip`` times a recorded walk with ground-truth feet instead): the CoM
 follows a circle of radius 4 m at 1.1 m/s with a lateral sway toward the
 stance foot and a small vertical bob, and the stance feet alternate along the
 path every half gait cycle (single support; the swing foot is the other one).
@@ -91,6 +92,63 @@ def synthetic_walk(duration_s: float = 20.0) -> list[PlannerInput]:
     return inputs
 
 
+def recorded_walk(path: Path) -> list[PlannerInput]:
+    """Planner inputs from a tracking CSV that has the ground-truth feet (``data/mocap``).
+
+    The tracked pelvis is the CoM (resampled to 100 Hz, zero-phase 6 Hz
+    low-pass, central differences); the stance foot is the lower ankle, its
+    sole a rectangle under the ankle along the pelvis heading, on the floor of
+    the lowest foot point. The truth columns only place the support here: the
+    bench measures planning time, not reconstruction quality.
+
+    Args:
+        path: A tracking CSV with ``left_foot`` and ``right_foot`` columns.
+
+    Returns:
+        The ``PlannerInput`` of every tick.
+
+    Raises:
+        ValueError: an unreadable file or one without the foot columns.
+    """
+    from scipy.signal import butter, filtfilt
+
+    from client.estimation import heading_from_quaternion
+    from client.sources import load_recording
+    from client.tracking import PELVIS, TRUTH_PARTS
+
+    recording = load_recording(str(path), rate_hz=RATE_HZ)
+    feet = recording.truth[:, [TRUTH_PARTS.index("left_foot"), TRUTH_PARTS.index("right_foot")]]
+    if not np.all(np.isfinite(feet)):
+        raise ValueError(f"clip: expected left_foot and right_foot columns in {path}, got none")
+    numerator, denominator = butter(2, 6.0 / (0.5 * RATE_HZ))
+    position = filtfilt(numerator, denominator, recording.positions[:, PELVIS], axis=0)
+    velocity = np.gradient(position, 1.0 / RATE_HZ, axis=0)
+    acceleration = np.gradient(velocity, 1.0 / RATE_HZ, axis=0)
+    floor = float(np.min(recording.truth[..., 2]))
+    zmp = measured_zmp(position, acceleration, floor)
+    inputs = []
+    heading = 0.0
+    for index in range(position.shape[0]):
+        quaternion = recording.orientations[index, PELVIS]
+        if np.all(np.isfinite(quaternion)):
+            heading = heading_from_quaternion(quaternion)
+        stance = int(np.argmin(feet[index, :, 2]))  # 0: left foot stands
+        centre = feet[index, stance, :2]
+        planar = zmp[index] if np.all(np.isfinite(zmp[index])) else position[index, :2]
+        inputs.append(
+            PlannerInput(
+                com_position=position[index],
+                com_velocity=velocity[index],
+                zmp=planar,
+                support_polygon=sole_polygon(centre, heading, 0.25, 0.10),
+                support_centre=np.array([centre[0], centre[1], floor]),
+                heading=heading,
+                swing_side=-1 if stance == 0 else 1,
+            )
+        )
+    return inputs
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``footfall bench planner``."""
     parser.add_argument("--method", choices=METHODS, default="cps", help="planner method")
@@ -98,6 +156,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--duration", type=float, default=20.0, help="length of the synthetic walk, in s"
     )
     parser.add_argument("--repeat", type=int, default=3, help="passes over the walk")
+    parser.add_argument(
+        "--clip", type=Path, default=None, metavar="CSV",
+        help="time a recorded walk instead (a tracking CSV with ground-truth feet, e.g. "
+        "../shared/data/mocap/bandai2_walk_normal.csv); default: the synthetic walk",
+    )
     parser.add_argument("--backend", default="fast", help="capture-problem backend")
     parser.add_argument("--json", type=Path, default=None, metavar="OUT",
                         help="also write the figures as a flat JSON object to OUT")
@@ -118,10 +181,20 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, KeyError) as error:
         print(f"footfall bench planner: {error}", file=sys.stderr)
         return 2
-    inputs = synthetic_walk(args.duration)
-    print(f"planner bench: synthetic walk (circle r={RADIUS_M} m, {SPEED_M_S} m/s, "
-          f"{len(inputs)} ticks at {RATE_HZ:.0f} Hz), method {args.method}, "
-          f"backend {args.backend}, {args.repeat} passes", file=sys.stderr)
+    if args.clip is None:
+        inputs = synthetic_walk(args.duration)
+        sequence = "synthetic-walk"
+        described = f"synthetic walk (circle r={RADIUS_M} m, {SPEED_M_S} m/s)"
+    else:
+        try:
+            inputs = recorded_walk(args.clip)
+        except (ValueError, OSError) as error:
+            print(f"footfall bench planner: {error}", file=sys.stderr)
+            return 2
+        sequence = f"clip:{args.clip.name}"
+        described = f"recorded clip {args.clip}"
+    print(f"planner bench: {described}, {len(inputs)} ticks at {RATE_HZ:.0f} Hz, method "
+          f"{args.method}, backend {args.backend}, {args.repeat} passes", file=sys.stderr)
     for planner_input in inputs[:50]:  # warm-up
         planner.plan(planner_input)
     samples, cpu_samples = [], []
@@ -139,7 +212,7 @@ def run(args: argparse.Namespace) -> int:
     cpu_milliseconds = np.array(cpu_samples) * 1e3
     figures: dict[str, object] = {
         "target": "planner",
-        "sequence": "synthetic-walk",
+        "sequence": sequence,
         "method": args.method,
         "backend": args.backend,
         "ticks": int(milliseconds.size),

@@ -51,3 +51,24 @@ def test_bench_rejects_bad_options(capsys) -> None:
     assert "--duration must be > 0 s, got -1.0" in capsys.readouterr().err
     assert main(["bench", "planner", "--repeat", "0"]) == 2
     assert "--repeat must be >= 1, got 0" in capsys.readouterr().err
+
+
+def test_bench_times_a_recorded_clip(shared_data: Path, tmp_path: Path) -> None:
+    clip = shared_data / "mocap" / "bandai2_walk_normal.csv"
+    out = tmp_path / "clip.json"
+    assert main(["bench", "planner", "--clip", str(clip), "--repeat", "1", "--json",
+                 str(out)]) == 0
+    figures = json.loads(out.read_text())
+    assert figures["sequence"] == "clip:bandai2_walk_normal.csv"
+    assert figures["ticks"] > 500
+
+
+def test_bench_rejects_a_clip_without_feet(tmp_path: Path, capsys) -> None:
+    columns = ["t"] + [f"{part}_{axis}" for part in ("head", "left_hand", "right_hand", "pelvis")
+                       for axis in "xyz"]
+    rows = [[0.01 * k] + [0.0, 0.0, 1.6, 0.2, 0.3, 1.0, 0.2, -0.3, 1.0, 0.0, 0.0, 0.95]
+            for k in range(100)]
+    clip = tmp_path / "no_feet.csv"
+    clip.write_text(",".join(columns) + "\n" + "\n".join(",".join(map(str, row)) for row in rows))
+    assert main(["bench", "planner", "--clip", str(clip), "--repeat", "1"]) == 2
+    assert "expected left_foot and right_foot columns" in capsys.readouterr().err
