@@ -460,3 +460,27 @@ def test_non_convex_or_non_nested_regions_are_rejected() -> None:
 def test_bad_configurations_raise_value_error(fields: dict[str, object], message: str) -> None:
     with pytest.raises(ValueError, match="^" + re.escape(message) + "$"):
         PlannerConfig(**fields)  # type: ignore[arg-type]
+
+
+def test_raised_contacts_give_the_same_plan_lifted() -> None:
+    state = walking_state(FEASIBLE_SEEDS[1])
+    lift = np.array([0.0, 0.0, 0.45])  # a stair step
+    raised = replace(state, com_position=state.com_position + lift,
+                     support_centre=state.support_centre + lift)
+    first, second = PLANNER.plan(state), PLANNER.plan(raised)
+    assert second.status == first.status
+    np.testing.assert_allclose(second.landing, first.landing + lift, atol=1e-9)
+    assert second.duration_s == pytest.approx(first.duration_s, rel=1e-9)
+
+
+@pytest.mark.parametrize("height", [0.6, 1.2])
+def test_low_and_high_com_plans_settle_at_their_own_height(height: float) -> None:
+    state = replace(standing_state(), com_position=np.array([0.05, -0.02, height]),
+                    com_velocity=np.array([0.8, 0.15, 0.0]))
+    details = PLANNER.plan_details(state)
+    assert details.plan.status == "feasible"
+    assert details.z_f == pytest.approx(height)
+    end = simulate(details, state)
+    assert np.abs(end[:2] - details.plan.landing[:2]).max() < 1e-3
+    assert abs(end[2] - height) < 1e-3
+    assert np.abs(end[3:]).max() < 1e-3
