@@ -285,6 +285,87 @@ static void pentadiagonal_solve(const double *band0, const double *band1, const 
     }
 }
 
+/* Fused solves of up to three right-hand sides: independent recurrences interleaved, so the
+ * latency-bound forward and backward sweeps overlap. x[c] receives the solution of b[c]. */
+static void tridiagonal_solve_many(const double *inverse, const double *e, int k, int count,
+                                   const double *const *b, double *const *x)
+{
+    if (count == 1) {
+        tridiagonal_solve(inverse, e, k, b[0], x[0]);
+        return;
+    }
+    double *x0 = x[0], *x1 = x[1], *x2 = count > 2 ? x[2] : x[1];
+    const double *b0 = b[0], *b1 = b[1], *b2 = count > 2 ? b[2] : b[1];
+    x0[0] = b0[0] * inverse[0];
+    x1[0] = b1[0] * inverse[0];
+    x2[0] = b2[0] * inverse[0];
+    for (int s = 1; s < k; s++) {
+        double es = e[s - 1], is = inverse[s];
+        x0[s] = (b0[s] - es * x0[s - 1]) * is;
+        x1[s] = (b1[s] - es * x1[s - 1]) * is;
+        x2[s] = (b2[s] - es * x2[s - 1]) * is;
+    }
+    x0[k - 1] *= inverse[k - 1];
+    x1[k - 1] *= inverse[k - 1];
+    if (count > 2) x2[k - 1] *= inverse[k - 1];
+    for (int s = k - 2; s >= 0; s--) {
+        double es = e[s], is = inverse[s];
+        double v0 = (x0[s] - es * x0[s + 1]) * is;
+        double v1 = (x1[s] - es * x1[s + 1]) * is;
+        double v2 = (x2[s] - es * x2[s + 1]) * is;
+        x0[s] = v0;
+        x1[s] = v1;
+        if (count > 2) x2[s] = v2;
+    }
+}
+
+static void pentadiagonal_solve_many(const double *band0, const double *band1, const double *band2,
+                                     int k, int count, const double *const *b, double *const *x)
+{
+    if (count == 1) {
+        pentadiagonal_solve(band0, band1, band2, k, b[0], x[0]);
+        return;
+    }
+    double *x0 = x[0], *x1 = x[1], *x2 = count > 2 ? x[2] : x[1];
+    const double *b0 = b[0], *b1 = b[1], *b2 = count > 2 ? b[2] : b[1];
+    for (int s = 0; s < k; s++) {
+        double v0 = b0[s], v1 = b1[s], v2 = b2[s];
+        if (s >= 1) {
+            double l = band1[s];
+            v0 -= l * x0[s - 1];
+            v1 -= l * x1[s - 1];
+            v2 -= l * x2[s - 1];
+        }
+        if (s >= 2) {
+            double l = band2[s];
+            v0 -= l * x0[s - 2];
+            v1 -= l * x1[s - 2];
+            v2 -= l * x2[s - 2];
+        }
+        x0[s] = v0 * band0[s];
+        x1[s] = v1 * band0[s];
+        x2[s] = v2 * band0[s];
+    }
+    for (int s = k - 1; s >= 0; s--) {
+        double v0 = x0[s], v1 = x1[s], v2 = x2[s];
+        if (s + 1 < k) {
+            double l = band1[s + 1];
+            v0 -= l * x0[s + 1];
+            v1 -= l * x1[s + 1];
+            v2 -= l * x2[s + 1];
+        }
+        if (s + 2 < k) {
+            double l = band2[s + 2];
+            v0 -= l * x0[s + 2];
+            v1 -= l * x1[s + 2];
+            v2 -= l * x2[s + 2];
+        }
+        x0[s] = v0 * band0[s];
+        x1[s] = v1 * band0[s];
+        if (count > 2) x2[s] = v2 * band0[s];
+    }
+}
+
 enum { DENSE = 0, TRIDIAGONAL = 1, PENTADIAGONAL = 2 };
 enum { EQP_OK = 1, EQP_NOT_DEFINITE = 0, EQP_SINGULAR = -1 };
 
@@ -320,9 +401,19 @@ static int eqp(int k, int mode, const double *rhs, int r, const double *col0,
         return EQP_OK;
     }
     if (!factor(mode, k, w)) return EQP_NOT_DEFINITE;
-    factor_solve(mode, k, w, rhs, x);
-    if (r == 0) return EQP_OK;
-    factor_solve(mode, k, w, col0, w->z0);
+    if (mode == DENSE || r == 0) {
+        factor_solve(mode, k, w, rhs, x);
+        if (r == 0) return EQP_OK;
+        factor_solve(mode, k, w, col0, w->z0);
+        if (r == 2) factor_solve(mode, k, w, col1, w->z1);
+    } else {
+        const double *b[3] = {rhs, col0, col1};
+        double *out[3] = {x, w->z0, w->z1};
+        if (mode == TRIDIAGONAL)
+            tridiagonal_solve_many(w->tdiag, w->toff, k, r + 1, b, out);
+        else
+            pentadiagonal_solve_many(w->band0, w->band1, w->band2, k, r + 1, b, out);
+    }
     double s00 = dot(col0, w->z0, k) + eps[0];
     double e0 = dot(col0, x, k) - d[0];
     if (r == 1) {
@@ -331,7 +422,6 @@ static int eqp(int k, int mode, const double *rhs, int r, const double *col0,
         for (int i = 0; i < k; i++) x[i] -= w->z0[i] * y[0];
         return EQP_OK;
     }
-    factor_solve(mode, k, w, col1, w->z1);
     double s01 = dot(col0, w->z1, k);
     double s10 = dot(col1, w->z0, k);
     double s11 = dot(col1, w->z1, k) + eps[1];
