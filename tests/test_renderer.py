@@ -253,7 +253,7 @@ def test_names_and_hud_are_drawn_and_their_text_cached(ctx, target):
     )
     labelled = target.read().astype(int)
     rasterized = renderer.atlas.rasterized
-    assert report.text_quads == 2 + 1 + 2  # name and shadow, HUD panel, two HUD lines
+    assert report.text_quads == 1 + 1 + 2  # name, HUD panel, two HUD lines
     top = scene.avatars["red"].segment_positions[:, 2].max()
     anchor = pixels_of(camera, [*scene.avatars["red"].segment_positions[4, :2], top + 0.3])[0]
     assert np.abs(window(labelled, anchor, 6) - window(bare, anchor, 6)).sum() > 500  # the name

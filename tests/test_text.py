@@ -15,8 +15,9 @@ def test_strings_are_rasterized_once_and_cached():
     u0, v0, u1, v1 = first.uv
     x0, y0 = round(u0 * 256), round(v0 * 128)
     patch = atlas.image[y0 : y0 + first.height_px, x0 : x0 + first.width_px]
-    assert patch.shape == (first.height_px, first.width_px)
-    assert patch.max() == 255  # glyphs drawn in the rectangle
+    assert patch.shape == (first.height_px, first.width_px, 2)
+    assert patch[..., 0].max() == 255  # glyphs drawn in the rectangle
+    assert np.array_equal(patch[1:, 1:, 1], patch[:-1, :-1, 0])  # the shadow, one pixel off
     assert u1 > u0 and v1 > v0
 
 
@@ -26,7 +27,7 @@ def test_white_patch_and_dirty_rows():
     assert atlas.take_dirty_rows() is None
     assert (atlas.image[:WHITE_PATCH_PX, :WHITE_PATCH_PX] == 255).all()
     u, v, _, _ = atlas.white_uv
-    assert atlas.image[int(v * 64), int(u * 128)] == 255
+    assert (atlas.image[int(v * 64), int(u * 128)] == 255).all()
     entry = atlas.entry("x")
     first, end = atlas.take_dirty_rows()
     assert first <= entry.uv[1] * 64 and end >= entry.uv[3] * 64

@@ -465,7 +465,7 @@ def ground_triangles(
             tint = np.concatenate((rgb[index], np.full((len(index), 1), 0.95)), axis=1)
             z = layer(4)[index]
             parts.append(polygon_outlines(corners, 0.014, z, tint))
-            parts.append(discs(landing[index], 0.025, z, tint, sides=12))
+            parts.append(discs(landing[index], 0.025, z, tint, sides=8))
     if toggles.com:
         ok = np.isfinite(com).all(axis=1)
         if ok.any():
@@ -481,9 +481,9 @@ def ground_triangles(
         ok = np.isfinite(zmp).all(axis=1)
         if ok.any():
             z = layer(6)[ok]
-            parts.append(discs(zmp[ok], 0.06, z, np.asarray(ZMP_RIM), sides=16))
+            parts.append(discs(zmp[ok], 0.06, z, np.asarray(ZMP_RIM), sides=12))
             parts.append(
-                discs(zmp[ok], 0.045, z + 0.5 * _LAYER_M, np.asarray(ZMP_COLOUR), sides=16)
+                discs(zmp[ok], 0.045, z + 0.5 * _LAYER_M, np.asarray(ZMP_COLOUR), sides=12)
             )
     vertices = np.concatenate(parts) if parts else np.zeros((0, GROUND_FLOATS), np.float32)
     return GroundBatch(vertices, {user: bool(inside[k]) for k, user in enumerate(users)})

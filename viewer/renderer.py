@@ -180,8 +180,10 @@ in vec4 v_colour;
 uniform sampler2D atlas;
 out vec4 f_colour;
 void main() {
-    float coverage = texture(atlas, v_uv).r;
-    f_colour = vec4(v_colour.rgb, v_colour.a * coverage);
+    vec2 coverage = texture(atlas, v_uv).rg;  // glyphs, drop shadow
+    float alpha = max(coverage.r, 0.85 * coverage.g);
+    vec3 rgb = v_colour.rgb * (coverage.r / max(alpha, 1e-3));
+    f_colour = vec4(rgb, v_colour.a * alpha);
 }
 """
 
@@ -333,7 +335,7 @@ class Renderer:
             ],
         )
         self._atlas_texture = ctx.texture(
-            (self.atlas.width_px, self.atlas.height_px), 1, dtype="f1"
+            (self.atlas.width_px, self.atlas.height_px), 2, dtype="f1"
         )
         self._atlas_texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
         self._background: moderngl.Framebuffer | None = None
@@ -574,9 +576,6 @@ class Renderer:
         for (_user, x, y, rgb), entry in zip(labels, entries[: len(labels)], strict=True):
             left = round(x - 0.5 * entry.width_px)
             top = round(y - entry.height_px)
-            rows.append(
-                (left + 1, top + 1, entry.width_px, entry.height_px, *entry.uv, 0, 0, 0, 0.8)
-            )
             rows.append((left, top, entry.width_px, entry.height_px, *entry.uv, *rgb, 1.0))
         if hud:
             hud_entries = entries[len(labels) :]

@@ -1,7 +1,9 @@
 """Text rasterized once with Pillow into one shared alpha atlas.
 
-Each distinct string is drawn once into a free shelf of an 8-bit coverage
-image; later requests for the same string return the cached rectangle. When
+Each distinct string is drawn once into a free shelf of a two-channel 8-bit
+image (channel 0: glyph coverage, channel 1: the same glyphs one pixel down
+and right, a drop shadow that keeps labels legible on any background, drawn
+by the same quad); later requests for the same string return the cached rectangle. When
 the atlas is full it is cleared and refilled on demand (strings still in use
 are rasterized again on their next request). A small white patch at the
 atlas origin lets the renderer draw plain rectangles (HUD backgrounds) with
@@ -37,7 +39,7 @@ class AtlasEntry:
 
 
 class TextAtlas:
-    """A cache of rasterized strings in one ``(height, width)`` uint8 image.
+    """A cache of rasterized strings in one ``(height, width, 2)`` uint8 image.
 
     Args:
         font_size_px: Font size, px (>= 6).
@@ -55,7 +57,7 @@ class TextAtlas:
         self.line_height_px = int(ascent + descent + 2)
         self.width_px = width_px
         self.height_px = height_px
-        self.image = np.zeros((height_px, width_px), np.uint8)
+        self.image = np.zeros((height_px, width_px, 2), np.uint8)
         self.generation = 0
         """Incremented whenever the atlas is cleared."""
         self.rasterized = 0
@@ -94,9 +96,9 @@ class TextAtlas:
         cached = self._entries.get(text)
         if cached is not None:
             return cached
-        width = max(1, int(np.ceil(self.font.getlength(text))) + 2)
+        width = max(1, int(np.ceil(self.font.getlength(text))) + 3)
         width = min(width, self.width_px - 2)
-        height = self.line_height_px
+        height = self.line_height_px + 1
         if self._shelf_x + width > self.width_px:
             self._shelf_y += self._shelf_height + 1
             self._shelf_x = 0
@@ -109,7 +111,10 @@ class TextAtlas:
         x, y = self._shelf_x, self._shelf_y
         picture = Image.new("L", (width, height), 0)
         ImageDraw.Draw(picture).text((1, 1), text, fill=255, font=self.font)
-        self.image[y : y + height, x : x + width] = np.asarray(picture)
+        glyphs = np.asarray(picture)
+        self.image[y : y + height, x : x + width, 0] = glyphs
+        self.image[y : y + height, x : x + width, 1] = 0
+        self.image[y + 1 : y + height, x + 1 : x + width, 1] = glyphs[:-1, :-1]
         self._shelf_x += width + 1
         self._shelf_height = max(self._shelf_height, height)
         first, end = self._dirty if self._dirty is not None else (y, y + height)
