@@ -4,7 +4,7 @@ import time
 import pytest
 import zmq
 from avatar_factory import make_skeleton, make_state
-from network_helpers import free_base_port
+from network_helpers import free_base_port, wait_for
 
 from client.publisher import Publisher
 from proto.footfall.v1 import footfall_pb2 as pb
@@ -57,26 +57,32 @@ def test_answers_a_skeleton_request():
     router.setsockopt(zmq.LINGER, 0)
     router.bind(f"tcp://127.0.0.1:{base}")
     publisher = Publisher(f"127.0.0.1:{base}", make_skeleton(), context=context)
+    sequence = 0
+    identities: list[bytes] = []
+
+    def receive(kinds: list[str]) -> int:
+        nonlocal sequence
+        publisher.publish(make_state("a", sequence))
+        sequence += 1
+        count = 0
+        while router.poll(20, zmq.POLLIN):
+            identity, payload = router.recv_multipart()
+            identities.append(identity)
+            kinds.append(pb.ClientMessage.FromString(payload).WhichOneof("body"))
+            count += 1
+        return count
+
     try:
-        sequence = 0
-        identity = None
-        deadline = time.monotonic() + 10
-        while identity is None and time.monotonic() < deadline:
-            publisher.publish(make_state("a", sequence))
-            sequence += 1
-            if router.poll(20, zmq.POLLIN):
-                identity = router.recv_multipart()[0]
+        before: list[str] = []
+        wait_for(
+            lambda: receive(before) >= 0 and {"skeleton", "state"} <= set(before),
+            10,
+            "the join skeleton and a state",
+        )
         request = pb.ServerMessage(skeleton_request=pb.SkeletonRequest(user="a"))
-        router.send_multipart([identity, request.SerializeToString()])
-        skeletons = 0
-        deadline = time.monotonic() + 10
-        while skeletons < 2 and time.monotonic() < deadline:  # the join one, then the answer
-            publisher.publish(make_state("a", sequence))
-            sequence += 1
-            while router.poll(20, zmq.POLLIN):
-                message = pb.ClientMessage.FromString(router.recv_multipart()[1])
-                skeletons += message.WhichOneof("body") == "skeleton"
-        assert skeletons >= 2
+        router.send_multipart([identities[-1], request.SerializeToString()])
+        after: list[str] = []
+        wait_for(lambda: receive(after) >= 0 and "skeleton" in after, 10, "the answer")
     finally:
         publisher.close()
         router.close(linger=0)
