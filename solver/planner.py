@@ -611,6 +611,9 @@ class PlannerConfig:
         )
         values: dict[str, object] = {name: getattr(reference, name) * scale for name in lengths}
         values["method"] = method
+        unknown = sorted(set(overrides) - set(cls.__dataclass_fields__))
+        if unknown:
+            raise ValueError(f"overrides: expected PlannerConfig fields, got {', '.join(unknown)}")
         values.update(overrides)
         return cls(**values)  # type: ignore[arg-type]
 

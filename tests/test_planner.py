@@ -204,6 +204,11 @@ def test_for_body_scales_lengths_with_height() -> None:
     assert tall.leg_length_m == pytest.approx(CONFIG.leg_length_m * 2.0 / 1.75)
     assert tall.sole_length_m == pytest.approx(0.25 * 2.0 / 1.75)
     assert tall.target_period_s == CONFIG.target_period_s
+    assert PlannerConfig.for_body(1.75, levels=4).levels == 4
+    with pytest.raises(ValueError, match=r"^overrides: expected PlannerConfig fields, got legs$"):
+        PlannerConfig.for_body(1.75, legs=2)
+    with pytest.raises(ValueError, match=r"^height_m: expected a body height in \(0\.5, 2\.5\) m"):
+        PlannerConfig.for_body(3.0)
 
 
 # --- the planner --------------------------------------------------------------
