@@ -8,10 +8,17 @@ Each tick the planner takes the tracked CoM state and the current support
    problem with R = that shrunk support polygon.
 1. ``omega_bounds``: ω_i,min(α), ω_i,max(α) from the rows
    (u_k - α v_k) ω_i >= w_k of a region F r <= p, u = F (r_i - c_i),
-   v = F r_i - p, w = F ċ_i, plus sqrt(λ_min) <= ω_i <= sqrt(λ_max).
+   v = F r_i - p, w = F ċ_i, plus the two ω rows. SPEC writes those as
+   sqrt(λ_min) <= ω_i <= sqrt(λ_max); the planner narrows them to the ω_i for
+   which the capture problem's vertical part is solvable at all
+   (``VerticalRange``, exact up to its sampling), so "the region admits an
+   (α, ω_i)" means the capture problem is feasible and step 3 never settles
+   on a region whose solves all fail.
 2. ``feasible_alpha_intervals``: the exact α set in (0, 1) where
    ω_i,min(α) <= ω_i,max(α), a union of intervals found between the
-   breakpoints α = u_k/v_k.
+   breakpoints α = u_k/v_k. (For a convex region it is one interval: the
+   constraints are linear in (α, 1/ω_i).) The candidates are then taken in
+   [alpha_min, alpha_max] = [0.5, 0.98] by default.
 3. The smallest reachable area R_k (``RegionFamily``, rectangles beside the
    support foot in the waist heading frame) with a non-empty α set.
 4. The α search: one batched capture-problem solve (``BatchSolver``, built
