@@ -21,7 +21,7 @@ class SceneAssembler:
     """
 
     def __init__(self) -> None:
-        self._states: dict[str, pb.AvatarState] = {}
+        self._states: dict[str, pb.AvatarState | pb.AvatarStateView] = {}
         self._skeletons: dict[str, Skeleton] = {}
         self._skeleton_sessions: dict[str, str] = {}
         self._decoded: dict[str, tuple[str, int, AvatarState]] = {}
@@ -31,8 +31,11 @@ class SceneAssembler:
         self.have_full = False
         self.changed = False
 
-    def add(self, message: pb.SceneState) -> None:
+    def add(self, message: pb.SceneState | pb.SceneStateView) -> None:
         """Merge one scene message (full or update).
+
+        The message is a parsed ``SceneState`` or, cheaper to decode, its
+        wire-compatible ``SceneStateView``.
 
         Raises:
             ValueError: When a skeleton in it cannot be decoded (the state of
@@ -91,7 +94,10 @@ class SceneAssembler:
             ):
                 avatars[user] = cached[2]
                 continue
-            state = codec.state_from_proto(message)
+            if isinstance(message, pb.AvatarStateView):
+                state = codec.state_from_view(message)
+            else:
+                state = codec.state_from_proto(message)
             self._decoded[user] = (message.session_id, message.sequence, state)
             avatars[user] = state
         removed = tuple(user for user in self._removed if user not in avatars)

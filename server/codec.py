@@ -59,7 +59,10 @@ def _flat(values: np.ndarray | Sequence[float]) -> list[float]:
 
 def _array(values: Iterable[float], name: str, shape: tuple[int, ...]) -> np.ndarray:
     """Packed doubles as a float64 array of ``shape`` (``-1`` allowed once)."""
-    array = np.fromiter(values, dtype=np.float64)
+    if isinstance(values, np.ndarray):
+        array = values.astype(np.float64)  # a copy: the decoded state owns its arrays
+    else:
+        array = np.fromiter(values, dtype=np.float64)
     try:
         return array.reshape(shape)
     except ValueError:
@@ -196,6 +199,72 @@ def state_from_proto(message: pb.AvatarState) -> AvatarState:
             region_index=int(plan.region_index),
         ),
         metrics={key: float(value) for key, value in message.metrics.items()},
+    )
+
+
+def _raw(raw: bytes, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    """Raw little-endian doubles (a packed field read through a view) as an array."""
+    if len(raw) % 8:
+        raise ValueError(f"{name}: expected whole doubles, got {len(raw)} bytes")
+    return _array(np.frombuffer(raw, dtype="<f8"), name, shape)
+
+
+def state_from_view(view: pb.AvatarStateView) -> AvatarState:
+    """Decode one avatar state from its wire-compatible view.
+
+    Arrays come straight from the packed bytes instead of one Python float
+    per value as in ``state_from_proto``.
+
+    Raises:
+        ValueError: As ``state_from_proto``.
+    """
+    segment_positions = _raw(view.segment_positions, "segment_positions", (-1, 3))
+    segment_orientations = _raw(view.segment_orientations, "segment_orientations", (-1, 4))
+    if segment_positions.shape[0] != segment_orientations.shape[0]:
+        raise ValueError(
+            f"segment_orientations: expected {segment_positions.shape[0]} segments "
+            f"(as segment_positions), got {segment_orientations.shape[0]}"
+        )
+    plan = view.plan
+    left, right = view.left_foot, view.right_foot
+    return AvatarState(
+        user=view.user,
+        session_id=view.session_id,
+        sequence=int(view.sequence),
+        tracking_time_s=float(view.tracking_time_s),
+        send_time_s=float(view.send_time_s),
+        method=_enum(METHOD_FROM_PROTO, view.method, "method"),
+        root_position=_raw(view.root_position, "root_position", (3,)),
+        root_orientation=_raw(view.root_orientation, "root_orientation", (4,)),
+        joint_angles=_raw(view.joint_angles, "joint_angles", (-1,)),
+        segment_positions=segment_positions,
+        segment_orientations=segment_orientations,
+        feet=(
+            FootState(
+                _raw(left.position, "left_foot.position", (3,)),
+                float(left.yaw),
+                bool(left.in_contact),
+            ),
+            FootState(
+                _raw(right.position, "right_foot.position", (3,)),
+                float(right.yaw),
+                bool(right.in_contact),
+            ),
+        ),
+        com_tracked=_raw(view.com_tracked, "com_tracked", (3,)),
+        com_body=_raw(view.com_body, "com_body", (3,)),
+        zmp=_raw(view.zmp, "zmp", (3,)),
+        support_polygon=_raw(view.support_polygon, "support_polygon", (-1, 2)),
+        plan=StepPlanState(
+            status=_enum(PLAN_STATUS_FROM_PROTO, plan.status, "plan.status"),
+            swing_foot=_enum(FOOT_FROM_PROTO, plan.swing_foot, "plan.swing_foot"),
+            landing=_raw(plan.landing, "plan.landing", (3,)),
+            duration_s=float(plan.duration_s),
+            alpha=float(plan.alpha),
+            omega_i=float(plan.omega_i),
+            region_index=int(plan.region_index),
+        ),
+        metrics={key: float(value) for key, value in view.metrics.items()},
     )
 
 

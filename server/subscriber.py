@@ -88,7 +88,7 @@ class SceneSubscriber:
     def _handle(self, frames: list[bytes]) -> None:
         self._last_receipt_s = time.monotonic()
         self.messages += 1
-        message = pb.SceneState()
+        message = pb.SceneStateView()
         try:
             if len(frames) != 2:
                 raise ValueError(f"expected 2 frames, got {len(frames)}")

@@ -144,3 +144,18 @@ def test_decoding_refuses_unknown_enum_values():
     expected = r"^method: expected one of \[1, 2, 3\], got enum value 42$"
     with pytest.raises(ValueError, match=expected):
         codec.state_from_proto(message)
+
+
+def test_decoding_through_the_view_gives_the_same_state():
+    state = make_state("vera", 12, seed=3)
+    encoded = codec.state_to_proto(state).SerializeToString()
+    through_view = codec.state_from_view(pb.AvatarStateView.FromString(encoded))
+    assert_states_equal(through_view, state)
+    assert through_view.segment_positions.flags.writeable  # owns its arrays
+
+
+def test_view_decoding_names_a_partial_double():
+    view = pb.AvatarStateView.FromString(codec.state_to_proto(make_state()).SerializeToString())
+    view.zmp = view.zmp[:-1]
+    with pytest.raises(ValueError, match="^zmp: expected whole doubles, got 23 bytes$"):
+        codec.state_from_view(view)
