@@ -49,9 +49,9 @@ typedef struct {
 
 typedef struct {
     /* n + 1 */
-    double *phi, *root, *gphi, *hdiag, *hoff, *suffix;
+    double *phi, *root, *gphi, *hdiag, *hoff, *suffix, *inverse_root;
     /* n */
-    double *total, *t, *cube;
+    double *t, *cube;
     /* m */
     double *v, *c, *g0, *p, *candidate, *direction, *gradient, *step, *trial;
     double *rhs, *col0, *col1, *x, *z0, *z1, *tdiag, *toff, *v2;
@@ -116,22 +116,32 @@ static double boundedness(const Problem *pr, const double *v, Work *w)
 /* _Problem.boundedness_derivatives: b, c = grad b (m), and the m x m Hessian if asked */
 static double boundedness_derivatives(const Problem *pr, const double *v, Work *w, int second)
 {
+    /* Same formulas as the numpy twin, written with reciprocals (two divisions per interval):
+     * inverse_root[k] = 1 / sqrt(phi_k), cube_j = delta_j / total_j^3. */
     int n = pr->n, m = pr->m;
-    double *phi = w->phi, *root = w->root, *gphi = w->gphi;
+    double *phi = w->phi, *root = w->root, *gphi = w->gphi, *inverse_root = w->inverse_root;
     phi_of(pr, v, phi);
-    for (int k = 0; k <= n; k++) root[k] = sqrt(phi[k]);
+    root[0] = 0.0;
+    inverse_root[0] = 0.0;
+    for (int k = 1; k <= n; k++) {
+        root[k] = sqrt(phi[k]);
+        inverse_root[k] = 1.0 / root[k];
+    }
     double sum = 0.0;
     for (int j = 0; j < n; j++) {
-        double total = root[j + 1] + root[j];
-        w->total[j] = total;
-        sum += pr->delta[j] / total;
-        w->t[j] = pr->delta[j] / (total * total);
+        double inverse_total = 1.0 / (root[j + 1] + root[j]);
+        double term = pr->delta[j] * inverse_total;
+        sum += term;
+        w->t[j] = term * inverse_total;
+        w->cube[j] = w->t[j] * inverse_total;
     }
     double b = sum - (pr->zd_bar + root[n] * pr->z_bar) / pr->g;
     gphi[0] = 0.0;
-    for (int k = 1; k <= n; k++) gphi[k] = -w->t[k - 1] / (2.0 * root[k]);
-    for (int k = 1; k < n; k++) gphi[k] -= w->t[k] / (2.0 * root[k]);
-    gphi[n] -= pr->z_bar / (2.0 * pr->g * root[n]);
+    for (int k = 1; k <= n; k++) {
+        double both = w->t[k - 1] + (k < n ? w->t[k] : 0.0);
+        gphi[k] = -0.5 * both * inverse_root[k];
+    }
+    gphi[n] -= 0.5 * pr->z_bar / pr->g * inverse_root[n];
     /* c_j = a_j * sum_(k >= j+2) gphi_k */
     double tail = 0.0;
     for (int j = m - 1; j >= 0; j--) {
@@ -139,19 +149,22 @@ static double boundedness_derivatives(const Problem *pr, const double *v, Work *
         w->c[j] = pr->a[j] * tail;
     }
     if (!second) return b;
-    /* Hessian of b in phi: tridiagonal (hdiag[k], hoff[k] = H_(k, k+1)) */
+    /* Hessian of b in phi: tridiagonal (hdiag[k], hoff[k] = H_(k, k+1)); for each interval j,
+     * d2/dphi_k^2 = cube/(2 phi_k) + t/(4 phi_k^1.5) at both ends, cross = cube/(2 root root). */
     double *hdiag = w->hdiag, *hoff = w->hoff;
     for (int k = 0; k <= n; k++) hdiag[k] = hoff[k] = 0.0;
     for (int j = 0; j < n; j++) {
-        double cube = pr->delta[j] / (w->total[j] * w->total[j] * w->total[j]);
+        double cube = w->cube[j], t = w->t[j];
         int upper = j + 1;
-        hdiag[upper] += cube / (2.0 * phi[upper]) + w->t[j] / (4.0 * phi[upper] * root[upper]);
+        double iu = inverse_root[upper];
+        hdiag[upper] += (0.5 * cube + 0.25 * t * iu) * iu * iu;
         if (j >= 1) {
-            hdiag[j] += cube / (2.0 * phi[j]) + w->t[j] / (4.0 * phi[j] * root[j]);
-            hoff[j] += cube / (2.0 * root[j] * root[upper]);
+            double il = inverse_root[j];
+            hdiag[j] += (0.5 * cube + 0.25 * t * il) * il * il;
+            hoff[j] += 0.5 * cube * il * iu;
         }
     }
-    hdiag[n] += pr->z_bar / (4.0 * pr->g * phi[n] * root[n]);
+    hdiag[n] += 0.25 * pr->z_bar / pr->g * inverse_root[n] * inverse_root[n] * inverse_root[n];
     /* suffix[q] = sum_(l >= q) column sum of H at l */
     w->suffix[n + 1] = 0.0;
     double running = 0.0;
@@ -950,7 +963,7 @@ static PyObject *py_solve(PyObject *self, PyObject *args)
         goto done;
     {
         size_t m = (size_t)n - 1;
-        size_t doubles = 6 * ((size_t)n + 2) + 3 * (size_t)n + 26 * m + 2 * m * m;
+        size_t doubles = 7 * ((size_t)n + 2) + 2 * (size_t)n + 26 * m + 2 * m * m;
         size_t ints = 4 * m;
         memory = calloc(doubles * sizeof(double) + ints * sizeof(int), 1);
         if (memory == NULL) {
@@ -967,7 +980,7 @@ static PyObject *py_solve(PyObject *self, PyObject *args)
         TAKE(hdiag, n + 2);
         TAKE(hoff, n + 2);
         TAKE(suffix, n + 2);
-        TAKE(total, n);
+        TAKE(inverse_root, n + 2);
         TAKE(t, n);
         TAKE(cube, n);
         TAKE(v, m);
