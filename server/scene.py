@@ -77,11 +77,21 @@ class Scene:
         timeout_s: Silence after which an avatar is removed, in s.
         skeleton_request_interval_s: Least time between two skeleton
             requests to one session, in s.
+        max_avatars: Most avatars at once (bounds the memory a flood of
+            made-up users can take).
     """
 
-    def __init__(self, timeout_s: float = 1.0, skeleton_request_interval_s: float = 0.25) -> None:
+    def __init__(
+        self,
+        timeout_s: float = 1.0,
+        skeleton_request_interval_s: float = 0.25,
+        max_avatars: int = 256,
+    ) -> None:
         if not timeout_s > 0:
             raise ValueError(f"timeout_s: expected > 0, got {timeout_s}")
+        if max_avatars < 1:
+            raise ValueError(f"max_avatars: expected >= 1, got {max_avatars}")
+        self.max_avatars = max_avatars
         self.timeout_s = timeout_s
         self.skeleton_request_interval_s = skeleton_request_interval_s
         self.avatars: dict[str, Avatar] = {}
@@ -93,7 +103,7 @@ class Scene:
 
         A name is taken when another session owns it and was heard from
         within ``timeout_s``; a silent owner is replaced (and reported as
-        removed).
+        removed). ``None`` too for a new user when the scene is full.
         """
         avatar = self.avatars.get(user)
         if avatar is not None and avatar.session_id != session_id:
@@ -102,6 +112,8 @@ class Scene:
             self._remove(user)
             avatar = None
         if avatar is None:
+            if len(self.avatars) >= self.max_avatars:
+                return None
             avatar = Avatar(user=user, session_id=session_id, identity=identity, last_seen_s=now_s)
             self.avatars[user] = avatar
         avatar.identity = identity

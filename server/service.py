@@ -54,6 +54,7 @@ class ServerConfig:
         curve_dir: ``footfall keys`` folder; ``None`` runs unauthenticated.
         record_path: Scene recording file; ``None`` records nothing.
         viewer_high_water_mark: Messages queued per viewer before dropping.
+        max_avatars: Most avatars at once; new users beyond are rejected.
         batch_interval_s: Least time between two ingest wake-ups, in s: under
             load, states that arrive meanwhile are handled and forwarded as one
             batch (fewer wake-ups and sends; adds at most this to latency).
@@ -70,6 +71,7 @@ class ServerConfig:
     record_path: Path | None = None
     viewer_high_water_mark: int = 32
     batch_interval_s: float = 0.001
+    max_avatars: int = 256
     limits: Limits = field(default=DEFAULT_LIMITS)
 
     def __post_init__(self) -> None:
@@ -133,7 +135,7 @@ class MasterServer:
     def __init__(self, config: ServerConfig, context: zmq.Context | None = None) -> None:
         self.config = config
         self.context = context or zmq.Context()
-        self.scene = Scene(timeout_s=config.timeout_s)
+        self.scene = Scene(timeout_s=config.timeout_s, max_avatars=config.max_avatars)
         self.rejections = RejectionLog(logger)
         self.latency = LatencyWindow()
         self.accepted = 0
@@ -241,7 +243,10 @@ class MasterServer:
         self, identity: bytes, source: str, user: str, session_id: str, now_s: float
     ) -> Avatar | None:
         avatar = self.scene.claim(user, session_id, identity, now_s)
-        if avatar is None:
+        if avatar is None and user not in self.scene.avatars:
+            verdict = Verdict("scene_full", f"the scene holds {self.scene.max_avatars} avatars")
+            self._reject(identity, f"{source} ({user}/{session_id})", verdict, notify=True)
+        elif avatar is None:
             verdict = Verdict("user_taken", f"user {user!r} belongs to another live session")
             self._reject(identity, f"{source} ({user}/{session_id})", verdict, notify=True)
         return avatar
@@ -308,7 +313,13 @@ class MasterServer:
                 frames = self.ingest.recv_multipart(zmq.NOBLOCK)
             except zmq.Again:
                 return
-            encoded = self.handle_frames(frames, time.monotonic(), time.time())
+            try:
+                encoded = self.handle_frames(frames, time.monotonic(), time.time())
+            except Exception:  # a bug must not let one message take the server down
+                source = f"connection {frames[0][:8].hex()}"
+                if self.rejections.reject(source, Verdict("internal_error", "see traceback")):
+                    logger.exception("internal error on a message from %s", source)
+                continue
             if encoded is not None:
                 pending.append(encoded)
 
@@ -429,7 +440,14 @@ class MasterServer:
                 keyframe_due = False
                 self._publish(transport.SCENE_TOPIC, scene)
                 if self.recorder is not None:
-                    self.recorder.write_bytes(scene)
+                    try:
+                        self.recorder.write_bytes(scene)
+                    except OSError as error:
+                        logger.error(
+                            "recording stopped: cannot write %s: %s", self.recorder.path, error
+                        )
+                        self.recorder.close()
+                        self.recorder = None
                 self.scenes_published += 1
                 next_scene += period
                 if next_scene < now_s:  # fell behind: do not burst to catch up

@@ -32,6 +32,8 @@ REASONS: tuple[str, ...] = (
     "stale_sequence",  # sequence not above the session's last one (replay, reorder)
     "user_taken",  # another live session already owns this user name
     "bad_skeleton",  # skeleton that is not a tree of named segments
+    "scene_full",  # a new user while the scene holds max_avatars
+    "internal_error",  # a message that broke the server's own code (logged with a traceback)
 )
 """Every rejection reason, as counted by the server and shown by the probe."""
 

@@ -102,3 +102,11 @@ def test_update_batch_keeps_every_state_in_order():
 def test_timeout_must_be_positive():
     with pytest.raises(ValueError, match="^timeout_s: expected > 0, got 0$"):
         Scene(timeout_s=0)
+
+
+def test_a_full_scene_refuses_new_users_but_keeps_serving_the_live_ones():
+    scene = Scene(max_avatars=2)
+    join(scene, "a")
+    join(scene, "b", "s-b")
+    assert scene.claim("c", "s-c", b"z", 0.0) is None
+    assert scene.claim("a", "s-a", b"a2", 0.1) is not None

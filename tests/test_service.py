@@ -302,3 +302,24 @@ def test_ingest_latency_is_taken_at_each_message_not_once_per_batch(context, mon
         socket.close(linger=0)
     finally:
         master.close()
+
+
+def test_a_bug_on_one_message_is_counted_not_fatal(server, context, monkeypatch):
+    def broken(*args, **kwargs):
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(server, "handle_frames", broken)
+    socket = raw_client(context, server)
+    socket.send(b"anything")
+    socket.send(b"anything again")
+    reply = wait_for(
+        lambda: (
+            (r := query(address(server), 1.0, context=context))
+            and r.rejected.get("internal_error") == 2
+            and r
+        ),
+        10,
+        "the internal errors to be counted",
+    )
+    assert reply is not None
+    socket.close(linger=0)
