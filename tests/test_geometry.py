@@ -174,6 +174,14 @@ def test_capsule_validates(arguments, message):
 
 def test_scene_points_follow_one_user_or_all():
     scene = synthetic_scene(3, 0.0)
-    assert scene_points(scene).shape == (57, 3)
-    assert np.allclose(scene_points(scene, "user02"), scene.avatars["user02"].segment_positions)
-    assert scene_points(scene, "nobody").shape == (57, 3)
+    assert scene_points(scene).shape == (114, 3)
+    own = scene_points(scene, "user02")
+    avatar, skeleton = scene.avatars["user02"], scene.skeletons["user02"]
+    assert np.allclose(own[:19], avatar.segment_positions)
+    ends = avatar.segment_positions + np.einsum(
+        "kij,kj->ki",
+        np.array([matrix(q) for q in avatar.segment_orientations]),
+        skeleton.distal_offsets,
+    )
+    assert np.allclose(own[19:], ends)
+    assert scene_points(scene, "nobody").shape == (114, 3)

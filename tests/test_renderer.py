@@ -8,8 +8,9 @@ import pytest
 
 from client.state import SceneState, Skeleton
 from viewer.camera import Camera, framing, project_to_pixels
+from viewer.geometry import scene_points, segment_instances
 from viewer.headless import OffscreenTarget, standalone_context
-from viewer.overlays import OverlayToggles, ViewerStatus
+from viewer.overlays import OverlayToggles, ViewerStatus, label_anchors
 from viewer.renderer import Renderer, RendererConfig
 from viewer.synthetic import stick_figure_skeleton, synthetic_scene, walking_avatars
 
@@ -57,8 +58,7 @@ def scene_of(users, centres, time_s=0.0, skeletons=None):
 
 
 def camera_for(scene):
-    points = np.concatenate([avatar.segment_positions for avatar in scene.avatars.values()])
-    return framing(Camera(), points, ASPECT)
+    return framing(Camera(), scene_points(scene), ASPECT)
 
 
 def pixels_of(camera, points):
@@ -254,8 +254,8 @@ def test_names_and_hud_are_drawn_and_their_text_cached(ctx, target):
     labelled = target.read().astype(int)
     rasterized = renderer.atlas.rasterized
     assert report.text_quads == 1 + 1 + 2  # name, HUD panel, two HUD lines
-    top = scene.avatars["red"].segment_positions[:, 2].max()
-    anchor = pixels_of(camera, [*scene.avatars["red"].segment_positions[4, :2], top + 0.3])[0]
+    instances = segment_instances(scene, report.colours)
+    anchor = pixels_of(camera, label_anchors(instances) + [0.0, 0.0, 0.05])[0]
     assert np.abs(window(labelled, anchor, 6) - window(bare, anchor, 6)).sum() > 500  # the name
     assert np.abs(labelled[5:30, 5:120] - bare[5:30, 5:120]).sum() > 5000  # the HUD
     renderer.render(

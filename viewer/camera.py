@@ -225,7 +225,7 @@ class Camera:
         return self.looking_at(current + gain * (target - current))
 
 
-def framing(camera: Camera, points: np.ndarray, aspect: float, margin: float = 1.15) -> Camera:
+def framing(camera: Camera, points: np.ndarray, aspect: float, margin: float = 1.25) -> Camera:
     """The camera re-targeted and zoomed so that all ``points`` are in view.
 
     Keeps the camera's angles; centres on the bounding box of the points and

@@ -348,7 +348,7 @@ def box_mesh() -> Mesh:
 
 
 def scene_points(scene: SceneState | None, follow: str | None = None) -> np.ndarray | None:
-    """Points for the camera to keep in view: segment origins of every avatar.
+    """Points for the camera to keep in view: both ends of every avatar's segments.
 
     Args:
         scene: The scene, or None.
@@ -356,17 +356,27 @@ def scene_points(scene: SceneState | None, follow: str | None = None) -> np.ndar
             scene, every avatar is taken.
 
     Returns:
-        ``(N, 3)`` world points, m, or None when there is no avatar.
+        ``(N, 3)`` world points, m (segment origins, and their distal ends
+        where the skeleton matches), or None when there is no avatar.
     """
     if scene is None or not scene.avatars:
         return None
-    if follow is not None and follow in scene.avatars:
-        avatars = [scene.avatars[follow]]
-    else:
-        avatars = list(scene.avatars.values())
-    points = [
-        np.asarray(avatar.segment_positions, float).reshape(-1, 3)
-        for avatar in avatars
-        if np.size(avatar.segment_positions) % 3 == 0
-    ]
+    users = [follow] if follow is not None and follow in scene.avatars else list(scene.avatars)
+    points: list[np.ndarray] = []
+    for user in users:
+        avatar = scene.avatars[user]
+        if np.size(avatar.segment_positions) % 3:
+            continue
+        origins = np.asarray(avatar.segment_positions, float).reshape(-1, 3)
+        points.append(origins)
+        skeleton = scene.skeletons.get(user)
+        orientations = np.asarray(avatar.segment_orientations, float)
+        if (
+            skeleton is not None
+            and orientations.shape == (len(origins), 4)
+            and np.shape(skeleton.distal_offsets) == (len(origins), 3)
+        ):
+            points.append(
+                origins + rotate_vectors(orientations, np.asarray(skeleton.distal_offsets))
+            )
     return np.concatenate(points) if points else None

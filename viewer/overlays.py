@@ -489,7 +489,7 @@ def ground_triangles(
     return GroundBatch(vertices, {user: bool(inside[k]) for k, user in enumerate(users)})
 
 
-def label_anchors(instances: SegmentInstances, lift_m: float = 0.18) -> np.ndarray:
+def label_anchors(instances: SegmentInstances, lift_m: float = 0.12) -> np.ndarray:
     """``(A, 3)`` points just above each drawn avatar's highest point, m.
 
     One row per user of ``instances.users``: the mean horizontal position of
