@@ -138,3 +138,20 @@ def test_unknown_joint_name_is_rejected(model):
     with pytest.raises(ValueError) as error:
         model.dof_index("left_tail")
     assert str(error.value) == "name: expected one of the joint names, got 'left_tail'"
+
+
+def test_measured_torso_length_scales_trunk_and_neck_only():
+    base = build_model(1.66, 60.0)
+    fitted = build_model(1.66, 60.0, torso_length_m=0.474)
+    head = SEGMENT_INDEX["head"]
+    state = forward_kinematics(fitted, fitted.rest_pose())
+    assert np.linalg.norm(state.positions[head] - state.positions[0]) == pytest.approx(0.474)
+    np.testing.assert_allclose(fitted.masses, base.masses)
+    for name in ("left_upper_arm", "right_thigh", "head"):
+        np.testing.assert_allclose(
+            fitted.distal_offsets[SEGMENT_INDEX[name]], base.distal_offsets[SEGMENT_INDEX[name]]
+        )
+    with pytest.raises(ValueError) as error:
+        build_model(1.66, 60.0, torso_length_m=0.1)
+    assert str(error.value).startswith("torso_length_m: expected ")
+    assert str(error.value).endswith("m for a 1.66 m body, got 0.1")

@@ -85,6 +85,9 @@ class BodyConfig:
         refine: Whether to run the DLS refinement at all.
         method: ``"hybrid"`` (closed forms + DLS refinement, the default) or
             ``"dls"`` (damped least squares alone, warm-started from the last tick).
+        torso_length_m: Measured mid-hip (waist tracker) to head joint distance of
+            the upright operator, m, to fit the trunk and neck to (see
+            ``client.body.skeleton.build_model``); None keeps the table's proportions.
     """
 
     height_m: float = 1.75
@@ -94,6 +97,7 @@ class BodyConfig:
     tolerance_m: float = 1e-3
     refine: bool = True
     method: str = "hybrid"
+    torso_length_m: float | None = None
 
     def __post_init__(self) -> None:
         if len(self.colour) != 3 or not all(
@@ -212,7 +216,7 @@ class Body:
     def __init__(self, config: BodyConfig | None = None) -> None:
         self.config = config or BodyConfig()
         self.model: BodyModel = build_model(
-            self.config.height_m, self.config.mass_kg, self.config.sex
+            self.config.height_m, self.config.mass_kg, self.config.sex, self.config.torso_length_m
         )
         self.skeleton: Skeleton = to_skeleton(self.model, self.config.colour)
         self.kinematics = Kinematics(self.model)
@@ -622,14 +626,18 @@ class Body:
         names = [name for name in TRACKER_TARGETS if errors[name] > self.config.tolerance_m]
         # A target beyond its chain's full reach from where the root and legs put the
         # body cannot be helped by the trunk and arms: only the others count.
+        # The trunk serves the head first: with the head out of the spine's reach
+        # (beyond the straight spine or closer than its full curl) the trunk stays
+        # committed to it and the arms keep their closed-form best.
         positions = state.positions
         reachable = []
         for name in names:
             if name == "head" and goals.head_position is not None:
                 lumbar = positions[SEGMENT_INDEX["abdomen"]].tolist()
                 distance = math.dist(lumbar, goals.head_position)
-                # Beyond the straight spine, or closer than its full curl.
-                reachable.append(self._spine_shortest <= distance <= self._spine_reach)
+                if not self._spine_shortest <= distance <= self._spine_reach:
+                    return False
+                reachable.append(True)
                 continue
             side = 0 if name == "left_hand" else 1
             wrist = goals.hand_positions[side]

@@ -21,7 +21,8 @@ avatar should not go (e.g. no knee hyperextension).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -30,6 +31,9 @@ from client.state import Skeleton
 
 X, Y, Z = 0, 1, 2
 DEG = np.pi / 180.0
+
+TORSO_SCALE_RANGE: tuple[float, float] = (0.6, 1.4)
+"""Accepted factors between a measured torso length and the table's."""
 
 ROOT_TRANSLATION_DOFS: tuple[str, str, str] = ("pelvis_tx", "pelvis_ty", "pelvis_tz")
 """Names of the root translation coordinates (world frame, m), q[0:3]."""
@@ -266,13 +270,23 @@ class BodyModel:
         return np.clip(q, self.lower, self.upper)
 
 
-def build_model(height_m: float = 1.75, mass_kg: float = 70.0, sex: str = "male") -> BodyModel:
+def build_model(
+    height_m: float = 1.75,
+    mass_kg: float = 70.0,
+    sex: str = "male",
+    torso_length_m: float | None = None,
+) -> BodyModel:
     """The tree scaled to one body with de Leva's table.
 
     Args:
         height_m: Standing height, in m.
         mass_kg: Body mass, in kg.
         sex: Reference population, ``"male"`` or ``"female"``.
+        torso_length_m: Measured distance from the mid-hip joint centre (waist
+            tracker) to the head joint (top of the neck) of the upright operator,
+            m; when given, the pelvis, abdomen, thorax and neck lengths (and their
+            CoM positions) are scaled by one factor to match it, within
+            ``TORSO_SCALE_RANGE`` of the table's proportions. None: the table's.
 
     Returns:
         The model.
@@ -282,14 +296,33 @@ def build_model(height_m: float = 1.75, mass_kg: float = 70.0, sex: str = "male"
     """
     table = anthropometry.segment_parameters(height_m, mass_kg, sex)
     length = {name: row.length_m for name, row in table.items()}
-    pelvis_length = length["lower_trunk"]
-    abdomen_length = length["middle_trunk"]
-    thorax_length = length["upper_trunk_cervicale"]
+    neck_length = length["head_cervicale"] - length["head"]
+    torso_scale = 1.0
+    if torso_length_m is not None:
+        table_torso = length["trunk_cervicale"] + neck_length
+        torso_scale = float(torso_length_m) / table_torso
+        low, high = TORSO_SCALE_RANGE
+        if not math.isfinite(torso_scale) or not low <= torso_scale <= high:
+            raise ValueError(
+                f"torso_length_m: expected {low * table_torso:.3f} to {high * table_torso:.3f} m "
+                f"for a {height_m} m body, got {torso_length_m!r}"
+            )
+        for name in ("lower_trunk", "middle_trunk", "upper_trunk_cervicale"):
+            part = table[name]
+            table[name] = replace(
+                part,
+                length_m=part.length_m * torso_scale,
+                com_from_origin_m=part.com_from_origin_m * torso_scale,
+                radii_of_gyration_m=part.radii_of_gyration_m * torso_scale,
+            )
+    pelvis_length = table["lower_trunk"].length_m
+    abdomen_length = table["middle_trunk"].length_m
+    thorax_length = table["upper_trunk_cervicale"].length_m
     head_length = length["head"]
-    neck_length = length["head_cervicale"] - head_length
+    neck_length *= torso_scale
     # Shoulder joint centres at the level of the suprasternale (project choice):
     # CERV-MIDH minus SUPR-MIDH below the cervicale.
-    shoulder_drop = length["trunk_cervicale"] - length["trunk"]
+    shoulder_drop = (length["trunk_cervicale"] - length["trunk"]) * torso_scale
     half_shoulder = 0.5 * anthropometry.SHOULDER_WIDTH_PER_HEIGHT * height_m
     half_hip = 0.5 * anthropometry.HIP_WIDTH_PER_HEIGHT * height_m
     ankle_height = anthropometry.ANKLE_HEIGHT_PER_HEIGHT * height_m
