@@ -97,6 +97,13 @@ class ServerConfig:
             )
 
 
+def _source(identity: bytes, *names: str) -> str:
+    """How logs name where a message came from: its connection, and user/session."""
+    label = f"connection {identity[:8].hex()}"
+    named = "/".join(name for name in names if name)
+    return f"{label} ({named})" if named else label
+
+
 class LatencyWindow:
     """The latest latencies (a ring buffer), in ms."""
 
@@ -178,7 +185,9 @@ class MasterServer:
 
     # -- ingest ---------------------------------------------------------------
 
-    def _reject(self, identity: bytes, source: str, verdict: Verdict, notify: bool) -> None:
+    def _reject(self, identity: bytes, source: str | bytes, verdict: Verdict, notify: bool) -> None:
+        if isinstance(source, bytes):
+            source = _source(source)
         if self.rejections.reject(source, verdict) and notify:
             reply = pb.ServerMessage(
                 rejection=pb.Rejection(reason=verdict.reason, detail=verdict.detail)
@@ -200,8 +209,8 @@ class MasterServer:
             wall_s: Wall-clock time, in s.
         """
         identity = frames[0]
-        source = f"connection {identity[:8].hex()}"
         if len(frames) != 2:
+            source = _source(identity)
             size = sum(len(frame) for frame in frames[1:])
             if size > self.config.max_message_bytes:
                 verdict = Verdict("oversized", f"{size} bytes > {self.config.max_message_bytes}")
@@ -214,19 +223,19 @@ class MasterServer:
             verdict = Verdict(
                 "oversized", f"{len(payload)} bytes > {self.config.max_message_bytes}"
             )
-            self._reject(identity, source, verdict, notify=False)
+            self._reject(identity, identity, verdict, notify=False)
             return None
         message = pb.ClientMessageView()
         try:
             message.ParseFromString(payload)
         except (DecodeError, RuntimeError, ValueError) as error:
-            self._reject(identity, source, Verdict("malformed", str(error)[:200]), notify=False)
+            self._reject(identity, identity, Verdict("malformed", str(error)[:200]), notify=False)
             return None
         kind = message.WhichOneof("body")
         if kind == "state":
-            return self._handle_state(identity, source, message.state, now_s, wall_s)
+            return self._handle_state(identity, message.state, now_s, wall_s)
         if kind == "skeleton":
-            self._handle_skeleton(identity, source, message.skeleton, now_s)
+            self._handle_skeleton(identity, message.skeleton, now_s)
         elif kind == "heartbeat":
             heartbeat = message.heartbeat
             avatar = self.scene.avatars.get(heartbeat.user)
@@ -236,23 +245,21 @@ class MasterServer:
                 self._maybe_request_skeleton(avatar, now_s)
         else:
             verdict = Verdict("wrong_type", "not a state, skeleton or heartbeat ClientMessage")
-            self._reject(identity, source, verdict, notify=False)
+            self._reject(identity, identity, verdict, notify=False)
         return None
 
-    def _claim(
-        self, identity: bytes, source: str, user: str, session_id: str, now_s: float
-    ) -> Avatar | None:
+    def _claim(self, identity: bytes, user: str, session_id: str, now_s: float) -> Avatar | None:
         avatar = self.scene.claim(user, session_id, identity, now_s)
         if avatar is None and user not in self.scene.avatars:
             verdict = Verdict("scene_full", f"the scene holds {self.scene.max_avatars} avatars")
-            self._reject(identity, f"{source} ({user}/{session_id})", verdict, notify=True)
+            self._reject(identity, _source(identity, user, session_id), verdict, notify=True)
         elif avatar is None:
             verdict = Verdict("user_taken", f"user {user!r} belongs to another live session")
-            self._reject(identity, f"{source} ({user}/{session_id})", verdict, notify=True)
+            self._reject(identity, _source(identity, user, session_id), verdict, notify=True)
         return avatar
 
     def _handle_state(
-        self, identity: bytes, source: str, state: pb.AvatarStateView, now_s: float, wall_s: float
+        self, identity: bytes, state: pb.AvatarStateView, now_s: float, wall_s: float
     ) -> bytes | None:
         known = self.scene.avatars.get(state.user)
         segments = joints = None
@@ -261,10 +268,9 @@ class MasterServer:
             segments, joints = known.segment_count, known.joint_count
         verdict = check_state(state, segments, joints, self.config.limits, same_session)
         if verdict is not None:
-            label = f"{source} ({state.user})" if state.user else source
-            self._reject(identity, label, verdict, notify=True)
+            self._reject(identity, _source(identity, state.user), verdict, notify=True)
             return None
-        avatar = self._claim(identity, source, state.user, state.session_id, now_s)
+        avatar = self._claim(identity, state.user, state.session_id, now_s)
         if avatar is None:
             return None
         state.DiscardUnknownFields()  # forward exactly what was checked
@@ -274,21 +280,19 @@ class MasterServer:
                 "stale_sequence",
                 f"sequence {state.sequence} not above {avatar.last_sequence}",
             )
-            self._reject(identity, f"{source} ({state.user})", verdict, notify=False)
+            self._reject(identity, _source(identity, state.user), verdict, notify=False)
             return None
         self.accepted += 1
         self.latency.add((wall_s - state.send_time_s) * 1000.0)
         self._maybe_request_skeleton(avatar, now_s)
         return encoded if avatar.visible else None
 
-    def _handle_skeleton(
-        self, identity: bytes, source: str, skeleton: pb.Skeleton, now_s: float
-    ) -> None:
+    def _handle_skeleton(self, identity: bytes, skeleton: pb.Skeleton, now_s: float) -> None:
         verdict = check_skeleton(skeleton, self.config.limits)
         if verdict is not None:
-            self._reject(identity, f"{source} ({skeleton.user})", verdict, notify=True)
+            self._reject(identity, _source(identity, skeleton.user), verdict, notify=True)
             return
-        avatar = self._claim(identity, source, skeleton.user, skeleton.session_id, now_s)
+        avatar = self._claim(identity, skeleton.user, skeleton.session_id, now_s)
         if avatar is None:
             return
         new = avatar.skeleton is None
@@ -316,7 +320,7 @@ class MasterServer:
             try:
                 encoded = self.handle_frames(frames, time.monotonic(), time.time())
             except Exception:  # a bug must not let one message take the server down
-                source = f"connection {frames[0][:8].hex()}"
+                source = _source(frames[0])
                 if self.rejections.reject(source, Verdict("internal_error", "see traceback")):
                     logger.exception("internal error on a message from %s", source)
                 continue
