@@ -54,7 +54,9 @@ from solver.capture_problem import BatchSolution, BatchSolver
 from solver.polygons import (
     exit_fraction_halfplanes,
     halfplanes,
+    nearest_in_vertices,
     project_inside_halfplanes,
+    shrunk_vertices,
 )
 from solver.step_plan import PlannerInput, StepPlan
 from solver.timing import SwitchTimer, partition_from_delta, uniform_partition
@@ -726,6 +728,10 @@ class Planner:
         self.omega_max = math.sqrt(self.config.g / self.config.h_min)
         self.lambda_min = self.config.g / self.config.h_max
         self.lambda_max = self.config.g / self.config.h_min
+        self._support_key: tuple[tuple[int, ...], bytes] | None = None
+        self._support_value: tuple[np.ndarray, np.ndarray, np.ndarray] = (
+            np.zeros((0, 2)), np.zeros(0), np.zeros((0, 2))
+        )
         self._switch_time = SwitchTimer(self.grid)
         self._vertical = VerticalRange(
             self.delta, g=self.config.g, lambda_min=self.lambda_min, lambda_max=self.lambda_max
@@ -797,12 +803,11 @@ class Planner:
         side = planner_input.swing_side
         if side not in (1, -1):
             raise ValueError(f"planner_input.swing_side: expected +1 or -1, got {side!r}")
-        try:
-            support_normals, support_offsets = halfplanes(planner_input.support_polygon)
-        except ValueError as error:
-            raise ValueError(f"planner_input.support_polygon: {error}") from None
+        support_normals, support_offsets, shrunk = self._support(planner_input.support_polygon)
         margin = self.config.support_margin_m
-        initial = project_inside_halfplanes(support_normals, support_offsets, zmp, margin)
+        initial: np.ndarray | None = zmp
+        if not (support_normals @ zmp <= support_offsets - margin).all():
+            initial = nearest_in_vertices(shrunk, zmp)
         if initial is None:  # support thinner than two margins: its own projection
             initial = project_inside_halfplanes(support_normals, support_offsets, zmp, 0.0)
         if initial is None:  # unreachable for a valid polygon; the centroid is inside
@@ -831,6 +836,24 @@ class Planner:
             omega_low=omega_low,
             omega_high=omega_high,
         )
+
+    def _support(self, polygon: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Half-planes and margin-shrunk vertices of the support polygon, validated.
+
+        The support stays the same for many ticks (a foot in contact does not
+        move): the last polygon's answer is kept and reused while it is equal.
+        """
+        vertices = np.asarray(polygon, dtype=float)
+        key = (vertices.shape, vertices.tobytes())
+        if self._support_key is not None and key == self._support_key:
+            return self._support_value
+        try:
+            normals, offsets = halfplanes(vertices)
+        except ValueError as error:
+            raise ValueError(f"planner_input.support_polygon: {error}") from None
+        value = (normals, offsets, shrunk_vertices(normals, offsets, self.config.support_margin_m))
+        self._support_key, self._support_value = key, value
+        return value
 
     def _clip(self, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return np.maximum(lower, self.config.alpha_min), np.minimum(upper, self.config.alpha_max)

@@ -295,15 +295,43 @@ def project_inside_halfplanes(
     shrunk = offsets - margin
     if (normals @ point <= shrunk).all():
         return np.array(point, dtype=float)
+    return nearest_in_vertices(shrunk_vertices(normals, offsets, margin), point)
+
+
+def shrunk_vertices(normals: np.ndarray, offsets: np.ndarray, margin: float) -> np.ndarray:
+    """Vertices of ``{r : F r <= p - margin}`` (counter-clockwise; ``(0, 2)`` if empty).
+
+    Args:
+        normals: ``(K, 2)`` outward unit normals F of a convex polygon.
+        offsets: ``(K,)`` offsets p, in m.
+        margin: Inward offset of every edge, in m.
+
+    Returns:
+        ``(M, 2)`` vertices, in m; repeated or collinear ones may remain.
+    """
+    shrunk = offsets - margin
     polygon = _offset_vertices(normals, shrunk)
     if polygon is None:  # an edge vanished in the shrink: clip in general
-        bound = float(np.max(np.abs(shrunk))) + float(np.max(np.abs(point))) + 1.0
+        bound = float(np.max(np.abs(shrunk))) + 1.0
         polygon = clip_halfplanes(normals, shrunk, bound)
-    if polygon.shape[0] == 0:
+    return polygon
+
+
+def nearest_in_vertices(vertices: np.ndarray, point: np.ndarray) -> np.ndarray | None:
+    """Nearest point of a convex polygon's boundary to an outside ``point``.
+
+    Args:
+        vertices: ``(M, 2)`` convex polygon (from ``shrunk_vertices``).
+        point: ``(2,)`` a point outside it, in m.
+
+    Returns:
+        ``(2,)`` nearest point, or ``None`` when ``vertices`` is empty.
+    """
+    if vertices.shape[0] == 0:
         return None
-    if polygon.shape[0] == 1:
-        return np.array(polygon[0], dtype=float)
-    return _nearest_on_boundary(polygon, point)
+    if vertices.shape[0] == 1:
+        return np.array(vertices[0], dtype=float)
+    return _nearest_on_boundary(vertices, point)
 
 
 def segment_exit_fraction(vertices: np.ndarray, start: np.ndarray, end: np.ndarray) -> float:

@@ -489,3 +489,16 @@ def test_low_and_high_com_plans_settle_at_their_own_height(height: float) -> Non
     assert np.abs(end[:2] - details.plan.landing[:2]).max() < 1e-3
     assert abs(end[2] - height) < 1e-3
     assert np.abs(end[3:]).max() < 1e-3
+
+
+def test_support_cache_revalidates_a_changed_polygon() -> None:
+    planner = Planner(CONFIG)
+    state = standing_state()
+    polygon = np.array(state.support_polygon, dtype=float)
+    first = planner.plan(replace(state, support_polygon=polygon))
+    again = planner.plan(replace(state, support_polygon=polygon.copy()))
+    assert again.status == first.status
+    np.testing.assert_array_equal(again.landing, first.landing)
+    polygon[[0, 1]] = polygon[[1, 0]]  # the same array, now self-crossing
+    with pytest.raises(ValueError, match=r"^planner_input\.support_polygon: vertices: "):
+        planner.plan(replace(state, support_polygon=polygon))
