@@ -502,3 +502,13 @@ def test_support_cache_revalidates_a_changed_polygon() -> None:
     polygon[[0, 1]] = polygon[[1, 0]]  # the same array, now self-crossing
     with pytest.raises(ValueError, match=r"^planner_input\.support_polygon: vertices: "):
         planner.plan(replace(state, support_polygon=polygon))
+
+
+def test_the_ipopt_reference_backend_gives_the_same_plans() -> None:
+    reference = Planner(PlannerConfig(backend="casadi"))
+    for seed in FEASIBLE_SEEDS[:3]:
+        state = walking_state(seed)
+        fast, slow = PLANNER.plan(state), reference.plan(state)
+        assert (slow.status, slow.region_index) == (fast.status, fast.region_index)
+        np.testing.assert_allclose(slow.landing, fast.landing, atol=1e-6)
+        assert slow.duration_s == pytest.approx(fast.duration_s, rel=1e-5, abs=1e-7)
