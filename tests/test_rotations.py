@@ -84,3 +84,16 @@ def test_rotation_between_takes_one_direction_to_another():
     flip = rotation_between(np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -1.0]))
     np.testing.assert_allclose(flip @ [0.0, 0.0, 1.0], [0.0, 0.0, -1.0], atol=1e-12)
     np.testing.assert_allclose(flip @ flip.T, np.eye(3), atol=1e-12)
+
+
+@pytest.mark.parametrize("yaw", [0.0, 3.0, -2.5, 10.0])
+def test_quaternions_about_a_heading_equal_the_plain_conversion(yaw):
+    from client.body.rotations import quaternions_about_heading
+
+    rng = np.random.default_rng(5)
+    q = rng.normal(size=(40, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q *= np.sign(q[:, :1])
+    np.testing.assert_allclose(
+        quaternions_about_heading(matrix_from_quaternion(q), yaw), q, atol=1e-12
+    )

@@ -24,7 +24,7 @@ from client.body.analytic import SpineSolver, solve_arm, solve_leg
 from client.body.ik import DlsSettings, DlsSolver, OrientationTask, PositionTask
 from client.body.kinematics import Kinematics, KinematicState
 from client.body.rotations import (
-    quaternion_from_matrix,
+    quaternions_about_heading,
 )
 from client.body.skeleton import MIRROR, SEGMENT_INDEX, BodyModel, build_model, to_skeleton
 from client.state import FootState, Skeleton
@@ -368,7 +368,7 @@ class Body:
         return BodyPose(
             joint_angles=q.copy(),
             segment_positions=state.positions.copy(),
-            segment_orientations=quaternion_from_matrix(state.rotations),
+            segment_orientations=quaternions_about_heading(state.rotations, float(q[3])),
             com=self.kinematics.com(state),
             errors=errors,
             upper_body_error_max_m=float(upper),

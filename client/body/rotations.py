@@ -8,6 +8,8 @@ columns are the segment axes in the world), quaternions are unit, scalar first
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 _NEXT = (1, 2, 0)
@@ -224,4 +226,30 @@ def rotation_between(start: np.ndarray, end: np.ndarray) -> np.ndarray:
         perpendicular /= np.linalg.norm(perpendicular, axis=-1, keepdims=True)
         half_turn = 2.0 * perpendicular[..., :, None] * perpendicular[..., None, :] - eye
         out = np.where(opposite[..., None, None], half_turn, out)
+    return out
+
+
+def quaternions_about_heading(rotation: np.ndarray, yaw: float) -> np.ndarray:
+    """Quaternions ``(S, 4)`` of rotations ``(S, 3, 3)`` that mostly share a heading ``yaw``.
+
+    The same as ``quaternion_from_matrix``, computed as ``q_z(yaw) * q(R_z(-yaw) R)``:
+    relative to the heading the rotations of a body are small, where the trace
+    formula is exact and cheap (facing backward no longer sends every segment
+    through Shepperd's method). Result with w >= 0.
+    """
+    cosine, sine = math.cos(yaw), math.sin(yaw)
+    unturn = np.array([[cosine, sine, 0.0], [-sine, cosine, 0.0], [0.0, 0.0, 1.0]])
+    relative = quaternion_from_matrix(unturn @ rotation)
+    half_cos, half_sin = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    w, x, y, z = relative[:, 0], relative[:, 1], relative[:, 2], relative[:, 3]
+    out = np.stack(
+        [
+            half_cos * w - half_sin * z,
+            half_cos * x - half_sin * y,
+            half_cos * y + half_sin * x,
+            half_cos * z + half_sin * w,
+        ],
+        axis=-1,
+    )
+    out *= np.where(out[:, :1] < 0.0, -1.0, 1.0)
     return out
