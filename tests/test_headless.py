@@ -150,3 +150,15 @@ def test_a_missing_server_gives_disconnected_frames_and_status_one(tmp_path):
     warning = np.asarray(HUD_WARNING) * 255
     hud = image[:60, :400].reshape(-1, 3)
     assert (np.abs(hud - warning).max(axis=1) < 40).sum() > 20  # the red DISCONNECTED line
+
+
+def test_video_slots_keep_wall_time_across_skipped_frames(tmp_path):
+    with FrameWriter(None, tmp_path / "gaps.mp4", 10.0, SIZE) as writer:
+        for slot in (0, 1, 5, 20):
+            writer.write(np.full((SIZE[1], SIZE[0], 3), 50, np.uint8), slot)
+        writer.write(np.zeros((SIZE[1], SIZE[0], 3), np.uint8))  # next slot: 21
+    with av.open(str(tmp_path / "gaps.mp4")) as container:
+        times = [
+            round(float(frame.time), 3) for frame in container.decode(container.streams.video[0])
+        ]
+    assert times == [0.0, 0.1, 0.5, 2.0, 2.1]

@@ -142,6 +142,8 @@ class FrameWriter:
         self.frames = 0
         self._container = None
         self._stream = None
+        self._next_pts = 0
+        self._time_base = Fraction(1)
         if out_dir is not None:
             out_dir.mkdir(parents=True, exist_ok=True)
         if video is not None:
@@ -156,16 +158,30 @@ class FrameWriter:
             stream.width, stream.height = size
             stream.pix_fmt = "yuv420p"
             stream.options = {"crf": "20", "preset": "veryfast"}
+            stream.codec_context.time_base = 1 / rate
+            self._time_base = 1 / rate
             self._stream = stream
 
-    def write(self, image: np.ndarray) -> None:
-        """Add one ``(H, W, 3)`` uint8 frame."""
+    def write(self, image: np.ndarray, slot: int | None = None) -> None:
+        """Add one ``(H, W, 3)`` uint8 frame.
+
+        Args:
+            image: The frame.
+            slot: Its place on the video's time axis, in frames (``slot / fps``
+                seconds), increasing; None for right after the previous one.
+                A gap holds the previous frame on screen. PNG files are
+                numbered consecutively whatever the slot.
+        """
         if self.out_dir is not None:
             save_png(image, self.out_dir / f"frame_{self.frames:05d}.png", compress_level=1)
         if self._stream is not None:
             import av
 
             frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format="rgb24")
+            pts = self._next_pts if slot is None else max(slot, self._next_pts)
+            frame.pts = pts
+            frame.time_base = self._time_base
+            self._next_pts = pts + 1
             for packet in self._stream.encode(frame):
                 self._container.mux(packet)  # type: ignore[union-attr]
         self.frames += 1
@@ -201,8 +217,11 @@ class HeadlessOptions:
         samples: Multisampling samples (0: none).
         fps: Frame rate of the output, frames/s; also the pace of a live run.
         frames: Number of frames, or None (see ``seconds``).
-        seconds: Length of the run, s (frames = ceil(seconds * fps)), or None:
-            a file plays to its end, a snapshot alone is one frame.
+        seconds: Length of the run, s, or None: a file plays to its end, a
+            snapshot alone is one frame. A file gives ceil(seconds * fps)
+            frames; a live server is sampled on the wall clock for that long
+            (slots missed while drawing are skipped, so the video keeps real
+            time).
         out_dir: Folder for numbered PNG frames, or None.
         video: MP4 file to encode, or None.
         snapshot: PNG of the last frame rendered, or None.
@@ -267,14 +286,17 @@ def run_headless(
 
     A file is played along its own clock (frame ``i`` shows the scene at
     ``start + i * speed / fps``); a live server is sampled at ``fps`` in wall
-    time, after waiting up to ``wait_s`` for its first scene. The camera
+    time, after waiting up to ``wait_s`` for its first scene, skipping the
+    slots that pass while a frame is drawn. The camera
     frames every avatar (or follows one), smoothly.
 
     Returns:
         0 when every frame was written; 1 when a live server sent no scene at
         all (the frames then show the "disconnected" state).
     """
-    limit = options.frame_limit
+    live = isinstance(source, LiveSource)
+    live_seconds = options.seconds if live and options.frames is None else None
+    limit = None if live_seconds is not None else options.frame_limit
     if options.video is not None and (options.width % 2 or options.height % 2):
         raise ValueError(
             f"size: expected even width and height for video, got {options.width}x{options.height}"
@@ -306,9 +328,11 @@ def run_headless(
     scene: SceneState | None = None
     try:
         with FrameWriter(options.out_dir, options.video, options.fps, target.size) as writer:
+            slot = 0  # frame slot on the output time axis (slot / fps seconds)
+            last_frame_s = time.monotonic()
             while limit is None or frame < limit:
                 if isinstance(source, FileSource):
-                    playback_s = (start_s or 0.0) + frame * step_s * options.speed
+                    playback_s = (start_s or 0.0) + slot * step_s * options.speed
                     scene = source.scene_at(playback_s)
                     if (
                         limit is None
@@ -320,8 +344,11 @@ def run_headless(
                     status = ViewerStatus(
                         source=source.name, fps=_rate(rendered_times), playback_time_s=playback_s
                     )
+                    dt_s = step_s * options.speed
                 else:
-                    due = begin + frame * step_s
+                    if live_seconds is not None and slot * step_s >= live_seconds:
+                        break
+                    due = begin + slot * step_s
                     while True:
                         source.poll(max(0.0, min(0.05, due - time.monotonic())))
                         if time.monotonic() >= due:
@@ -334,13 +361,15 @@ def run_headless(
                         connected=source.connected,
                         scene_age_s=age,
                     )
-                camera = director.update(
-                    scene_points(scene, options.follow),
-                    aspect,
-                    step_s * options.speed,
-                    follow=options.follow is not None
+                    now = time.monotonic()
+                    dt_s, last_frame_s = now - last_frame_s, now
+                following = (
+                    options.follow is not None
                     and scene is not None
-                    and options.follow in scene.avatars,
+                    and options.follow in scene.avatars
+                )
+                camera = director.update(
+                    scene_points(scene, options.follow), aspect, dt_s, follow=following
                 )
                 renderer.render(
                     target.framebuffer,
@@ -348,13 +377,19 @@ def run_headless(
                     camera,
                     toggles=options.toggles,
                     status=status,
-                    now_s=frame * step_s,
+                    now_s=slot * step_s,
                 )
                 image = target.read()
-                writer.write(image)
+                writer.write(image, slot)
                 rendered_times.append(time.monotonic())
                 frame += 1
+                slot += 1
                 now = time.monotonic()
+                if isinstance(source, LiveSource):
+                    # a live scene is sampled on the wall clock: slots whose time
+                    # has passed while this frame was drawn are skipped (the
+                    # video holds the frame), so the output keeps real time
+                    slot = max(slot, int((now - begin) * options.fps))
                 if now - last_progress >= 2.0:
                     last_progress = now
                     total = "" if limit is None else f"/{limit}"
