@@ -820,6 +820,12 @@ static int phase2(const Problem *pr, Work *w, double *v, int *box, int slab_stat
         }
         double multipliers[2] = {0.0, 0.0};
         int ok = newton_banded(pr, w, k, r, y, d, eps, multipliers);
+        if (ok == EQP_NOT_DEFINITE && w->kmat == NULL) {
+            /* the dense fallback's m x m matrices are allocated on first use only */
+            w->kmat = malloc(2 * sizeof(double) * (size_t)m * (size_t)m);
+            if (w->kmat == NULL) return 0;
+            w->curvature = w->kmat + (size_t)m * (size_t)m;
+        }
         if (ok == EQP_NOT_DEFINITE) {
             fill_curvature(pr, w);
             double rho = 0.0;
@@ -951,6 +957,8 @@ static PyObject *py_solve(PyObject *self, PyObject *args)
         return NULL;
     PyObject *result = NULL;
     Work w;
+    w.kmat = NULL;
+    w.curvature = NULL;
     void *memory = NULL;
     if (n < 2 || size < 0) {
         PyErr_SetString(PyExc_ValueError, "n must be >= 2 and size >= 0");
@@ -963,7 +971,7 @@ static PyObject *py_solve(PyObject *self, PyObject *args)
         goto done;
     {
         size_t m = (size_t)n - 1;
-        size_t doubles = 7 * ((size_t)n + 2) + 2 * (size_t)n + 26 * m + 2 * m * m;
+        size_t doubles = 7 * ((size_t)n + 2) + 2 * (size_t)n + 26 * m;
         size_t ints = 4 * m;
         memory = calloc(doubles * sizeof(double) + ints * sizeof(int), 1);
         if (memory == NULL) {
@@ -1007,8 +1015,6 @@ static PyObject *py_solve(PyObject *self, PyObject *args)
         TAKE(inverse_a, m);
         TAKE(col0_t, m);
         TAKE(col1_t, m);
-        TAKE(kmat, m * m);
-        TAKE(curvature, m * m);
 #undef TAKE
         int *icursor = (int *)cursor;
         w.box = icursor;
@@ -1031,6 +1037,7 @@ static PyObject *py_solve(PyObject *self, PyObject *args)
     Py_INCREF(result);
 done:
     free(memory);
+    free(w.kmat);
     PyBuffer_Release(&delta);
     PyBuffer_Release(&table);
     PyBuffer_Release(&phi);
