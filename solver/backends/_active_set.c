@@ -1,14 +1,18 @@
 /*
  * Active-set SQP for the capture problem (SPEC section 2), compiled kernel of
  * the "fast" backend. It is the C twin of solver/backends/active_set.py: same
- * variables, same phases, same tolerances, same order of decisions. Read the
- * Python module's docstring for the algorithm; comments here only point at the
- * Python function each piece mirrors.
+ * variables, same phases, same tolerances, same order of decisions; only the
+ * linear algebra differs (O(n) tridiagonal and pentadiagonal Cholesky here,
+ * dense numpy there; a dense Cholesky here too when the Newton matrix is
+ * indefinite). Read the Python module's docstring for the algorithm; comments
+ * here point at the Python function each piece mirrors.
  *
  * Python API (buffer protocol, no numpy C API, the GIL is released):
  *     solve(B, n, delta (B, n) float64, table (B, 8) float64,
  *           phi_out (B, n+1) float64, iterations_out (B,) int64,
  *           converged_out (B,) uint8) -> None
+ *     derive(B, n, delta, table, phi, residual_out, violation_out, lambda_out,
+ *            cost_out, omega_out) -> None   (the constraint check, compiled)
  * table columns: g, lambda_min, lambda_max, omega_i_min, omega_i_max, z_bar,
  * zd_bar, z_f.
  */

@@ -1,7 +1,9 @@
 """Active-set SQP for the capture problem, pure numpy (backend ``numpy``).
 
 This is the readable twin of the compiled kernel ``solver/backends/_active_set.c``
-(backend ``fast``): the same algorithm, step for step. Tests check the two agree.
+(backend ``fast``): the same algorithm, decision for decision, with dense numpy
+linear algebra where the kernel uses O(n) band solvers. Tests check that both
+give the same statuses and φ (to 1e-10 relative).
 
 Variables: the stiffnesses v_j = λ_j, j = 1 … n−1 (λ_0 = g/z̄_f is fixed), so
 φ_1 = δ_0 λ_0 and φ_(k+1) = φ_k + δ_k v_k. In these variables the cost is
@@ -18,9 +20,17 @@ then an Armijo line search; the penalty term is kept as an extra
 (regularized) Schur row, so the μ² never enters a factorization.
 
 Phase 2 (makes it exact): Newton's method on the KKT system of the exact
-problem (b = 0 hard, exact Lagrangian Hessian D ᵀD + y ∇²b) on the working set
+problem (b = 0 hard, exact Lagrangian Hessian DᵀD + y ∇²b) on the working set
 of phase 1, with step truncation at the bounds (blocking bounds join the
-working set) and release of bounds whose multiplier has the wrong sign.
+working set), release of bounds whose multiplier has the wrong sign, and φ_n
+put exactly on an active ω bound after each step. An indefinite Hessian is
+handled by the augmented W + ρCCᵀ (same solution on the constraints' null
+space).
+
+Schedule: phase 1 first stops early (relative step 1e-4) and phase 2 polishes;
+only when that fails does phase 1 go on to full convergence and phase 2 run
+again. The KKT system in the kernel: with x = B x̃, B = diag(1/a) L⁻¹, the
+Newton matrix becomes pentadiagonal (see ``newton_banded`` in the C file).
 
 Status: ``converged`` only when phase 2 met the KKT conditions; the caller
 (``solver.capture_problem``) still checks the constraints before calling it
