@@ -248,6 +248,10 @@ def feasible_alpha_intervals(
     return np.array(merged, dtype=float).reshape(-1, 2)
 
 
+CANDIDATE_INSET = 0.005
+"""Share of the α set's length kept free at each end by ``spread_candidates``."""
+
+
 def spread_candidates(lower: np.ndarray, upper: np.ndarray, count: int) -> np.ndarray:
     """``count`` α values spread evenly over a union of intervals.
 
@@ -257,15 +261,21 @@ def spread_candidates(lower: np.ndarray, upper: np.ndarray, count: int) -> np.nd
         count: Number of candidates, >= 1.
 
     Returns:
-        ``(count,)`` α at the middles of ``count`` equal shares of the union's
-        total length, strictly inside it; ``(0,)`` when the union is empty.
+        ``(count,)`` α evenly spaced along the union's total length L, from
+        ``CANDIDATE_INSET`` L after its start to as much before its end (so the
+        search reaches close to both ends, where t_c is longest and shortest),
+        strictly inside; one candidate sits in the middle; ``(0,)`` when the
+        union is empty.
     """
     lengths = np.maximum(upper - lower, 0.0)
     total = float(np.sum(lengths))
     if total <= 0.0:
         return np.zeros(0)
     cumulative = np.cumsum(lengths)
-    positions = (np.arange(count) + 0.5) / count * total
+    if count == 1:
+        positions = np.array([0.5 * total])
+    else:
+        positions = total * np.linspace(CANDIDATE_INSET, 1.0 - CANDIDATE_INSET, count)
     index = np.minimum(np.searchsorted(cumulative, positions, side="right"), len(lengths) - 1)
     before = cumulative[index] - lengths[index]
     return np.asarray(lower[index] + (positions - before))

@@ -151,11 +151,13 @@ def test_alpha_table_is_batched_over_regions() -> None:
 
 def test_spread_candidates_fill_the_union_evenly() -> None:
     lower, upper = np.array([0.1, 0.5, 0.9]), np.array([0.2, 0.8, 0.9])
-    candidates = spread_candidates(lower, upper, 8)
-    assert candidates.shape == (8,)
+    candidates = spread_candidates(lower, upper, 9)
+    assert candidates.shape == (9,)
     inside = ((candidates > 0.1) & (candidates < 0.2)) | ((candidates > 0.5) & (candidates < 0.8))
     assert np.all(inside)
-    assert np.sum(candidates < 0.2) == 2  # a quarter of the length, a quarter of the points
+    assert np.sum(candidates < 0.2) == 2  # steps of 0.0495 along the 0.4 of total length
+    assert candidates[0] == pytest.approx(0.1 + 0.002) and candidates[-1] == pytest.approx(0.798)
+    assert spread_candidates(np.array([0.3]), np.array([0.5]), 1).tolist() == [pytest.approx(0.4)]
     assert spread_candidates(np.array([0.3]), np.array([0.3]), 4).size == 0
 
 
