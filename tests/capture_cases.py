@@ -94,6 +94,27 @@ def feasible_problems(draw: st.DrawFn, n_min: int = 3, n_max: int = 25) -> Captu
     )
 
 
+@st.composite
+def any_problems(draw: st.DrawFn) -> CaptureProblem:
+    """A valid capture problem with random parameters: often infeasible, sometimes not."""
+    g = 9.80665
+    n = draw(st.sampled_from([2, 3, 5, 10, 20]))
+    s = np.linspace(0.0, 1.0, n + 1)
+    z_f = draw(st.floats(0.5, 1.3))
+    omega_i_min = draw(st.floats(0.5, 4.5))
+    return CaptureProblem(
+        g=g,
+        lambda_min=draw(st.floats(0.0, 0.5)) * g,
+        lambda_max=draw(st.floats(0.8, 3.0)) * g,
+        omega_i_min=omega_i_min,
+        omega_i_max=omega_i_min + draw(st.sampled_from([0.0, 0.3, 1.0, 2.0])),
+        z_bar=draw(st.floats(0.5, 1.3)),
+        zd_bar=draw(st.floats(-1.5, 1.5)),
+        z_f=z_f,
+        delta=np.diff(s * s),
+    )
+
+
 def kkt_violation(problem: CaptureProblem, phi: np.ndarray) -> dict[str, float]:
     """First-order optimality of φ, computed independently of the solver.
 
@@ -157,8 +178,8 @@ def kkt_violation(problem: CaptureProblem, phi: np.ndarray) -> dict[str, float]:
     wrong = [0.0]
     wrong.extend((-gradient[at_lower]).tolist())
     wrong.extend(gradient[at_upper].tolist())
-    if slab_upper:
+    if slab_upper and not slab_lower:
         wrong.append(-nu)
-    if slab_lower:
-        wrong.append(nu)
+    if slab_lower and not slab_upper:
+        wrong.append(nu)  # (both: ω_min = ω_max, an equality, any sign)
     return {"stationarity": stationarity, "sign": max(wrong) / scale}

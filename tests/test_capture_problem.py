@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from capture_cases import (
     P01_PARAMS,
+    any_problems,
     expected_status,
     feasible_problems,
     kkt_violation,
@@ -356,3 +357,17 @@ def test_active_omega_bound_at_an_ill_conditioned_vertex(backend):
     reference = solve(problem, backend="casadi")
     assert reference.status == "optimal"
     np.testing.assert_allclose(solution.phi, reference.phi, rtol=0, atol=1e-7)
+
+
+@settings(PROPERTY, max_examples=60)
+@given(any_problems())
+def test_status_agrees_with_ipopt_on_random_parameters(problem):
+    fast = solve(problem)
+    reference = solve(problem, backend="casadi")
+    if fast.status == "optimal":
+        violation = kkt_violation(problem, fast.phi)
+        assert violation["stationarity"] <= 1e-5 and violation["sign"] <= 1e-5
+        if reference.status == "optimal":
+            assert fast.cost <= reference.cost * (1 + 1e-6) + 1e-9
+    else:
+        assert reference.status != "optimal"
