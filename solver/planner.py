@@ -310,13 +310,12 @@ class VerticalRange:
         self.samples = samples
         low_steps = lambda_min * self.delta[1:]
         room = (lambda_max - lambda_min) * self.delta[1:]
-        self.extra = np.linspace(0.0, float(np.sum(room)), samples)
-        self.lowest_increment = float(np.sum(low_steps))
+        extra = np.linspace(0.0, float(np.sum(room)), samples)  # above the lowest φ_n
         before_forward = np.concatenate(([0.0], np.cumsum(room)[:-1]))
         before_backward = np.concatenate((np.cumsum(room[::-1])[:-1][::-1], [0.0]))
         # "λ_max first" fills the early (small s) increments first: every φ_j largest
-        early = np.clip(self.extra[:, None] - before_forward, 0.0, room)
-        late = np.clip(self.extra[:, None] - before_backward, 0.0, room)
+        early = np.clip(extra[:, None] - before_forward, 0.0, room)
+        late = np.clip(extra[:, None] - before_backward, 0.0, room)
         fills = np.concatenate((early, late), axis=0)  # (2S, n-1)
         # φ_2 .. φ_n minus φ_1, for both profiles
         self.rest = np.cumsum(low_steps + fills, axis=1)
@@ -864,9 +863,6 @@ class Planner:
         value = (normals, offsets, shrunk_vertices(normals, offsets, self.config.support_margin_m))
         self._support_key, self._support_value = key, value
         return value
-
-    def _clip(self, lower: np.ndarray, upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return np.maximum(lower, self.config.alpha_min), np.minimum(upper, self.config.alpha_max)
 
     def _candidates(self, tick: _Tick) -> _Candidates:
         """Steps 1-3 for the support polygon and every region at once, then the α candidates.
