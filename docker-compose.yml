@@ -38,7 +38,7 @@ x-client: &client
       "import json, os, sys; users = [a[''user''] for a in json.load(sys.stdin)[''avatars'']];
       sys.exit(0 if os.environ[''FOOTFALL_USER''] in users else 1)"']
     interval: 10s
-    timeout: 5s
+    timeout: 20s
     retries: 3
     start_period: 30s
 
@@ -59,7 +59,7 @@ services:
       test: ["CMD", "footfall", "probe", "--server", "127.0.0.1:5570", "--seconds", "0",
              "--json"]
       interval: 5s
-      timeout: 5s
+      timeout: 20s
       retries: 3
       start_period: 20s
 

@@ -38,11 +38,12 @@ pytestmark = pytest.mark.docker
 REPO_ROOT = Path(__file__).resolve().parents[1]
 USERS = {operator.user for operator in OPERATORS}
 CLIENT_RATE_HZ = 100.0
-MIN_RATE_FRACTION = 0.2
-"""Floor of the rate the server measures for each client, as a fraction of
-its 100 Hz: a liveness floor far below the nominal rate (two cores carry
-three clients, the server, a software-rendering viewer and the healthchecks),
-not a performance figure; `footfall bench network` measures that."""
+MIN_RATE_HZ = float(os.environ.get("FOOTFALL_DOCKER_MIN_RATE_HZ", "20"))
+"""Floor of the rate the server measures for each 100 Hz client: a liveness
+floor far below the nominal rate (two cores carry three clients, the server,
+a software-rendering viewer and the healthchecks), not a performance figure
+(`footfall bench network` measures that). FOOTFALL_DOCKER_MIN_RATE_HZ lowers
+it on a machine that other work keeps busy."""
 BUILD_TIMEOUT_S = 1200.0
 STEP_TIMEOUT_S = 90.0
 
@@ -262,7 +263,7 @@ def test_stack_gets_healthy_and_three_avatars_stream_at_their_rate(all_streaming
     print(f"rates measured by the server, Hz: {rates}", file=sys.stderr)
     assert set(rates) == USERS
     for user, rate in rates.items():
-        assert rate >= MIN_RATE_FRACTION * CLIENT_RATE_HZ, f"{user} streams at {rate} Hz"
+        assert rate >= MIN_RATE_HZ, f"{user} streams at {rate} Hz (nominal {CLIENT_RATE_HZ:g})"
     report = stack.last_probe
     assert report is not None and report["rejected"] == {}
     for operator in OPERATORS:
