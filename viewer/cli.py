@@ -28,6 +28,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "planned landing points, names and a HUD. Opens a window, or renders offscreen "
         "with --headless / --out / --video / --snapshot."
     )
+    parser.epilog = (
+        "Window: left drag orbits, right (or middle) drag pans, the wheel zooms; F follows "
+        "the next avatar (then all again), A frames all avatars, G grid, P support polygons, "
+        "T footprints, L planned landings, Z ZMP, C CoM, N names, H HUD, S saves a snapshot, "
+        "Space pauses a file, Left/Right seek it by 5 s, Esc or Q quits."
+    )
     parser.add_argument(
         "file",
         nargs="?",
