@@ -177,6 +177,23 @@ def test_vertical_omega_range_is_where_the_capture_problem_is_feasible(
     assert solution.optimal.tolist() == [False] * 5 + [True] * 5 + [False] * 5
 
 
+@settings(max_examples=20, derandomize=True, deadline=None)
+@given(st.floats(0.5, 1.2), st.floats(-0.6, 0.6), st.floats(0.5, 1.2))
+def test_vertical_omega_range_brackets_the_feasible_omegas_for_random_states(
+    z_bar: float, zd_bar: float, z_f: float
+) -> None:
+    delta = uniform_partition(10)
+    bounds = {"g": G, "lambda_min": G / 1.4, "lambda_max": G / 0.45}
+    low, high = vertical_omega_range(delta, z_bar=z_bar, zd_bar=zd_bar, z_f=z_f, **bounds)
+    if low > high - 0.05:
+        return  # (nearly) nothing feasible: checked below only where there is room
+    omegas = np.array([low - 0.02, low + 0.02, 0.5 * (low + high), high - 0.02, high + 0.02])
+    solution = solve_batch(delta, omega_i_min=omegas, omega_i_max=omegas, z_bar=z_bar,
+                           zd_bar=zd_bar, z_f=z_f, **bounds)
+    # outside the range either b = 0 or the linear constraints (reachable φ_n) fail
+    assert solution.optimal.tolist() == [False, True, True, True, False]
+
+
 def test_default_regions_are_nested_rectangles_on_the_swing_side() -> None:
     regions = default_regions(CONFIG)
     assert len(regions) == CONFIG.levels
