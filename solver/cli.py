@@ -16,7 +16,7 @@ import json
 import math
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -102,13 +102,30 @@ def _finite(value: float) -> float | None:
     return float(value) if math.isfinite(value) else None
 
 
-def solve_all(problems: Sequence[tuple[Any, CaptureProblem]], backend: str) -> list[dict[str, Any]]:
-    """Solve every problem (one batch per n) and return the output records in input order."""
+CHUNK = 256
+"""Problems per batched call (progress is reported between chunks)."""
+
+
+def solve_all(
+    problems: Sequence[tuple[Any, CaptureProblem]],
+    backend: str,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Solve every problem (batches of one n) and return the output records in input order.
+
+    ``progress(done, total)`` is called after each batch when given.
+    """
     records: list[dict[str, Any] | None] = [None] * len(problems)
     by_size: dict[int, list[int]] = {}
     for index, (_, problem) in enumerate(problems):
         by_size.setdefault(problem.n, []).append(index)
-    for indices in by_size.values():
+    chunks = [
+        indices[start : start + CHUNK]
+        for indices in by_size.values()
+        for start in range(0, len(indices), CHUNK)
+    ]
+    done = 0
+    for indices in chunks:
         group = [problems[index][1] for index in indices]
         batch = solve_batch(
             np.array([problem.delta for problem in group]),
@@ -127,6 +144,9 @@ def solve_all(problems: Sequence[tuple[Any, CaptureProblem]], backend: str) -> l
                 "boundedness_residual": _finite(solution.boundedness_residual),
                 "iterations": solution.iterations,
             }
+        done += len(indices)
+        if progress is not None:
+            progress(done, len(problems))
     return [record for record in records if record is not None]
 
 
@@ -139,7 +159,15 @@ def run(args: argparse.Namespace) -> int:
         return 2
     get_backend(args.backend)  # import outside the timing
     start = time.perf_counter()
-    records = solve_all(problems, args.backend)
+    last = [start]
+
+    def progress(done: int, total: int) -> None:
+        now = time.perf_counter()
+        if now - last[0] >= 1.0 and done < total:
+            last[0] = now
+            print(f"footfall solve: {done}/{total} solved ...", file=sys.stderr, flush=True)
+
+    records = solve_all(problems, args.backend, progress)
     elapsed = time.perf_counter() - start
     try:
         args.out.write_text(json.dumps(records, indent=1, allow_nan=False) + "\n", encoding="utf-8")

@@ -96,3 +96,15 @@ def test_help_explains_the_command(capsys):
     assert stop.value.code == 0
     text = capsys.readouterr().out
     assert "PROBLEMS.json" in text and "--backend" in text and "instances" in text
+
+
+def test_progress_is_reported_between_batches(monkeypatch):
+    from solver import cli
+    from solver.capture_problem import CaptureProblem
+
+    monkeypatch.setattr(cli, "CHUNK", 2)
+    problems = [(k, CaptureProblem.from_params(PARAMS)) for k in range(5)]
+    calls = []
+    records = cli.solve_all(problems, "fast", lambda done, total: calls.append((done, total)))
+    assert calls == [(2, 5), (4, 5), (5, 5)]
+    assert [record["id"] for record in records] == list(range(5))
