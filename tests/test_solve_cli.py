@@ -7,6 +7,8 @@ import pytest
 from capture_cases import P01_PARAMS
 
 from footfall.cli import main
+from solver import cli
+from solver.capture_problem import CaptureProblem
 
 PARAMS = P01_PARAMS
 KEYS = {"id", "status", "phi", "lambda", "omega_i", "cost", "boundedness_residual", "iterations"}
@@ -99,9 +101,6 @@ def test_help_explains_the_command(capsys):
 
 
 def test_progress_is_reported_between_batches(monkeypatch):
-    from solver import cli
-    from solver.capture_problem import CaptureProblem
-
     monkeypatch.setattr(cli, "CHUNK", 2)
     problems = [(k, CaptureProblem.from_params(PARAMS)) for k in range(5)]
     calls = []
