@@ -3,7 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import socket
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -241,3 +246,98 @@ def test_wait_for_avatars_stops_when_a_child_exits(tmp_path):
         with pytest.raises(ChildExited) as raised:
             wait_for_avatars(options, group, {"ada"}, probe=FakeProbe([]), say=print)
     assert raised.value.returncode == 7
+
+
+# --- the whole demo, as a user runs it: real server, clients, viewer, probe ---------------
+
+DEMO_TIMEOUT_S = 300.0
+
+
+def demo_processes(port: int) -> dict[int, str]:
+    """Live footfall processes (not zombies) that belong to the demo on ``port``."""
+    found: dict[int, str] = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+            continue
+        try:
+            argv = (entry / "cmdline").read_bytes().split(b"\0")
+            state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        words = [word.decode(errors="replace") for word in argv]
+        if state == "Z" or "footfall.cli" not in words or "demo" in words:
+            continue
+        if f"127.0.0.1:{port}" in words or ("--port" in words and str(port) in words):
+            found[int(entry.name)] = " ".join(words)
+    return found
+
+
+def wait_for_no_demo_processes(port: int, timeout_s: float = 20.0) -> dict[int, str]:
+    deadline = time.monotonic() + timeout_s
+    while (left := demo_processes(port)) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    return left
+
+
+def demo_argv(*arguments: str) -> list[str]:
+    return [sys.executable, "-m", "footfall.cli", "demo", *arguments]
+
+
+def test_headless_demo_renders_a_video_and_a_snapshot_and_leaves_nothing_running(tmp_path):
+    from PIL import Image
+
+    port = free_base_port("127.0.0.1", 17570)
+    out = tmp_path / "demo"
+    result = subprocess.run(
+        demo_argv("--headless", "--seconds", "3", "--out", str(out), "--port", str(port)),
+        capture_output=True,
+        text=True,
+        timeout=DEMO_TIMEOUT_S,
+        cwd=tmp_path,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    video, snapshot = out / "footfall-demo.mp4", out / "footfall-demo.png"
+    assert f"video:    {video.resolve()}" in result.stdout
+    assert f"snapshot: {snapshot.resolve()}" in result.stdout
+    assert video.stat().st_size > 0
+    assert Image.open(snapshot).size == (1280, 720)
+    for name in ("server", "client-ada", "client-ben", "client-cleo", "viewer"):
+        assert (out / "logs" / f"{name}.log").exists()
+    assert wait_for_no_demo_processes(port) == {}
+
+
+@pytest.mark.parametrize("signal_number", [signal.SIGINT, signal.SIGKILL])
+def test_a_stopped_demo_leaves_no_process_behind(tmp_path, signal_number):
+    port = free_base_port("127.0.0.1", 17600 + 10 * int(signal_number))
+    demo_process = subprocess.Popen(
+        demo_argv("--no-viewer", "--out", str(tmp_path / "demo"), "--port", str(port)),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        cwd=tmp_path,
+        start_new_session=True,
+    )
+    assert demo_process.stdout is not None
+    lines: list[str] = []
+    try:
+        # readline() blocks, so bound the wait by the demo's own start-up timeout
+        # (it exits non-zero by itself when the avatars do not stream in time).
+        for line in demo_process.stdout:
+            lines.append(line)
+            if line.startswith("streaming"):
+                break
+        assert lines and lines[-1].startswith("streaming"), "".join(lines)
+        children = demo_processes(port)
+        assert len(children) == 4, children  # server and three clients
+        demo_process.send_signal(signal_number)
+        code = demo_process.wait(timeout=60)
+        assert code == (130 if signal_number == signal.SIGINT else -signal.SIGKILL)
+        assert wait_for_no_demo_processes(port) == {}
+        if signal_number == signal.SIGINT:
+            rest = demo_process.stdout.read()
+            assert "interrupted; every demo process stopped" in rest
+    finally:
+        if demo_process.poll() is None:
+            os.killpg(demo_process.pid, signal.SIGKILL)
+            demo_process.wait(timeout=30)
+        demo_process.stdout.close()
