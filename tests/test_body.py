@@ -329,3 +329,22 @@ def test_a_leg_crossing_in_front_of_the_other_does_not_go_through_it(body, left_
     assert gap("left_shank", "right_shank") >= 0.0
     assert gap("left_shank", "right_thigh") >= 0.0
     assert gap("left_thigh", "right_shank") >= 0.0
+
+
+def test_a_headset_target_is_met_through_the_head_orientation():
+    offset = (0.08, 0.0, 0.1)
+    body = Body(BodyConfig(head_target_local=offset))
+    rng = np.random.default_rng(31)
+    q = random_upper_body_q(body.model, rng)
+    state = body.kinematics.forward(q)
+    plain = targets_from_state(body, state, feet_under_hips(body, state, rng))
+    head = INDEX["head"]
+    headset = state.positions[head] + state.rotations[head] @ np.array(offset)
+    pose = body.solve(BodyTargets(**{**plain.__dict__, "head_position": headset}))
+    assert pose.errors["head"] < 1e-3
+    np.testing.assert_allclose(pose.segment_positions[head], state.positions[head], atol=1e-3)
+    with pytest.raises(ValueError) as error:
+        BodyConfig(head_target_local=(0.0, 0.0, 2.0))
+    assert str(error.value) == (
+        "head_target_local: expected three finite offsets within 0.5 m, got (0.0, 0.0, 2.0)"
+    )
