@@ -55,20 +55,6 @@ def uniform_partition(n: int) -> np.ndarray:
     return np.asarray(np.diff(grid**2))
 
 
-def stiffness(phi: np.ndarray, delta: np.ndarray) -> np.ndarray:
-    """λ_j = (φ_(j+1) - φ_j)/δ_j, j = 0..n-1, over leading batch axes.
-
-    Args:
-        phi: ``(..., n+1)`` φ_0..φ_n, in 1/s².
-        delta: ``(n,)`` δ_j.
-
-    Returns:
-        ``(..., n)`` λ_j, in 1/s².
-    """
-    values = np.asarray(phi, dtype=float)
-    return np.asarray(np.diff(values, axis=-1) / np.asarray(delta, dtype=float))
-
-
 def _segment_time(
     lower: np.ndarray,
     upper: np.ndarray,
