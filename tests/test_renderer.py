@@ -11,7 +11,7 @@ from viewer.camera import Camera, framing, project_to_pixels
 from viewer.geometry import scene_points, segment_instances
 from viewer.headless import OffscreenTarget, standalone_context
 from viewer.overlays import OverlayToggles, ViewerStatus, label_anchors
-from viewer.renderer import Renderer, RendererConfig
+from viewer.renderer import Renderer, RendererConfig, separate_labels
 from viewer.synthetic import stick_figure_skeleton, synthetic_scene, walking_avatars
 
 WIDTH, HEIGHT = 320, 180
@@ -291,3 +291,15 @@ def test_box_mesh_and_mesh_validation(ctx, target):
     renderer.release()
     with pytest.raises(ValueError, match=r"^mesh: expected one of capsule, box, got 'sphere'$"):
         RendererConfig(mesh="sphere")
+
+
+def test_overlapping_labels_are_stacked_and_apart_ones_kept():
+    rects = np.array(
+        [[100.0, 50.0, 40.0, 16.0], [110.0, 52.0, 40.0, 16.0], [300.0, 50.0, 40.0, 16.0]]
+    )
+    moved = separate_labels(rects)
+    assert np.array_equal(moved[0], rects[0]) or np.array_equal(moved[1], rects[1])
+    low, high = sorted(moved[:2], key=lambda rect: rect[1], reverse=True)
+    assert high[1] + high[3] <= low[1]  # one above the other now
+    assert np.array_equal(moved[2], rects[2])
+    assert np.array_equal(separate_labels(rects[:1]), rects[:1])

@@ -247,6 +247,39 @@ class FrameReport:
     colours: dict[str, tuple[float, float, float]] = field(default_factory=dict)
 
 
+def separate_labels(rects: np.ndarray, max_moves: int = 6) -> np.ndarray:
+    """Label rectangles moved up, one line at a time, until they overlap no lower label.
+
+    Args:
+        rects: ``(L, 4)`` rectangles ``x, y, width, height`` in pixels (y down).
+        max_moves: Most lines a label is moved up.
+
+    Returns:
+        The rectangles; labels lower on screen keep their place, a label that
+        would cover one of them goes up (at most ``max_moves`` lines).
+    """
+    if len(rects) < 2:
+        return rects
+    order = np.argsort(-(rects[:, 1] + rects[:, 3]))  # lowest label first
+    placed = np.zeros((0, 4))
+    out = rects.copy()
+    for index in order:
+        rect = out[index].copy()
+        for _ in range(max_moves):
+            overlap = (
+                (rect[0] < placed[:, 0] + placed[:, 2])
+                & (placed[:, 0] < rect[0] + rect[2])
+                & (rect[1] < placed[:, 1] + placed[:, 3])
+                & (placed[:, 1] < rect[1] + rect[3])
+            )
+            if not overlap.any():
+                break
+            rect[1] = placed[overlap, 1].min() - rect[3]
+        out[index] = rect
+        placed = np.vstack((placed, rect))
+    return out
+
+
 def _uniform(program: moderngl.Program, name: str) -> moderngl.Uniform:
     return cast(moderngl.Uniform, program[name])
 
@@ -573,10 +606,23 @@ class Renderer:
         entries = [atlas.entry(text) for text in texts]
         if atlas.generation != generation:
             entries = [atlas.entry(text) for text in texts]
-        for (_user, x, y, rgb), entry in zip(labels, entries[: len(labels)], strict=True):
-            left = round(x - 0.5 * entry.width_px)
-            top = round(y - entry.height_px)
-            rows.append((left, top, entry.width_px, entry.height_px, *entry.uv, *rgb, 1.0))
+        if labels:
+            label_entries = entries[: len(labels)]
+            rects = np.array(
+                [
+                    (
+                        round(x - 0.5 * entry.width_px),
+                        round(y - entry.height_px),
+                        entry.width_px,
+                        entry.height_px,
+                    )
+                    for (_user, x, y, _rgb), entry in zip(labels, label_entries, strict=True)
+                ],
+                float,
+            )
+            rects = separate_labels(rects)
+            for (_user, _x, _y, rgb), entry, rect in zip(labels, label_entries, rects, strict=True):
+                rows.append((*rect, *entry.uv, *rgb, 1.0))
         if hud:
             hud_entries = entries[len(labels) :]
             line = atlas.line_height_px
