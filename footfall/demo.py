@@ -190,6 +190,8 @@ def viewer_launch(options: DemoOptions) -> Launch:
             "--snapshot",
             str(options.snapshot_path),
         ]
+    elif options.seconds is not None:
+        arguments += ["--seconds", f"{options.seconds:g}"]
     return Launch("viewer", footfall_command(options, *arguments), options.log_dir / "viewer.log")
 
 
@@ -358,7 +360,7 @@ def _watch(options: DemoOptions, group: ProcessGroup, until: str | None) -> int:
         # A headless viewer stops by itself after `seconds`; allow it start-up
         # and encoding time, and stop a window after `seconds` when given.
         limit = options.seconds or DEFAULT_HEADLESS_SECONDS
-        slack = 120.0 if options.headless else 0.0
+        slack = 120.0 if options.headless else 10.0
         has_limit = options.headless or options.seconds is not None
         deadline = time.monotonic() + limit + slack if has_limit else None
     while True:

@@ -122,6 +122,8 @@ def test_command_lines(tmp_path):
 def test_window_viewer_has_no_output_files(tmp_path):
     viewer = viewer_launch(make_options(tmp_path, headless=False, seconds=None))
     assert viewer.argv == ("/py", "-m", "footfall.cli", "viewer", "--server", "127.0.0.1:6100")
+    timed = viewer_launch(make_options(tmp_path, headless=False, seconds=7.5))
+    assert timed.argv[-2:] == ("--seconds", "7.5")
 
 
 def test_streaming_users_reads_the_probe_report():

@@ -125,7 +125,7 @@ class Stack:
         )
 
     def container(self, service: str) -> str:
-        identifier = self.compose_run("ps", "-q", service).strip()
+        identifier = self.compose_run("ps", "-a", "-q", service).strip()
         if not identifier:
             raise AssertionError(f"no container for service {service}")
         return identifier
