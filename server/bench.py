@@ -205,6 +205,26 @@ def _generate(
     context.term()
 
 
+def _wait_listening(port: int, server: subprocess.Popen, timeout_s: float) -> None:
+    """Wait until the server accepts TCP connections on ``port``.
+
+    Plain sockets, no ZeroMQ: the load generators are forked afterwards and
+    must not inherit a ZeroMQ context.
+    """
+    import socket
+
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if server.poll() is not None:
+            raise RuntimeError(f"the server exited with status {server.returncode}")
+        try:
+            with socket.create_connection(("127.0.0.1", port), timeout=0.5):
+                return
+        except OSError:
+            time.sleep(0.05)
+    raise RuntimeError(f"the server did not listen on port {port} within {timeout_s:g} s")
+
+
 def _cpu_seconds(pid: int) -> float:
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
@@ -223,6 +243,7 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
     )
     generators: list[Any] = []
     try:
+        _wait_listening(base + 2, server, timeout_s=120.0)  # the last port it binds
         users = [f"bench-{k:03d}" for k in range(args.clients)]
         phases = [k / args.clients for k in range(args.clients)]
         start_at = time.time() + 1.0

@@ -31,8 +31,16 @@ from proto.footfall.v1 import footfall_pb2 as pb
 from server import transport
 from server.recording import SceneRecorder
 from server.scene import Avatar, Scene, update_scene
-from server.validation import DEFAULT_LIMITS, Limits, RejectionLog, Verdict, check_skeleton
-from server.validation import check_state as check_state
+from server.validation import (
+    DEFAULT_LIMITS,
+    Limits,
+    RejectionLog,
+    StateNumbers,
+    Verdict,
+    check_numbers,
+    check_skeleton,
+    check_state_structure,
+)
 
 logger = logging.getLogger("footfall.server")
 
@@ -200,23 +208,20 @@ class MasterServer:
         except zmq.ZMQError:
             pass  # the client is gone or not reading: nothing to do
 
-    def handle_frames(self, frames: list[bytes], now_s: float, wall_s: float) -> bytes | None:
-        """Handle one ingest message; the encoded state to forward, if accepted.
+    def _screen(self, frames: list[bytes], now_s: float) -> StateNumbers | None:
+        """First phase for one ingest message: everything but the array numbers.
 
-        Args:
-            frames: ``[identity, payload]`` as received from the ROUTER.
-            now_s: Monotonic time, in s.
-            wall_s: Wall-clock time, in s.
+        Skeletons and heartbeats are handled here and then; a state that
+        passes its structural checks is returned for the batched numbers check.
         """
         identity = frames[0]
         if len(frames) != 2:
-            source = _source(identity)
             size = sum(len(frame) for frame in frames[1:])
             if size > self.config.max_message_bytes:
                 verdict = Verdict("oversized", f"{size} bytes > {self.config.max_message_bytes}")
             else:
                 verdict = Verdict("multipart", f"{len(frames) - 1} frames, expected 1")
-            self._reject(identity, source, verdict, notify=False)
+            self._reject(identity, identity, verdict, notify=False)
             return None
         payload = frames[1]
         if len(payload) > self.config.max_message_bytes:
@@ -233,7 +238,19 @@ class MasterServer:
             return None
         kind = message.WhichOneof("body")
         if kind == "state":
-            return self._handle_state(identity, message.state, now_s, wall_s)
+            state = message.state
+            known = self.scene.avatars.get(state.user)
+            segments = joints = None
+            same_session = known is not None and known.session_id == state.session_id
+            if known is not None and same_session:
+                segments, joints = known.segment_count, known.joint_count
+            result = check_state_structure(
+                state, segments, joints, self.config.limits, same_session
+            )
+            if isinstance(result, Verdict):
+                self._reject(identity, _source(identity, state.user), result, notify=True)
+                return None
+            return result
         if kind == "skeleton":
             self._handle_skeleton(identity, message.skeleton, now_s)
         elif kind == "heartbeat":
@@ -248,6 +265,23 @@ class MasterServer:
             self._reject(identity, identity, verdict, notify=False)
         return None
 
+    def handle_frames(self, frames: list[bytes], now_s: float, wall_s: float) -> bytes | None:
+        """Handle one ingest message; the encoded state to forward, if accepted.
+
+        (The loop does the same for a whole drained batch, with one numbers
+        check for all its states.)
+
+        Args:
+            frames: ``[identity, payload]`` as received from the ROUTER.
+            now_s: Monotonic time, in s.
+            wall_s: Wall-clock time, in s.
+        """
+        numbers = self._screen(frames, now_s)
+        if numbers is None:
+            return None
+        verdict = check_numbers([numbers], self.config.limits)[0]
+        return self._admit(frames[0], numbers, verdict, now_s, wall_s)
+
     def _claim(self, identity: bytes, user: str, session_id: str, now_s: float) -> Avatar | None:
         avatar = self.scene.claim(user, session_id, identity, now_s)
         if avatar is None and user not in self.scene.avatars:
@@ -258,20 +292,28 @@ class MasterServer:
             self._reject(identity, _source(identity, user, session_id), verdict, notify=True)
         return avatar
 
-    def _handle_state(
-        self, identity: bytes, state: pb.AvatarStateView, now_s: float, wall_s: float
+    def _admit(
+        self,
+        identity: bytes,
+        numbers: StateNumbers,
+        verdict: Verdict | None,
+        now_s: float,
+        wall_s: float,
     ) -> bytes | None:
-        known = self.scene.avatars.get(state.user)
-        segments = joints = None
-        same_session = known is not None and known.session_id == state.session_id
-        if known is not None and same_session:
-            segments, joints = known.segment_count, known.joint_count
-        verdict = check_state(state, segments, joints, self.config.limits, same_session)
+        """Second phase for one state: numbers verdict, session, sequence, storage."""
+        state = numbers.state
         if verdict is not None:
             self._reject(identity, _source(identity, state.user), verdict, notify=True)
             return None
         avatar = self._claim(identity, state.user, state.session_id, now_s)
         if avatar is None:
+            return None
+        count, joints, _ = numbers.layout
+        if avatar.segment_count is not None and (
+            count != avatar.segment_count or joints != avatar.joint_count
+        ):  # a new skeleton arrived after this state was screened
+            verdict = Verdict("bad_shape", "the state does not match the session's skeleton")
+            self._reject(identity, _source(identity, state.user), verdict, notify=True)
             return None
         state.DiscardUnknownFields()  # forward exactly what was checked
         encoded = state.SerializeToString()
@@ -312,20 +354,37 @@ class MasterServer:
             self._send_client(avatar.identity, pb.ServerMessage(skeleton_request=request))
 
     def _drain_ingest(self, pending: list[bytes]) -> None:
+        screened: list[tuple[bytes, StateNumbers, float]] = []
         for _ in range(_DRAIN_LIMIT):
             try:
                 frames = self.ingest.recv_multipart(zmq.NOBLOCK)
             except zmq.Again:
-                return
+                break
+            wall_s = time.time()
             try:
-                encoded = self.handle_frames(frames, time.monotonic(), time.time())
+                numbers = self._screen(frames, time.monotonic())
             except Exception:  # a bug must not let one message take the server down
-                source = _source(frames[0])
-                if self.rejections.reject(source, Verdict("internal_error", "see traceback")):
-                    logger.exception("internal error on a message from %s", source)
+                self._internal_error(frames[0])
+                continue
+            if numbers is not None:
+                screened.append((frames[0], numbers, wall_s))
+        if not screened:
+            return
+        verdicts = check_numbers([numbers for _, numbers, _ in screened], self.config.limits)
+        now_s = time.monotonic()
+        for (identity, numbers, wall_s), verdict in zip(screened, verdicts, strict=True):
+            try:
+                encoded = self._admit(identity, numbers, verdict, now_s, wall_s)
+            except Exception:
+                self._internal_error(identity)
                 continue
             if encoded is not None:
                 pending.append(encoded)
+
+    def _internal_error(self, identity: bytes) -> None:
+        source = _source(identity)
+        if self.rejections.reject(source, Verdict("internal_error", "see traceback")):
+            logger.exception("internal error on a message from %s", source)
 
     # -- viewers and control --------------------------------------------------
 

@@ -11,9 +11,9 @@ from __future__ import annotations
 import logging
 import math
 from collections import Counter
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
+from typing import NamedTuple
 
 import numpy as np
 
@@ -109,17 +109,22 @@ def as_view(state: pb.AvatarState) -> pb.AvatarStateView:
     return pb.AvatarStateView.FromString(state.SerializeToString())
 
 
-@lru_cache(maxsize=256)
-def _bounds(count: int, joints: int, vertices: int, limits: Limits) -> np.ndarray:
-    """Largest magnitude of every value in ``_numbers`` order."""
-    positions = 3 * count + 3 * 7 + 2 * vertices  # segments, 7 vectors, polygon
-    return np.concatenate(
-        (
-            np.full(positions, limits.max_abs_position_m),
-            np.full(4 * (count + 1), 1.0 + limits.quaternion_norm_tolerance),
-            np.full(joints, limits.max_abs_angle_rad),
-        )
-    )
+class StateNumbers(NamedTuple):
+    """What a state that passed ``check_state_structure`` leaves to ``check_numbers``.
+
+    Attributes:
+        state: The view the numbers come from (to name a bad field).
+        layout: ``(S, J, K)``: segments, joint angles, polygon vertices.
+        values: Raw little-endian doubles of every position and joint angle,
+            in ``_position_fields`` order then ``joint_angles``.
+        quaternions: Raw doubles of ``root_orientation`` then
+            ``segment_orientations``.
+    """
+
+    state: pb.AvatarStateView
+    layout: tuple[int, int, int]
+    values: bytes
+    quaternions: bytes
 
 
 def _position_fields(state: pb.AvatarStateView) -> tuple[tuple[str, bytes], ...]:
@@ -138,46 +143,37 @@ def _position_fields(state: pb.AvatarStateView) -> tuple[tuple[str, bytes], ...]
 
 def _name_the_bad_value(state: pb.AvatarStateView, limits: Limits) -> Verdict:
     """Slow path once a vectorized check failed: which field, and why."""
+    tolerance = limits.quaternion_norm_tolerance
     fields = (
         *((name, raw, limits.max_abs_position_m) for name, raw in _position_fields(state)),
-        ("root_orientation", state.root_orientation, 1.0 + limits.quaternion_norm_tolerance),
-        (
-            "segment_orientations",
-            state.segment_orientations,
-            1.0 + limits.quaternion_norm_tolerance,
-        ),
         ("joint_angles", state.joint_angles, limits.max_abs_angle_rad),
+        ("root_orientation", state.root_orientation, 1.0 + tolerance),
+        ("segment_orientations", state.segment_orientations, 1.0 + tolerance),
     )
     for name, raw, bound in fields:
         verdict = _finite_and_bounded(np.frombuffer(raw, dtype="<f8").tolist(), bound, name)
         if verdict:
             return verdict
-    return Verdict("absurd_value", "a value is out of range")  # pragma: no cover
+    quaternions = np.frombuffer(
+        state.root_orientation + state.segment_orientations, dtype="<f8"
+    ).reshape(-1, 4)
+    worst = int(np.argmax(np.abs(np.einsum("ij,ij->i", quaternions, quaternions) - 1.0)))
+    name = "root_orientation" if worst == 0 else f"segment_orientations[{worst - 1}]"
+    return Verdict("absurd_value", f"{name} is not a unit quaternion")
 
 
-def check_state(
+def check_state_structure(
     state: pb.AvatarStateView,
     segment_count: int | None = None,
     joint_count: int | None = None,
     limits: Limits = DEFAULT_LIMITS,
     names_checked: bool = False,
-) -> Verdict | None:
-    """Check one avatar state on its own and against its skeleton's sizes.
-
-    Works on the wire-compatible ``AvatarStateView`` (arrays as raw
-    little-endian bytes, see ``footfall.proto``) so that all numbers are
-    checked by a handful of vectorized operations.
-
-    Args:
-        state: The parsed view of the state.
-        segment_count: ``S`` of the session's skeleton, ``None`` when unknown.
-        joint_count: ``J`` of the session's skeleton, ``None`` when unknown.
-        limits: Plausibility bounds.
-        names_checked: The user and session were already accepted (they
-            name a live session), skip their checks.
+) -> Verdict | StateNumbers:
+    """First half of ``check_state``: names, enums, shapes and scalars.
 
     Returns:
-        ``None`` when acceptable, else the first failure found.
+        The first failure found, or the arrays left for ``check_numbers``
+        (which checks many states at once).
     """
     if not names_checked:
         verdict = _name(state.user, "user", limits) or _name(state.session_id, "session_id", limits)
@@ -217,42 +213,24 @@ def check_state(
         return Verdict("bad_shape", f"{count} segments, the skeleton has {segment_count}")
     if joint_count is not None and joints != joint_count:
         return Verdict("bad_shape", f"{joints} joint angles, the skeleton has {joint_count}")
-    metrics = state.metrics
-    if len(metrics) > limits.max_metrics:
-        return Verdict("absurd_value", f"{len(metrics)} metrics, at most {limits.max_metrics}")
-    raw = b"".join((*(raw for _, raw in fields), root_orientation, orientations, joints_raw))
-    values = np.frombuffer(raw, dtype="<f8")
-    if not (np.abs(values) <= _bounds(count, joints, vertices, limits)).all():  # NaN fails too
-        return _name_the_bad_value(state, limits)
-    start = 3 * count + 21 + 2 * vertices
-    quaternions = values[start : start + 4 * (count + 1)].reshape(-1, 4)
-    squared = np.einsum("ij,ij->i", quaternions, quaternions)
-    tolerance = limits.quaternion_norm_tolerance
-    low, high = (1.0 - tolerance) ** 2, (1.0 + tolerance) ** 2
-    if not ((squared >= low) & (squared <= high)).all():
-        worst = int(np.argmax(np.abs(squared - 1.0)))
-        name = "root_orientation" if worst == 0 else f"segment_orientations[{worst - 1}]"
-        return Verdict("absurd_value", f"{name} is not a unit quaternion")
     left_yaw, right_yaw = state.left_foot.yaw, state.right_foot.yaw
     duration = plan.duration_s  # +inf: no contact switch planned (captured)
-    scalars = (
-        state.tracking_time_s,
-        state.send_time_s,
-        plan.alpha,
-        plan.omega_i,
-        left_yaw,
-        right_yaw,
-    )
+    send_time_s = state.send_time_s
+    alpha, omega_i = plan.alpha, plan.omega_i
+    scalars = (state.tracking_time_s, send_time_s, alpha, omega_i, left_yaw, right_yaw)
     if not math.isfinite(sum(scalars)) or math.isnan(duration):
         return Verdict("not_finite", "a time, foot yaw or plan scalar holds NaN or infinity")
     angle = limits.max_abs_angle_rad
     if abs(left_yaw) > angle or abs(right_yaw) > angle:
         return Verdict("absurd_value", f"foot yaw exceeds +-{angle:g}")
-    if state.send_time_s <= 0.0 or not (0.0 <= duration <= 1e3 or duration == math.inf):
+    if send_time_s <= 0.0 or not (0.0 <= duration <= 1e3 or duration == math.inf):
         return Verdict("absurd_value", "send_time_s or plan.duration_s out of range")
-    if abs(plan.omega_i) > 1e3 or abs(plan.alpha) > 1e3:
+    if abs(omega_i) > 1e3 or abs(alpha) > 1e3:
         return Verdict("absurd_value", "plan.omega_i or plan.alpha out of range")
+    metrics = state.metrics
     if metrics:
+        if len(metrics) > limits.max_metrics:
+            return Verdict("absurd_value", f"{len(metrics)} metrics, at most {limits.max_metrics}")
         verdict = _finite_and_bounded(metrics.values(), 1e12, "metrics")
         if verdict:
             return verdict
@@ -260,7 +238,102 @@ def check_state(
             verdict = _name(key, "metrics key", limits)
             if verdict:
                 return verdict
-    return None
+    return StateNumbers(
+        state,
+        (count, joints, vertices),
+        b"".join((*(raw for _, raw in fields), joints_raw)),
+        root_orientation + orientations,
+    )
+
+
+class _Bounds:
+    """Per-layout bound vectors, built once per layout and limits."""
+
+    def __init__(self) -> None:
+        self._cache: dict[tuple[int, int, int, int], np.ndarray] = {}
+
+    def get(self, layout: tuple[int, int, int], limits: Limits) -> np.ndarray:
+        key = (id(limits), *layout)
+        bounds = self._cache.get(key)
+        if bounds is None:
+            count, joints, vertices = layout
+            positions = 3 * count + 3 * 7 + 2 * vertices  # segments, 7 vectors, polygon
+            bounds = np.concatenate(
+                (
+                    np.full(positions, limits.max_abs_position_m),
+                    np.full(joints, limits.max_abs_angle_rad),
+                )
+            )
+            if len(self._cache) > 1024:
+                self._cache.clear()
+            self._cache[key] = bounds
+        return bounds
+
+
+_BOUNDS = _Bounds()
+
+
+def check_numbers(
+    items: Sequence[StateNumbers], limits: Limits = DEFAULT_LIMITS
+) -> list[Verdict | None]:
+    """Second half of ``check_state``, vectorized over many states.
+
+    Every position and joint angle must be finite and within the limits,
+    every quaternion of unit norm within the tolerance.
+
+    Returns:
+        One entry per item: ``None`` when its numbers are fine.
+    """
+    verdicts: list[Verdict | None] = [None] * len(items)
+    groups: dict[tuple[int, int, int], list[int]] = {}
+    for index, item in enumerate(items):
+        groups.setdefault(item.layout, []).append(index)
+    tolerance = limits.quaternion_norm_tolerance
+    low, high = (1.0 - tolerance) ** 2, (1.0 + tolerance) ** 2
+    for layout, indices in groups.items():
+        values = np.frombuffer(b"".join(items[k].values for k in indices), dtype="<f8")
+        values = values.reshape(len(indices), -1)
+        good = (np.abs(values) <= _BOUNDS.get(layout, limits)).all(axis=1)  # NaN fails too
+        quaternions = np.frombuffer(b"".join(items[k].quaternions for k in indices), dtype="<f8")
+        quaternions = quaternions.reshape(len(indices), -1, 4)
+        squared = np.einsum("nij,nij->ni", quaternions, quaternions)
+        good &= ((squared >= low) & (squared <= high)).all(axis=1)
+        if not good.all():
+            for position in np.flatnonzero(~good):
+                index = indices[int(position)]
+                verdicts[index] = _name_the_bad_value(items[index].state, limits)
+    return verdicts
+
+
+def check_state(
+    state: pb.AvatarStateView,
+    segment_count: int | None = None,
+    joint_count: int | None = None,
+    limits: Limits = DEFAULT_LIMITS,
+    names_checked: bool = False,
+) -> Verdict | None:
+    """Check one avatar state on its own and against its skeleton's sizes.
+
+    Works on the wire-compatible ``AvatarStateView`` (arrays as raw
+    little-endian bytes, see ``footfall.proto``). The server runs the same
+    two halves over a whole batch (``check_state_structure`` per message,
+    then ``check_numbers`` once).
+
+    Args:
+        state: The parsed view of the state.
+        segment_count: ``S`` of the session's skeleton, ``None`` when unknown.
+        joint_count: ``J`` of the session's skeleton, ``None`` when unknown.
+        limits: Plausibility bounds.
+        names_checked: The user and session were already accepted (they
+            name a live session), skip their checks.
+
+    Returns:
+        ``None`` when acceptable, else the first failure found.
+    """
+    result = check_state_structure(state, segment_count, joint_count, limits, names_checked)
+    if isinstance(result, Verdict):
+        return result
+    return check_numbers([result], limits)[0]
 
 
 def check_skeleton(skeleton: pb.Skeleton, limits: Limits = DEFAULT_LIMITS) -> Verdict | None:

@@ -308,7 +308,7 @@ def test_a_bug_on_one_message_is_counted_not_fatal(server, context, monkeypatch)
     def broken(*args, **kwargs):
         raise RuntimeError("boom")
 
-    monkeypatch.setattr(server, "handle_frames", broken)
+    monkeypatch.setattr(server, "_screen", broken)
     socket = raw_client(context, server)
     socket.send(b"anything")
     socket.send(b"anything again")
