@@ -82,6 +82,10 @@ class Kinematics:
         self._total_mass = float(model.masses.sum())
         self._com_local = model.com_local
         self._q_buffer = np.zeros(model.n_dofs + 1)
+        transforms = np.zeros((n, 4, 4))
+        transforms[:, 3, 3] = 1.0
+        transforms[:, :3, 3] = model.joint_offsets
+        self._local_transforms = transforms
 
     def local_rotations(self, q: np.ndarray) -> np.ndarray:
         """``(S, 3, 3, 3)`` elementary rotation of every slot (identity when empty)."""
@@ -111,19 +115,17 @@ class Kinematics:
         elementary = self.local_rotations(q)
         first = elementary[:, 0]
         first_two = first @ elementary[:, 1]
-        local = first_two @ elementary[:, 2]
-        rotations = np.empty((self._n, 3, 3))
-        positions = np.empty((self._n, 3))
-        rotations[0] = local[0]
-        positions[0] = q[:3]
-        for level, parents, offsets in zip(
-            self._levels, self._level_parents, self._level_offsets, strict=True
-        ):
-            parent_rotations = rotations[parents]
-            rotations[level] = parent_rotations @ local[level]
-            positions[level] = positions[parents] + np.einsum(
-                "nij,nj->ni", parent_rotations, offsets
-            )
+        # Homogeneous transforms: child = parent @ [[R_local, joint offset], [0, 1]],
+        # one gather, product and scatter per tree level.
+        local = self._local_transforms
+        np.matmul(first_two, elementary[:, 2], out=local[:, :3, :3])
+        local[0, :3, 3] = q[:3]
+        world = np.empty((self._n, 4, 4))
+        world[0] = local[0]
+        for level, parents in zip(self._levels, self._level_parents, strict=True):
+            world[level] = world[parents] @ local[level]
+        rotations = world[:, :3, :3]
+        positions = world[:, :3, 3]
         return KinematicState(rotations, positions, first, first_two)
 
     def joint_axes(self, state: KinematicState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -71,8 +71,32 @@ def quaternion_from_matrix(rotation: np.ndarray) -> np.ndarray:
     )
     small = w < 0.3
     if np.any(small):
-        out[small] = _quaternion_shepperd(r[small])
+        rows = r[small]
+        if len(rows) <= 8:
+            # A few rows: plain floats cost less than the vectorized method's calls.
+            out[small] = [_shepperd_one(row.reshape(-1).tolist()) for row in rows]
+        else:
+            out[small] = _quaternion_shepperd(rows)
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+def _shepperd_one(m: list[float]) -> tuple[float, float, float, float]:
+    """Quaternion (w >= 0) of one row-major rotation matrix by Shepperd's method."""
+    m00, m01, m02, m10, m11, m12, m20, m21, m22 = m
+    trace = m00 + m11 + m22
+    if trace >= m00 and trace >= m11 and trace >= m22:
+        s = 2.0 * math.sqrt(max(1.0 + trace, 1e-300))
+        q = (0.25 * s, (m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s)
+    elif m00 >= m11 and m00 >= m22:
+        s = 2.0 * math.sqrt(max(1.0 + m00 - m11 - m22, 1e-300))
+        q = ((m21 - m12) / s, 0.25 * s, (m01 + m10) / s, (m02 + m20) / s)
+    elif m11 >= m22:
+        s = 2.0 * math.sqrt(max(1.0 - m00 + m11 - m22, 1e-300))
+        q = ((m02 - m20) / s, (m01 + m10) / s, 0.25 * s, (m12 + m21) / s)
+    else:
+        s = 2.0 * math.sqrt(max(1.0 - m00 - m11 + m22, 1e-300))
+        q = ((m10 - m01) / s, (m02 + m20) / s, (m12 + m21) / s, 0.25 * s)
+    return q if q[0] >= 0.0 else (-q[0], -q[1], -q[2], -q[3])
 
 
 def _quaternion_shepperd(r: np.ndarray) -> np.ndarray:
