@@ -165,3 +165,34 @@ def test_rejection_memory_is_bounded():
 def test_parsed_garbage_is_not_a_client_message_kind():
     scene = pb.SceneState(server_time_s=1.0, sequence=3).SerializeToString()
     assert pb.ClientMessage.FromString(scene).WhichOneof("body") is None
+
+
+def test_numbers_of_a_batch_are_judged_per_state_across_layouts():
+    from server.validation import check_numbers, check_state_structure
+
+    good = state_message()
+    nan = state_message()
+    nan.segment_positions[7] = math.nan
+    small_skeleton_state = codec.state_to_proto(make_state("bob", 1))
+    del small_skeleton_state.segment_positions[-3:]
+    del small_skeleton_state.segment_orientations[-4:]
+    far = state_message()
+    far.zmp[0] = 1e9
+    tilted = state_message()
+    tilted.root_orientation[:] = [2.0, 0.0, 0.0, 0.0]
+    items = [
+        check_state_structure(as_view(message))
+        for message in (good, nan, small_skeleton_state, far, tilted, good)
+    ]
+    verdicts = check_numbers(items)
+    assert [v.reason if v else None for v in verdicts] == [
+        None,
+        "not_finite",
+        None,
+        "absurd_value",
+        "absurd_value",
+        None,
+    ]
+    assert verdicts[1].detail == "segment_positions holds NaN or infinity"
+    assert verdicts[3].detail == "zmp exceeds +-10000"
+    assert verdicts[4].detail == "root_orientation exceeds +-1.05"
