@@ -162,6 +162,11 @@ def frames_in(folder: Path) -> int:
     return len(list(folder.glob("frame_*.png"))) if folder.is_dir() else 0
 
 
+def newest_frame(folder: Path) -> np.ndarray | None:
+    frames = sorted(folder.glob("frame_*.png"))
+    return np.asarray(Image.open(frames[-1])) if frames else None
+
+
 def test_live_viewer_survives_joins_leaves_and_a_server_that_goes_and_comes_back(
     recording, tmp_path
 ):
@@ -176,9 +181,9 @@ def test_live_viewer_survives_joins_leaves_and_a_server_that_goes_and_comes_back
             f"127.0.0.1:{port}",
             "--headless",
             "--frames",
-            "40",
+            "100",
             "--fps",
-            "6",
+            "10",
             "--out",
             str(out),
             "--wait",
@@ -189,11 +194,21 @@ def test_live_viewer_survives_joins_leaves_and_a_server_that_goes_and_comes_back
         wait_for(lambda: frames_in(out) >= 10, 60.0, "ten live frames")
         processes.kill(server)
         gone_at = frames_in(out)
-        wait_for(lambda: frames_in(out) >= gone_at + 12, 30.0, "frames while the server is away")
+        wait_for(
+            lambda: frames_in(out) > gone_at and disconnected(newest_frame(out)),
+            30.0,
+            "a frame showing the server gone",
+        )
         processes.start(*replay, name="replay-again")
-        wait_for(lambda: viewer.poll() is not None, 60.0, "the viewer to finish its 40 frames")
+        back_at = frames_in(out)
+        wait_for(
+            lambda: frames_in(out) > back_at and not disconnected(newest_frame(out)),
+            40.0,
+            "a frame showing the server back",
+        )
+        wait_for(lambda: viewer.poll() is not None, 60.0, "the viewer to finish its 100 frames")
         assert viewer.returncode == 0, processes.log(viewer)
-    images = [np.asarray(Image.open(out / f"frame_{k:05d}.png")) for k in range(40)]
-    flags = [disconnected(image) for image in images]
-    assert not flags[5] and any(flags[gone_at:]), flags
-    assert not flags[-1], flags  # reconnected by the end
+    assert frames_in(out) == 100
+    flags = [disconnected(np.asarray(Image.open(out / f"frame_{k:05d}.png"))) for k in range(100)]
+    assert not any(flags[:5]) and any(flags[gone_at : back_at + 1]), flags
+    assert not flags[-1], flags  # still connected at the end
