@@ -103,6 +103,18 @@ static double cost_gradient(const Problem *pr, const double *v, double *gradient
     return 0.5 * cost;
 }
 
+/* 1/2 |Dv - e|^2 alone (the line search needs no gradient) */
+static double cost_of(const Problem *pr, const double *v)
+{
+    double cost = 0.0, previous = pr->lambda_0;
+    for (int j = 0; j < pr->m; j++) {
+        double r = v[j] - previous;
+        cost += r * r;
+        previous = v[j];
+    }
+    return 0.5 * cost;
+}
+
 /* _Problem.boundedness */
 static double boundedness(const Problem *pr, const double *v, Work *w)
 {
@@ -537,12 +549,11 @@ static double qp(const Problem *pr, const double *v, double b, Work *w, int *box
     double scale = 1.0 + max_abs(g0, m) + PENALTY * fabs(b) * max_abs(c, m);
     for (int iteration = 0; iteration < 10 * (m + 1); iteration++) {
         int k = 0;
-        for (int j = 0; j < m; j++) {
-            if (box[j] == FREE) w->free_index[k++] = j;
-        }
         double c_fixed = 0.0, a_fixed = 0.0;
         for (int j = 0; j < m; j++) {
-            if (box[j] != FREE) {
+            if (box[j] == FREE) {
+                w->free_index[k++] = j;
+            } else {
                 c_fixed += c[j] * p[j];
                 a_fixed += pr->a[j] * p[j];
             }
@@ -556,24 +567,25 @@ static double qp(const Problem *pr, const double *v, double b, Work *w, int *box
             eps[1] = 0.0;
             r = 2;
         }
+        /* D^T D restricted to the free set: diagonal 2 (1 for the last variable), -1 between
+         * free neighbours; fixed neighbours couple through -p. */
         for (int s = 0; s < k; s++) {
             int i = w->free_index[s];
             double coupling = 0.0;
-            if (i > 0 && box[i - 1] != FREE) coupling += dtd(m, i, i - 1) * p[i - 1];
-            if (i < m - 1 && box[i + 1] != FREE) coupling += dtd(m, i, i + 1) * p[i + 1];
+            if (i > 0 && box[i - 1] != FREE) coupling -= p[i - 1];
+            if (i < m - 1 && box[i + 1] != FREE) coupling -= p[i + 1];
             w->rhs[s] = -(g0[i] + coupling);
             w->col0[s] = c[i];
             w->col1[s] = pr->a[i];
-            w->tdiag[s] = dtd(m, i, i);
-            w->toff[s] = s < k - 1 ? dtd(m, i, w->free_index[s + 1]) : 0.0;
+            w->tdiag[s] = i == m - 1 ? 1.0 : 2.0;
+            w->toff[s] = s < k - 1 && w->free_index[s + 1] == i + 1 ? -1.0 : 0.0;
         }
         double y[2] = {0.0, 0.0};
         if (eqp(k, TRIDIAGONAL, w->rhs, r, w->col0, w->col1, d, eps, w->x, y, w) != EQP_OK) break;
         multiplier = y[0];
         double nu = r > 1 ? y[1] : 0.0;
-        for (int j = 0; j < m; j++) w->candidate[j] = box[j] != FREE ? p[j] : 0.0;
-        for (int s = 0; s < k; s++) w->candidate[w->free_index[s]] = w->x[s];
-        for (int j = 0; j < m; j++) {
+        for (int j = 0, s = 0; j < m; j++) {
+            w->candidate[j] = box[j] != FREE ? p[j] : w->x[s++];
             w->direction[j] = w->candidate[j] - p[j];
             w->trial[j] = v[j] + p[j];
         }
@@ -593,9 +605,9 @@ static double qp(const Problem *pr, const double *v, double b, Work *w, int *box
         int slab_on = *slab_state != FREE;
         for (int j = 0; j < m; j++) {
             double hp = 0.0;
-            if (j > 0) hp += dtd(m, j, j - 1) * p[j - 1];
-            hp += dtd(m, j, j) * p[j];
-            if (j < m - 1) hp += dtd(m, j, j + 1) * p[j + 1];
+            if (j > 0) hp -= p[j - 1];
+            hp += (j == m - 1 ? 1.0 : 2.0) * p[j];
+            if (j < m - 1) hp -= p[j + 1];
             w->gradient[j] = hp + g0[j] + multiplier * c[j] + (slab_on ? nu * pr->a[j] : 0.0);
         }
         int release = worst_multiplier(w->gradient, box, m, *slab_state, nu, DUAL_TOLERANCE * scale);
@@ -652,8 +664,7 @@ static double phase1(const Problem *pr, Work *w, double *v, int *box, int *slab_
         while (alpha >= MIN_STEP) {
             for (int j = 0; j < m; j++) w->trial[j] = clip(v[j] + alpha * w->p[j], pr->lower, pr->upper);
             double trial_b = boundedness(pr, w->trial, w);
-            double trial_merit =
-                cost_gradient(pr, w->trial, w->gradient) + 0.5 * PENALTY * trial_b * trial_b;
+            double trial_merit = cost_of(pr, w->trial) + 0.5 * PENALTY * trial_b * trial_b;
             if (trial_merit <= merit + ARMIJO * alpha * slope) break;
             alpha *= BACKTRACK;
         }
