@@ -372,6 +372,11 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         "latency_ms_p99": round(float(p99), 4),
         "latency_ms_max": round(float(values.max()), 4),
         "server_cpu_fraction": round(float(cpu_fraction), 4),
+        "server_cpu_us_per_state": (
+            round(float((cpu_end - cpu_start) / measured_sent * 1e6), 2)
+            if cpu_start is not None and cpu_end is not None and measured_sent
+            else None
+        ),
         "server_rejected": dict(probe.rejected) if probe is not None else None,
         "server_accepted": probe.accepted if probe is not None else None,
         "server_ingest_latency_ms_p50": (
