@@ -431,6 +431,8 @@ def _broadcast_parameters(
 
 def _check_table(table: np.ndarray) -> None:
     """Raise ValueError (naming the parameter) unless every row is a valid problem."""
+    if table.shape[0] == 0:
+        return
     low = table.min(axis=0)
     high = table.max(axis=0)
     gaps = (table[:, 2] - table[:, 1]).min(), (table[:, 4] - table[:, 3]).min()

@@ -371,3 +371,12 @@ def test_status_agrees_with_ipopt_on_random_parameters(problem):
             assert fast.cost <= reference.cost * (1 + 1e-6) + 1e-9
     else:
         assert reference.status != "optimal"
+
+
+@pytest.mark.parametrize("backend", ["fast", "numpy", "casadi"])
+def test_an_empty_batch_gives_an_empty_solution(backend):
+    arguments = {name: P01[name] for name in SCALAR_PARAMETERS}
+    arguments["omega_i_min"] = arguments["omega_i_max"] = np.zeros(0)
+    batch = BatchSolver(P01["delta"], backend=backend).solve(**arguments)
+    assert len(batch) == 0
+    assert batch.phi.shape == (0, 11) and batch.lambda_.shape == (0, 10)
