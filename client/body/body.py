@@ -42,8 +42,8 @@ UPPER_BODY_TARGETS: tuple[str, ...] = ("waist", "head", "left_hand", "right_hand
 """The targets whose largest error is ``BodyPose.upper_body_error_max_m``."""
 TRUNK_TWIST_SHARE = 0.4
 """Share of the head's yaw relative to the pelvis taken by the trunk (the rest by neck, head)."""
-REFINE_MAX_ITERATIONS = 10
-"""Iteration cap of the DLS refinement inside a tick."""
+REFINE_MAX_ITERATIONS = 4
+"""Iteration cap of the DLS refinement inside a tick (it goes on from there next tick)."""
 LEG_SWIVEL_STEPS_RAD = (0.15, 0.3, 0.45, 0.6)
 """Outward knee swivels tried, in order, when the legs cross and touch, rad."""
 REFINE_RETRY_TICKS = 25
@@ -311,8 +311,17 @@ class Body:
         spine_lengths = [model.joint_offsets[index[n], 2] for n in ("thorax", "neck", "head")]
         self._spine_reach = float(sum(spine_lengths))
         self._spine_shortest = self._spine.shortest_distance
+        # From the shoulder: the arm, plus what the clavicle's range can move the shoulder.
+        clavicle_swing = float(
+            max(
+                abs(model.lower[self._arm_dofs[0, :2]]).max(),
+                model.upper[self._arm_dofs[0, :2]].max(),
+            )
+        )
         self._arm_reach = float(
-            np.linalg.norm(self._clavicle_vector) + self._upper_arm_length + self._forearm_length
+            self._upper_arm_length
+            + self._forearm_length
+            + 2.0 * np.linalg.norm(self._clavicle_vector) * math.sin(0.5 * clavicle_swing)
         )
         self._refined_last = False
         self._rejected_errors: list[float] | None = None
@@ -660,8 +669,8 @@ class Body:
             wrist = goals.hand_positions[side]
             if wrist is None:
                 continue
-            clavicle = positions[SEGMENT_INDEX[f"{name.split('_')[0]}_clavicle"]].tolist()
-            reachable.append(math.dist(clavicle, wrist) <= self._arm_reach)
+            shoulder = positions[SEGMENT_INDEX[f"{name.split('_')[0]}_upper_arm"]].tolist()
+            reachable.append(math.dist(shoulder, wrist) <= self._arm_reach)
         return any(reachable)
 
     def _refine_due(self, errors: dict[str, float]) -> bool:
