@@ -409,7 +409,7 @@ def _broadcast_parameters(
     first axis of a (B, n) delta.
     """
     values = [parameters[name] for name in SCALAR_PARAMETERS]
-    if all(type(value) is float or type(value) is int for value in values):
+    if all(isinstance(value, float | int) for value in values):
         # Common case (one problem, or one set of scalars for a (B, n) delta): checked in Python.
         g, lambda_min, lambda_max, omega_i_min, omega_i_max, z_bar, zd_bar, z_f = values
         table = np.empty((delta.shape[0] if delta.ndim == 2 else 1, len(values)))
@@ -454,7 +454,7 @@ def _parameter_table(delta: np.ndarray, values: list[Any]) -> np.ndarray:
     """(B, 8) table of scalars or (B,) arrays broadcast together (and with a (B, n) delta)."""
     arrays: dict[str, np.ndarray] = {}
     for name, value in zip(SCALAR_PARAMETERS, values, strict=True):
-        if type(value) is float or type(value) is int:
+        if isinstance(value, float | int):
             continue
         try:
             column = np.asarray(value, dtype=float)
