@@ -826,7 +826,7 @@ class Planner:
         z_bar = float(position[2] - ground_z)
         z_f = min(max(z_bar, self.config.h_min), self.config.h_max)
         omega_low, omega_high = math.inf, -math.inf
-        if z_bar > 0.0:
+        if z_bar > 0.0 and self.config.method != "capture-point":
             omega_low, omega_high = self._vertical(z_bar, float(velocity[2]), z_f)
             omega_low = max(omega_low, self.omega_min) + OMEGA_RANGE_SHRINK
             omega_high = min(omega_high, self.omega_max) - OMEGA_RANGE_SHRINK
