@@ -43,7 +43,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seconds", type=float, default=10.0, help="measured duration, s")
     parser.add_argument("--warmup", type=float, default=2.0, help="unmeasured start, s")
     parser.add_argument("--generators", type=int, default=2, help="load generator processes")
-    parser.add_argument("--segments", type=int, default=17, help="segments per avatar")
+    parser.add_argument(
+        "--segments", type=int, default=21, help="segments per avatar (the body has 21)"
+    )
     parser.add_argument("--port", type=int, default=0, help="base port (0: pick a free one)")
     parser.add_argument(
         "--server-nice",
@@ -80,6 +82,11 @@ def _free_base_port() -> int:
     raise RuntimeError("no free port triple on 127.0.0.1")
 
 
+def _joints(segments: int) -> int:
+    """Joint angles of a body of ``segments`` segments (52 for the 21 of client.body)."""
+    return round(52 * segments / 21)
+
+
 def _messages(user: str, segments: int) -> tuple[bytes, bytes]:
     """Encoded Skeleton ClientMessage and the AvatarState base of one client."""
     from proto.footfall.v1 import footfall_pb2 as pb
@@ -95,7 +102,7 @@ def _messages(user: str, segments: int) -> tuple[bytes, bytes]:
         radii=[0.05] * segments,
         lengths=[0.2] * segments,
         masses=[70.0 / segments] * segments,
-        joint_names=[f"joint_{k}" for k in range(2 * segments)],
+        joint_names=[f"joint_{k}" for k in range(_joints(segments))],
         height_m=1.75,
         mass_kg=70.0,
         colour=[0.5, 0.5, 0.5],
@@ -108,7 +115,7 @@ def _messages(user: str, segments: int) -> tuple[bytes, bytes]:
         method=pb.METHOD_CPS,
         root_position=[0.0, 0.0, 0.95],
         root_orientation=[1.0, 0.0, 0.0, 0.0],
-        joint_angles=rng.uniform(-1, 1, 2 * segments).tolist(),
+        joint_angles=rng.uniform(-1, 1, _joints(segments)).tolist(),
         segment_positions=rng.uniform(-1, 1, 3 * segments).tolist(),
         segment_orientations=quaternions.ravel().tolist(),
         com_tracked=[0.0, 0.0, 0.95],
