@@ -149,6 +149,27 @@ def batched(problems: Sequence[CaptureProblem], size: int, repeats: int) -> floa
     return float(np.median(times)) * 1e6 / size
 
 
+def interleaved_ratio(
+    first: Sequence[CaptureProblem], second: Sequence[CaptureProblem], size: int, repeats: int
+) -> tuple[float, float]:
+    """Median µs per problem of two batches timed alternately (both see the same load)."""
+    solvers = []
+    for problems in (first, second):
+        chosen = [problems[index % len(problems)] for index in range(size)]
+        delta, parameters = _batch_arguments(chosen)
+        solver = BatchSolver(delta)
+        solver.solve(**parameters)
+        solvers.append((solver, parameters))
+    times = np.empty((repeats, 2))
+    for index in range(repeats):
+        for which, (solver, parameters) in enumerate(solvers):
+            start = time.perf_counter()
+            solver.solve(**parameters)
+            times[index, which] = time.perf_counter() - start
+    medians = np.median(times, axis=0) * 1e6 / size
+    return float(medians[0]), float(medians[1])
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``footfall bench solver``."""
     parser.add_argument("--json", type=Path, metavar="OUT", help="write the figures as JSON here")
@@ -228,9 +249,9 @@ def run(args: argparse.Namespace) -> int:
     _say("n = 20 against n = 10 on resampled instances ...")
     ten = [resampled(problem, 10) for problem in n10]
     twenty = [resampled(problem, 20) for problem in n10]
-    repeats = max(20, args.repeats // 2)
-    figures["resampled_n10_batch256_us_per_problem"] = batched(ten, 256, repeats)
-    figures["resampled_n20_batch256_us_per_problem"] = batched(twenty, 256, repeats)
+    ten_us, twenty_us = interleaved_ratio(ten, twenty, 256, max(40, args.repeats))
+    figures["resampled_n10_batch256_us_per_problem"] = ten_us
+    figures["resampled_n20_batch256_us_per_problem"] = twenty_us
     figures["n20_over_n10"] = (
         figures["resampled_n20_batch256_us_per_problem"]
         / figures["resampled_n10_batch256_us_per_problem"]

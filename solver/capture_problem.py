@@ -470,11 +470,11 @@ def _parameter_table(delta: np.ndarray, values: list[Any]) -> np.ndarray:
     shapes = {name: column.shape for name, column in arrays.items()}
     if delta.ndim == 2:
         shapes["delta"] = delta.shape[:1]
-    try:
-        (size,) = np.broadcast_shapes(*shapes.values(), (1,))
-    except ValueError:
+    sizes = {shape[0] for shape in shapes.values() if shape} - {1}
+    if len(sizes) > 1:
         listing = ", ".join(f"{name} {shape}" for name, shape in shapes.items())
-        raise ValueError(f"parameters must broadcast to one batch size B, got {listing}") from None
+        raise ValueError(f"parameters must broadcast to one batch size B, got {listing}")
+    size = sizes.pop() if sizes else 1
     table = np.empty((size, len(SCALAR_PARAMETERS)))
     for index, name in enumerate(SCALAR_PARAMETERS):
         table[:, index] = arrays.get(name, values[index])
