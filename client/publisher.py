@@ -198,6 +198,8 @@ class Publisher:
 
     def close(self) -> None:
         """Close the sockets (idempotent)."""
+        if self._socket.closed:
+            return
         self._socket.disable_monitor()
         self._monitor.close(linger=0)
         self._socket.close(linger=0)

@@ -98,3 +98,9 @@ def test_a_publisher_serves_one_user_and_session():
             ValueError, match="^state: expected user/session a/session-alice, got a/another$"
         ):
             publisher.publish(other)
+
+
+def test_close_is_idempotent():
+    publisher = Publisher(f"127.0.0.1:{free_base_port()}", make_skeleton())
+    publisher.close()
+    publisher.close()
