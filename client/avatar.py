@@ -29,6 +29,14 @@ from solver.planner import Planner, PlannerConfig
 from solver.zmp import measured_zmp
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+LATERAL_INNER_M = 0.10
+"""Inner lateral edge of the reachable areas for a 1.75 m body, in m (scaled with height).
+
+Wider than the planner's default (0.04 m): the measured ZMP of a walking
+pendulum sways about 0.07 m to each side of the CoM path (the CoM sways ~2 cm,
+and its lateral acceleration adds the rest, r = c - c̈/λ), so soles set 0.04 m
+apart leave it outside for most of the single support. Measured on the
+synthetic straight walk (figure8?size=60): contact stability 0.62 -> 0.93."""
 _MIN_TIME_STEP_S = 1e-6
 
 
@@ -63,9 +71,9 @@ class AvatarConfig:
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
                 raise ValueError(f"{name}: expected a finite value > 0, got {value}")
-        if not 0.5 <= self.height_m <= 2.5:
+        if not 0.5 < self.height_m < 2.5:
             raise ValueError(
-                f"height_m: expected a human height in [0.5, 2.5] m, got {self.height_m}"
+                f"height_m: expected a human height in (0.5, 2.5) m, got {self.height_m}"
             )
         if self.colour is not None and (
             len(self.colour) != 3 or not all(0.0 <= c <= 1.0 for c in self.colour)
@@ -119,7 +127,9 @@ class Avatar:
         self.config = config or AvatarConfig()
         self.session_id = uuid.uuid4().hex
         self.planner_config = PlannerConfig.for_body(
-            self.config.height_m, method=self.config.method
+            self.config.height_m,
+            method=self.config.method,
+            lateral_inner_m=LATERAL_INNER_M * self.config.height_m / 1.75,
         )
         self.gait_config = GaitConfig.for_body(
             self.config.height_m,

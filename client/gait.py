@@ -81,6 +81,9 @@ class GaitConfig:
             when the CoM is still not captured, in s.
         weight_margin_m: The weight counts as transferred when the ZMP is inside
             the new stance sole by this margin, in m.
+        step_delay_s: How long the CoM must stay uncapturable over both soles
+            before a step starts from standing, in s (a standing human rides
+            out brief excursions of the ZMP with the ankles and hips).
         ground_z: Height of the (flat) ground, in m.
     """
 
@@ -93,8 +96,9 @@ class GaitConfig:
     step_max_s: float = 0.8
     double_support_fraction: float = 0.2
     double_support_min_s: float = 0.05
-    double_support_max_s: float = 0.25
+    double_support_max_s: float = 0.40
     weight_margin_m: float = 0.0
+    step_delay_s: float = 0.0
     ground_z: float = 0.0
 
     def __post_init__(self) -> None:
@@ -111,7 +115,9 @@ class GaitConfig:
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
                 raise ValueError(f"{name}: expected a finite value > 0, got {value}")
-        for name in ("double_support_min_s", "double_support_max_s", "weight_margin_m"):
+        for name in (
+            "double_support_min_s", "double_support_max_s", "weight_margin_m", "step_delay_s"
+        ):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
                 raise ValueError(f"{name}: expected a finite value >= 0, got {value}")
@@ -391,7 +397,9 @@ class Gait:
         if not math.isfinite(self._unbalanced_since_s):
             self._unbalanced_since_s = time_s
         waited = time_s - self._unbalanced_since_s + _TIME_TOLERANCE_S
-        if weight_moved or waited >= self.config.double_support_max_s:
+        if waited < self.config.step_delay_s:
+            return
+        if weight_moved or waited >= self.config.step_delay_s + self.config.double_support_max_s:
             self._unbalanced_since_s = math.nan
             self._lift_off(time_s, swing, self._plan(*state, stance, both=False), stance)
 
@@ -479,6 +487,11 @@ class Gait:
                 self._time_s, foot.position, foot.velocity,
                 self._landing_time_s, self._landing, np.zeros(3), time_s,
             )
+        if foot.position[2] < self.config.ground_z:
+            # a landing moved in flight can bend the re-interpolated cubic below
+            # the ground: the sole skims the ground instead of entering it
+            foot.position[2] = self.config.ground_z
+            foot.velocity[2] = max(float(foot.velocity[2]), 0.0)
         return False
 
     # -- helpers --------------------------------------------------------------

@@ -182,6 +182,14 @@ def test_a_step_from_standing_waits_for_the_weight_on_the_stance_foot():
     assert states[lift].swing_foot == RIGHT
 
 
+def test_a_step_from_standing_waits_out_the_step_delay():
+    config = GaitConfig(step_delay_s=0.12)
+    gait = Gait(config, stepper(0.3, 0.4))
+    states = run(gait, 40, zmp=lambda t: np.array([0.0, -0.08]))
+    lift = next(k for k, s in enumerate(states) if s.phase == "swing")
+    assert lift == 12
+
+
 def test_captured_over_the_new_stance_foot_means_standing_still():
     def rule(planner_input: PlannerInput):
         if planner_input.support_centre[0] > 0.2:  # the left foot, after its step
@@ -227,6 +235,23 @@ def test_retargeting_keeps_the_swing_continuous_and_lands_on_the_new_point():
     assert np.allclose(states[landing].feet[LEFT].position, [0.5, 0.3, 0.0])
     path = np.array([s.feet[LEFT].position for s in states[: landing + 1]])
     assert np.max(np.linalg.norm(np.diff(path, axis=0), axis=1)) < 0.06
+    assert np.min(path[:, 2]) >= 0.0  # never below the ground
+
+
+def test_a_late_retarget_never_takes_the_sole_below_the_ground():
+    def rule(planner_input: PlannerInput):
+        rule.calls += 1
+        late = rule.calls > 35  # just before landing, the target jumps back and sideways
+        landing = np.array([-0.2, 0.3, 0.0]) if late else np.array([0.4, 0.1, 0.0])
+        return "feasible", landing, max(0.4 - 0.01 * rule.calls, 0.0)
+
+    rule.calls = 0
+    gait = Gait(GaitConfig(), FakePlanner(rule))
+    states = run(gait, 60, zmp=lambda t: np.array([0.0, -0.08]))
+    heights = [s.feet[LEFT].position[2] for s in states]
+    assert min(heights) >= 0.0
+    landing = next(k for k, s in enumerate(states) if s.landed)
+    assert np.allclose(states[landing].feet[LEFT].position, [-0.2, 0.3, 0.0])
 
 
 @pytest.mark.parametrize(("duration", "expected_ticks"), [(10.0, 80), (0.45, 80), (0.0, 30)])

@@ -68,7 +68,7 @@ def test_reconstruct_a_csv_with_feet_reports_truth_and_writes_bvh(tmp_path, caps
         (["missing.csv", "--out", "x.npz"], "footfall reconstruct: missing.csv: no such file"),
         (["figure8", "--out", "x.txt"], "footfall reconstruct: --out: expected a .npz file name"),
         (["figure8", "--out", "x.npz", "--height", "9"],
-         "footfall reconstruct: height_m: expected a human height in [0.5, 2.5] m, got 9.0"),
+         "footfall reconstruct: height_m: expected a human height in (0.5, 2.5) m, got 9.0"),
     ],
 )
 def test_bad_input_exits_2_with_a_message(tmp_path, monkeypatch, capsys, arguments, message):
