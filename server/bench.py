@@ -55,6 +55,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="run the server at this nice value (negative needs root; shields it from a "
         "loaded machine, the CPU figure stays its own)",
     )
+    parser.add_argument(
+        "--cost-only",
+        action="store_true",
+        help="only the server's CPU per state, in-process over inproc sockets (no TCP, no "
+        "scheduling waits: the figure that a loaded machine distorts least)",
+    )
     parser.add_argument("--json", type=Path, metavar="OUT", help="also write the results here")
 
 
@@ -230,6 +236,65 @@ def _wait_listening(port: int, server: subprocess.Popen, timeout_s: float) -> No
         except OSError:
             time.sleep(0.05)
     raise RuntimeError(f"the server did not listen on port {port} within {timeout_s:g} s")
+
+
+def measure_cost(clients: int, ticks: int, segments: int) -> dict[str, Any]:
+    """CPU of the server's ingest path per state, in-process.
+
+    ``clients`` DEALERs queue ``ticks`` states each on an inproc ROUTER; the
+    server then drains, screens, checks (batched) and admits them exactly as
+    its loop does, timed with ``time.process_time``.
+    """
+    import zmq
+
+    from server import wire
+    from server.service import MasterServer, ServerConfig
+
+    context = zmq.Context()
+    server = MasterServer(ServerConfig(port=_free_base_port()), context=context)
+    try:
+        server.ingest.bind(f"inproc://bench-{os.getpid()}")
+        dealers, bases = [], []
+        for index in range(clients):
+            dealer = context.socket(zmq.DEALER)
+            dealer.setsockopt(zmq.SNDHWM, 0)
+            dealer.setsockopt(zmq.LINGER, 0)
+            dealer.connect(f"inproc://bench-{os.getpid()}")
+            skeleton, base = _messages(f"bench-{index:03d}", segments)
+            dealer.send(skeleton)
+            dealers.append(dealer)
+            bases.append(base)
+        time.sleep(0.2)
+        server._drain_ingest([])  # the skeletons
+        for sequence in range(ticks):
+            for dealer, base in zip(dealers, bases, strict=True):
+                stamp = struct.pack("<d", time.time())
+                inner = b"".join(
+                    (base, wire.varint_field(3, sequence), b"\x21", stamp, b"\x29", stamp)
+                )
+                dealer.send(wire.length_field(1, inner))
+        time.sleep(0.5)
+        forwarded: list[bytes] = []
+        started = time.process_time()
+        while True:
+            count = len(forwarded)
+            server._drain_ingest(forwarded)
+            if len(forwarded) == count:
+                break
+        cpu_s = time.process_time() - started
+        for dealer in dealers:
+            dealer.close(linger=0)
+    finally:
+        server.close()
+        context.term()
+    return {
+        "clients": clients,
+        "states": len(forwarded),
+        "segments": segments,
+        "rejected": dict(server.rejections.counts),
+        "server_cpu_us_per_state": round(cpu_s / max(1, len(forwarded)) * 1e6, 2),
+        "load_average_1min": round(os.getloadavg()[0], 2),
+    }
 
 
 def _cpu_seconds(pid: int) -> float:
@@ -417,7 +482,10 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
-    results = measure(args)
+    if args.cost_only:
+        results = measure_cost(args.clients, max(1, round(args.rate * args.seconds)), args.segments)
+    else:
+        results = measure(args)
     text = json.dumps(results, indent=2)
     print(text)
     if args.json is not None:

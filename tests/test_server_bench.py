@@ -50,3 +50,11 @@ def test_bench_network_refuses_bad_options():
         timeout=60,
     )
     assert result.returncode == 2 and "expected 1..1000 clients" in result.stderr
+
+
+def test_cost_only_pushes_every_state_through_the_real_ingest_path():
+    from server.bench import measure_cost
+
+    result = measure_cost(clients=3, ticks=20, segments=21)
+    assert result["states"] == 60 and result["rejected"] == {}
+    assert result["server_cpu_us_per_state"] > 0
