@@ -251,6 +251,18 @@ def feasible_alpha_intervals(
 CANDIDATE_INSET = 0.005
 """Share of the α set's length kept free at each end by ``spread_candidates``."""
 
+_SHARES: dict[int, np.ndarray] = {}
+
+
+def _candidate_shares(count: int) -> np.ndarray:
+    """Positions of ``count`` candidates as shares of the α set's length (cached)."""
+    if count not in _SHARES:
+        if count == 1:
+            _SHARES[count] = np.array([0.5])
+        else:
+            _SHARES[count] = np.linspace(CANDIDATE_INSET, 1.0 - CANDIDATE_INSET, count)
+    return _SHARES[count]
+
 
 def spread_candidates(lower: np.ndarray, upper: np.ndarray, count: int) -> np.ndarray:
     """``count`` α values spread evenly over a union of intervals.
@@ -268,14 +280,16 @@ def spread_candidates(lower: np.ndarray, upper: np.ndarray, count: int) -> np.nd
         union is empty.
     """
     lengths = np.maximum(upper - lower, 0.0)
-    total = float(np.sum(lengths))
-    if total <= 0.0:
+    filled = np.flatnonzero(lengths > 0.0)
+    if filled.size == 0:
         return np.zeros(0)
+    shares = _candidate_shares(count)
+    if filled.size == 1:  # the usual case: the α set of a convex region is one interval
+        only = int(filled[0])
+        return np.asarray(lower[only] + shares * lengths[only])
     cumulative = np.cumsum(lengths)
-    if count == 1:
-        positions = np.array([0.5 * total])
-    else:
-        positions = total * np.linspace(CANDIDATE_INSET, 1.0 - CANDIDATE_INSET, count)
+    total = float(cumulative[-1])
+    positions = total * shares
     index = np.minimum(np.searchsorted(cumulative, positions, side="right"), len(lengths) - 1)
     before = cumulative[index] - lengths[index]
     return np.asarray(lower[index] + (positions - before))

@@ -371,9 +371,8 @@ def exit_fraction_halfplanes(
     """
     slack = offsets - normals @ start  # (K,), >= 0 when start is inside
     rates = (ends - start) @ normals.T  # (B, K)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        limits = np.where(rates > 0.0, slack / np.where(rates > 0.0, rates, 1.0), np.inf)
-    return np.asarray(np.clip(np.min(limits, axis=1), 0.0, 1.0))
+    limits = np.divide(slack, rates, out=np.full(rates.shape, np.inf), where=rates > 0.0)
+    return np.minimum(np.maximum(limits.min(axis=1), 0.0), 1.0)
 
 
 def sole_polygon(centre: np.ndarray, yaw: float, length: float, width: float) -> np.ndarray:
