@@ -47,6 +47,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=transport.MAX_MESSAGE_BYTES,
         help="reject larger client frames",
     )
+    parser.add_argument(
+        "--max-avatars", type=int, default=256, help="refuse new users beyond this many"
+    )
     parser.add_argument("--quiet", action="store_true", help="log warnings only")
 
 
@@ -69,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
             curve_dir=args.curve,
             record_path=args.record,
             max_message_bytes=args.max_message_bytes,
+            max_avatars=args.max_avatars,
         )
         server = MasterServer(config)
     except ValueError as error:
@@ -97,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
     )
     if config.curve_dir is None:
         log.warning(transport.UNAUTHENTICATED_WARNING)
+        if not args.bind.startswith("127.") and args.bind not in ("localhost", "::1"):
+            log.warning("listening on %s without CURVE: other machines can reach it", args.bind)
     else:
         log.info("CURVE on: keys from %s, clients allow-listed in its authorized/", args.curve)
     if config.record_path is not None:

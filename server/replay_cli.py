@@ -29,7 +29,12 @@ logger = logging.getLogger("footfall.replay")
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``footfall replay``."""
     parser.add_argument("file", type=Path, metavar="FILE", help="recording from --record")
-    parser.add_argument("--bind", default=transport.DEFAULT_HOST, metavar="HOST")
+    parser.add_argument(
+        "--bind",
+        default=transport.DEFAULT_HOST,
+        metavar="HOST",
+        help="interface to listen on; 0.0.0.0 for viewers on other machines",
+    )
     parser.add_argument(
         "--port",
         type=int,

@@ -99,6 +99,8 @@ class ServerConfig:
             )
         if not 0.0 <= self.batch_interval_s <= 0.1:
             raise ValueError(f"batch_interval_s: expected 0..0.1, got {self.batch_interval_s}")
+        if self.max_avatars < 1:
+            raise ValueError(f"max_avatars: expected >= 1, got {self.max_avatars}")
         if self.viewer_high_water_mark < 1:
             raise ValueError(
                 f"viewer_high_water_mark: expected >= 1, got {self.viewer_high_water_mark}"
