@@ -133,6 +133,43 @@ class DlsSolver:
                 chain = int(model.parents[chain])
         moves[:, :3] = True
         self._moves = moves
+        # The free coordinates in the solver's column order: translations, then the
+        # rotations in the order of ``Kinematics.joint_axes``.
+        rotational = kinematics.rotational_dofs
+        self._free_translations = np.flatnonzero(self.free[:3])
+        self._free_rotational = np.flatnonzero(self.free[rotational])
+        self._columns = np.concatenate(
+            [self._free_translations, rotational[self._free_rotational]]
+        ).astype(int)
+
+    def free_jacobian(
+        self, state: KinematicState, segments: np.ndarray, points: np.ndarray, angular: int
+    ) -> np.ndarray:
+        """Stacked Jacobian ``(3 N, F)`` over the free coordinates (solver column order).
+
+        Args:
+            state: Kinematic state.
+            segments: ``(N,)`` segment of each task.
+            points: ``(N, 3)`` world point of each task, m.
+            angular: Tasks from this index on are orientation tasks (the rest position).
+        """
+        _, axes, origins = self.kinematics.joint_axes(state)
+        axes = axes[self._free_rotational]
+        origins = origins[self._free_rotational]
+        mask = self._moves[segments][:, self._columns[len(self._free_translations) :]]
+        count = len(segments)
+        rotation_columns = np.empty((count, axes.shape[0], 3))
+        if angular > 0:
+            lever = points[:angular, None, :] - origins[None, :, :]
+            rotation_columns[:angular] = _cross(axes[None, :, :], lever)
+        rotation_columns[angular:] = axes[None, :, :]
+        rotation_columns *= mask[:, :, None]
+        out = np.zeros((count, 3, len(self._columns)))
+        translations = len(self._free_translations)
+        out[:, :, translations:] = np.swapaxes(rotation_columns, 1, 2)
+        if translations:
+            out[:angular, self._free_translations, np.arange(translations)] = 1.0
+        return out.reshape(3 * count, -1)
 
     def jacobians(
         self, state: KinematicState, segments: np.ndarray, points: np.ndarray
@@ -194,7 +231,8 @@ class DlsSolver:
         tasks = _TaskArrays(positions, orientations)
         damping = settings.damping
         posture_gain = settings.posture_weight**2
-        free = self.free
+        columns = self._columns
+        lower, upper = model.lower[columns], model.upper[columns]
         state = self.kinematics.forward(q)
         residual, norms = tasks.residual(self.kinematics, state)
         cost = float(residual @ residual)
@@ -205,28 +243,30 @@ class DlsSolver:
         ):
             iterations += 1
             regularization = damping**2 + posture_gain
-            locked = ~free
-            step = np.zeros_like(q)
+            current = q[columns]
+            locked = np.zeros(len(columns), dtype=bool)
+            step = np.zeros(len(columns))
             for _ in range(4):
                 active = ~locked
                 jacobian_active = jacobian[:, active]
                 hessian = jacobian_active.T @ jacobian_active
                 hessian.flat[:: hessian.shape[0] + 1] += regularization
                 gradient = jacobian_active.T @ residual + posture_gain * (
-                    reference[active] - q[active]
+                    reference[columns][active] - current[active]
                 )
-                step = np.zeros_like(q)
+                step = np.zeros(len(columns))
                 step[active] = np.linalg.solve(hessian, gradient)
                 largest = float(np.abs(step).max())
                 if largest > settings.max_step:
                     step *= settings.max_step / largest
-                proposal = q + step
-                blocked = ((proposal < model.lower) | (proposal > model.upper)) & active
+                proposal = current + step
+                blocked = ((proposal < lower) | (proposal > upper)) & active
                 if not blocked.any():
                     break
                 # Coordinates pushed past a limit go to the limit and stay out of this step.
                 locked = locked | blocked
-            candidate = model.clip(q + step)
+            candidate = q.copy()
+            candidate[columns] = np.clip(current + step, lower, upper)
             candidate_state = self.kinematics.forward(candidate)
             candidate_residual, candidate_norms = tasks.residual(self.kinematics, candidate_state)
             candidate_cost = float(candidate_residual @ candidate_residual)
@@ -257,6 +297,13 @@ class DlsSolver:
         )
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross products over the last axis (``np.cross`` without its axis handling)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 class _TaskArrays:
     """The tasks of one solve as arrays, built once."""
 
@@ -275,6 +322,9 @@ class _TaskArrays:
         ).reshape(-1, 3, 3)
         self.orientation_weights = np.array([task.weight for task in orientations], dtype=float)
         self._points = np.zeros((0, 3))
+        self._row_weights = np.repeat(
+            np.concatenate([self.position_weights, self.orientation_weights]), 3
+        )
 
     def residual(
         self, kinematics: Kinematics, state: KinematicState
@@ -293,11 +343,9 @@ class _TaskArrays:
         return residual, norms
 
     def jacobian(self, solver: DlsSolver, state: KinematicState) -> np.ndarray:
-        """Stacked weighted Jacobian ``(3 N, J)`` at the last residual's state."""
+        """Stacked weighted Jacobian ``(3 N, F)`` at the last residual's state."""
         segments = np.concatenate([self.position_segments, self.orientation_segments])
         points = np.concatenate([self._points, state.positions[self.orientation_segments]])
-        linear, angular = solver.jacobians(state, segments, points)
         count = len(self.position_segments)
-        position = linear[:count] * self.position_weights[:, None, None]
-        orientation = angular[count:] * self.orientation_weights[:, None, None]
-        return np.concatenate([position, orientation]).reshape(-1, linear.shape[2])
+        jacobian = solver.free_jacobian(state, segments, points, count)
+        return jacobian * self._row_weights[:, None]

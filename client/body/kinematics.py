@@ -74,6 +74,8 @@ class Kinematics:
         # DOF -> (segment, slot) for joint axes; root translations excluded.
         rotational = np.flatnonzero(model.slot_dof.reshape(-1) >= 0)
         self._rotational_dofs = model.slot_dof.reshape(-1)[rotational]
+        self.rotational_dofs = self._rotational_dofs.copy()
+        """Index in ``q`` of each rotational coordinate, in ``joint_axes`` order."""
         self._rotational_segment = rotational // 3
         self._rotational_slot = rotational % 3
         self._rotational_axis = axes[rotational]
