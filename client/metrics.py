@@ -160,6 +160,7 @@ class StepEvent:
         land_time_s: Landing time, in s.
         lift_position: ``(3,)`` sole centre at lift-off, in m.
         land_position: ``(3,)`` sole centre at landing, in m.
+        stance_position: ``(3,)`` the other sole's centre at landing, in m.
     """
 
     foot: int
@@ -167,10 +168,16 @@ class StepEvent:
     land_time_s: float
     lift_position: np.ndarray
     land_position: np.ndarray
+    stance_position: np.ndarray
 
     @property
     def length_m(self) -> float:
-        """Horizontal distance from lift-off to landing, in m."""
+        """Step length: horizontal distance from the other sole to the landing, in m."""
+        return float(np.hypot(*(self.land_position[:2] - self.stance_position[:2])))
+
+    @property
+    def travel_m(self) -> float:
+        """Horizontal distance the foot travelled, lift-off to landing, in m."""
         return float(np.hypot(*(self.land_position[:2] - self.lift_position[:2])))
 
 
@@ -234,6 +241,7 @@ def step_events(trace: Trace) -> list[StepEvent]:
                     land_time_s=float(trace.times[stop]),
                     lift_position=trace.feet_positions[start - 1, foot].copy(),
                     land_position=trace.feet_positions[stop, foot].copy(),
+                    stance_position=trace.feet_positions[stop, 1 - foot].copy(),
                 )
             )
     return sorted(events, key=lambda event: event.land_time_s)

@@ -90,7 +90,10 @@ def test_step_events_period_and_length():
     events = step_events(trace)
     assert len(events) == 6
     assert [event.foot for event in events] == [0, 1, 0, 1, 0, 1]
-    assert all(event.length_m == pytest.approx(0.5) for event in events)
+    assert all(event.travel_m == pytest.approx(0.5) for event in events)
+    # a step-to gait: the left foot lands 0.5 m ahead of the right, the right beside it
+    assert events[0].length_m == pytest.approx(math.hypot(0.5, 0.16))
+    assert events[1].length_m == pytest.approx(0.16)
     metrics = compute_metrics(trace)
     assert metrics["steps"] == 6
     assert metrics["step_period_mean_s"] == pytest.approx(0.6)
