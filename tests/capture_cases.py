@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 from hypothesis import assume
 from hypothesis import strategies as st
+from scipy.optimize import lsq_linear
 
 from solver.capture_problem import CaptureProblem, boundedness_residual
 
@@ -119,33 +120,31 @@ def kkt_violation(problem: CaptureProblem, phi: np.ndarray) -> dict[str, float]:
     """First-order optimality of φ, computed independently of the solver.
 
     Variables v = λ_1 … λ_(n−1). ∇b comes from central differences of the
-    public ``boundedness_residual``; the multipliers of b and of the ω bound
-    are fitted by least squares on the free variables; the bound multipliers
-    are the remaining gradient components.
+    public ``boundedness_residual``. The multipliers (y for b = 0, free sign;
+    ν for an active ω bound, signed unless ω_min = ω_max; κ_j >= 0 for the
+    active λ bounds, entering with the sign of their side) are fitted by a
+    bounded least-squares problem, so degenerate points (a bound and b = 0
+    pinning the same variable) are judged fairly.
 
     Returns:
-        ``stationarity`` (largest |∂L/∂v_j| on free variables, relative to
-        1 + |∇cost|), ``sign`` (largest wrong-sign multiplier, same scale).
+        ``stationarity``: the smallest |∇cost + y∇b + ν a ± Σ κ_j e_j|∞ over
+        multipliers of the right signs, relative to 1 + |∇cost|∞.
     """
     delta = problem.delta
     n = problem.n
     lambda_ = np.diff(phi) / delta
     v = lambda_[1:]
     lambda_0 = problem.g / problem.z_f
-    scale_lambda = max(1.0, problem.lambda_max)
-    tolerance = 1e-9 * scale_lambda
+    tolerance = 1e-9 * max(1.0, problem.lambda_max)
     at_lower = np.abs(v - problem.lambda_min) <= tolerance
     at_upper = np.abs(v - problem.lambda_max) <= tolerance
-    free = ~(at_lower | at_upper)
     differences = np.diff(np.concatenate([[lambda_0], v]))
-    gradient_cost = np.zeros(n - 1)
-    gradient_cost += 2.0 * differences
+    gradient_cost = 2.0 * differences
     gradient_cost[:-1] -= 2.0 * differences[1:]
 
     def b_of(values: np.ndarray) -> float:
-        phi_values = np.concatenate(
-            [[0.0], np.cumsum(np.concatenate([[lambda_0], values]) * delta)]
-        )
+        lambda_values = np.concatenate([[lambda_0], values])
+        phi_values = np.concatenate([[0.0], np.cumsum(lambda_values * delta)])
         return float(
             boundedness_residual(phi_values, delta, problem.g, problem.z_bar, problem.zd_bar)
         )
@@ -162,24 +161,22 @@ def kkt_violation(problem: CaptureProblem, phi: np.ndarray) -> dict[str, float]:
     slab_tolerance = 1e-9 * max(1.0, phi_n)
     slab_lower = abs(phi_n - problem.omega_i_min**2) <= slab_tolerance
     slab_upper = abs(phi_n - problem.omega_i_max**2) <= slab_tolerance
-    columns = [c[free]]
+    columns = [c]
+    lower_bounds = [-np.inf]
+    upper_bounds = [np.inf]
     if slab_lower or slab_upper:
-        columns.append(a[free])
+        # ∇cost + ν a: ν >= 0 pushes φ_n down (upper bound active), ν <= 0 up.
+        columns.append(a)
+        lower_bounds.append(-np.inf if slab_lower else 0.0)
+        upper_bounds.append(np.inf if slab_upper else 0.0)
+    for j in np.flatnonzero(at_lower | at_upper):
+        unit = np.zeros(n - 1)
+        unit[j] = -1.0 if at_lower[j] else 1.0  # κ_j >= 0 holds v_j on its bound
+        columns.append(unit)
+        lower_bounds.append(0.0)
+        upper_bounds.append(np.inf)
     matrix = np.stack(columns, axis=1)
-    if free.any():
-        multipliers, *_ = np.linalg.lstsq(matrix, -gradient_cost[free], rcond=None)
-    else:
-        multipliers = np.zeros(matrix.shape[1])
-    y = multipliers[0]
-    nu = multipliers[1] if len(multipliers) > 1 else 0.0
-    gradient = gradient_cost + y * c + nu * a
+    fit = lsq_linear(matrix, -gradient_cost, bounds=(lower_bounds, upper_bounds), tol=1e-14)
+    residual = gradient_cost + matrix @ fit.x
     scale = 1.0 + float(np.max(np.abs(gradient_cost)))
-    stationarity = float(np.max(np.abs(gradient[free]), initial=0.0)) / scale
-    wrong = [0.0]
-    wrong.extend((-gradient[at_lower]).tolist())
-    wrong.extend(gradient[at_upper].tolist())
-    if slab_upper and not slab_lower:
-        wrong.append(-nu)
-    if slab_lower and not slab_upper:
-        wrong.append(nu)  # (both: ω_min = ω_max, an equality, any sign)
-    return {"stationarity": stationarity, "sign": max(wrong) / scale}
+    return {"stationarity": float(np.max(np.abs(residual))) / scale}

@@ -289,9 +289,7 @@ def test_optimal_solutions_satisfy_kkt(problem):
         assert solve(problem, backend="casadi").status != "optimal"
         return
     assert abs(solution.boundedness_residual) <= 1e-9
-    violation = kkt_violation(problem, solution.phi)
-    assert violation["stationarity"] <= 1e-5
-    assert violation["sign"] <= 1e-5
+    assert kkt_violation(problem, solution.phi)["stationarity"] <= 1e-6
 
 
 @PROPERTY
@@ -328,8 +326,7 @@ def test_fast_and_reference_backends_agree(problem):
         assert fast.cost <= reference.cost * (1 + 1e-6) + 1e-9
     elif fast.status == "optimal":
         # IPOPT missed it: the fast answer must then be a certified KKT point.
-        violation = kkt_violation(problem, fast.phi)
-        assert violation["stationarity"] <= 1e-5 and violation["sign"] <= 1e-5
+        assert kkt_violation(problem, fast.phi)["stationarity"] <= 1e-6
     else:
         assert reference.status != "optimal"
 
@@ -365,8 +362,7 @@ def test_status_agrees_with_ipopt_on_random_parameters(problem):
     fast = solve(problem)
     reference = solve(problem, backend="casadi")
     if fast.status == "optimal":
-        violation = kkt_violation(problem, fast.phi)
-        assert violation["stationarity"] <= 1e-5 and violation["sign"] <= 1e-5
+        assert kkt_violation(problem, fast.phi)["stationarity"] <= 1e-6
         if reference.status == "optimal":
             assert fast.cost <= reference.cost * (1 + 1e-6) + 1e-9
     else:
@@ -380,3 +376,23 @@ def test_an_empty_batch_gives_an_empty_solution(backend):
     batch = BatchSolver(P01["delta"], backend=backend).solve(**arguments)
     assert len(batch) == 0
     assert batch.phi.shape == (0, 11) and batch.lambda_.shape == (0, 10)
+
+
+def test_n2_with_the_root_of_b_on_a_lambda_bound():
+    # b = 0 pins the single free stiffness exactly on lambda_min = 0: a degenerate
+    # vertex (no LICQ) where the KKT multipliers are not unique.
+    problem = CaptureProblem(
+        g=9.80665,
+        lambda_min=0.0,
+        lambda_max=19.6133,
+        omega_i_min=3.237415201592159,
+        omega_i_max=6.474830403184318,
+        z_bar=1.0,
+        zd_bar=-1.91070547295578,
+        z_f=0.625,
+        delta=np.array([0.25, 0.75]),
+    )
+    solution = solve(problem)
+    assert solution.status == "optimal"
+    assert solution.lambda_[1] == pytest.approx(0.0, abs=1e-9)
+    assert kkt_violation(problem, solution.phi)["stationarity"] <= 1e-6
