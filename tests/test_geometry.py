@@ -185,3 +185,17 @@ def test_scene_points_follow_one_user_or_all():
     )
     assert np.allclose(own[19:], ends)
     assert scene_points(scene, "nobody").shape == (114, 3)
+
+
+def test_side_axes_are_unit_segment_frame_axes_across_the_segment():
+    scene = synthetic_scene(2, 0.3)
+    instances = segment_instances(scene, user_colours(scene))
+    data = instances.data.astype(float)
+    axis = data[:, 3:6] - data[:, 0:3]
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    side = data[:, 10:13]
+    assert np.allclose(np.linalg.norm(side, axis=1), 1.0, atol=1e-5)
+    assert np.abs(np.einsum("ij,ij->i", axis, side)).max() < 1e-5  # every offset has a zero axis
+    avatar = scene.avatars["user00"]
+    thigh = 11  # distal along -z of its frame: the side is the frame's x axis
+    assert np.allclose(side[thigh], matrix(avatar.segment_orientations[thigh])[:, 0], atol=1e-5)

@@ -21,8 +21,8 @@ import numpy as np
 
 from client.state import SceneState, Skeleton
 
-INSTANCE_FLOATS = 10
-"""Floats per segment instance: start (3), end (3), radius (1), colour (3)."""
+INSTANCE_FLOATS = 13
+"""Floats per segment instance: start (3), end (3), radius (1), colour (3), side (3)."""
 
 PALETTE: tuple[tuple[float, float, float], ...] = (
     (0.90, 0.30, 0.25),
@@ -84,7 +84,11 @@ class SegmentInstances:
 
     Attributes:
         data: ``(N, INSTANCE_FLOATS)`` float32 rows: start (3), end (3),
-            radius (1), colour RGB (3); world frame, m.
+            radius (1), colour RGB (3), side (3); world frame, m. ``side`` is
+            the unit axis of the segment's own frame that is most nearly
+            perpendicular to the segment (the shader turns the mesh about the
+            segment to face it, so boxes follow the body: feet flat, torso
+            facing forward).
         users: User of each avatar drawn, in row-block order.
         counts: Number of rows of each user's block.
         skipped: Users whose avatar state did not match their skeleton (or had
@@ -155,6 +159,7 @@ class _SkeletonArrays:
     offsets: np.ndarray
     radii: np.ndarray
     rgb: np.ndarray
+    sides: np.ndarray
     ok: bool
 
 
@@ -164,7 +169,10 @@ def _skeleton_arrays(skeleton: Skeleton, colour: tuple[float, float, float]) -> 
     radii = np.asarray(skeleton.radii, dtype=float)
     ok = offsets.shape == (count, 3) and radii.shape == (count,)
     rgb = np.broadcast_to(np.asarray(colour, dtype=float), (count, 3))
-    return _SkeletonArrays(skeleton, colour, count, offsets, radii, rgb, ok)
+    sides = np.zeros((count, 3))
+    if ok:
+        sides[np.arange(count), np.argmin(np.abs(offsets), axis=1)] = 1.0
+    return _SkeletonArrays(skeleton, colour, count, offsets, radii, rgb, sides, ok)
 
 
 def _same(arrays: _SkeletonArrays, skeleton: Skeleton) -> bool:
@@ -213,6 +221,7 @@ def segment_instances(
     offsets: list[np.ndarray] = []
     radii: list[np.ndarray] = []
     rgb: list[np.ndarray] = []
+    sides: list[np.ndarray] = []
     users: list[str] = []
     counts: list[int] = []
     skipped: list[str] = []
@@ -239,6 +248,7 @@ def segment_instances(
         offsets.append(arrays.offsets)
         radii.append(arrays.radii)
         rgb.append(arrays.rgb)
+        sides.append(arrays.sides)
         users.append(user)
         counts.append(arrays.count)
     if not positions:
@@ -254,6 +264,7 @@ def segment_instances(
     data[:, 3:6] = end
     data[:, 6] = np.concatenate(radii)
     data[:, 7:10] = np.concatenate(rgb)
+    data[:, 10:13] = rotate_vectors(quaternion, np.concatenate(sides))
     finite = np.isfinite(data).all(axis=1)
     if not finite.all():
         block = np.repeat(np.arange(len(counts)), counts)

@@ -59,6 +59,7 @@ in vec3 i_start;
 in vec3 i_end;
 in float i_radius;
 in vec3 i_colour;
+in vec3 i_side;
 uniform mat4 view_projection;
 out vec3 v_normal;
 out vec3 v_colour;
@@ -67,8 +68,12 @@ void main() {
     vec3 axis = i_end - i_start;
     float len = length(axis);
     vec3 w = len > 1e-6 ? axis / len : vec3(0.0, 0.0, 1.0);
-    vec3 helper = abs(w.z) < 0.9 ? vec3(0.0, 0.0, 1.0) : vec3(1.0, 0.0, 0.0);
-    vec3 u = normalize(cross(helper, w));
+    vec3 u = i_side - dot(i_side, w) * w;  // the segment's side axis, made perpendicular
+    if (dot(u, u) < 1e-6) {
+        vec3 helper = abs(w.z) < 0.9 ? vec3(0.0, 0.0, 1.0) : vec3(1.0, 0.0, 0.0);
+        u = cross(helper, w);
+    }
+    u = normalize(u);
     vec3 v = cross(w, u);
     vec3 centre = mix(i_start, i_end, in_t);
     vec3 world = centre + i_radius * (in_local.x * u + in_local.y * v + in_local.z * w);
@@ -340,11 +345,12 @@ class Renderer:
                 (self._mesh_vertices, "3f 1f 3f", "in_local", "in_t", "in_normal"),
                 (
                     self._instances.buffer,
-                    "3f 3f 1f 3f/i",
+                    "3f 3f 1f 3f 3f/i",
                     "i_start",
                     "i_end",
                     "i_radius",
                     "i_colour",
+                    "i_side",
                 ),
             ],
             index_buffer=self._mesh_indices,
