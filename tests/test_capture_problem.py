@@ -379,8 +379,8 @@ def test_an_empty_batch_gives_an_empty_solution(backend):
 
 
 def test_n2_with_the_root_of_b_on_a_lambda_bound():
-    # b = 0 pins the single free stiffness exactly on lambda_min = 0: a degenerate
-    # vertex (no LICQ) where the KKT multipliers are not unique.
+    # b = 0 pins the single free stiffness on lambda_max: a degenerate vertex
+    # (no LICQ) where the KKT multipliers are not unique.
     problem = CaptureProblem(
         g=9.80665,
         lambda_min=0.0,
@@ -394,5 +394,5 @@ def test_n2_with_the_root_of_b_on_a_lambda_bound():
     )
     solution = solve(problem)
     assert solution.status == "optimal"
-    assert solution.lambda_[1] == pytest.approx(0.0, abs=1e-9)
+    assert solution.lambda_[1] == pytest.approx(problem.lambda_max, abs=1e-9)
     assert kkt_violation(problem, solution.phi)["stationarity"] <= 1e-6
