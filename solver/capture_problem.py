@@ -31,14 +31,23 @@ from solver.backends import BACKENDS
 
 __all__ = [
     "BACKENDS",
+    "BOUNDEDNESS_TOLERANCE",
+    "LINEAR_TOLERANCE",
+    "SCALAR_PARAMETERS",
+    "STATUSES",
     "BatchSolution",
     "BatchSolver",
     "CaptureProblem",
     "CaptureSolution",
     "accept",
     "boundedness_residual",
+    "cost_of",
+    "derive_numpy",
+    "linear_violation",
     "solve",
     "solve_batch",
+    "stiffnesses",
+    "validate_delta",
 ]
 
 STATUSES: tuple[str, ...] = ("optimal", "infeasible")
