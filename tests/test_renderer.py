@@ -303,3 +303,26 @@ def test_overlapping_labels_are_stacked_and_apart_ones_kept():
     assert high[1] + high[3] <= low[1]  # one above the other now
     assert np.array_equal(moved[2], rects[2])
     assert np.array_equal(separate_labels(rects[:1]), rects[:1])
+
+
+@pytest.mark.parametrize("value", [np.nan, np.inf, 1e15])
+def test_hostile_numbers_do_not_break_a_frame(ctx, target, value):
+    scene = synthetic_scene(2, 0.0)
+    avatar = scene.avatars["user01"]
+    positions = avatar.segment_positions.copy()
+    positions[[0, 5]] = value
+    hostile = replace(
+        avatar,
+        segment_positions=positions,
+        zmp=np.full(3, value),
+        com_body=np.full(3, value),
+        support_polygon=np.full((4, 2), value),
+    )
+    odd = replace(scene, avatars={**scene.avatars, "user01": hostile})
+    renderer = Renderer(ctx)
+    camera = framing(Camera(), scene_points(odd), ASPECT)
+    status = ViewerStatus(source="test", fps=1.0)
+    report = renderer.render(target.framebuffer, odd, camera, status=status)
+    assert report.avatars == 2 and ctx.error == "GL_NO_ERROR"
+    assert target.read().shape == (HEIGHT, WIDTH, 3)
+    renderer.release()

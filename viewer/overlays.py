@@ -338,7 +338,8 @@ def points_inside(padded: np.ndarray, valid: np.ndarray, points: np.ndarray) -> 
     """
     edges = np.roll(padded, -1, axis=1) - padded
     relative = points[:, None, :] - padded
-    cross = edges[..., 0] * relative[..., 1] - edges[..., 1] * relative[..., 0]
+    with np.errstate(invalid="ignore", over="ignore"):  # non-finite points are outside
+        cross = edges[..., 0] * relative[..., 1] - edges[..., 1] * relative[..., 0]
     return valid & (cross >= -1e-12).all(axis=1) & np.isfinite(points).all(axis=1)
 
 
