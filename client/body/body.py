@@ -1,13 +1,18 @@
 """The avatar's body: targets in, a whole-body pose out, every tick (SPEC §6).
 
-``Body.solve`` puts the pelvis on the tracked waist, the soles on the gait's
-feet (flat, at the sole centre and yaw), the head joint and the wrists on the
-trackers, in that order of priority, with closed forms for the legs, spine and
-arms (``client.body.analytic``) and, where they leave an upper-body target more
-than ``BodyConfig.tolerance_m`` away, a damped least-squares refinement with
-joint limits (``client.body.ik``) warm-started from them. Errors that remain
-(a target out of reach, a joint at its limit) are measured on the final pose by
-forward kinematics and reported in ``BodyPose.errors``, never hidden.
+``Body.solve`` puts the pelvis on the tracked waist, the soles flat on the
+gait's feet (sole centre and yaw), the head joint and the wrists on the
+trackers, with closed forms for the legs, spine and arms
+(``client.body.analytic``). Priorities: stance feet and the trackers first; a
+stance foot out of the legs' reach lowers the pelvis by at most
+``MAX_PELVIS_DROP_FRACTION`` of the leg, the rest shows as a foot error. Where
+the closed forms leave a head or hand target more than ``BodyConfig.tolerance_m``
+away although it is within its chain's reach, a damped least-squares refinement
+with joint limits (``client.body.ik``) works on trunk and arms, warm-started
+from the last refined tick and kept only if it helps without moving the head.
+Errors that remain (a target out of reach, a joint at its limit) are measured
+on the final pose by forward kinematics and reported in ``BodyPose.errors``,
+never hidden.
 
 Frames and units: world frame, SI units, z up; quaternions ``(w, x, y, z)``.
 """
