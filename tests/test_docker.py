@@ -227,8 +227,22 @@ def image(compose: list[str]) -> str:
     return tag
 
 
+def remove_stale_test_stacks(compose: list[str]) -> None:
+    """Take down stacks of earlier test runs whose pytest process is gone (a killed run)."""
+    listing = run(
+        ["docker", "ps", "-a", "--format", '{{.Label "com.docker.compose.project"}}'], 60.0
+    )
+    for project in sorted(set(listing.split())):
+        pid = project.removeprefix("footfalltest")
+        stale = project.startswith("footfalltest") and pid.isdigit()
+        if stale and not Path(f"/proc/{pid}").exists():
+            run([*compose, "-p", project, "-f", "docker-compose.yml", "down", "-v",
+                 "--remove-orphans", "-t", "1"], timeout_s=180.0)  # fmt: skip
+
+
 @pytest.fixture(scope="module")
 def stack(compose: list[str], image: str) -> Iterator[Stack]:
+    remove_stale_test_stacks(compose)
     base_port = free_base_port("127.0.0.1", 15570)
     project = f"footfalltest{os.getpid()}"
     env = {
@@ -240,7 +254,9 @@ def stack(compose: list[str], image: str) -> Iterator[Stack]:
     }
     running = Stack(compose, project, env, base_port, image)
     try:
+        started = time.monotonic()
         running.compose_run("up", "-d", "--no-build")
+        print(f"stack up in {time.monotonic() - started:.0f} s", file=sys.stderr)
         yield running
     except BaseException:
         print(running.logs(), file=sys.stderr)
@@ -254,6 +270,52 @@ def all_streaming(stack: Stack, request: pytest.FixtureRequest) -> Iterator[Stac
     """The stack with all three avatars streaming; its logs printed when a test fails."""
     stack.wait_streaming(USERS, "all three avatars to stream")
     yield stack
+
+
+def test_curve_override_admits_the_keyed_client_and_refuses_a_keyless_probe(
+    compose: list[str], image: str, tmp_path: Path
+) -> None:
+    """docker-compose.curve.yml: keys made by `footfall keys`, CURVE on end to end.
+
+    Runs first, on a small stack of its own (keys, server, one client), before
+    the main stack is up.
+    """
+    remove_stale_test_stacks(compose)
+    base_port = free_base_port("127.0.0.1", 15670)
+    env = {
+        **os.environ,
+        "FOOTFALL_IMAGE": image,
+        "FOOTFALL_PORT": str(base_port),
+        "FOOTFALL_SCENE_PORT": str(base_port + 1),
+        "FOOTFALL_CONTROL_PORT": str(base_port + 2),
+    }
+    project = f"footfalltest{os.getpid()}curve"
+    files = ["-f", "docker-compose.yml", "-f", "docker-compose.curve.yml"]
+    curve = [*compose, "-p", project, *files]
+    keys = tmp_path / "keys"
+    keys.mkdir()
+    try:
+        run([*curve, "up", "-d", "--no-build", "server", "client-ada"], 300.0, env)
+        server = run([*curve, "ps", "-a", "-q", "server"], 60.0, env).strip()
+        run(["docker", "cp", f"{server}:/keys/server.key", str(keys / "server.key")])
+        address = f"127.0.0.1:{base_port}"
+
+        def probe(*extra: str) -> dict[str, Any] | None:
+            argv = [sys.executable, "-m", "footfall.cli", "probe", "--server", address,
+                    "--seconds", "0", "--timeout", "2", "--json", *extra]  # fmt: skip
+            result = run_captured(argv, timeout_s=30.0)
+            return json.loads(result.stdout) if result.returncode == 0 else None
+
+        def ada_streams() -> dict[str, Any] | None:
+            report = probe("--curve", str(keys))
+            users = [a["user"] for a in report["avatars"]] if report else []
+            return report if "ada" in users else None
+
+        report = wait_until("ada to stream through CURVE", ada_streams)
+        assert report["curve"] is True
+        assert probe() is None, "a probe without the server's key got an answer"
+    finally:
+        run([*curve, "down", "-v", "--remove-orphans", "-t", "2"], 180.0, env)
 
 
 def test_stack_gets_healthy_and_three_avatars_stream_at_their_rate(all_streaming: Stack) -> None:
