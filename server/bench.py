@@ -52,8 +52,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=int,
         default=0,
         metavar="N",
-        help="run the server at this nice value (negative needs root; shields it from a "
-        "loaded machine, the CPU figure stays its own)",
+        help="run the server at this nice value, also as its scheduler autogroup's "
+        "(negative needs root; shields it from a loaded machine, the CPU figure stays its own)",
     )
     parser.add_argument(
         "--cost-only",
@@ -313,6 +313,13 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         start_new_session=True,
         preexec_fn=(lambda: os.nice(args.server_nice)) if args.server_nice else None,
     )
+    if args.server_nice:
+        # Linux autogroup scheduling shares CPU between sessions first; the
+        # server has a session of its own, so its nice value must be the group's.
+        try:
+            Path(f"/proc/{server.pid}/autogroup").write_text(str(args.server_nice))
+        except OSError:
+            pass
     generators: list[Any] = []
     try:
         _wait_listening(base + 2, server, timeout_s=120.0)  # the last port it binds
