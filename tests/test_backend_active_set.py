@@ -1,4 +1,6 @@
 import shutil
+import sysconfig
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,9 +15,14 @@ def table_of(problem):
     return np.array([[getattr(problem, name) for name in SCALAR_PARAMETERS]])
 
 
+CAN_BUILD = (shutil.which("cc") or shutil.which("gcc")) is not None and (
+    Path(sysconfig.get_paths()["include"]) / "Python.h"
+).exists()
+
+
 @pytest.mark.skipif(
-    shutil.which("cc") is None and shutil.which("gcc") is None,
-    reason="no C compiler: the fast backend runs its numpy twin (same answers, slower)",
+    not CAN_BUILD,
+    reason="no C compiler or Python headers: the fast backend runs its numpy twin",
 )
 def test_the_compiled_kernel_is_built():
     # pip install -e . builds solver/backends/_active_set.c (setup.py, an optional
