@@ -571,7 +571,7 @@ class PlannerConfig:
     region_margin_m: float = 0.002
     alpha_min: float = 0.5
     alpha_max: float = 0.98
-    alpha_candidates: int = 12
+    alpha_candidates: int = 8
     capture_candidates: int = 2
     fallback_duration_s: float = 0.35
     backend: str = "fast"
