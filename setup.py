@@ -12,7 +12,7 @@ setup(
         Extension(
             "solver.backends._active_set",
             sources=["solver/backends/_active_set.c"],
-            extra_compile_args=["-O3", "-std=c99"],
+            extra_compile_args=["-O3", "-std=c99", "-fno-math-errno"],
             optional=True,
         )
     ]
