@@ -51,7 +51,19 @@ def varint_field(number: int, value: int) -> bytes:
 def repeated_length_fields(number: int, payloads: Iterable[bytes]) -> bytes:
     """Concatenated length-delimited fields, one per payload."""
     tag = varint(number << 3 | _WIRE_LENGTH)
-    return b"".join(tag + varint(len(payload)) + payload for payload in payloads)
+    parts: list[bytes] = []
+    for payload in payloads:  # one join, no intermediate copies of the payloads
+        parts += (tag, _small_varint(len(payload)), payload)
+    return b"".join(parts)
+
+
+def _small_varint(value: int) -> bytes:
+    """``varint`` with the one- and two-byte cases (lengths below 16 KiB) inline."""
+    if value < 0x80:
+        return bytes((value,))
+    if value < 0x4000:
+        return bytes((value & 0x7F | 0x80, value >> 7))
+    return varint(value)
 
 
 def write_delimited(stream: BinaryIO, payload: bytes) -> None:

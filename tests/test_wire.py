@@ -48,3 +48,11 @@ def test_oversized_record_is_refused_before_reading_it():
 def test_negative_varint_is_refused():
     with pytest.raises(ValueError, match="^value: expected a non-negative integer, got -1$"):
         wire.varint(-1)
+
+
+@pytest.mark.parametrize("size", [0, 1, 0x7F, 0x80, 0x3FFF, 0x4000, 70_000])
+def test_repeated_fields_of_every_length_class_parse(size):
+    payload = pb.AvatarState(user="u" * size).SerializeToString() if size else b""
+    data = wire.repeated_length_fields(3, [payload, payload])
+    scene = pb.SceneState.FromString(data)
+    assert len(scene.avatars) == 2 and scene.avatars[1].SerializeToString() == payload
