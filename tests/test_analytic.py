@@ -100,7 +100,7 @@ def test_arm_reaches_wrist_position_and_hand_orientation_exactly():
     target_state = KINEMATICS.forward(q)
     wrist = tuple(target_state.positions[INDEX["left_hand"]])
     hand = tuple(target_state.rotations[INDEX["left_hand"]].reshape(-1))
-    angles = solve_arm(
+    angles, _ = solve_arm(
         tuple(state.positions[thorax]),
         tuple(state.rotations[thorax].reshape(-1)),
         tuple(MODEL.joint_offsets[INDEX["left_clavicle"]]),

@@ -348,3 +348,26 @@ def test_a_headset_target_is_met_through_the_head_orientation():
     assert str(error.value) == (
         "head_target_local: expected three finite offsets within 0.5 m, got (0.0, 0.0, 2.0)"
     )
+
+
+def test_a_hand_sweeping_in_front_of_the_chest_is_met_without_flips(body):
+    body.reset()
+    base = reach_targets(body, np.array([0.4, 0.45, 1.3]))
+    previous = None
+    largest_step = largest_move = 0.0
+    for k in range(60):
+        # From out to the left side to in front of the chest, rising.
+        s = k / 59.0
+        hand = np.array([0.3 + 0.1 * np.sin(np.pi * s), 0.45 - 0.5 * s, 1.25 + 0.2 * s])
+        pose = body.solve(BodyTargets(**{**base.__dict__, "left_hand_position": hand}))
+        assert pose.errors["left_hand"] < 1e-3, k
+        assert within_limits(body, pose.joint_angles)
+        if previous is not None:
+            step = np.abs(pose.joint_angles - previous.joint_angles).max()
+            move = np.abs(pose.segment_positions - previous.segment_positions).max()
+            largest_step, largest_move = max(largest_step, step), max(largest_move, move)
+        previous = pose
+    # ~1 cm of hand motion per tick: no joint turns by more than ~20 degrees, nothing
+    # moves by more than a few centimetres.
+    assert largest_step < 0.35
+    assert largest_move < 0.07

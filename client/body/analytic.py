@@ -22,6 +22,12 @@ from client.body.scalar import Matrix, Vector
 PREFERRED_SUPINATION_RAD = 0.5
 """Forearm twist from the palms-down rest that the elbow swivel aims for, rad."""
 
+ELBOW_SWIVEL_STEPS_RAD = (0.5, -0.5, 1.0, -1.0, 1.6, -1.6, 2.3, -2.3)
+"""Elbow swivels about the shoulder-wrist line tried when the preferred one would take
+the shoulder or the wrist past a limit, rad (the nearest fitting one is then refined)."""
+SWIVEL_BISECTIONS = 6
+"""Bisection steps between the preferred swivel and the first one that fits the limits."""
+
 CLAVICLE_REACH_BAND = 0.08
 """Fraction of arm reach over which the clavicle comes in as the wrist goes out of reach."""
 
@@ -181,7 +187,9 @@ def solve_arm(
     hand_rotation: Matrix | None,
     lower: list[float],
     upper: list[float],
-) -> list[float]:
+    previous_swivel: float = 0.0,
+    previous_angles: list[float] | None = None,
+) -> tuple[list[float], float]:
     """Clavicle (2), shoulder (3), elbow (1), forearm (1) and wrist (2) angles of a left arm.
 
     The elbow swivel is chosen so that, with the hand orientation given, the
@@ -200,10 +208,15 @@ def solve_arm(
         hand_rotation: Hand rotation target, or None when not given.
         lower: Lower limits in the order of the returned angles, rad.
         upper: Upper limits, rad.
+        previous_swivel: The swivel this arm used last tick (its side is tried first).
+        previous_angles: This arm's 9 angles last tick (to stay on the same of two
+            equivalent shoulder angle sets).
 
     Returns:
-        Angles: clavicle protraction, elevation; shoulder abduction, flexion,
-        rotation; elbow flexion; forearm supination; wrist flexion, radial deviation.
+        ``(angles, swivel)``: clavicle protraction, elevation; shoulder abduction,
+        flexion, rotation; elbow flexion; forearm supination; wrist flexion, radial
+        deviation; and the elbow swivel about the shoulder-wrist line away from the
+        preferred one (0 unless that one would pass a limit), rad.
     """
     clavicle_origin = scalar.add(thorax_position, scalar.apply(thorax_rotation, clavicle_offset))
     shoulder = scalar.add(clavicle_origin, scalar.apply(thorax_rotation, clavicle_vector))
@@ -232,6 +245,68 @@ def solve_arm(
         twist = PREFERRED_SUPINATION_RAD
         hint = scalar.apply(hand_rotation, (-math.cos(twist), 0.0, math.sin(twist)))
         pole = scalar.add(hint, scalar.scale(default_direction, 0.2))
+    axis = scalar.unit(scalar.sub(wrist_target, shoulder))
+
+    def attempt(swivel: float) -> tuple[float, list[float]]:
+        turned = pole
+        if swivel:
+            turned = scalar.apply(scalar.axis_angle_rotation(axis, swivel), pole)
+        return _arm_from_pole(
+            clavicle,
+            shoulder,
+            wrist_target,
+            turned,
+            upper_arm_length,
+            forearm_length,
+            hand_rotation,
+            lower,
+            upper,
+            previous_angles,
+        )
+
+    violation, angles = attempt(0.0)
+    if violation <= 1e-9:
+        return [*clavicle_angles, *angles], 0.0
+    # The preferred swivel passes a limit: the least swivel that does not, searched on
+    # last tick's side first (no flip between two equally good sides), then refined
+    # by bisection so the elbow moves continuously with the targets.
+    best = (violation, angles, 0.0)
+    steps = sorted(ELBOW_SWIVEL_STEPS_RAD, key=lambda step: (step * previous_swivel < 0, abs(step)))
+    for swivel in steps:
+        violation, angles = attempt(swivel)
+        if violation < best[0] - 1e-9:
+            best = (violation, angles, swivel)
+        if violation <= 1e-9:
+            inside, outside = swivel, 0.0
+            for _ in range(SWIVEL_BISECTIONS):
+                middle = 0.5 * (inside + outside)
+                middle_violation, middle_angles = attempt(middle)
+                if middle_violation <= 1e-9:
+                    inside, best = middle, (middle_violation, middle_angles, middle)
+                else:
+                    outside = middle
+            break
+    return [*clavicle_angles, *best[1]], best[2]
+
+
+def _arm_from_pole(
+    clavicle: Matrix,
+    shoulder: Vector,
+    wrist_target: Vector,
+    pole: Vector,
+    upper_arm_length: float,
+    forearm_length: float,
+    hand_rotation: Matrix | None,
+    lower: list[float],
+    upper: list[float],
+    previous_angles: list[float] | None = None,
+) -> tuple[float, list[float]]:
+    """Shoulder, elbow, forearm and wrist angles for one elbow pole.
+
+    Returns:
+        ``(violation, angles)``: how far shoulder and wrist angles had to be
+        clipped (rad, summed) and the 7 angles.
+    """
     elbow, wrist, axis_unit, bend = two_bone(
         shoulder, wrist_target, pole, upper_arm_length, forearm_length
     )
@@ -240,10 +315,16 @@ def solve_arm(
     arm_z = scalar.unit(scalar.sub(arm_z, scalar.scale(arm_y, scalar.dot(arm_z, arm_y))))
     arm_x = scalar.cross(arm_y, arm_z)
     upper_arm = scalar.from_columns(arm_x, arm_y, arm_z)
-    shoulder_angles = scalar.joint_angles(
-        scalar.transpose_matmul(clavicle, upper_arm), _SHOULDER_AXES, _SHOULDER_SIGNS
+    wanted = scalar.joint_angles_within(
+        scalar.transpose_matmul(clavicle, upper_arm),
+        _SHOULDER_AXES,
+        _SHOULDER_SIGNS,
+        lower[2:5],
+        upper[2:5],
+        None if previous_angles is None else previous_angles[2:5],
     )
-    shoulder_angles = _clipped(shoulder_angles, lower[2:5], upper[2:5])
+    shoulder_angles = _clipped(wanted, lower[2:5], upper[2:5])
+    violation = sum(abs(w - c) for w, c in zip(wanted, shoulder_angles, strict=True))
     upper_arm = scalar.matmul(
         clavicle, scalar.joint_rotation(_SHOULDER_AXES, _SHOULDER_SIGNS, shoulder_angles)
     )
@@ -253,14 +334,15 @@ def solve_arm(
     )
     if hand_rotation is None:
         # No orientation given: a relaxed, half-supinated hand in line with the forearm.
-        wrist_angles = [0.8, 0.0, 0.0]
+        wrist_wanted = [0.8, 0.0, 0.0]
     else:
         forearm = scalar.matmul(upper_arm, scalar.axis_rotation(2, -elbow_angle))
-        wrist_angles = scalar.joint_angles(
+        wrist_wanted = scalar.joint_angles(
             scalar.transpose_matmul(forearm, hand_rotation), _WRIST_AXES, _WRIST_SIGNS
         )
-    wrist_angles = _clipped(wrist_angles, lower[6:], upper[6:])
-    return [*clavicle_angles, *shoulder_angles, elbow_angle, *wrist_angles]
+    wrist_angles = _clipped(wrist_wanted, lower[6:], upper[6:])
+    violation += sum(abs(w - c) for w, c in zip(wrist_wanted, wrist_angles, strict=True))
+    return violation, [*shoulder_angles, elbow_angle, *wrist_angles]
 
 
 class SpineSolver:

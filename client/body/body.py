@@ -328,6 +328,7 @@ class Body:
             + self._forearm_length
             + 2.0 * np.linalg.norm(self._clavicle_vector) * math.sin(0.5 * clavicle_swing)
         )
+        self._elbow_swivels = [0.0, 0.0]
         self._refined_last = False
         self._rejected_errors: list[float] | None = None
         self._rejected_ticks = 0
@@ -346,6 +347,7 @@ class Body:
     def reset(self) -> None:
         """Forget the last pose (the next solve starts from the T-pose)."""
         self._q = self.model.rest_pose()
+        self._elbow_swivels = [0.0, 0.0]
         self._refined_last = False
         self._rejected_errors = None
         self._rejected_ticks = 0
@@ -478,7 +480,7 @@ class Body:
                 wrist = mirrored[side](wrist)
                 if hand_rotation is not None:
                     hand_rotation = mirrored_matrix[side](hand_rotation)
-            angles = solve_arm(
+            angles, self._elbow_swivels[side] = solve_arm(
                 thorax_position_side,
                 thorax_side,
                 self._clavicle_tuple,
@@ -489,6 +491,8 @@ class Body:
                 hand_rotation,
                 self._arm_lower,
                 self._arm_upper,
+                self._elbow_swivels[side],
+                self._q[self._arm_dofs[side]].tolist(),
             )
             q[self._arm_dofs[side]] = angles
         return q

@@ -158,6 +158,51 @@ def joint_angles(
     return [first / signs[0], middle / signs[1], last / signs[2]]
 
 
+def joint_angles_within(
+    m: Matrix,
+    axes: tuple[int, int, int],
+    signs: tuple[float, float, float],
+    lower: list[float],
+    upper: list[float],
+    previous: list[float] | None = None,
+) -> list[float]:
+    """Like ``joint_angles``, choosing the Tait-Bryan solution that best fits the limits.
+
+    Every rotation has two: ``(t0, t1, t2)`` with the middle angle in
+    [-pi/2, pi/2] and ``(t0 + pi, pi - t1, t2 + pi)``; each angle is also taken
+    modulo 2 pi nearest the middle of its range. The one needing the least
+    clipping wins, so, e.g., a shoulder can flex past 90 degrees across the
+    chest; on a tie the one nearest ``previous`` (last tick's angles), else the
+    first, so the angles do not jump between the two.
+    """
+    first, middle, last = euler(m, axes)
+    candidates = (
+        (first, middle, last),
+        (first + math.pi, math.pi - middle, last + math.pi),
+    )
+    best: list[float] = []
+    best_violation = math.inf
+    for candidate in candidates:
+        angles = []
+        violation = 0.0
+        for k in range(3):
+            value = candidate[k] * signs[k]  # signs are +-1: dividing = multiplying
+            centre = 0.5 * (lower[k] + upper[k])
+            value = centre + math.remainder(value - centre, 2.0 * math.pi)
+            violation += max(0.0, lower[k] - value, value - upper[k])
+            angles.append(value)
+        if violation < best_violation - 1e-9:
+            best, best_violation = angles, violation
+        elif previous is not None and violation <= best_violation + 1e-9:
+            if _distance(angles, previous) < _distance(best, previous):
+                best, best_violation = angles, min(violation, best_violation)
+    return best
+
+
+def _distance(a: list[float], b: list[float]) -> float:
+    return sum(abs(math.remainder(x - y, 2.0 * math.pi)) for x, y in zip(a, b, strict=True))
+
+
 def clip(value: float, lower: float, upper: float) -> float:
     """The value clipped to [lower, upper]."""
     return lower if value < lower else upper if value > upper else value
