@@ -30,6 +30,8 @@ STANDING_SECONDS = 17.0
 """Length of the paper's standing experiment: spurious steps are reported per 17 s."""
 STEP_MATCH_WINDOW_S = 0.5
 """Largest landing-time difference for an avatar step to match a truth step, in s."""
+MIN_STANDING_S = 3.0
+"""Least standing time for a spurious-step rate to be reported, in s (else NaN)."""
 WALKING_GAP_S = 1.5
 """Longest interval between two landings that still counts as one walking bout, in s."""
 
@@ -435,7 +437,7 @@ def compute_metrics(trace: Trace) -> dict[str, float]:
         "standing_s": standing_s,
         "spurious_steps": float(spurious),
         "spurious_steps_per_17s": spurious * STANDING_SECONDS / standing_s
-        if standing_s > 0.0
+        if standing_s >= MIN_STANDING_S
         else math.nan,
         "infeasible_fraction": float(np.mean(trace.plan_statuses == "fallback")),
         "foot_skating_m": foot_skating(trace),

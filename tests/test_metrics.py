@@ -152,6 +152,14 @@ def test_spurious_steps_while_the_operator_stands():
     assert metrics["spurious_steps_per_17s"] == pytest.approx(5.0)
 
 
+def test_no_spurious_step_rate_from_a_moment_of_standing():
+    feet, contact = walking_feet(200, step_every=100)
+    metrics = compute_metrics(make_trace(200, feet=feet, contact=contact))
+    assert metrics["standing_s"] == pytest.approx(2.0)
+    assert metrics["spurious_steps"] == 2
+    assert math.isnan(metrics["spurious_steps_per_17s"])
+
+
 def test_walking_waist_is_not_standing():
     waist = np.tile([0.0, 0.0, 0.9], (600, 1))
     waist[:, 0] = np.arange(600) * DT * 1.0
