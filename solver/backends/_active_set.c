@@ -782,15 +782,6 @@ static int phase2(const Problem *pr, Work *w, double *v, int *box, int slab_stat
 {
     int m = pr->m;
     double nu = 0.0;
-    if (fabs(boundedness(pr, v, w)) > MULTIPLIER_RESET) {
-        cost_gradient(pr, v, w->g0);
-        boundedness_derivatives(pr, v, w, 0);
-        int k = 0;
-        for (int j = 0; j < m; j++) {
-            if (box[j] == FREE) w->free_index[k++] = j;
-        }
-        least_squares_multipliers(pr, w, k, slab_state != FREE, &y, &nu);
-    }
     for (int iteration = 1; iteration <= PHASE2_MAX_ITERATIONS; iteration++) {
         (*count)++;
         cost_gradient(pr, v, w->g0);
@@ -799,6 +790,8 @@ static int phase2(const Problem *pr, Work *w, double *v, int *box, int slab_stat
         for (int j = 0; j < m; j++) {
             if (box[j] == FREE) w->free_index[k++] = j;
         }
+        if (iteration == 1 && fabs(b) > MULTIPLIER_RESET)
+            least_squares_multipliers(pr, w, k, slab_state != FREE, &y, &nu);
         if (k == 0) return fabs(b) <= BOUNDEDNESS_STOP;
         int active_slab = slab_state != FREE;
         double slab_gap = active_slab ? slab_target(pr, slab_state) - dot(pr->a, v, m) : 0.0;

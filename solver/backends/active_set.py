@@ -454,17 +454,14 @@ def _phase2(
     v = v.copy()
     box = box.copy()
     nu = 0.0
-    if abs(problem.boundedness(v)) > MULTIPLIER_RESET:
-        _, g0 = problem.cost_gradient(v)
-        _, c, _ = problem.boundedness_derivatives(v, second=False)
-        free = box == FREE
-        y, nu = _least_squares_multipliers(
-            g0[free], c[free], problem.a[free] if slab_state != FREE else None
-        )
     for iteration in range(1, PHASE2_MAX_ITERATIONS + 1):
         free = box == FREE
         _, g0 = problem.cost_gradient(v)
         b, c, _ = problem.boundedness_derivatives(v, second=False)
+        if iteration == 1 and abs(b) > MULTIPLIER_RESET:
+            y, nu = _least_squares_multipliers(
+                g0[free], c[free], problem.a[free] if slab_state != FREE else None
+            )
         if not np.any(free):
             return v, abs(b) <= BOUNDEDNESS_STOP, iteration
         active_slab = slab_state != FREE
