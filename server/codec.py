@@ -264,7 +264,7 @@ def state_from_view(view: pb.AvatarStateView) -> AvatarState:
             omega_i=float(plan.omega_i),
             region_index=int(plan.region_index),
         ),
-        metrics={key: float(value) for key, value in view.metrics.items()},
+        metrics={entry.key: float(entry.value) for entry in view.metrics},
     )
 
 

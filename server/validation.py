@@ -231,11 +231,13 @@ def check_state_structure(
     if metrics:
         if len(metrics) > limits.max_metrics:
             return Verdict("absurd_value", f"{len(metrics)} metrics, at most {limits.max_metrics}")
-        verdict = _finite_and_bounded(metrics.values(), 1e12, "metrics")
-        if verdict:
-            return verdict
-        for key in metrics:
-            verdict = _name(key, "metrics key", limits)
+        for entry in metrics:
+            value = entry.value
+            if not math.isfinite(value):
+                return Verdict("not_finite", "metrics holds NaN or infinity")
+            if abs(value) > 1e12:
+                return Verdict("absurd_value", "metrics exceeds +-1e+12")
+            verdict = _name(entry.key, "metrics key", limits)
             if verdict:
                 return verdict
     return StateNumbers(

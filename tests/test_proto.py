@@ -88,6 +88,7 @@ VIEWS = {
     "StepPlanView": "StepPlan",
     "ClientMessageView": "ClientMessage",
     "SceneStateView": "SceneState",
+    "MetricView": "MetricsEntry",
 }
 
 
@@ -96,7 +97,10 @@ def test_views_stay_wire_compatible_with_the_messages_they_view(view_name, messa
     from google.protobuf.descriptor import FieldDescriptor as F
 
     view = pb.DESCRIPTOR.message_types_by_name[view_name]
-    message = pb.DESCRIPTOR.message_types_by_name[message_name]
+    if message_name == "MetricsEntry":
+        message = pb.AvatarState.DESCRIPTOR.nested_types_by_name[message_name]
+    else:
+        message = pb.DESCRIPTOR.message_types_by_name[message_name]
     assert [(f.number, f.name) for f in view.fields] == [(f.number, f.name) for f in message.fields]
     for mine, theirs in zip(view.fields, message.fields, strict=True):
         if theirs.type == F.TYPE_DOUBLE and theirs.is_repeated:

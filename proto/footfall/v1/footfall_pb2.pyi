@@ -341,13 +341,6 @@ class StepPlanView(_message.Message):
 
 class AvatarStateView(_message.Message):
     __slots__ = ("user", "session_id", "sequence", "tracking_time_s", "send_time_s", "method", "root_position", "root_orientation", "joint_angles", "segment_positions", "segment_orientations", "left_foot", "right_foot", "com_tracked", "com_body", "zmp", "support_polygon", "plan", "metrics")
-    class MetricsEntry(_message.Message):
-        __slots__ = ("key", "value")
-        KEY_FIELD_NUMBER: _ClassVar[int]
-        VALUE_FIELD_NUMBER: _ClassVar[int]
-        key: str
-        value: float
-        def __init__(self, key: _Optional[str] = ..., value: _Optional[float] = ...) -> None: ...
     USER_FIELD_NUMBER: _ClassVar[int]
     SESSION_ID_FIELD_NUMBER: _ClassVar[int]
     SEQUENCE_FIELD_NUMBER: _ClassVar[int]
@@ -385,8 +378,16 @@ class AvatarStateView(_message.Message):
     zmp: bytes
     support_polygon: bytes
     plan: StepPlanView
-    metrics: _containers.ScalarMap[str, float]
-    def __init__(self, user: _Optional[str] = ..., session_id: _Optional[str] = ..., sequence: _Optional[int] = ..., tracking_time_s: _Optional[float] = ..., send_time_s: _Optional[float] = ..., method: _Optional[_Union[Method, str]] = ..., root_position: _Optional[bytes] = ..., root_orientation: _Optional[bytes] = ..., joint_angles: _Optional[bytes] = ..., segment_positions: _Optional[bytes] = ..., segment_orientations: _Optional[bytes] = ..., left_foot: _Optional[_Union[FootStateView, _Mapping]] = ..., right_foot: _Optional[_Union[FootStateView, _Mapping]] = ..., com_tracked: _Optional[bytes] = ..., com_body: _Optional[bytes] = ..., zmp: _Optional[bytes] = ..., support_polygon: _Optional[bytes] = ..., plan: _Optional[_Union[StepPlanView, _Mapping]] = ..., metrics: _Optional[_Mapping[str, float]] = ...) -> None: ...
+    metrics: _containers.RepeatedCompositeFieldContainer[MetricView]
+    def __init__(self, user: _Optional[str] = ..., session_id: _Optional[str] = ..., sequence: _Optional[int] = ..., tracking_time_s: _Optional[float] = ..., send_time_s: _Optional[float] = ..., method: _Optional[_Union[Method, str]] = ..., root_position: _Optional[bytes] = ..., root_orientation: _Optional[bytes] = ..., joint_angles: _Optional[bytes] = ..., segment_positions: _Optional[bytes] = ..., segment_orientations: _Optional[bytes] = ..., left_foot: _Optional[_Union[FootStateView, _Mapping]] = ..., right_foot: _Optional[_Union[FootStateView, _Mapping]] = ..., com_tracked: _Optional[bytes] = ..., com_body: _Optional[bytes] = ..., zmp: _Optional[bytes] = ..., support_polygon: _Optional[bytes] = ..., plan: _Optional[_Union[StepPlanView, _Mapping]] = ..., metrics: _Optional[_Iterable[_Union[MetricView, _Mapping]]] = ...) -> None: ...
+
+class MetricView(_message.Message):
+    __slots__ = ("key", "value")
+    KEY_FIELD_NUMBER: _ClassVar[int]
+    VALUE_FIELD_NUMBER: _ClassVar[int]
+    key: str
+    value: float
+    def __init__(self, key: _Optional[str] = ..., value: _Optional[float] = ...) -> None: ...
 
 class ClientMessageView(_message.Message):
     __slots__ = ("state", "skeleton", "heartbeat")
