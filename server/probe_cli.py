@@ -118,6 +118,7 @@ def report(reply: pb.ProbeReply, latencies_ms: np.ndarray, address: str) -> dict
         "curve": reply.curve,
         "scene_rate_hz": reply.scene_rate_hz,
         "timeout_s": reply.timeout_s,
+        "viewers": reply.viewers,
         "avatars": [
             {
                 "user": avatar.user,
@@ -147,7 +148,8 @@ def _text(data: dict[str, Any]) -> str:
     lines = [
         f"server {data['server']}: up {data['uptime_s']:.1f} s, "
         f"scene {data['scene_rate_hz']:.0f} Hz, timeout {data['timeout_s']:.2f} s, "
-        f"CURVE {'on' if data['curve'] else 'OFF (unauthenticated)'}",
+        f"CURVE {'on' if data['curve'] else 'OFF (unauthenticated)'}, "
+        f"{data['viewers']} viewer(s)",
         f"{len(data['avatars'])} avatar(s):",
     ]
     for avatar in data["avatars"]:

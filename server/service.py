@@ -170,7 +170,8 @@ class MasterServer:
         self.ingest.setsockopt(zmq.SNDHWM, 100)
         self.publisher = self._socket(zmq.XPUB, keys, transport.VIEWERS_DOMAIN)
         self.publisher.setsockopt(zmq.SNDHWM, config.viewer_high_water_mark)
-        self.publisher.setsockopt(zmq.XPUB_VERBOSE, 1)
+        self.publisher.setsockopt(zmq.XPUB_VERBOSER, 1)  # every (un)subscription
+        self.viewers = 0
         self.publisher.setsockopt(zmq.MAXMSGSIZE, 1024)
         self.control = self._socket(zmq.ROUTER, keys, transport.VIEWERS_DOMAIN)
         self.control.setsockopt(zmq.MAXMSGSIZE, 64 * 1024)
@@ -399,6 +400,9 @@ class MasterServer:
                 break
             if event[:1] == b"\x01":
                 joined = True
+                self.viewers += event[1:] == transport.SCENE_TOPIC
+            elif event[:1] == b"\x00" and event[1:] == transport.SCENE_TOPIC:
+                self.viewers = max(0, self.viewers - 1)
         return joined
 
     def probe_reply(self) -> pb.ProbeReply:
@@ -414,6 +418,7 @@ class MasterServer:
             curve=self.curve,
             scene_rate_hz=self.config.scene_rate_hz,
             timeout_s=self.config.timeout_s,
+            viewers=self.viewers,
         )
         for avatar in self.scene.avatars.values():
             reply.avatars.add(

@@ -53,7 +53,7 @@ def test_probe_reports_avatars_rates_latency_and_rejections(processes):
     assert data["latency_ms"]["samples"] > 0
     assert 0 < data["latency_ms"]["p50"] <= data["latency_ms"]["p99"]
     assert data["rejected"] == {"not_finite": 1}
-    assert data["curve"] is False
+    assert data["curve"] is False and data["viewers"] == 0
     text = processes.start("probe", "--server", f"127.0.0.1:{base}", "--seconds", "0", name="text")
     assert text.wait(timeout=30) == 0
     out = processes.log(text)

@@ -323,3 +323,16 @@ def test_a_bug_on_one_message_is_counted_not_fatal(server, context, monkeypatch)
     )
     assert reply is not None
     socket.close(linger=0)
+
+
+def test_probe_counts_the_viewers(server, context):
+    def viewers():
+        reply = query(address(server), 1.0, context=context)
+        return reply.viewers if reply else None
+
+    first = SceneSubscriber(address(server).scene, context=context)
+    second = SceneSubscriber(address(server).scene, context=context, updates=True)
+    wait_for(lambda: viewers() == 2, 10, "two viewers")
+    second.close()
+    wait_for(lambda: viewers() == 1, 10, "one viewer left")
+    first.close()

@@ -265,7 +265,7 @@ class AvatarStats(_message.Message):
     def __init__(self, user: _Optional[str] = ..., session_id: _Optional[str] = ..., rate_hz: _Optional[float] = ..., age_s: _Optional[float] = ..., accepted: _Optional[int] = ..., has_skeleton: _Optional[bool] = ...) -> None: ...
 
 class ProbeReply(_message.Message):
-    __slots__ = ("server_time_s", "uptime_s", "avatars", "rejected", "ingest_latency", "scenes_published", "updates_published", "accepted", "curve", "scene_rate_hz", "timeout_s")
+    __slots__ = ("server_time_s", "uptime_s", "avatars", "rejected", "ingest_latency", "scenes_published", "updates_published", "accepted", "curve", "scene_rate_hz", "timeout_s", "viewers")
     class RejectedEntry(_message.Message):
         __slots__ = ("key", "value")
         KEY_FIELD_NUMBER: _ClassVar[int]
@@ -284,6 +284,7 @@ class ProbeReply(_message.Message):
     CURVE_FIELD_NUMBER: _ClassVar[int]
     SCENE_RATE_HZ_FIELD_NUMBER: _ClassVar[int]
     TIMEOUT_S_FIELD_NUMBER: _ClassVar[int]
+    VIEWERS_FIELD_NUMBER: _ClassVar[int]
     server_time_s: float
     uptime_s: float
     avatars: _containers.RepeatedCompositeFieldContainer[AvatarStats]
@@ -295,7 +296,8 @@ class ProbeReply(_message.Message):
     curve: bool
     scene_rate_hz: float
     timeout_s: float
-    def __init__(self, server_time_s: _Optional[float] = ..., uptime_s: _Optional[float] = ..., avatars: _Optional[_Iterable[_Union[AvatarStats, _Mapping]]] = ..., rejected: _Optional[_Mapping[str, int]] = ..., ingest_latency: _Optional[_Union[LatencyStats, _Mapping]] = ..., scenes_published: _Optional[int] = ..., updates_published: _Optional[int] = ..., accepted: _Optional[int] = ..., curve: _Optional[bool] = ..., scene_rate_hz: _Optional[float] = ..., timeout_s: _Optional[float] = ...) -> None: ...
+    viewers: int
+    def __init__(self, server_time_s: _Optional[float] = ..., uptime_s: _Optional[float] = ..., avatars: _Optional[_Iterable[_Union[AvatarStats, _Mapping]]] = ..., rejected: _Optional[_Mapping[str, int]] = ..., ingest_latency: _Optional[_Union[LatencyStats, _Mapping]] = ..., scenes_published: _Optional[int] = ..., updates_published: _Optional[int] = ..., accepted: _Optional[int] = ..., curve: _Optional[bool] = ..., scene_rate_hz: _Optional[float] = ..., timeout_s: _Optional[float] = ..., viewers: _Optional[int] = ...) -> None: ...
 
 class ControlRequest(_message.Message):
     __slots__ = ("probe",)
