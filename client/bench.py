@@ -94,6 +94,7 @@ def measure(motion: str, ticks: int, method: str) -> dict[str, float]:
         "planner_ms_median": planner["median"],
         "planner_ms_p99": planner["p99"],
         "ik_share_median": float(np.median(bodies / totals)),
+        "rest_ms_median": float(np.median(totals - bodies - planners) * 1e3),
     }
 
 
@@ -111,6 +112,8 @@ def run(args: argparse.Namespace) -> int:
           f"p99 {figures['ik_ms_p99']:.3f} ms   (goal: median <= 0.5 ms)")
     print(f"  planner     median {figures['planner_ms_median']:.3f} ms   "
           f"p99 {figures['planner_ms_p99']:.3f} ms")
+    print(f"  the rest    median {figures['rest_ms_median']:.3f} ms   "
+          "(CoM filter, heading, gait, state)")
     if args.json:
         document = dict(figures)
         document_info = {

@@ -40,7 +40,7 @@ from typing import Protocol
 import numpy as np
 
 from client.state import FootState
-from solver.polygons import contains, convex_hull, sole_polygon
+from solver.polygons import contains_halfplanes, convex_hull, halfplanes, sole_polygon
 from solver.step_plan import PlannerInput, StepPlan
 
 LEFT, RIGHT = 0, 1
@@ -285,6 +285,10 @@ class Gait:
         self._unbalanced_since_s = math.nan
         self._steps = 0
         self._last_plan: StepPlan | None = None
+        self._sole_cache: dict[
+            int, tuple[tuple[float, float, float], tuple[np.ndarray, np.ndarray, np.ndarray]]
+        ] = {}
+        self._hull_cache: tuple[tuple[tuple[float, float, float], ...], np.ndarray] | None = None
 
     @property
     def phase(self) -> str:
@@ -370,7 +374,10 @@ class Gait:
         stance = 1 - swing
         self._stance = stance
         state = (com_position, com_velocity, zmp, heading)
-        weight_moved = bool(contains(self._sole(stance), zmp, margin=self.config.weight_margin_m))
+        _, normals, offsets = self._sole_halfplanes(stance)
+        weight_moved = bool(
+            contains_halfplanes(normals, offsets, zmp, margin=self.config.weight_margin_m)
+        )
         if self._phase == "double_support":
             # walking: the back foot lifts once the weight is on the front foot,
             # unless the CoM can be captured over the front foot alone
@@ -547,15 +554,40 @@ class Gait:
         )
 
     def _sole(self, index: int) -> np.ndarray:
+        return self._sole_halfplanes(index)[0]
+
+    def _sole_halfplanes(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The sole of a foot and its half-planes, rebuilt only when the foot moved."""
         foot = self._require_feet()[index]
-        return sole_polygon(
+        key = (float(foot.position[0]), float(foot.position[1]), float(foot.yaw))
+        cached = self._sole_cache.get(index)
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        polygon = sole_polygon(
             foot.position[:2], foot.yaw, self.config.sole_length_m, self.config.sole_width_m
         )
+        normals, offsets = halfplanes(polygon)
+        for array in (polygon, normals, offsets):
+            array.setflags(write=False)  # shared by the states of every tick it lasts
+        self._sole_cache[index] = (key, (polygon, normals, offsets))
+        return polygon, normals, offsets
 
     def _hull(self, indices: tuple[int, ...]) -> np.ndarray:
+        if not indices:
+            return np.zeros((0, 2))
         if len(indices) == 1:
             return self._sole(indices[0])
-        return convex_hull(np.vstack([self._sole(index) for index in indices]))
+        feet = self._require_feet()
+        key = tuple(
+            (float(feet[i].position[0]), float(feet[i].position[1]), float(feet[i].yaw))
+            for i in indices
+        )
+        if self._hull_cache is not None and self._hull_cache[0] == key:
+            return self._hull_cache[1]
+        hull = convex_hull(np.vstack([self._sole(index) for index in indices]))
+        hull.setflags(write=False)
+        self._hull_cache = (key, hull)
+        return hull
 
     def _require_feet(self) -> list[_Foot]:
         if self._feet is None:
