@@ -315,11 +315,10 @@ def _inside(polygon: np.ndarray, point: np.ndarray) -> bool:
 
 def _position_or_nan(value: np.ndarray) -> np.ndarray:
     array = np.asarray(value, dtype=float)
-    return array if np.all(np.isfinite(array)) else np.full(3, np.nan)
+    return array if math.isfinite(float(array.sum())) else np.full(3, np.nan)
 
 
 def _quaternion_or_nan(value: np.ndarray) -> np.ndarray:
     array = np.asarray(value, dtype=float)
-    if np.all(np.isfinite(array)) and 0.5 < float(np.linalg.norm(array)) < 1.5:
-        return array
-    return np.full(4, np.nan)
+    norm2 = float(array @ array)
+    return array if math.isfinite(norm2) and 0.25 < norm2 < 2.25 else np.full(4, np.nan)
