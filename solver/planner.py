@@ -747,6 +747,7 @@ class Planner:
         self.regions = RegionFamily.from_vertices(self.config.region_vertices())
         self.delta = uniform_partition(self.config.n)
         self.grid = partition_from_delta(self.delta)
+        self.grid.setflags(write=False)  # shared by every PlanDetails
         self.omega_min = math.sqrt(self.config.g / self.config.h_max)
         self.omega_max = math.sqrt(self.config.g / self.config.h_min)
         self.lambda_min = self.config.g / self.config.h_max
