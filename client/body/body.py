@@ -49,6 +49,8 @@ TRUNK_TWIST_SHARE = 0.4
 """Share of the head's yaw relative to the pelvis taken by the trunk (the rest by neck, head)."""
 REFINE_MAX_ITERATIONS = 4
 """Iteration cap of the DLS refinement inside a tick (it goes on from there next tick)."""
+REFINE_WARM_ITERATIONS = 2
+"""Iteration cap when warm-started from last tick's refined pose (already near)."""
 LEG_SWIVEL_STEPS_RAD = (0.15, 0.3, 0.45, 0.6)
 """Outward knee swivels tried, in order, when the legs cross and touch, rad."""
 REFINE_RETRY_TICKS = 25
@@ -313,6 +315,11 @@ class Body:
             free=upper_free,
             settings=DlsSettings(max_iterations=REFINE_MAX_ITERATIONS),
         )
+        self._upper_dls_warm = DlsSolver(
+            self.kinematics,
+            free=upper_free,
+            settings=DlsSettings(max_iterations=REFINE_WARM_ITERATIONS),
+        )
         spine_lengths = [model.joint_offsets[index[n], 2] for n in ("thorax", "neck", "head")]
         self._spine_reach = float(sum(spine_lengths))
         self._spine_shortest = self._spine.shortest_distance
@@ -382,7 +389,7 @@ class Body:
             if self._refined_last:
                 # Warm start: last tick's refined trunk and arms on this tick's root and legs.
                 start[self._upper_dofs] = self._q[self._upper_dofs]
-            refined_q = self._refine(goals, start)
+            refined_q = self._refine(goals, start, warm=self._refined_last)
             refined_state = self.kinematics.forward(refined_q)
             refined_errors = self._measure(refined_state, goals)
             refined_upper = _largest(refined_errors, TRACKER_TARGETS)
@@ -703,7 +710,7 @@ class Body:
                 return True
         return False
 
-    def _refine(self, goals: _Goals, start: np.ndarray) -> np.ndarray:
+    def _refine(self, goals: _Goals, start: np.ndarray, warm: bool = False) -> np.ndarray:
         """DLS over trunk and arms toward head and hands (root and legs stay as solved)."""
         index = SEGMENT_INDEX
         positions: list[PositionTask] = []
@@ -722,7 +729,8 @@ class Body:
                         index[name], _array(rotation), weight * ORIENTATION_WEIGHT_M_PER_RAD
                     )
                 )
-        return self._upper_dls.solve(start, positions, orientations).q
+        solver = self._upper_dls_warm if warm else self._upper_dls
+        return solver.solve(start, positions, orientations).q
 
     def _measure(self, state: KinematicState, goals: _Goals) -> dict[str, float]:
         """Position (m) and orientation (rad) errors of the pose against the goals."""
