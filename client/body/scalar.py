@@ -131,10 +131,13 @@ def axis_rotation(axis: int, angle: float) -> Matrix:
 
 def joint_rotation(axes: tuple[int, ...], signs: tuple[float, ...], angles: list[float]) -> Matrix:
     """Product ``R_a1(s1 q1) R_a2(s2 q2) ...`` of a joint's elementary rotations."""
-    out = axis_rotation(axes[0], signs[0] * angles[0])
-    for axis, sign, angle in zip(axes[1:], signs[1:], angles[1:], strict=True):
-        out = matmul(out, axis_rotation(axis, sign * angle))
-    return out
+    out: Matrix | None = None
+    for axis, sign, angle in zip(axes, signs, angles, strict=True):
+        if angle == 0.0:
+            continue  # identity factor (many joints leave some axes at zero)
+        factor = axis_rotation(axis, sign * angle)
+        out = factor if out is None else matmul(out, factor)
+    return IDENTITY if out is None else out
 
 
 _NEXT = (1, 2, 0)
