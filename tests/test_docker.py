@@ -418,6 +418,20 @@ def test_killed_client_is_removed_and_comes_back(all_streaming: Stack) -> None:
     stack.wait_streaming(USERS, "ben to come back after a restart")
 
 
+def test_crashed_client_is_restarted_by_its_restart_policy(all_streaming: Stack) -> None:
+    stack = all_streaming
+    container = stack.container("client-ada")
+    restarts = int(stack.inspect("client-ada")["RestartCount"])
+    # Kill every process of the container but its PID 1 (docker-init), as a
+    # crash would: the client dies, docker-init exits, the policy restarts it.
+    subprocess.run(["docker", "exec", container, "sh", "-c", "kill -9 -1"], timeout=60, check=False)
+    wait_until(
+        "the restart policy to restart ada",
+        lambda: int(stack.inspect("client-ada")["RestartCount"]) > restarts,
+    )
+    stack.wait_streaming(USERS, "ada to stream again after the restart")
+
+
 def test_clients_survive_a_server_restart_and_reappear(all_streaming: Stack) -> None:
     stack = all_streaming
     clients = [f"client-{operator.user}" for operator in OPERATORS]
