@@ -182,6 +182,7 @@ def make_keys(directory: Path, clients: tuple[str, ...] = ("client",)) -> list[P
         secret = directory / f"{name}.key_secret"
         if not secret.exists():
             public_path, secret_path = zmq.auth.create_certificates(str(directory), name)
+            Path(secret_path).chmod(0o600)  # the secret half is for its owner only
             created += [Path(public_path), Path(secret_path)]
         if name != "server":
             allowed = authorized / f"{name}.key"

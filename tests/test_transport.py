@@ -29,3 +29,10 @@ def test_scene_address_forms():
     assert transport.parse_scene_address("host:6000") == "tcp://host:6001"
     assert transport.parse_scene_address("tcp://host:6001") == "tcp://host:6001"
     assert transport.parse_scene_address("ipc:///tmp/x") == "ipc:///tmp/x"
+
+
+def test_secret_keys_are_private_to_their_owner(tmp_path):
+    transport.make_keys(tmp_path, ("client",))
+    for name in ("server.key_secret", "client.key_secret"):
+        assert (tmp_path / name).stat().st_mode & 0o077 == 0, name
+    assert (tmp_path / "server.key").stat().st_mode & 0o044  # public halves stay readable
