@@ -172,6 +172,7 @@ class MasterServer:
         self.publisher.setsockopt(zmq.SNDHWM, config.viewer_high_water_mark)
         self.publisher.setsockopt(zmq.XPUB_VERBOSER, 1)  # every (un)subscription
         self.viewers = 0
+        self.update_subscribers = 0
         self.publisher.setsockopt(zmq.MAXMSGSIZE, 1024)
         self.control = self._socket(zmq.ROUTER, keys, transport.VIEWERS_DOMAIN)
         self.control.setsockopt(zmq.MAXMSGSIZE, 64 * 1024)
@@ -398,11 +399,16 @@ class MasterServer:
                 event = self.publisher.recv(zmq.NOBLOCK)
             except zmq.Again:
                 break
-            if event[:1] == b"\x01":
+            if event[:1] not in (b"\x00", b"\x01"):
+                continue
+            step = 1 if event[:1] == b"\x01" else -1
+            topic = event[1:]
+            if step == 1:
                 joined = True
-                self.viewers += event[1:] == transport.SCENE_TOPIC
-            elif event[:1] == b"\x00" and event[1:] == transport.SCENE_TOPIC:
-                self.viewers = max(0, self.viewers - 1)
+            if transport.SCENE_TOPIC.startswith(topic):  # b"" subscribes to everything
+                self.viewers = max(0, self.viewers + step)
+            if transport.UPDATE_TOPIC.startswith(topic):
+                self.update_subscribers = max(0, self.update_subscribers + step)
         return joined
 
     def probe_reply(self) -> pb.ProbeReply:
@@ -487,10 +493,11 @@ class MasterServer:
             if self.ingest in events:
                 self._drain_ingest(pending)
                 if pending:
-                    self._publish(
-                        transport.UPDATE_TOPIC, update_scene(time.time(), sequence, pending)
-                    )
-                    self.updates_published += 1
+                    if self.update_subscribers:  # nobody listening: nothing to build
+                        self._publish(
+                            transport.UPDATE_TOPIC, update_scene(time.time(), sequence, pending)
+                        )
+                        self.updates_published += 1
                     pending.clear()
             if self.publisher in events and self._drain_subscriptions():
                 keyframe_due = True

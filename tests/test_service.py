@@ -336,3 +336,26 @@ def test_probe_counts_the_viewers(server, context):
     second.close()
     wait_for(lambda: viewers() == 1, 10, "one viewer left")
     first.close()
+
+
+def test_update_batches_are_built_only_for_update_subscribers(server, context):
+    publisher = Publisher(address(server), make_skeleton(), context=context)
+    with SceneSubscriber(address(server).scene, context=context) as viewer:
+        wait_for(
+            lambda: (
+                publish_for([publisher], ["a"], 0.05) and (s := viewer.poll(0)) and "a" in s.avatars
+            ),
+            10,
+            "the avatar in full scenes",
+        )
+        assert server.accepted > 0 and server.updates_published == 0
+    with SceneSubscriber(address(server).scene, context=context, updates=True):
+        wait_for(
+            lambda: (
+                publish_for([publisher], ["a"], 0.05, 10_000 + server.accepted)
+                and server.updates_published > 0
+            ),
+            10,
+            "update batches once someone listens",
+        )
+    publisher.close()
