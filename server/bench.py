@@ -56,6 +56,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "(negative needs root; shields it from a loaded machine, the CPU figure stays its own)",
     )
     parser.add_argument(
+        "--bench-nice",
+        type=int,
+        default=0,
+        metavar="N",
+        help="run the load generators and the viewer at this autogroup nice value "
+        "(restored at the end; negative needs root)",
+    )
+    parser.add_argument(
         "--cost-only",
         action="store_true",
         help="only the server's CPU per state, in-process over inproc sockets (no TCP, no "
@@ -492,7 +500,20 @@ def run(args: argparse.Namespace) -> int:
     if args.cost_only:
         results = measure_cost(args.clients, max(1, round(args.rate * args.seconds)), args.segments)
     else:
-        results = measure(args)
+        autogroup = Path("/proc/self/autogroup")
+        previous = None
+        if args.bench_nice:
+            try:
+                previous = autogroup.read_text().split("nice")[-1].strip()
+                autogroup.write_text(str(args.bench_nice))
+            except OSError as error:
+                print(f"footfall bench network: cannot set --bench-nice: {error}", file=sys.stderr)
+        try:
+            results = measure(args)
+        finally:
+            if previous is not None:
+                autogroup.write_text(previous)
+        results["bench_nice"] = args.bench_nice
     text = json.dumps(results, indent=2)
     print(text)
     if args.json is not None:
