@@ -265,6 +265,16 @@ def separate_labels(rects: np.ndarray, max_moves: int = 6) -> np.ndarray:
     """
     if len(rects) < 2:
         return rects
+    x, y, w, h = rects.T
+    overlap = (
+        (x[:, None] < (x + w)[None])
+        & (x[None] < (x + w)[:, None])
+        & (y[:, None] < (y + h)[None])
+        & (y[None] < (y + h)[:, None])
+    )
+    np.fill_diagonal(overlap, False)
+    if not overlap.any():  # the usual case: nothing to move
+        return rects
     order = np.argsort(-(rects[:, 1] + rects[:, 3]))  # lowest label first
     placed = np.zeros((0, 4))
     out = rects.copy()
