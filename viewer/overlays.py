@@ -183,14 +183,18 @@ def _vertices(positions: np.ndarray, rgba: np.ndarray) -> np.ndarray:
 
 
 def ribbons(
-    starts: np.ndarray, ends: np.ndarray, width_m: float, z: np.ndarray, rgba: np.ndarray
+    starts: np.ndarray,
+    ends: np.ndarray,
+    width_m: float | np.ndarray,
+    z: np.ndarray,
+    rgba: np.ndarray,
 ) -> np.ndarray:
     """Flat quads of ``width_m`` along 2-D segments, extended by half a width at both ends.
 
     Args:
         starts: ``(M, 2)`` segment starts, m.
         ends: ``(M, 2)`` segment ends, m.
-        width_m: Line width, m.
+        width_m: Line width, m: one for all, or ``(M,)``.
         z: ``(M,)`` height of each quad, m.
         rgba: ``(M, 4)`` or ``(4,)`` colours.
 
@@ -200,7 +204,7 @@ def ribbons(
     direction = ends - starts
     length = np.linalg.norm(direction, axis=1, keepdims=True)
     unit = np.divide(direction, length, out=np.zeros_like(direction), where=length > 1e-12)
-    half = 0.5 * width_m
+    half = 0.5 * np.broadcast_to(np.asarray(width_m, float), (len(starts),))[:, None]
     along = unit * half * (length > 1e-12)
     normal = np.stack((-unit[:, 1], unit[:, 0]), axis=1) * half
     a = starts - along + normal
@@ -343,6 +347,67 @@ def points_inside(padded: np.ndarray, valid: np.ndarray, points: np.ndarray) -> 
     return valid & (cross >= -1e-12).all(axis=1) & np.isfinite(points).all(axis=1)
 
 
+def _rgba_rows(rgba: np.ndarray, count: int) -> np.ndarray:
+    return np.broadcast_to(np.asarray(rgba, np.float32).reshape(-1, 4), (count, 4))
+
+
+class _Lines:
+    """Ribbon segments gathered from several overlays, built in one ``ribbons`` call."""
+
+    def __init__(self) -> None:
+        self.items: list[tuple[np.ndarray, ...]] = []
+
+    def add(
+        self,
+        starts: np.ndarray,
+        ends: np.ndarray,
+        width_m: float,
+        z: np.ndarray,
+        rgba: np.ndarray,
+    ) -> None:
+        """Segments from ``(M, 2)`` starts to ends at heights ``(M,)``."""
+        count = len(starts)
+        width = np.full(count, width_m)
+        self.items.append((starts, ends, width, np.asarray(z, float), _rgba_rows(rgba, count)))
+
+    def outline(
+        self, vertices: np.ndarray, width_m: float, z: np.ndarray, rgba: np.ndarray
+    ) -> None:
+        """The closed outlines of ``(N, K, 2)`` polygons at heights ``(N,)``."""
+        count, corners = vertices.shape[:2]
+        self.add(
+            vertices.reshape(-1, 2),
+            np.roll(vertices, -1, axis=1).reshape(-1, 2),
+            width_m,
+            np.repeat(z, corners),
+            np.repeat(_rgba_rows(rgba, count), corners, axis=0),
+        )
+
+    def build(self) -> np.ndarray:
+        """The triangles of every gathered segment, in the order added."""
+        starts, ends, widths, z, rgba = (np.concatenate(c) for c in zip(*self.items, strict=True))
+        return ribbons(starts, ends, widths, z, rgba)
+
+
+class _Discs:
+    """Discs gathered from several overlays, built in one ``discs`` call."""
+
+    def __init__(self) -> None:
+        self.items: list[tuple[np.ndarray, ...]] = []
+
+    def add(self, centres: np.ndarray, radius_m: float, z: np.ndarray, rgba: np.ndarray) -> None:
+        """Discs of ``radius_m`` around ``(N, 2)`` centres at heights ``(N,)``."""
+        count = len(centres)
+        self.items.append(
+            (centres, np.full(count, radius_m), np.asarray(z, float), _rgba_rows(rgba, count))
+        )
+
+    def build(self, sides: int = 12) -> np.ndarray:
+        """The triangles of every gathered disc, in the order added."""
+        centres, radii, z, rgba = (np.concatenate(c) for c in zip(*self.items, strict=True))
+        return discs(centres, radii, z, rgba, sides=sides)
+
+
 @dataclass(frozen=True)
 class GroundBatch:
     """One frame's ground markings.
@@ -403,6 +468,10 @@ def ground_triangles(
     inside = points_inside(padded, valid, zmp)
     rgb = np.array([colours[user] for user in users], np.float32)
     parts: list[np.ndarray] = []
+    # Lines and discs of every layer are gathered first and built in one call
+    # each (in drawing order), which keeps the per-frame Python work small.
+    lines = _Lines()
+    dots = _Discs()
 
     def layer(index: int) -> np.ndarray:
         return ground + index * _LAYER_M
@@ -422,7 +491,7 @@ def ground_triangles(
     if toggles.support_polygon:
         if valid.any():
             edge = np.where(inside[:, None], INSIDE_EDGE, OUTSIDE_EDGE)[valid]
-            parts.append(polygon_outlines(padded[valid], 0.012, layer(3)[valid], edge))
+            lines.outline(padded[valid], 0.012, layer(3)[valid], edge)
         sole_ok = np.isfinite(feet).all(axis=2) & np.isfinite(feet_yaw)
         if sole_ok.any():
             size = np.repeat(heights[:, None], 2, axis=1)[sole_ok]
@@ -436,10 +505,8 @@ def ground_triangles(
                 (0.5 * np.repeat(rgb[:, None], 2, axis=1), np.where(contact, 0.9, 0.35)[..., None]),
                 axis=2,
             )[sole_ok]
-            parts.append(
-                polygon_outlines(
-                    corners, 0.008, np.repeat(ground, 2)[sole_ok.ravel()] + 3 * _LAYER_M, tint
-                )
+            lines.outline(
+                corners, 0.008, np.repeat(ground, 2)[sole_ok.ravel()] + 3 * _LAYER_M, tint
             )
     if toggles.plan:
         swing = np.array(
@@ -465,27 +532,31 @@ def ground_triangles(
             )
             tint = np.concatenate((rgb[index], np.full((len(index), 1), 0.95)), axis=1)
             z = layer(4)[index]
-            parts.append(polygon_outlines(corners, 0.014, z, tint))
-            parts.append(discs(landing[index], 0.025, z, tint, sides=8))
+            lines.outline(corners, 0.014, z, tint)
+            dots.add(landing[index], 0.025, z, tint)
     if toggles.com:
         ok = np.isfinite(com).all(axis=1)
         if ok.any():
             arm = 0.07
             com_xy = com[ok]
             z = layer(5)[ok]
-            starts = np.concatenate((com_xy - [arm, arm], com_xy - [arm, -arm]))
-            ends = np.concatenate((com_xy + [arm, arm], com_xy + [arm, -arm]))
-            parts.append(
-                ribbons(starts, ends, 0.018, np.concatenate((z, z)), np.asarray(COM_COLOUR))
+            lines.add(
+                np.concatenate((com_xy - [arm, arm], com_xy - [arm, -arm])),
+                np.concatenate((com_xy + [arm, arm], com_xy + [arm, -arm])),
+                0.018,
+                np.concatenate((z, z)),
+                np.asarray(COM_COLOUR),
             )
     if toggles.zmp:
         ok = np.isfinite(zmp).all(axis=1)
         if ok.any():
             z = layer(6)[ok]
-            parts.append(discs(zmp[ok], 0.06, z, np.asarray(ZMP_RIM), sides=12))
-            parts.append(
-                discs(zmp[ok], 0.045, z + 0.5 * _LAYER_M, np.asarray(ZMP_COLOUR), sides=12)
-            )
+            dots.add(zmp[ok], 0.06, z, np.asarray(ZMP_RIM))
+            dots.add(zmp[ok], 0.045, z + 0.5 * _LAYER_M, np.asarray(ZMP_COLOUR))
+    if lines.items:
+        parts.append(lines.build())
+    if dots.items:
+        parts.append(dots.build())
     vertices = np.concatenate(parts) if parts else np.zeros((0, GROUND_FLOATS), np.float32)
     return GroundBatch(vertices, {user: bool(inside[k]) for k, user in enumerate(users)})
 
