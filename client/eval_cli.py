@@ -73,6 +73,11 @@ def synthetic_experiments(duration_s: float | None = None) -> list[Experiment]:
             height_variation=True,
         ),
         Experiment(
+            "straight-walk", "straight walk at 1 m/s (synthetic figure-eight 60 m long, 20 s)",
+            "synthetic:figure8?size=60&duration=" + (f"{duration_s:g}" if duration_s else "20"),
+            "walking",
+        ),
+        Experiment(
             "synthetic-standing", "standing at a bench, hand work and reaches (synthetic)",
             f"synthetic:standing{suffix}", "standing",
         ),
