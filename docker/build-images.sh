@@ -53,7 +53,10 @@ fi
 docker tag "$tag" footfall:local
 # Keep the three newest content tags; older ones are only untagged (layers
 # still shared with newer images stay, an image a container uses stays).
-docker image ls footfall --format '{{.Tag}}' \
-  | grep -E '^[0-9a-f]{12}$' | grep -vx "$content_hash" | tail -n +3 \
-  | while read -r old; do docker rmi "footfall:$old" >/dev/null 2>&1 || true; done
+# (grep finds nothing on a machine with one image: not an error here.)
+old_tags=$(docker image ls footfall --format '{{.Tag}}' \
+  | { grep -E '^[0-9a-f]{12}$' || true; } | { grep -vx "$content_hash" || true; } | tail -n +3)
+for old in $old_tags; do
+  docker rmi "footfall:$old" >/dev/null 2>&1 || true
+done
 echo "$tag"

@@ -196,8 +196,10 @@ def viewer_launch(options: DemoOptions) -> Launch:
 
 
 def probe_command(options: DemoOptions) -> tuple[str, ...]:
-    """``footfall probe --json`` against the demo's server."""
-    return footfall_command(options, "probe", "--server", options.server, "--json")
+    """``footfall probe --json`` against the demo's server (counters only, no listening)."""
+    return footfall_command(
+        options, "probe", "--server", options.server, "--seconds", "0", "--json"
+    )
 
 
 def streaming_users(report: Mapping[str, object], min_rate_hz: float) -> set[str]:

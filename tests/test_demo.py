@@ -213,7 +213,7 @@ class FakeProbe:
 
     def __call__(self, argv, timeout_s):
         self.calls += 1
-        assert argv[-4:] == ("probe", "--server", "127.0.0.1:6100", "--json")
+        assert argv[-6:] == ("probe", "--server", "127.0.0.1:6100", "--seconds", "0", "--json")
         return {"avatars": [{"user": u, "rate_hz": 100.0} for u in self.users[: self.calls]]}
 
 

@@ -459,3 +459,60 @@ def test_client_cut_off_the_network_and_back(all_streaming: Stack) -> None:
     finally:
         run(["docker", "network", "connect", "--alias", "client-cleo", stack.network, container])
     stack.wait_streaming(USERS, "cleo to come back after the network returns")
+
+
+# --- docker/build-images.sh against a stand-in `docker` (no engine needed) --------------
+
+STAND_IN_DOCKER = """#!/bin/sh
+echo "$*" >> "$DOCKER_CALLS"
+case "$1 $2" in
+  "image inspect") echo sha256:stand-in; exit 0 ;;
+  "image ls") cat "$DOCKER_TAGS"; exit 0 ;;
+esac
+case "$1" in
+  tag|rmi) exit 0 ;;
+esac
+echo "unexpected: docker $*" >&2
+exit 1
+"""
+
+
+def run_build_images_with_stand_in(tmp_path: Path, tags: list[str]) -> tuple[str, list[str]]:
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir(parents=True)
+    docker = bin_dir / "docker"
+    docker.write_text(STAND_IN_DOCKER)
+    docker.chmod(0o755)
+    (tmp_path / "tags").write_text("".join(f"{tag}\n" for tag in tags))
+    env = {
+        **os.environ,
+        "PATH": f"{bin_dir}:{os.environ['PATH']}",
+        "BASE_IMAGE": "footfall-base:stand-in",
+        "DOCKER_CALLS": str(tmp_path / "calls"),
+        "DOCKER_TAGS": str(tmp_path / "tags"),
+    }
+    tag = run([str(REPO_ROOT / "docker" / "build-images.sh")], 60.0, env).strip()
+    return tag, (tmp_path / "calls").read_text().splitlines()
+
+
+def test_build_images_reuses_an_image_of_the_same_content_on_a_machine_with_no_other(tmp_path):
+    # The first version failed here (exit 1 under pipefail: grep matched no old tag).
+    tag, calls = run_build_images_with_stand_in(tmp_path, tags=[])
+    assert tag.startswith("footfall:") and len(tag) == len("footfall:") + 12
+    assert f"image inspect {tag}" in calls
+    assert f"tag {tag} footfall:local" in calls
+    assert not any(call.startswith("build") for call in calls)
+
+
+def test_build_images_keeps_the_newest_content_tags(tmp_path):
+    first, _ = run_build_images_with_stand_in(tmp_path / "first", tags=[])
+    current = first.removeprefix("footfall:")
+    older = ["aaaaaaaaaaa1", "aaaaaaaaaaa2", "aaaaaaaaaaa3", "aaaaaaaaaaa4"]
+    tag, calls = run_build_images_with_stand_in(
+        tmp_path / "second", tags=[current, "local", *older]
+    )
+    assert tag == first
+    assert [call for call in calls if call.startswith("rmi")] == [
+        "rmi footfall:aaaaaaaaaaa3",
+        "rmi footfall:aaaaaaaaaaa4",
+    ]
