@@ -252,6 +252,11 @@ class FrameReport:
     colours: dict[str, tuple[float, float, float]] = field(default_factory=dict)
 
 
+MAX_SEPARATED_LABELS = 16
+"""Up to this many labels are moved apart; a larger crowd is drawn as it stands
+(moving them costs a loop per label, and a crowd's labels overlap anyway)."""
+
+
 def separate_labels(rects: np.ndarray, max_moves: int = 6) -> np.ndarray:
     """Label rectangles moved up, one line at a time, until they overlap no lower label.
 
@@ -261,9 +266,10 @@ def separate_labels(rects: np.ndarray, max_moves: int = 6) -> np.ndarray:
 
     Returns:
         The rectangles; labels lower on screen keep their place, a label that
-        would cover one of them goes up (at most ``max_moves`` lines).
+        would cover one of them goes up (at most ``max_moves`` lines). More
+        than ``MAX_SEPARATED_LABELS`` labels are returned unchanged.
     """
-    if len(rects) < 2:
+    if len(rects) < 2 or len(rects) > MAX_SEPARATED_LABELS:
         return rects
     x, y, w, h = rects.T
     overlap = (
