@@ -162,7 +162,7 @@ def plot_summary(out: Path, results: Sequence[dict[str, object]], methods: Seque
     axis.set_ylim(0, 1.05)
     axis.set_ylabel("contact stability")
     axis.set_title("Contact stability per experiment and method")
-    axis.legend(fontsize=7, loc="lower left")
+    axis.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     figure.tight_layout()
     path = out / "contact_stability.png"
     figure.savefig(path, dpi=90)
