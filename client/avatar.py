@@ -26,6 +26,7 @@ from client.gait import Gait, GaitConfig, GaitState
 from client.state import FOOT_NAMES, METHODS, AvatarState, Skeleton, StepPlanState
 from client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND, TrackingFrame
 from solver.planner import Planner, PlannerConfig
+from solver.step_plan import PlannerInput, StepPlan
 from solver.zmp import measured_zmp
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
@@ -100,7 +101,8 @@ class _TimedPlanner:
         self.planner = planner
         self.elapsed_s = 0.0
 
-    def plan(self, planner_input):  # type: ignore[no-untyped-def]
+    def plan(self, planner_input: PlannerInput) -> StepPlan:
+        """The wrapped planner's plan, timed."""
         start = time.perf_counter()
         try:
             return self.planner.plan(planner_input)
