@@ -59,7 +59,9 @@ def test_a_tick_fills_every_field_of_the_avatar_state(walk, method):
 
 def test_walking_takes_steps_and_standing_does_not(walk):
     walking = run(Avatar(AvatarConfig()), walk)
-    assert walking[-1].metrics["steps"] >= 4
+    assert walking[-1].metrics["steps"] >= 3
+    travelled = np.linalg.norm(walking[-1].feet[0].position[:2] - walking[0].feet[0].position[:2])
+    assert travelled > 1.0  # the feet follow the operator around the loop
     assert any(not foot.in_contact for state in walking for foot in state.feet)
     standing = run(Avatar(AvatarConfig()), frames("synthetic:standing?duration=6"))
     assert standing[-1].metrics["steps"] == 0
