@@ -61,7 +61,9 @@ def test_walking_takes_steps_and_standing_does_not(walk):
     walking = run(Avatar(AvatarConfig()), walk)
     assert walking[-1].metrics["steps"] >= 3
     travelled = np.linalg.norm(walking[-1].feet[0].position[:2] - walking[0].feet[0].position[:2])
-    assert travelled > 1.0  # the feet follow the operator around the loop
+    assert travelled > 0.5  # the operator walks 0.9 m; the feet follow
+    for foot in walking[-1].feet:
+        assert np.linalg.norm(foot.position[:2] - walking[-1].com_tracked[:2]) < 0.3
     assert any(not foot.in_contact for state in walking for foot in state.feet)
     standing = run(Avatar(AvatarConfig()), frames("synthetic:standing?duration=6"))
     assert standing[-1].metrics["steps"] == 0
