@@ -212,3 +212,14 @@ def test_live_viewer_survives_joins_leaves_and_a_server_that_goes_and_comes_back
     flags = [disconnected(np.asarray(Image.open(out / f"frame_{k:05d}.png"))) for k in range(100)]
     assert not any(flags[:5]) and any(flags[gone_at : back_at + 1]), flags
     assert not flags[-1], flags  # still connected at the end
+
+
+def test_curve_flag_matches_the_other_commands_and_keeps_its_old_spelling():
+    import argparse
+
+    from viewer import cli as viewer_cli
+
+    parser = argparse.ArgumentParser()
+    viewer_cli.add_arguments(parser)
+    assert parser.parse_args(["--curve", "keys"]).curve_dir.name == "keys"
+    assert parser.parse_args(["--curve-dir", "old"]).curve_dir.name == "old"

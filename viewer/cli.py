@@ -49,7 +49,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="server to show (base port; default: this machine's default server)",
     )
     parser.add_argument(
-        "--curve-dir", type=Path, default=None, help="footfall keys folder for a CURVE server"
+        "--curve",
+        "--curve-dir",
+        dest="curve_dir",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="footfall keys folder for a CURVE server (the same flag as server, client and probe)",
     )
     parser.add_argument(
         "--headless", action="store_true", help="render offscreen (EGL) instead of a window"
