@@ -55,6 +55,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from client.sources.ipm_walk import (
+    MIN_SOLVE_RATE_HZ,
+    FootstepPlan,
+    GaitParameters,
+    Path,
+    ipm_walk,
+    plan_footsteps,
+    truth_feet,
+)
 from client.sources.rotations import (
     matrix_from_quaternion,
     quaternion_from_axis_angle,
@@ -88,6 +97,13 @@ class SyntheticOptions:
         depth_m: Height variation (figure8-height) or squat depth, in m.
         period_s: Period of the height variation, squats or reaches, in s.
         noise_m: Standard deviation of white noise added to positions, in m.
+        cadence_steps_per_s: Steps per second of the walking motions; 0 means
+            ``1.0 + 0.7 speed`` (1.7 steps/s at 1 m/s, 1.9 at 1.3 m/s) with a
+            seeded ±3 % variation.
+        model: ``"ipm"`` (dynamically consistent walking, the default) or
+            ``"kinematic"`` (the closed-form sway model) for ``figure8`` and
+            ``figure8-height``; ``standing`` and ``squat`` ignore it (they
+            have only their closed-form model).
     """
 
     duration_s: float = 30.0
@@ -98,8 +114,22 @@ class SyntheticOptions:
     depth_m: float = 0.25
     period_s: float = 8.0
     noise_m: float = 0.0
+    cadence_steps_per_s: float = 0.0
+    model: str = "ipm"
 
     def __post_init__(self) -> None:
+        if self.model not in MODELS:
+            raise ValueError(f"model: expected one of {', '.join(MODELS)}, got {self.model!r}")
+        cadence = self.cadence_steps_per_s
+        if not (
+            isinstance(cadence, int | float)
+            and np.isfinite(cadence)
+            and (cadence == 0 or 0.5 <= cadence <= 4.0)
+        ):
+            raise ValueError(
+                f"cadence_steps_per_s: expected 0 (from the speed) or a number in [0.5, 4.0], "
+                f"got {cadence!r}"
+            )
         limits = {
             "duration_s": (0.1, 24 * 3600.0),
             "speed_mps": (0.0, 5.0),
@@ -116,6 +146,9 @@ class SyntheticOptions:
                 raise ValueError(f"{name}: expected a number in [{low}, {high}], got {value!r}")
 
 
+MODELS: tuple[str, ...] = ("ipm", "kinematic")
+"""Walking models: inverted-pendulum consistent, or closed-form kinematic."""
+
 OPTION_KEYS: dict[str, str] = {
     "duration": "duration_s",
     "speed": "speed_mps",
@@ -125,6 +158,8 @@ OPTION_KEYS: dict[str, str] = {
     "depth": "depth_m",
     "period": "period_s",
     "noise": "noise_m",
+    "cadence": "cadence_steps_per_s",
+    "model": "model",
 }
 """Query keys of a ``synthetic:`` spec and the option each sets."""
 
@@ -135,6 +170,9 @@ DEFAULTS: dict[str, SyntheticOptions] = {
     "squat": SyntheticOptions(duration_s=24.0, speed_mps=0.0, depth_m=0.40, period_s=4.0),
 }
 
+IPM_MOTIONS: tuple[str, ...] = ("figure8", "figure8-height")
+"""Motions with an inverted-pendulum (``model=ipm``) generator; the others ignore ``model``."""
+
 
 def parse_options(motion: str, query: dict[str, str]) -> SyntheticOptions:
     """Options of ``motion`` from the query of a spec, on top of its defaults.
@@ -144,17 +182,20 @@ def parse_options(motion: str, query: dict[str, str]) -> SyntheticOptions:
     """
     if motion not in DEFAULTS:
         raise ValueError(f"motion: expected one of {', '.join(DEFAULTS)}, got {motion!r}")
-    values: dict[str, float] = {}
+    values: dict[str, float | str] = {}
     for key, text in query.items():
         if key not in OPTION_KEYS:
             raise ValueError(
                 f"synthetic option: expected one of {', '.join(OPTION_KEYS)}, got {key!r}"
             )
+        if key == "model":
+            values["model"] = text
+            continue
         try:
             values[OPTION_KEYS[key]] = float(text)
         except ValueError:
             raise ValueError(f"synthetic option {key}: expected a number, got {text!r}") from None
-    return replace(DEFAULTS[motion], **values)
+    return replace(DEFAULTS[motion], **values)  # type: ignore[arg-type]
 
 
 def _smoothstep(x: np.ndarray) -> np.ndarray:
@@ -183,6 +224,7 @@ class _Body:
     def __init__(self, count: int) -> None:
         self.positions = np.zeros((count, 4, 3))
         self.orientations = np.zeros((count, 4, 4))
+        self.truth = np.full((count, len(TRUTH_PARTS), 3), np.nan)
 
 
 def _local_to_world(yaw: np.ndarray, local: np.ndarray) -> np.ndarray:
@@ -270,9 +312,148 @@ def _walk(
     return activity
 
 
+def _smootherstep(x: np.ndarray) -> np.ndarray:
+    """C2 ramp from 0 (x <= 0) to 1 (x >= 1): ``6x⁵ − 15x⁴ + 10x³``."""
+    x = np.clip(x, 0.0, 1.0)
+    return x**3 * (10.0 - 15.0 * x + 6.0 * x**2)
+
+
+def _solve_grid(times: np.ndarray) -> tuple[np.ndarray, int]:
+    """Uniform grid the IPM is solved on (the samples refined to >= MIN_SOLVE_RATE_HZ)."""
+    if len(times) < 2:
+        return times, 1
+    rate = 1.0 / float(times[1] - times[0])
+    factor = max(1, int(np.ceil(MIN_SOLVE_RATE_HZ / rate - 1e-9)))
+    return np.arange((len(times) - 1) * factor + 1) / (rate * factor), factor
+
+
+def plan_walk(
+    options: SyntheticOptions, rng: np.random.Generator
+) -> tuple[Path, GaitParameters, FootstepPlan]:
+    """Path, gait parameters and footstep plan of an ``ipm`` figure-eight walk (seeded)."""
+    scale = options.height_m / 1.75
+    cadence = options.cadence_steps_per_s
+    jitter = 1.0 + 0.03 * rng.uniform(-1.0, 1.0)
+    if cadence == 0:
+        cadence = (1.0 + 0.7 * options.speed_mps) * jitter
+    gait = GaitParameters(
+        speed_mps=options.speed_mps,
+        cadence_steps_per_s=cadence,
+        lateral_m=0.09 * scale * options.sway,
+        roll_m=0.02 * scale,
+        first_side=1 if rng.uniform() < 0.5 else -1,
+    )
+    path = Path(*_gerono_path(options.size_m))
+    plan = plan_footsteps(path, options.duration_s, gait, PELVIS_FRACTION * options.height_m)
+    return path, gait, plan
+
+
+def walk_height(
+    times: np.ndarray, options: SyntheticOptions, plan: FootstepPlan, depth_m: float
+) -> np.ndarray:
+    """Pelvis height ``(T,)`` of an ``ipm`` walk: bob and height variation, in m.
+
+    The pelvis is highest at mid single support and lowest at mid double
+    support (``bob = 0.0125 (H / 1.75) sway`` m amplitude, 2.5 cm peak to
+    peak), ramped in (C2) over the first two steps and out over the last two.
+    With ``depth_m`` the whole body moves down and up by it with period
+    ``period_s``, from the first lift-off on.
+    """
+    height = options.height_m
+    z = np.full(len(times), PELVIS_FRACTION * height)
+    if plan.steps:
+        period = plan.period_s
+        first, last = float(plan.lift_times[0]), float(plan.land_times[-1])
+        middle = first + 0.5 * (plan.land_times[0] - first)
+        envelope = _smootherstep((times - first) / (2 * period)) * _smootherstep(
+            (last - times) / (2 * period)
+        )
+        bob = 0.0125 * (height / 1.75) * options.sway
+        z += bob * envelope * np.cos(2.0 * np.pi * (times - middle) / period)
+    start = float(plan.lift_times[0]) if plan.steps else plan.start_s
+    if depth_m > 0:
+        z -= (
+            depth_m
+            * 0.5
+            * (1.0 - np.cos(2.0 * np.pi * np.clip(times - start, 0.0, None) / options.period_s))
+        )
+    return z
+
+
+def _walk_ipm(
+    times: np.ndarray,
+    options: SyntheticOptions,
+    rng: np.random.Generator,
+    body: _Body,
+    depth_m: float,
+) -> None:
+    """Fill ``body`` (and its truth feet) with an inverted-pendulum figure-eight walk."""
+    height = options.height_m
+    path, gait, plan = plan_walk(options, rng)
+    grid, factor = _solve_grid(times)
+    z_grid = walk_height(grid, options, plan, depth_m)
+    walk = ipm_walk(grid, z_grid, plan, gait.roll_m, gait.transfer_s)
+    com = walk.com[::factor]
+    z = z_grid[::factor]
+    yaw = path.heading(walk.progress[::factor])
+    if plan.steps:
+        first, last = float(plan.lift_times[0]), float(plan.land_times[-1])
+        middle = first + 0.5 * (plan.land_times[0] - first)
+        activity = _smootherstep((times - first) / (2 * plan.period_s)) * _smootherstep(
+            (last - times) / (2 * plan.period_s)
+        )
+        phase = (times - middle) / plan.period_s
+    else:
+        activity = np.zeros(len(times))
+        phase = np.zeros(len(times))
+    amplitude = options.sway * activity
+    side = float(gait.first_side)
+    # Pelvis: the swing side's hip forward (yaw) and down (roll), ±5° and ±3°.
+    pelvis_yaw = yaw + np.radians(5.0) * amplitude * side * np.sin(np.pi * phase)
+    pelvis_roll = np.radians(3.0) * amplitude * side * np.cos(np.pi * phase)
+    pelvis = np.column_stack((com, z))
+    body.positions[:, PELVIS] = pelvis
+    body.orientations[:, PELVIS] = quaternion_multiply(
+        yaw_quaternion(pelvis_yaw), quaternion_from_axis_angle(X_AXIS, pelvis_roll)
+    )
+    zeros = np.zeros(len(times))
+    head_local = np.stack(
+        (0.03 * activity, zeros, np.full(len(times), (HEAD_FRACTION - PELVIS_FRACTION) * height)),
+        axis=1,
+    )
+    body.positions[:, HEAD] = pelvis + _local_to_world(yaw, head_local)
+    body.orientations[:, HEAD] = quaternion_multiply(
+        yaw_quaternion(yaw), quaternion_from_axis_angle(Y_AXIS, np.radians(10.0))
+    )
+    swing_amplitude = np.radians(15.0) * (1.0 + 0.2 * rng.uniform(-1.0, 1.0))
+    arm = (SHOULDER_FRACTION - WRIST_FRACTION) * height
+    for index, hand_side, hanging in (
+        (LEFT_HAND, 1.0, LEFT_HAND_HANGING),
+        (RIGHT_HAND, -1.0, RIGHT_HAND_HANGING),
+    ):
+        # Arms swing opposite to the legs: forward when the other leg lands ahead.
+        beta = hand_side * side * swing_amplitude * amplitude * np.sin(np.pi * phase)
+        local = np.stack(
+            (
+                arm * np.sin(beta),
+                np.full(len(times), hand_side * SHOULDER_HALF_WIDTH_FRACTION * height),
+                (SHOULDER_FRACTION - PELVIS_FRACTION) * height - arm * np.cos(beta),
+            ),
+            axis=1,
+        )
+        body.positions[:, index] = pelvis + _local_to_world(yaw, local)
+        swing = matrix_from_quaternion(quaternion_from_axis_angle(Y_AXIS, -beta))
+        hand = quaternion_from_matrix(swing @ hanging)
+        body.orientations[:, index] = quaternion_multiply(yaw_quaternion(yaw), hand)
+    body.truth = truth_feet(times, plan, height / 1.75)
+
+
 def _figure8(times: np.ndarray, options: SyntheticOptions, rng: np.random.Generator) -> _Body:
     body = _Body(len(times))
-    _walk(times, options, rng, body)
+    if options.model == "ipm":
+        _walk_ipm(times, options, rng, body, 0.0)
+    else:
+        _walk(times, options, rng, body)
     return body
 
 
@@ -280,6 +461,9 @@ def _figure8_height(
     times: np.ndarray, options: SyntheticOptions, rng: np.random.Generator
 ) -> _Body:
     body = _Body(len(times))
+    if options.model == "ipm":
+        _walk_ipm(times, options, rng, body, options.depth_m)
+        return body
     _walk(times, options, rng, body)
     start = 2.5
     drop = (
@@ -439,7 +623,10 @@ def generate(
         seed: Seed of every random choice; the same seed gives the same motion.
 
     Returns:
-        The recording (no ground truth feet: ``truth`` is NaN).
+        The recording; ``truth`` holds the feet of the ``ipm`` walks (ankle
+        and toe points, see ``client.sources.ipm_walk.truth_feet``) and is
+        NaN for the other motions (their feet do not need to move, or have
+        no model).
 
     Raises:
         ValueError: On an unknown motion or a non-positive rate.
@@ -460,7 +647,7 @@ def generate(
         times=times,
         positions=positions,
         orientations=body.orientations,
-        truth=np.full((count, len(TRUTH_PARTS), 3), np.nan),
+        truth=body.truth,
         name=motion,
         flags=np.zeros(count, dtype=np.int64),
     )
