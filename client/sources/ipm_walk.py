@@ -3,8 +3,10 @@
 The walk of an ideal inverted pendulum (SPEC §1) along a planar path:
 
 1. **Footstep plan.** Footprints alternate left/right, ``lateral_m`` beside
-   the path (left foot on the path's left normal), spaced ``step_length_m``
-   along it at one step per ``1 / cadence`` seconds, with a standing start
+   the path (left foot on the path's left normal; in curves all of them
+   moved outward by the pendulum's lean ``v² κ / λ``), spaced
+   ``speed / cadence`` along it at one step per ``1 / cadence`` seconds,
+   with a standing start
    (both feet beside the path origin, CoM at rest between them) and a
    standing end (the last step closes the feet side by side). Step lengths
    ramp up over the first two steps (0.4, 0.75 of the steady length) and
@@ -17,11 +19,11 @@ The walk of an ideal inverted pendulum (SPEC §1) along a planar path:
    first lift-off it moves from between the feet to the first stance foot
    (weight shift, ``transfer_s``); after the last landing back to between
    the feet. Each of these two transfers carries an anticipatory
-   adjustment (a ``sin²`` bump of solved amplitude, per axis: the ZMP first
-   moves back and toward the swing foot at the start, forward at the end,
-   as in human gait initiation and termination), chosen so that the CoM is
-   exactly at rest over the midpoint of the feet before the start and after
-   the end.
+   adjustment, a ``sin²`` bump of solved amplitude per axis, chosen so that
+   the CoM is exactly at rest over the midpoint of the feet before the start
+   and after the end (with the defaults it takes the ZMP about 9 cm toward
+   the swing foot first, as in human gait initiation, and stays inside the
+   hull of both soles).
 3. **CoM.** With the vertical profile ``z(t)`` given (the caller's), the
    horizontal IPM ``c̈_xy = λ(t) (c_xy − r_xy)``, ``λ = (g + z̈)/(z − ground)``
    is solved as a boundary-value problem over the whole motion, discretized

@@ -1,6 +1,7 @@
 """Synthetic upper-body tracking for the paper's experiments (deterministic).
 
-Four motions (``SYNTHETIC_MOTIONS``), each a smooth closed-form model of a
+Four motions (``SYNTHETIC_MOTIONS``), each a smooth model (closed form, or
+for the walks by default an inverted pendulum solved over the whole motion) of a
 walking or working human of height ``H`` (default 1.75 m), giving head, hand
 and pelvis positions AND orientations (``client.tracking`` conventions: world
 z up; part frames x forward, y left, z up for an upright actor; hands in the
@@ -13,21 +14,45 @@ wrists hanging at 0.485 H.
 
 * ``figure8``: ideal double loop. The path is a lemniscate of Gerono
   ``x = a sin θ, y = a sin θ cos θ`` with ``a = size / 2`` (default size
-  4 m: 4 m x 2 m, tightest radius ``a``), walked at constant ``speed``
-  (default 1.0 m/s) after 1 s of standing and a 1.5 s smooth start, with a
-  1.5 s smooth stop and 1 s of standing at the end. Gait phase φ advances at
-  the cadence ``f = 1.0 + 0.7 v`` steps/s (1.7 steps/s, 0.59 m steps at
-  1 m/s). The pelvis sways laterally ``0.02 sin(π φ)`` m (one period per
-  stride, toward the stance foot: 4 cm peak to peak), bobs vertically
-  ``-0.015 cos(2π φ)`` m (twice per stride, 3 cm peak to peak), surges
-  ``0.01 sin(2π φ)`` m, and rotates ±5° in yaw and ±3° in roll per stride;
-  all scaled by ``sway`` and by the walking speed (none when standing). The
-  head follows with 60 % of the lateral sway, leans 3 cm forward when
-  walking and looks 10° down; the hands swing ±15° about the shoulders in
-  anti-phase with the legs.
+  4 m: 4 m x 2 m, tightest radius ``a``), walked at ``speed`` (default
+  1.0 m/s) at the cadence ``cadence`` (default ``1.0 + 0.7 v`` steps/s with
+  a seeded ±3 % variation: 1.7 steps/s, 0.59 m steps at 1 m/s; 1.9 steps/s
+  at 1.3 m/s). Two models (option ``model``):
+
+  - ``ipm`` (default): what an inverted pendulum (SPEC §1) can actually do,
+    see ``client.sources.ipm_walk``. Footprints alternate ±0.09 (H / 1.75)
+    ``sway`` m beside the path (first stance foot seeded); 1 s standing on
+    both feet with the CoM at rest between them, a 0.6 s weight shift, as
+    many steps as fit (the first two and last two shorter; the last closes
+    the feet side by side), a 0.6 s weight shift back and standing to the
+    end. The ZMP rolls 4 cm heel to toe on the stance footprint in single
+    support and moves linearly to the next one in double support (20 % of
+    each step period, so 20 % of a gait cycle in all). The pelvis (the CoM
+    proxy) bobs ±1.25 cm (highest at mid single support) and its horizontal
+    motion solves the IPM for that height: its measured ZMP (SPEC §1) is
+    the planned one. Ground-truth feet (``truth``: ankle and toe points)
+    stand on the footprints and swing between them, so the mocap README's
+    footstep rule finds one truth step per swing.
+  - ``kinematic``: the former closed-form model, the CoM moved along the
+    path at constant speed after 1 s of standing and a 1.5 s smooth start,
+    with a 1.5 s smooth stop and 1 s of standing at the end (its ZMP follows
+    the CoM at walking speed, so no footstep sequence can hold it: kept for
+    comparison). Gait phase φ advances at the cadence. The pelvis sways
+    laterally ``0.02 sin(π φ)`` m (one period per stride, toward the stance
+    foot: 4 cm peak to peak), bobs vertically ``-0.015 cos(2π φ)`` m (twice
+    per stride, 3 cm peak to peak), surges ``0.01 sin(2π φ)`` m; no truth
+    feet.
+
+  Both: the pelvis rotates ±5° in yaw and ±3° in roll per stride and faces
+  along the path; all oscillations scale with ``sway`` and vanish when
+  standing. The head follows (kinematic: with 60 % of the lateral sway),
+  leans 3 cm forward when walking and looks 10° down; the hands swing ±15°
+  about the shoulders in anti-phase with the legs.
 * ``figure8-height``: ``figure8`` whose whole body moves down and up by
   ``depth`` (default 0.25 m) with period ``period`` (default 8 s),
-  ``z -= depth (1 - cos(2π t / period)) / 2``, starting once walking starts.
+  ``z -= depth (1 - cos(2π t' / period)) / 2``, from the first lift-off on
+  (``ipm``; the pendulum's horizontal motion is solved with that height) or
+  from 2.5 s on (``kinematic``).
 * ``standing``: quiet stance at a bench in front (+x). The pelvis sways
   with a sum of three seeded sinusoids (0.1–0.6 Hz; about 5 mm RMS
   fore-aft, 3 mm sideways), the head (looking 30° down at the bench) with
@@ -45,7 +70,9 @@ wrists hanging at 0.485 H.
 Options of ``synthetic:NAME?key=value&...``: ``duration`` (s), ``speed``
 (m/s), ``size`` (m), ``height`` (m, of the actor), ``sway`` (scale),
 ``depth`` (m), ``period`` (s), ``noise`` (m, standard deviation of white
-tracking noise added to positions, default 0).
+tracking noise added to positions, default 0), ``cadence`` (steps/s, 0 =
+from the speed) and ``model`` (``ipm`` or ``kinematic``), e.g.
+``synthetic:figure8?model=kinematic``.
 """
 
 from __future__ import annotations
