@@ -30,14 +30,18 @@ from solver.step_plan import PlannerInput, StepPlan
 from solver.zmp import measured_zmp
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
-LATERAL_INNER_M = 0.10
+LATERAL_INNER_M = 0.12
 """Inner lateral edge of the reachable areas for a 1.75 m body, in m (scaled with height).
 
 Wider than the planner's default (0.04 m): the measured ZMP of a walking
 pendulum sways about 0.07 m to each side of the CoM path (the CoM sways ~2 cm,
-and its lateral acceleration adds the rest, r = c - c̈/λ), so soles set 0.04 m
-apart leave it outside for most of the single support. Measured on the
-synthetic straight walk (figure8?size=60): contact stability 0.62 -> 0.93."""
+and its lateral acceleration adds the rest, r = c - c̈/λ), and the planner puts
+r_f on the inner edge of the smallest area, so soles set 0.04 m apart leave it
+outside for most of the single support. 0.12 m between sole centres is a human
+step width. Measured on the synthetic straight walk (figure8?size=100, 30 s):
+contact stability 0.62 (0.04) -> 0.89 (0.10) -> 0.98 (0.12) -> 0.88 (0.14); on the
+tight synthetic double loop (turn radii down to 0.3-0.5 m at 1 m/s, where the
+pendulum asks for crossing steps that the areas forbid) 0.39 / 0.50 / 0.41 / 0.45."""
 _MIN_TIME_STEP_S = 1e-6
 
 
