@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import zmq
 from google.protobuf.message import DecodeError
+from zmq.auth.thread import ThreadAuthenticator
 
 from proto.footfall.v1 import footfall_pb2 as pb
 from server import transport
@@ -151,6 +152,7 @@ class MasterServer:
 
     def __init__(self, config: ServerConfig, context: zmq.Context | None = None) -> None:
         self.config = config
+        self._own_context = context is None
         self.context = context or zmq.Context()
         self.scene = Scene(timeout_s=config.timeout_s, max_avatars=config.max_avatars)
         self.rejections = RejectionLog(logger)
@@ -160,7 +162,16 @@ class MasterServer:
         self.updates_published = 0
         self.stop_event = threading.Event()
         self._started_s = time.monotonic()
-        self._authenticator = None
+        self._authenticator: ThreadAuthenticator | None = None
+        self.recorder: SceneRecorder | None = None
+        try:
+            self._open(config)
+        except BaseException:  # a bad record path or a busy port: release what was opened
+            self.close()
+            raise
+
+    def _open(self, config: ServerConfig) -> None:
+        """Keys, sockets, binds and the recording (``close`` releases whatever exists)."""
         keys = transport.load_server_keys(config.curve_dir) if config.curve_dir else None
         if keys is not None:
             self._authenticator = transport.start_authenticator(self.context, keys)
@@ -178,13 +189,9 @@ class MasterServer:
         self.control.setsockopt(zmq.MAXMSGSIZE, 64 * 1024)
         self.control.setsockopt(zmq.SNDHWM, 100)
         host = config.bind_host
-        try:
-            self.ingest.bind(f"tcp://{host}:{config.port}")
-            self.publisher.bind(f"tcp://{host}:{config.port + transport.SCENE_PORT_OFFSET}")
-            self.control.bind(f"tcp://{host}:{config.port + transport.CONTROL_PORT_OFFSET}")
-        except zmq.ZMQError:
-            self.close()
-            raise
+        self.ingest.bind(f"tcp://{host}:{config.port}")
+        self.publisher.bind(f"tcp://{host}:{config.port + transport.SCENE_PORT_OFFSET}")
+        self.control.bind(f"tcp://{host}:{config.port + transport.CONTROL_PORT_OFFSET}")
         self.recorder = SceneRecorder(config.record_path) if config.record_path else None
         self.curve = keys is not None
 
@@ -535,7 +542,7 @@ class MasterServer:
                     time.sleep(max(0.0, min(rest, next_scene - time.monotonic())))
 
     def close(self) -> None:
-        """Close sockets, the recording and the CURVE handler."""
+        """Close sockets, the recording, the CURVE handler and a context made here (idempotent)."""
         for name in ("ingest", "publisher", "control"):
             socket = getattr(self, name, None)
             if socket is not None:
@@ -546,3 +553,6 @@ class MasterServer:
         if self._authenticator is not None:
             self._authenticator.stop()
             self._authenticator = None
+        if self._own_context:  # its I/O thread ends with it (sockets closed above)
+            self._own_context = False
+            self.context.destroy(linger=0)

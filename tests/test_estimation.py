@@ -124,7 +124,10 @@ def _heading_errors(recording, use_orientations: bool) -> np.ndarray:  # type: i
 
 
 def test_heading_from_positions_follows_the_figure8() -> None:
-    recording = generate("figure8", SyntheticOptions(duration_s=20.0))
+    # The closed-form walk: its pelvis heading is the path tangent. (The default
+    # inverted-pendulum walk sways the CoM sideways each step, and the travel
+    # direction with it: median 6.3 deg, p95 17 deg from positions alone.)
+    recording = generate("figure8", SyntheticOptions(duration_s=20.0, model="kinematic"))
     errors = _heading_errors(recording, use_orientations=False)
     assert np.median(errors) < 6.0 and np.percentile(errors, 95) < 15.0
 

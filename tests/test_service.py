@@ -359,3 +359,19 @@ def test_update_batches_are_built_only_for_update_subscribers(server, context):
             "update batches once someone listens",
         )
     publisher.close()
+
+
+
+def test_a_server_that_fails_to_start_releases_its_ports_at_once(tmp_path):
+    base = free_base_port()
+    missing = tmp_path / "no-such-folder" / "scene.rec"
+    expected = r"^record: cannot create .*scene\.rec: No such file"
+    with pytest.raises(ValueError, match=expected) as failed:
+        MasterServer(ServerConfig(port=base, record_path=missing))
+    # The traceback (kept here, as a logger or a debugger keeps it) holds the half-built
+    # server: its ports must be free without waiting for garbage collection.
+    master = MasterServer(ServerConfig(port=base))
+    del failed
+    master.close()
+    assert master.context.closed  # the context it made itself goes with it
+    master.close()  # idempotent
