@@ -54,6 +54,7 @@ class Publisher:
         address = server if isinstance(server, transport.ServerAddress) else None
         self.address = address or transport.parse_server(server)  # type: ignore[arg-type]
         self.skeleton = skeleton
+        keys = None if curve_dir is None else transport.load_client_keys(Path(curve_dir), key_name)
         context = context or zmq.Context.instance()
         socket = context.socket(zmq.DEALER)
         socket.setsockopt(zmq.LINGER, 0)
@@ -63,8 +64,7 @@ class Publisher:
         socket.setsockopt(zmq.RECONNECT_IVL, 100)
         socket.setsockopt(zmq.RECONNECT_IVL_MAX, 1000)
         socket.setsockopt(zmq.MAXMSGSIZE, 1024 * 1024)
-        if curve_dir is not None:
-            keys = transport.load_client_keys(Path(curve_dir), key_name)
+        if keys is not None:
             transport.apply_client_curve(socket, keys)
         self._monitor = socket.get_monitor_socket(
             zmq.EVENT_HANDSHAKE_SUCCEEDED

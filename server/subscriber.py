@@ -18,6 +18,7 @@ Example::
 from __future__ import annotations
 
 import logging
+import math
 import time
 from pathlib import Path
 
@@ -62,14 +63,16 @@ class SceneSubscriber:
         context: zmq.Context | None = None,
     ) -> None:
         self.address = transport.parse_scene_address(address)
+        keys = None if curve_dir is None else transport.load_client_keys(
+            Path(curve_dir), ephemeral=True
+        )
         self._socket = (context or zmq.Context.instance()).socket(zmq.SUB)
         self._socket.setsockopt(zmq.LINGER, 0)
         self._socket.setsockopt(zmq.RCVHWM, 256)
         self._socket.setsockopt(zmq.MAXMSGSIZE, 64 * 1024 * 1024)
         self._socket.setsockopt(zmq.RECONNECT_IVL, 100)
         self._socket.setsockopt(zmq.RECONNECT_IVL_MAX, 1000)
-        if curve_dir is not None:
-            keys = transport.load_client_keys(Path(curve_dir), ephemeral=True)
+        if keys is not None:
             transport.apply_client_curve(self._socket, keys)
         self._socket.setsockopt(zmq.SUBSCRIBE, transport.SCENE_TOPIC)
         if updates:
@@ -113,8 +116,8 @@ class SceneSubscriber:
             returned scene), or ``None`` when nothing new came in time or no
             full scene has arrived yet.
         """
-        if not timeout_s >= 0:
-            raise ValueError(f"timeout_s: expected >= 0, got {timeout_s}")
+        if not 0 <= timeout_s < math.inf:
+            raise ValueError(f"timeout_s: expected a finite value >= 0, got {timeout_s}")
         if self._socket.poll(int(timeout_s * 1000.0 + 0.999), zmq.POLLIN):
             for _ in range(10_000):
                 try:

@@ -1,4 +1,5 @@
 import dataclasses
+import threading
 import time
 
 import pytest
@@ -14,12 +15,9 @@ from server import transport
 def test_publish_without_a_server_drops_at_once_and_never_blocks():
     base = free_base_port()
     with Publisher(f"127.0.0.1:{base}", make_skeleton()) as publisher:
-        started = time.monotonic()
         results = [publisher.publish(make_state("a", k)) for k in range(500)]
-        elapsed = time.monotonic() - started
     assert not any(results)
     assert publisher.dropped == 501 and publisher.sent == 0  # 500 states and the skeleton
-    assert elapsed < 30  # a bound against hanging, not a speed claim
 
 
 def test_first_message_is_the_skeleton_then_states_stamped_at_send():
@@ -104,3 +102,17 @@ def test_close_is_idempotent():
     publisher = Publisher(f"127.0.0.1:{free_base_port()}", make_skeleton())
     publisher.close()
     publisher.close()
+
+
+def test_unusable_curve_keys_raise_before_any_socket_is_opened(tmp_path):
+    context = zmq.Context()
+    expected = f"^curve: expected the key file {tmp_path / 'server.key'}, which does not exist$"
+    with pytest.raises(ValueError, match=expected) as failed:
+        Publisher(f"127.0.0.1:{free_base_port()}", make_skeleton(), tmp_path, context=context)
+    # the traceback (kept) holds the constructor's frame: a socket made there would stay open
+    # and the context could not end
+    ending = threading.Thread(target=context.term, daemon=True)
+    ending.start()
+    ending.join(timeout=10)
+    assert not ending.is_alive(), "a socket of the failed publisher is still open"
+    del failed

@@ -1,3 +1,6 @@
+import math
+import threading
+
 import pytest
 import zmq
 from avatar_factory import make_skeleton, make_state
@@ -64,5 +67,19 @@ def test_bad_messages_are_ignored(publisher):
 
 def test_poll_refuses_a_negative_timeout():
     with SceneSubscriber(f"127.0.0.1:{free_base_port()}") as subscriber:
-        with pytest.raises(ValueError, match="^timeout_s: expected >= 0, got -1$"):
-            subscriber.poll(-1)
+        for bad in (-1, math.inf, math.nan):
+            expected = f"^timeout_s: expected a finite value >= 0, got {bad}$"
+            with pytest.raises(ValueError, match=expected):
+                subscriber.poll(bad)
+
+
+def test_unusable_curve_keys_raise_before_any_socket_is_opened(tmp_path):
+    context = zmq.Context()
+    expected = f"^curve: expected the key file {tmp_path / 'server.key'}, which does not exist$"
+    with pytest.raises(ValueError, match=expected) as failed:
+        SceneSubscriber(f"127.0.0.1:{free_base_port()}", tmp_path, context=context)
+    ending = threading.Thread(target=context.term, daemon=True)
+    ending.start()
+    ending.join(timeout=10)
+    assert not ending.is_alive(), "a socket of the failed subscriber is still open"
+    del failed
