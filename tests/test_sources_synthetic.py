@@ -240,6 +240,20 @@ def test_kinematic_model_stays_reachable_and_models_validate() -> None:
     direct = generate("figure8", SyntheticOptions(duration_s=10.0, model="kinematic"))
     np.testing.assert_allclose(kinematic.positions, direct.positions, atol=1e-9)
     assert not direct.has_truth
+    # The kinematic model is the former generator, unchanged (values of its last version).
+    np.testing.assert_allclose(
+        direct.positions[[300, 650], PELVIS],
+        [
+            [0.931032289834, 0.84740848427, 0.941764267856],
+            [1.001345289519, -0.889541160959, 0.941731717975],
+        ],
+        atol=1e-9,
+    )
+    np.testing.assert_allclose(
+        direct.positions[650, LEFT_HAND],
+        [1.011367634264, -1.121704223147, 0.875980612713],
+        atol=1e-9,
+    )
     ipm = generate("figure8", SyntheticOptions(duration_s=10.0))
     assert np.abs(ipm.positions[:, PELVIS] - direct.positions[:, PELVIS]).max() > 0.01
     with pytest.raises(ValueError, match="model: expected one of ipm, kinematic, got 'pendulum'"):
