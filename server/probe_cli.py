@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -31,12 +32,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         help=f"server to ask (default {transport.DEFAULT_HOST}:{transport.DEFAULT_PORT})",
     )
-    parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument(
-        "--seconds", type=float, default=1.0, help="listen this long for end-to-end latency"
+        "--json", action="store_true", help="print one JSON object instead of text lines"
     )
-    parser.add_argument("--timeout", type=float, default=2.0, help="wait this long for a reply, s")
-    parser.add_argument("--curve", type=Path, metavar="DIR", help="folder with server.key")
+    parser.add_argument(
+        "--seconds",
+        type=float,
+        default=1.0,
+        help="listen this long for the end-to-end latency of the client states, s; "
+        "0 skips it (default 1.0)",
+    )
+    parser.add_argument(
+        "--timeout", type=float, default=2.0, help="wait this long for a reply, s (default 2.0)"
+    )
+    parser.add_argument(
+        "--curve",
+        type=Path,
+        metavar="DIR",
+        help="footfall keys folder with server.key, for a CURVE server (default: none)",
+    )
 
 
 def query(
@@ -181,9 +195,10 @@ def run(args: argparse.Namespace) -> int:
     """Probe once; 0 on an answer, 1 when no server answered, 2 on bad options."""
     try:
         address = transport.parse_server(args.server)
-        if not (args.seconds >= 0 and args.timeout > 0):
+        if not (0 <= args.seconds < math.inf and 0 < args.timeout < math.inf):
             raise ValueError(
-                f"--seconds must be >= 0 and --timeout > 0, got {args.seconds}, {args.timeout}"
+                "--seconds must be finite and >= 0 and --timeout finite and > 0, got "
+                f"{args.seconds}, {args.timeout}"
             )
         reply = query(address, args.timeout, args.curve)
     except ValueError as error:

@@ -1,3 +1,4 @@
+import math
 from pathlib import Path
 
 import av
@@ -73,8 +74,9 @@ def test_frame_writer_writes_numbered_pngs_and_an_h264_video(tmp_path):
         ValueError, match=r"^size: expected even width and height for video, got \(161, 96\)$"
     ):
         FrameWriter(None, tmp_path / "odd.mp4", 10.0, (161, 96))
-    with pytest.raises(ValueError, match=r"^fps: expected > 0, got 0.0$"):
-        FrameWriter(None, None, 0.0, SIZE)
+    for fps in (0.0, math.inf, math.nan):
+        with pytest.raises(ValueError, match=rf"^fps: {POSITIVE} {fps}$"):
+            FrameWriter(None, None, fps, SIZE)
 
 
 def test_save_png_leaves_no_partial_file(tmp_path):
@@ -95,14 +97,25 @@ def test_frame_limit(fields, limit):
     assert HeadlessOptions(**fields).frame_limit == limit
 
 
+POSITIVE = "expected a finite value > 0, got"
+
+
 @pytest.mark.parametrize(
     ("fields", "message"),
     [
         ({}, r"^output: expected at least one of out_dir, video, snapshot$"),
-        ({"snapshot": Path("x"), "fps": 0.0}, r"^fps: expected > 0, got 0.0$"),
+        ({"snapshot": Path("x"), "fps": 0.0}, rf"^fps: {POSITIVE} 0.0$"),
+        ({"snapshot": Path("x"), "fps": math.inf}, rf"^fps: {POSITIVE} inf$"),
+        ({"snapshot": Path("x"), "fps": math.nan}, rf"^fps: {POSITIVE} nan$"),
         ({"snapshot": Path("x"), "frames": 0}, r"^frames: expected >= 1, got 0$"),
-        ({"snapshot": Path("x"), "seconds": -1.0}, r"^seconds: expected > 0, got -1.0$"),
-        ({"snapshot": Path("x"), "speed": 0.0}, r"^speed: expected > 0, got 0.0$"),
+        ({"snapshot": Path("x"), "seconds": -1.0}, rf"^seconds: {POSITIVE} -1.0$"),
+        ({"snapshot": Path("x"), "seconds": math.inf}, rf"^seconds: {POSITIVE} inf$"),
+        ({"snapshot": Path("x"), "speed": 0.0}, rf"^speed: {POSITIVE} 0.0$"),
+        ({"snapshot": Path("x"), "speed": math.nan}, rf"^speed: {POSITIVE} nan$"),
+        (
+            {"snapshot": Path("x"), "wait_s": math.nan},
+            r"^wait_s: expected a finite value >= 0, got nan$",
+        ),
     ],
 )
 def test_options_validate(fields, message):

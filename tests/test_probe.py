@@ -1,5 +1,6 @@
 """``footfall probe`` against a real server subprocess."""
 
+import argparse
 import json
 import math
 import signal
@@ -10,7 +11,7 @@ from network_helpers import Processes, free_base_port, wait_for
 
 from client.publisher import Publisher
 from proto.footfall.v1 import footfall_pb2 as pb
-from server import codec, transport
+from server import codec, probe_cli, transport
 from server.probe_cli import query
 
 
@@ -109,3 +110,22 @@ def test_server_specs(spec, expected):
 def test_bad_server_specs(spec, message):
     with pytest.raises(ValueError, match=f"^{message}$".replace("[", r"\[").replace("]", r"\]")):
         transport.parse_server(spec)
+
+
+@pytest.mark.parametrize(
+    ("arguments", "shown"),
+    [
+        (["--timeout", "inf"], "1.0, inf"),
+        (["--seconds", "inf"], "inf, 2.0"),
+        (["--timeout", "nan"], "1.0, nan"),
+        (["--seconds", "-1"], "-1.0, 2.0"),
+    ],
+)
+def test_probe_rejects_non_finite_or_negative_durations_with_exit_2(arguments, shown, capsys):
+    parser = argparse.ArgumentParser()
+    probe_cli.add_arguments(parser)
+    assert probe_cli.run(parser.parse_args(arguments)) == 2
+    assert capsys.readouterr().err.strip() == (
+        "footfall probe: --seconds must be finite and >= 0 and --timeout finite and > 0, got "
+        + shown
+    )

@@ -82,6 +82,10 @@ def disconnected(image: np.ndarray) -> bool:
             "footfall viewer: --samples: expected >= 0, got -1",
         ),
         (["nowhere.ffrec", "--snapshot", "a.png"], "footfall viewer: nowhere.ffrec: no such file"),
+        (
+            ["--snapshot", "a.png", "--fps", "inf"],
+            "footfall viewer: fps: expected a finite value > 0, got inf",
+        ),
     ],
 )
 def test_bad_arguments_exit_2_with_a_clear_message(

@@ -135,8 +135,8 @@ class FrameWriter:
         fps: float,
         size: tuple[int, int],
     ):
-        if fps <= 0.0:
-            raise ValueError(f"fps: expected > 0, got {fps}")
+        if not 0.0 < fps < math.inf:
+            raise ValueError(f"fps: expected a finite value > 0, got {fps}")
         self.out_dir = out_dir
         self.video = video
         self.frames = 0
@@ -249,14 +249,14 @@ class HeadlessOptions:
     toggles: OverlayToggles = field(default_factory=OverlayToggles)
 
     def __post_init__(self) -> None:
-        if self.fps <= 0.0:
-            raise ValueError(f"fps: expected > 0, got {self.fps}")
+        for name in ("fps", "seconds", "speed"):
+            value = getattr(self, name)
+            if value is not None and not 0.0 < value < math.inf:
+                raise ValueError(f"{name}: expected a finite value > 0, got {value}")
         if self.frames is not None and self.frames < 1:
             raise ValueError(f"frames: expected >= 1, got {self.frames}")
-        if self.seconds is not None and not self.seconds > 0.0:
-            raise ValueError(f"seconds: expected > 0, got {self.seconds}")
-        if self.speed <= 0.0:
-            raise ValueError(f"speed: expected > 0, got {self.speed}")
+        if not 0.0 <= self.wait_s < math.inf:
+            raise ValueError(f"wait_s: expected a finite value >= 0, got {self.wait_s}")
         if self.out_dir is None and self.video is None and self.snapshot is None:
             raise ValueError("output: expected at least one of out_dir, video, snapshot")
 
