@@ -367,9 +367,13 @@ def exit_fraction_halfplanes(
         ends: ``(B, 2)`` end points, in m.
 
     Returns:
-        ``(B,)`` fractions mu in [0, 1].
+        ``(B,)`` fractions mu in [0, 1]; 0 for every end when ``start`` is
+        outside (beyond an edge line by more than ``GEOMETRY_TOLERANCE`` times
+        the offsets' scale), even for a segment heading back inside.
     """
     slack = offsets - normals @ start  # (K,), >= 0 when start is inside
+    if slack.min() < -GEOMETRY_TOLERANCE * (1.0 + float(np.abs(offsets).max())):
+        return np.zeros(ends.shape[0])
     rates = (ends - start) @ normals.T  # (B, K)
     limits = np.divide(slack, rates, out=np.full(rates.shape, np.inf), where=rates > 0.0)
     return np.minimum(np.maximum(limits.min(axis=1), 0.0), 1.0)

@@ -185,6 +185,19 @@ def test_exit_fraction_on_the_square() -> None:
     assert segment_exit_fraction(SQUARE, [0.5, 0.5], [-0.5, 1.5]) == pytest.approx(0.5)
 
 
+def test_exit_fraction_is_zero_from_outside_even_heading_back_in() -> None:
+    # documented: 0.0 when start is already outside (was 1.0 for a segment back into it)
+    assert segment_exit_fraction(SQUARE, [2.0, 0.5], [0.5, 0.5]) == 0.0
+    assert segment_exit_fraction(SQUARE, [2.0, 0.5], [3.0, 0.5]) == 0.0
+    normals, offsets = halfplanes(SQUARE)
+    ends = np.array([[0.5, 0.5], [-3.0, 0.5], [1.5, 0.5]])
+    np.testing.assert_array_equal(
+        exit_fraction_halfplanes(normals, offsets, np.array([1.5, 0.5]), ends), 0.0
+    )
+    # a start on the boundary itself (rounding) still leaves where it heads out
+    assert segment_exit_fraction(SQUARE, [1.0, 0.5], [0.0, 0.5]) == 1.0
+
+
 @PROPERTY
 @given(st.integers(0, 10_000), st.tuples(coordinates, coordinates))
 def test_exit_point_lies_on_the_boundary(seed: int, end: tuple[float, float]) -> None:
