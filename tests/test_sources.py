@@ -70,3 +70,10 @@ def test_rate_and_body_map_are_validated(tmp_path: Path) -> None:
     write_tracking_csv(path, np.arange(3) / 10, np.ones((3, 4, 3)))
     with pytest.raises(ValueError, match="body_map: not used by csv sources"):
         open_source(str(path), body_map={"head": "Head"})
+
+
+def test_synthetic_walks_carry_their_ground_truth_feet_through_open_source():
+    walk = load_recording("synthetic:figure8?duration=6")
+    assert walk.has_truth
+    assert np.isfinite(walk.truth[:, :2]).all()
+    assert not load_recording("synthetic:standing?duration=3").has_truth

@@ -114,7 +114,7 @@ def open_source(
             motion_recording.times,
             motion_recording.positions,
             motion_recording.orientations,
-            None,
+            motion_recording.truth,
             rate_hz,
             repair,
         )
