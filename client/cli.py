@@ -56,13 +56,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="tracking: a .csv/.bvh/.c3d file, a synthetic motion (figure8, standing, ...,"
         " synthetic:NAME?duration=60) or dtrack://HOST:PORT to listen on",
     )
-    parser.add_argument("--method", choices=METHODS, default="cps", help="balance controller")
+    parser.add_argument(
+        "--method", choices=METHODS, default="cps", help="balance controller (SPEC §4)"
+    )
     parser.add_argument("--height", type=float, default=1.75, metavar="M", help="user height, m")
     parser.add_argument("--mass", type=float, default=70.0, metavar="KG", help="user mass, kg")
     parser.add_argument("--colour", type=_colour, metavar="R,G,B", help="avatar colour, [0, 1]")
     parser.add_argument("--rate", type=float, default=100.0, help="tick rate, Hz")
     parser.add_argument(
-        "--curve", type=Path, metavar="DIR", help="folder with server.key and client.key_secret"
+        "--curve",
+        type=Path,
+        metavar="DIR",
+        help="footfall keys folder with server.key and the client pair (none: no CURVE)",
     )
     parser.add_argument(
         "--key",
@@ -75,7 +80,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--once", action="store_true", help="stop at the end of a file or synthetic source"
     )
     parser.add_argument(
-        "--seconds", type=float, default=None, help="stop after this long (default: never)"
+        "--seconds", type=float, default=None, help="stop after this long, s (none: never)"
     )
     parser.add_argument("--quiet", action="store_true", help="log warnings only")
 

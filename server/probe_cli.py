@@ -39,17 +39,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--seconds",
         type=float,
         default=1.0,
-        help="listen this long for the end-to-end latency of the client states, s; "
-        "0 skips it (default 1.0)",
+        help="listen this long for the end-to-end latency of the client states, s; 0 skips it",
     )
     parser.add_argument(
-        "--timeout", type=float, default=2.0, help="wait this long for a reply, s (default 2.0)"
+        "--timeout", type=float, default=2.0, help="wait this long for a reply, s"
     )
     parser.add_argument(
         "--curve",
         type=Path,
         metavar="DIR",
-        help="footfall keys folder with server.key, for a CURVE server (default: none)",
+        help="footfall keys folder with server.key, for a CURVE server (none: no CURVE)",
     )
 
 
