@@ -630,22 +630,7 @@ class Body:
                 rotation = self._heading_rotation(targets)
             q0[:3] = targets.waist_position
             q0[3:6] = _root_angles(rotation, q0[3:6])
-        positions: list[PositionTask] = []
-        orientations: list[OrientationTask] = []
-        for name, position, rotation in (
-            ("head", goals.head_position, goals.head_rotation),
-            ("left_hand", goals.hand_positions[0], goals.hand_rotations[0]),
-            ("right_hand", goals.hand_positions[1], goals.hand_rotations[1]),
-        ):
-            weight = HEAD_WEIGHT if name == "head" else 1.0
-            if position is not None:
-                positions.append(PositionTask(index[name], np.zeros(3), np.array(position), weight))
-            if rotation is not None:
-                orientations.append(
-                    OrientationTask(
-                        index[name], _array(rotation), weight * ORIENTATION_WEIGHT_M_PER_RAD
-                    )
-                )
+        positions, orientations = _upper_body_tasks(goals)
         feet = (targets.left_foot, targets.right_foot)
         for side, name in enumerate(("left_foot", "right_foot")):
             weight = 2.0 if feet[side].in_contact else 0.3
@@ -712,23 +697,7 @@ class Body:
 
     def _refine(self, goals: _Goals, start: np.ndarray, warm: bool = False) -> np.ndarray:
         """DLS over trunk and arms toward head and hands (root and legs stay as solved)."""
-        index = SEGMENT_INDEX
-        positions: list[PositionTask] = []
-        orientations: list[OrientationTask] = []
-        for name, position, rotation in (
-            ("head", goals.head_position, goals.head_rotation),
-            ("left_hand", goals.hand_positions[0], goals.hand_rotations[0]),
-            ("right_hand", goals.hand_positions[1], goals.hand_rotations[1]),
-        ):
-            weight = HEAD_WEIGHT if name == "head" else 1.0
-            if position is not None:
-                positions.append(PositionTask(index[name], np.zeros(3), np.array(position), weight))
-            if rotation is not None:
-                orientations.append(
-                    OrientationTask(
-                        index[name], _array(rotation), weight * ORIENTATION_WEIGHT_M_PER_RAD
-                    )
-                )
+        positions, orientations = _upper_body_tasks(goals)
         solver = self._upper_dls_warm if warm else self._upper_dls
         return solver.solve(start, positions, orientations).q
 
@@ -835,6 +804,29 @@ def _vector_or_none(value: np.ndarray) -> scalar.Vector | None:
     if not all(math.isfinite(v) for v in vector):
         return None
     return vector
+
+
+def _upper_body_tasks(goals: _Goals) -> tuple[list[PositionTask], list[OrientationTask]]:
+    """IK tasks toward the tracked head and hands (world frame, m; orientation weight in m/rad).
+
+    Given targets only; the head weighs ``HEAD_WEIGHT``, the hands 1.
+    """
+    positions: list[PositionTask] = []
+    orientations: list[OrientationTask] = []
+    for name, position, rotation in (
+        ("head", goals.head_position, goals.head_rotation),
+        ("left_hand", goals.hand_positions[0], goals.hand_rotations[0]),
+        ("right_hand", goals.hand_positions[1], goals.hand_rotations[1]),
+    ):
+        segment = SEGMENT_INDEX[name]
+        weight = HEAD_WEIGHT if name == "head" else 1.0
+        if position is not None:
+            positions.append(PositionTask(segment, np.zeros(3), np.array(position), weight))
+        if rotation is not None:
+            orientations.append(
+                OrientationTask(segment, _array(rotation), weight * ORIENTATION_WEIGHT_M_PER_RAD)
+            )
+    return positions, orientations
 
 
 def _matrix_or_none(quaternion: np.ndarray) -> scalar.Matrix | None:
