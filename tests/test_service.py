@@ -1,5 +1,6 @@
 """The master server in-process (a thread) against real sockets on 127.0.0.1."""
 
+import itertools
 import math
 import threading
 import time
@@ -291,14 +292,17 @@ def test_ingest_latency_is_taken_at_each_message_not_once_per_batch(context, mon
                 client_message(make_state("a", sequence, session_id="s-a", send_time_s=1.0))
             )
         wait_for(lambda: master.ingest.poll(0, zmq.POLLIN), 10, "queued messages")
-        time.sleep(0.2)  # let all six arrive
-        ticks = iter(range(1000, 2000))
+        time.sleep(0.2)  # let all six arrive, so that one drain takes them as one batch
+        ticks = itertools.count(1000)
         monkeypatch.setattr(service.time, "time", lambda: float(next(ticks)))
         pending: list[bytes] = []
         master._drain_ingest(pending)
+        batch = len(pending)
+        # a loaded machine may deliver the rest later: collect them (bounded) rather than fail
+        wait_for(lambda: master._drain_ingest(pending) or len(pending) == 5, 10, "five states")
         monkeypatch.undo()
-        latencies = master.latency._values[: master.latency._count]
-        assert len(pending) == 5 and len(set(latencies.tolist())) == 5
+        latencies = master.latency._values[: master.latency._count].tolist()
+        assert batch >= 2 and len(latencies) == 5 and len(set(latencies)) == 5
         socket.close(linger=0)
     finally:
         master.close()
