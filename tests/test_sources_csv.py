@@ -131,6 +131,28 @@ def test_malformed_files_have_clear_messages(tmp_path: Path, content: str, messa
     assert message in str(error.value)
 
 
+def test_a_header_with_a_byte_order_mark_is_read(tmp_path: Path) -> None:
+    times, positions, _, _ = _samples(3, 100.0)
+    plain = tmp_path / "plain.csv"
+    write_tracking_csv(plain, times, positions)
+    marked = tmp_path / "marked.csv"
+    marked.write_bytes(b"\xef\xbb\xbf" + plain.read_bytes())  # as spreadsheets save UTF-8
+    np.testing.assert_array_equal(read_tracking_csv(marked).positions, positions)
+
+
+def test_writing_names_the_array_of_the_wrong_shape(tmp_path: Path) -> None:
+    times, positions, orientations, _ = _samples(3, 100.0)
+    path = tmp_path / "out.csv"
+    with pytest.raises(ValueError, match=r"^positions: expected shape \(3, 4, 3\), got \(3, 4\)$"):
+        write_tracking_csv(path, times, positions[:, :, 0])
+    with pytest.raises(
+        ValueError, match=r"^orientations: expected shape \(3, 4, 4\), got \(3, 4, 3\)$"
+    ):
+        write_tracking_csv(path, times, positions, positions)
+    with pytest.raises(ValueError, match=r"^times: expected shape \(T,\), got \(3, 1\)$"):
+        write_tracking_csv(path, times[:, None], positions)
+
+
 def test_missing_file(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="no such file"):
         read_tracking_csv(tmp_path / "absent.csv")

@@ -59,7 +59,7 @@ def read_tracking_csv(path: str | Path) -> RawSamples:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # spreadsheets often start with a BOM
     except FileNotFoundError:
         raise ValueError(f"{path}: no such file") from None
     except (OSError, UnicodeDecodeError) as error:
@@ -141,19 +141,20 @@ def write_tracking_csv(
     times = np.asarray(times, dtype=float)
     columns = [times[:, None]]
     header = ["t"]
-    groups: list[tuple[np.ndarray | None, tuple[str, ...], tuple[str, ...]]] = [
-        (positions, TRACKED_PARTS, AXES),
-        (truth, TRUTH_PARTS, AXES),
-        (orientations, TRACKED_PARTS, QUATERNION_AXES),
+    if times.ndim != 1:
+        raise ValueError(f"times: expected shape (T,), got {times.shape}")
+    groups: list[tuple[str, np.ndarray | None, tuple[str, ...], tuple[str, ...]]] = [
+        ("positions", positions, TRACKED_PARTS, AXES),
+        ("truth", truth, TRUTH_PARTS, AXES),
+        ("orientations", orientations, TRACKED_PARTS, QUATERNION_AXES),
     ]
-    for array, parts, axes in groups:
+    for name, array, parts, axes in groups:
         if array is None:
             continue
         data = np.asarray(array, dtype=float)
         if data.shape != (len(times), len(parts), len(axes)):
             raise ValueError(
-                f"expected an array of shape {(len(times), len(parts), len(axes))}, "
-                f"got {data.shape}"
+                f"{name}: expected shape {(len(times), len(parts), len(axes))}, got {data.shape}"
             )
         columns.append(data.reshape(len(times), -1))
         header += [f"{part}_{axis}" for part in parts for axis in axes]
