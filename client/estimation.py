@@ -282,6 +282,10 @@ class HeadingEstimator:
     """
 
     def __init__(self, config: HeadingConfig | None = None, initial_heading: float = 0.0) -> None:
+        if not math.isfinite(initial_heading):
+            raise ValueError(
+                f"initial_heading: expected a finite angle in rad, got {initial_heading}"
+            )
         self.config = config or HeadingConfig()
         self._direction = (math.cos(initial_heading), math.sin(initial_heading))
         self._time = -math.inf
@@ -307,20 +311,27 @@ class HeadingEstimator:
         Args:
             time_s: Frame time, in s.
             positions: ``(4, 3)`` positions of ``TRACKED_PARTS``, in m.
-            orientations: ``(4, 4)`` quaternions or ``None``.
+            orientations: ``(4, 4)`` quaternions (w, x, y, z; part frame to
+                world) of ``TRACKED_PARTS`` or ``None``.
             velocity: ``(3,)`` CoM velocity (e.g. ``ComEstimate.velocity``),
-                in m/s; estimated here from the pelvis when ``None``.
+                world frame, in m/s; estimated here from the pelvis when ``None``.
 
         Returns:
             The heading after this frame.
 
         Raises:
-            ValueError: When ``positions`` is not ``(4, 3)``.
+            ValueError: When ``positions`` is not ``(4, 3)``, ``orientations``
+                not ``(4, 4)`` or ``velocity`` not ``(3,)``.
         """
         config = self.config
         array = np.asarray(positions, dtype=float)
         if array.shape != (4, 3):
             raise ValueError(f"positions: expected shape (4, 3), got {array.shape}")
+        quaternions = None if orientations is None else np.asarray(orientations, dtype=float)
+        if quaternions is not None and quaternions.shape != (4, 4):
+            raise ValueError(f"orientations: expected shape (4, 4), got {quaternions.shape}")
+        if velocity is not None and np.shape(velocity) != (3,):
+            raise ValueError(f"velocity: expected shape (3,), got {np.shape(velocity)}")
         time_s = float(time_s)
         if not math.isfinite(time_s) or time_s <= self._time:
             return self.heading
@@ -348,9 +359,7 @@ class HeadingEstimator:
 
         target_x = target_y = 0.0
         pelvis_heading = math.nan
-        quaternions = None
-        if orientations is not None:
-            quaternions = np.asarray(orientations, dtype=float)
+        if quaternions is not None:
             pelvis_heading = heading_from_quaternion(quaternions[PELVIS])
         if math.isfinite(pelvis_heading):
             target_x, target_y = math.cos(pelvis_heading), math.sin(pelvis_heading)

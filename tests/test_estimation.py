@@ -123,6 +123,19 @@ def _heading_errors(recording, use_orientations: bool) -> np.ndarray:  # type: i
     return np.degrees(np.abs(np.array(errors)))
 
 
+def test_heading_estimator_names_the_malformed_input() -> None:
+    estimator = HeadingEstimator()
+    positions = np.zeros((4, 3))
+    with pytest.raises(ValueError, match=r"^orientations: expected shape \(4, 4\), got \(4, 3\)$"):
+        estimator.update(0.0, positions, np.zeros((4, 3)))
+    with pytest.raises(ValueError, match=r"^velocity: expected shape \(3,\), got \(2,\)$"):
+        estimator.update(0.0, positions, velocity=np.zeros(2))
+    with pytest.raises(
+        ValueError, match="^initial_heading: expected a finite angle in rad, got nan$"
+    ):
+        HeadingEstimator(initial_heading=float("nan"))
+
+
 def test_heading_from_positions_follows_the_figure8() -> None:
     # The closed-form walk: its pelvis heading is the path tangent. (The default
     # inverted-pendulum walk sways the CoM sideways each step, and the travel
