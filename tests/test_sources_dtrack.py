@@ -202,6 +202,9 @@ def test_open_source_spec_and_body_map() -> None:
         source.close()
 
 
+WAIT_EXPECTED = "wait: expected a finite number of seconds >= 0"
+
+
 @pytest.mark.parametrize(
     ("spec", "message"),
     [
@@ -210,6 +213,9 @@ def test_open_source_spec_and_body_map() -> None:
         ("dtrack://127.0.0.1:0?nose=1", "body_map: expected parts among head"),
         ("dtrack://127.0.0.1:0?up=x", "up: expected 'y' or 'z', got 'x'"),
         ("dtrack://256.1.1.1:5000", "dtrack://256.1.1.1:5000: cannot listen there"),
+        ("dtrack://127.0.0.1:0?wait=nan", f"{WAIT_EXPECTED}, got nan"),
+        ("dtrack://127.0.0.1:0?wait=-1", f"{WAIT_EXPECTED}, got -1.0"),
+        ("dtrack://127.0.0.1:0?wait=soon", "wait: expected a number of seconds, got 'soon'"),
     ],
 )
 def test_bad_specs(spec: str, message: str) -> None:

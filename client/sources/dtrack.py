@@ -285,6 +285,10 @@ class DTrackSource:
             raise ValueError(f"rate_hz: expected a finite value > 0, got {rate_hz!r}")
         if up not in ("y", "z"):
             raise ValueError(f"up: expected 'y' or 'z', got {up!r}")
+        if wait_timeout_s is not None and not 0.0 <= wait_timeout_s < np.inf:
+            raise ValueError(
+                f"wait: expected a finite number of seconds >= 0, got {wait_timeout_s!r}"
+            )
         self._ids = _body_ids(body_map)
         self._rate_hz = float(rate_hz)
         self._repair = repair or RepairConfig()
