@@ -245,6 +245,15 @@ def discs(
             (inner[:, :-1], outer[:, :-1], outer[:, 1:], inner[:, :-1], outer[:, 1:], inner[:, 1:]),
             axis=2,
         )
+    return _ground_triangles(triangles, z, rgba)
+
+
+def _ground_triangles(triangles: np.ndarray, z: np.ndarray, rgba: np.ndarray) -> np.ndarray:
+    """Vertices of ``(N, ..., 2)`` ground triangles (x, y in m) at heights ``z`` ``(N,)``, m.
+
+    ``rgba`` is one colour ``(4,)`` or one per shape ``(N, 4)``.
+    """
+    count = triangles.shape[0]
     flat = triangles.reshape(count, -1, 2)
     heights = np.broadcast_to(np.asarray(z, float)[:, None, None], (*flat.shape[:2], 1))
     positions = np.concatenate((flat, heights), axis=2)
@@ -277,13 +286,7 @@ def filled_polygons(vertices: np.ndarray, z: np.ndarray, rgba: np.ndarray) -> np
         return np.zeros((0, GROUND_FLOATS), np.float32)
     first = np.broadcast_to(vertices[:, :1], (count, corners - 2, 2))
     triangles = np.stack((first, vertices[:, 1:-1], vertices[:, 2:]), axis=2)
-    flat = triangles.reshape(count, -1, 2)
-    heights = np.broadcast_to(np.asarray(z, float)[:, None, None], (*flat.shape[:2], 1))
-    positions = np.concatenate((flat, heights), axis=2)
-    colours = np.broadcast_to(
-        np.asarray(rgba, np.float32).reshape(-1, 1, 4), (count, flat.shape[1], 4)
-    )
-    return _vertices(positions, colours)
+    return _ground_triangles(triangles, z, rgba)
 
 
 def polygon_outlines(
