@@ -142,6 +142,31 @@ def test_a_recording_plays_to_its_end_with_the_snapshot_as_last_frame(recording,
     assert messages[-1].startswith("rendered 31 frame(s) into ")
 
 
+def test_a_failure_before_the_first_frame_releases_the_gl_context(
+    recording, tmp_path, monkeypatch
+):
+    import viewer.headless as headless
+
+    contexts = []
+
+    def recorded_context():
+        contexts.append(standalone_context())
+        return contexts[-1]
+
+    def broken_scene_at(time_s):
+        raise ValueError("recording: a broken scene")
+
+    monkeypatch.setattr(headless, "standalone_context", recorded_context)
+    source = open_file(recording)
+    monkeypatch.setattr(source, "scene_at", broken_scene_at)  # fails while priming footprints
+    options = HeadlessOptions(
+        width=SIZE[0], height=SIZE[1], samples=0, start_s=0.5, snapshot=tmp_path / "x.png"
+    )
+    with pytest.raises(ValueError, match="^recording: a broken scene$"):
+        run_headless(source, options, say=lambda message: None)
+    assert type(contexts[0].mglo).__name__ == "InvalidObject"  # released
+
+
 def test_a_snapshot_alone_is_one_frame_from_the_middle(recording, tmp_path):
     options = HeadlessOptions(
         width=SIZE[0], height=SIZE[1], samples=0, snapshot=tmp_path / "one.png"

@@ -302,31 +302,34 @@ def run_headless(
             f"size: expected even width and height for video, got {options.width}x{options.height}"
         )
     ctx = standalone_context()
-    target = OffscreenTarget(ctx, options.width, options.height, options.samples)
-    renderer = Renderer(ctx, config)
-    director = CameraDirector()
-    aspect = options.width / options.height
-    step_s = 1.0 / options.fps
-    start_s = options.start_s
-    if isinstance(source, FileSource):
-        if start_s is None:
-            start_s = 0.5 * source.duration_s() if limit == 1 and options.frames is None else 0.0
-        # steps of the last seconds before the start join the footprints
-        for k in range(int(min(start_s, 3.0) * options.fps), 0, -1):
-            renderer.observe(source.scene_at(start_s - k * step_s * options.speed))
-    elif options.wait_s > 0.0:
-        deadline = time.monotonic() + options.wait_s
-        while source.latest is None and time.monotonic() < deadline:
-            source.poll(min(0.1, max(0.0, deadline - time.monotonic())))
-        if source.latest is None:
-            say(f"no scene from {source.name} within {options.wait_s:g} s")
-    image = None
-    frame = 0
-    rendered_times: list[float] = []
-    begin = time.monotonic()
-    last_progress = begin
-    scene: SceneState | None = None
+    target: OffscreenTarget | None = None
+    renderer: Renderer | None = None
     try:
+        target = OffscreenTarget(ctx, options.width, options.height, options.samples)
+        renderer = Renderer(ctx, config)
+        director = CameraDirector()
+        aspect = options.width / options.height
+        step_s = 1.0 / options.fps
+        start_s = options.start_s
+        if isinstance(source, FileSource):
+            if start_s is None:
+                alone = limit == 1 and options.frames is None  # a snapshot alone: the middle
+                start_s = 0.5 * source.duration_s() if alone else 0.0
+            # steps of the last seconds before the start join the footprints
+            for k in range(int(min(start_s, 3.0) * options.fps), 0, -1):
+                renderer.observe(source.scene_at(start_s - k * step_s * options.speed))
+        elif options.wait_s > 0.0:
+            deadline = time.monotonic() + options.wait_s
+            while source.latest is None and time.monotonic() < deadline:
+                source.poll(min(0.1, max(0.0, deadline - time.monotonic())))
+            if source.latest is None:
+                say(f"no scene from {source.name} within {options.wait_s:g} s")
+        image = None
+        frame = 0
+        rendered_times: list[float] = []
+        begin = time.monotonic()
+        last_progress = begin
+        scene: SceneState | None = None
         with FrameWriter(options.out_dir, options.video, options.fps, target.size) as writer:
             slot = 0  # frame slot on the output time axis (slot / fps seconds)
             last_frame_s = time.monotonic()
@@ -398,8 +401,10 @@ def run_headless(
             save_png(image, options.snapshot)
     finally:
         error = ctx.error
-        renderer.release()
-        target.release()
+        if renderer is not None:
+            renderer.release()
+        if target is not None:
+            target.release()
         ctx.release()
     written = [str(p) for p in (options.out_dir, options.video, options.snapshot) if p is not None]
     say(f"rendered {frame} frame(s) into {', '.join(written)}")
