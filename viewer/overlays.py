@@ -578,10 +578,10 @@ def label_anchors(instances: SegmentInstances, lift_m: float = 0.12) -> np.ndarr
     top = np.maximum(data[:, 2], data[:, 5])
     anchors = np.zeros((len(counts), 3))
     nonempty = counts > 0
-    idx = offsets[nonempty]
-    anchors[nonempty, 2] = np.maximum.reduceat(top, idx) + lift_m
+    starts = offsets[nonempty]  # first segment row of each user with segments
+    anchors[nonempty, 2] = np.maximum.reduceat(top, starts) + lift_m
     middle = 0.5 * (data[:, 0:2] + data[:, 3:5])
-    anchors[nonempty, :2] = np.add.reduceat(middle, idx, axis=0) / counts[nonempty, None]
+    anchors[nonempty, :2] = np.add.reduceat(middle, starts, axis=0) / counts[nonempty, None]
     anchors[~nonempty] = np.nan
     return anchors
 
