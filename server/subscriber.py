@@ -77,7 +77,11 @@ class SceneSubscriber:
         self._socket.setsockopt(zmq.SUBSCRIBE, transport.SCENE_TOPIC)
         if updates:
             self._socket.setsockopt(zmq.SUBSCRIBE, transport.UPDATE_TOPIC)
-        self._socket.connect(self.address)
+        try:
+            self._socket.connect(self.address)
+        except zmq.ZMQError as error:
+            self._socket.close(linger=0)
+            raise ValueError(f"address: cannot connect to {self.address!r}: {error}") from None
         self._assembler = SceneAssembler()
         self._last_receipt_s = -1e9
         self._bad_messages = 0

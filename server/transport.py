@@ -31,6 +31,7 @@ but accept any client key: reading the scene is not publishing an avatar.
 from __future__ import annotations
 
 import logging
+import re
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -99,12 +100,19 @@ class ServerAddress:
         return f"tcp://{self.host}:{self.port + CONTROL_PORT_OFFSET}"
 
 
+_HOST_NAME = re.compile(r"[A-Za-z0-9._*-]+")
+"""A host name, an IPv4 address or ``*`` (ZeroMQ refuses spaces, slashes, ...)."""
+_IPV6_LITERAL = re.compile(r"[0-9A-Fa-f:.]+")
+"""What may stand between the brackets of ``[IPv6]:PORT``."""
+
+
 def parse_server(spec: str | None) -> ServerAddress:
     """Parse ``HOST[:PORT]`` (or ``tcp://HOST:PORT``); ``None``/empty is the default.
 
     Raises:
-        ValueError: For an empty host or a port that is not an integer in
-            1..65533 (the scene and control ports follow it).
+        ValueError: For an empty or malformed host (a space, a slash, ...:
+            ZeroMQ would refuse the endpoint) or a port that is not an integer
+            in 1..65533 (the scene and control ports follow it).
     """
     if spec is None or spec.strip() == "":
         return ServerAddress()
@@ -112,9 +120,10 @@ def parse_server(spec: str | None) -> ServerAddress:
     host, separator, port_text = text.rpartition(":")
     if not separator:
         host, port_text = text, str(DEFAULT_PORT)
+    allowed = _HOST_NAME
     if host.startswith("[") and host.endswith("]"):
-        host = host[1:-1]
-    if host == "" or "/" in host:
+        host, allowed = host[1:-1], _IPV6_LITERAL
+    if not allowed.fullmatch(host):
         raise ValueError(f"server: expected HOST[:PORT], got {spec!r}")
     try:
         port = int(port_text)

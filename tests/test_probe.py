@@ -105,6 +105,10 @@ def test_server_specs(spec, expected):
         (":5570", "server: expected HOST[:PORT], got ':5570'"),
         ("host:0", "server: expected PORT in 1..65533, got 0"),
         ("host:65535", "server: expected PORT in 1..65533, got 65535"),
+        ("exa mple", "server: expected HOST[:PORT], got 'exa mple'"),
+        ("host/path:5570", "server: expected HOST[:PORT], got 'host/path:5570'"),
+        ("::1", "server: expected HOST[:PORT], got '::1'"),
+        ("[exa mple]:5570", "server: expected HOST[:PORT], got '[exa mple]:5570'"),
     ],
 )
 def test_bad_server_specs(spec, message):

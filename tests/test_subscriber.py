@@ -83,3 +83,15 @@ def test_unusable_curve_keys_raise_before_any_socket_is_opened(tmp_path):
     ending.join(timeout=10)
     assert not ending.is_alive(), "a socket of the failed subscriber is still open"
     del failed
+
+
+def test_an_endpoint_zeromq_refuses_is_a_value_error():
+    context = zmq.Context()
+    with pytest.raises(
+        ValueError, match=r"^address: cannot connect to 'tcp://exa mple:5571': Invalid argument"
+    ):
+        SceneSubscriber("tcp://exa mple:5571", context=context)
+    ending = threading.Thread(target=context.term, daemon=True)
+    ending.start()
+    ending.join(timeout=10)
+    assert not ending.is_alive(), "the refused subscriber's socket is still open"
