@@ -72,7 +72,15 @@ class Publisher:
             | zmq.EVENT_HANDSHAKE_FAILED_AUTH
             | zmq.EVENT_HANDSHAKE_FAILED_PROTOCOL
         )
-        socket.connect(self.address.ingest)
+        try:
+            socket.connect(self.address.ingest)
+        except zmq.ZMQError as error:
+            socket.disable_monitor()
+            self._monitor.close(linger=0)
+            socket.close(linger=0)
+            raise ValueError(
+                f"server: cannot connect to {self.address.ingest!r}: {error}"
+            ) from None
         self._socket = socket
         self._user: str | None = None
         self._session_id: str | None = None

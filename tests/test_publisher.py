@@ -116,3 +116,15 @@ def test_unusable_curve_keys_raise_before_any_socket_is_opened(tmp_path):
     ending.join(timeout=10)
     assert not ending.is_alive(), "a socket of the failed publisher is still open"
     del failed
+
+
+def test_an_endpoint_zeromq_refuses_is_a_value_error_and_leaves_no_socket():
+    context = zmq.Context()
+    with pytest.raises(
+        ValueError, match=r"^server: cannot connect to 'tcp://exa mple:5570': Invalid argument"
+    ):
+        Publisher(transport.ServerAddress("exa mple"), make_skeleton(), context=context)
+    ending = threading.Thread(target=context.term, daemon=True)
+    ending.start()
+    ending.join(timeout=10)
+    assert not ending.is_alive(), "a socket of the refused publisher is still open"
