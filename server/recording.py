@@ -13,6 +13,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import BinaryIO
 
 from google.protobuf.message import DecodeError
 
@@ -90,11 +91,13 @@ def read_header(path: Path | str) -> pb.RecordingHeader:
     Raises:
         ValueError: When the file is missing, not a recording, or of another schema.
     """
-    header, _ = _open(Path(path))
+    header, stream, _ = _open(Path(path))
+    stream.close()
     return header
 
 
-def _open(path: Path) -> tuple[pb.RecordingHeader, Iterator[bytes]]:
+def _open(path: Path) -> tuple[pb.RecordingHeader, BinaryIO, Iterator[bytes]]:
+    """Header, open file and its remaining records; the caller closes the file."""
     try:
         stream = path.open("rb")
     except OSError as error:
@@ -121,12 +124,7 @@ def _open(path: Path) -> tuple[pb.RecordingHeader, Iterator[bytes]]:
             f"recording: {path} has schema {header.schema} version {header.schema_version}, "
             f"this build reads {codec.SCHEMA} version {SCHEMA_VERSION}"
         )
-
-    def generate() -> Iterator[bytes]:
-        with stream:
-            yield from records
-
-    return header, generate()
+    return header, stream, records
 
 
 def read_scene_messages(path: Path | str) -> Iterator[pb.SceneState]:
@@ -135,14 +133,15 @@ def read_scene_messages(path: Path | str) -> Iterator[pb.SceneState]:
     Raises:
         ValueError: For a file that is not a recording, or a damaged record.
     """
-    _, records = _open(Path(path))
-    for index, record in enumerate(records):
-        message = pb.SceneState()
-        try:
-            message.ParseFromString(record)
-        except DecodeError:
-            raise ValueError(f"recording: {path}: scene {index} is damaged") from None
-        yield message
+    _, stream, records = _open(Path(path))
+    with stream:
+        for index, record in enumerate(records):
+            message = pb.SceneState()
+            try:
+                message.ParseFromString(record)
+            except DecodeError:
+                raise ValueError(f"recording: {path}: scene {index} is damaged") from None
+            yield message
 
 
 def read_scenes(path: Path | str) -> Iterator[SceneState]:

@@ -1,4 +1,6 @@
+import gc
 import time
+import warnings
 
 import pytest
 import zmq
@@ -61,6 +63,18 @@ def test_recording_roundtrip_keeps_every_scene_and_writes_skeletons_once(tmp_pat
     assert [summary(s) for s in read_scenes(path)] == [summary(s) for s in written]
     skeleton_counts = [len(m.skeletons) for m in read_scene_messages(path)]
     assert skeleton_counts[0] == 2 and sum(skeleton_counts) == 3  # a, b, then c
+
+
+def test_reading_the_header_closes_the_file(tmp_path):
+    path = tmp_path / "one.ffrec"
+    with SceneRecorder(path) as recorder:
+        for recorded in scenes(2):
+            recorder.write(recorded)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ResourceWarning)
+        assert read_header(path).magic == "footfall-scene-recording"
+        gc.collect()
+    assert [w for w in caught if issubclass(w.category, ResourceWarning)] == []
 
 
 def test_not_a_recording_is_refused_clearly(tmp_path):
