@@ -485,15 +485,17 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     """Measure and print; 2 on bad options."""
-    if not (1 <= args.clients <= 1000 and 0 < args.rate <= 1000 and args.seconds > 0):
+    if not (1 <= args.clients <= 1000 and 0 < args.rate <= 1000 and 0 < args.seconds <= 3600):
         print(
-            "footfall bench network: expected 1..1000 clients, 0 < rate <= 1000, seconds > 0",
+            "footfall bench network: expected 1..1000 clients, 0 < rate <= 1000, "
+            "0 < seconds <= 3600",
             file=sys.stderr,
         )
         return 2
-    if not 1 <= args.generators <= args.clients or args.warmup < 0.5:
+    if not (1 <= args.generators <= args.clients and 0.5 <= args.warmup <= 600):
         print(
-            "footfall bench network: expected 1 <= generators <= clients, warm-up >= 0.5 s",
+            "footfall bench network: expected 1 <= generators <= clients, "
+            "0.5 s <= warm-up <= 600 s",
             file=sys.stderr,
         )
         return 2

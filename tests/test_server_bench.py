@@ -1,7 +1,9 @@
+import argparse
 import json
 import subprocess
 import sys
 
+import pytest
 from network_helpers import REPO
 
 
@@ -50,6 +52,23 @@ def test_bench_network_refuses_bad_options():
         timeout=60,
     )
     assert result.returncode == 2 and "expected 1..1000 clients" in result.stderr
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        (["--seconds", "inf"], "expected 1..1000 clients, 0 < rate <= 1000, 0 < seconds <= 3600"),
+        (["--rate", "nan"], "expected 1..1000 clients, 0 < rate <= 1000, 0 < seconds <= 3600"),
+        (["--warmup", "inf"], "expected 1 <= generators <= clients, 0.5 s <= warm-up <= 600 s"),
+    ],
+)
+def test_bench_network_refuses_endless_or_nan_durations(arguments, message, capsys):
+    from server import bench
+
+    parser = argparse.ArgumentParser()
+    bench.add_arguments(parser)
+    assert bench.run(parser.parse_args(arguments)) == 2  # inf ran for ever
+    assert capsys.readouterr().err.strip() == f"footfall bench network: {message}"
 
 
 def test_cost_only_pushes_every_state_through_the_real_ingest_path():

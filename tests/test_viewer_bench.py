@@ -31,3 +31,8 @@ def test_bench_refuses_bad_numbers(capsys):
     assert (
         capsys.readouterr().err.strip() == "footfall bench viewer: --avatars: expected >= 0, got -1"
     )
+    for seconds in ("inf", "nan", "0"):  # inf rendered for ever
+        assert main(["bench", "viewer", "--seconds", seconds]) == 2
+        assert capsys.readouterr().err.strip() == (
+            f"footfall bench viewer: --seconds: expected 0 < seconds <= 3600, got {float(seconds)}"
+        )

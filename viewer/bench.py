@@ -55,8 +55,8 @@ def run(args: argparse.Namespace) -> int:
     """Render for ``--seconds`` and report the frame rate."""
     if args.avatars < 0:
         return _fail(f"--avatars: expected >= 0, got {args.avatars}")
-    if not args.seconds > 0.0:
-        return _fail(f"--seconds: expected > 0, got {args.seconds}")
+    if not 0.0 < args.seconds <= 3600.0:
+        return _fail(f"--seconds: expected 0 < seconds <= 3600, got {args.seconds}")
     if args.width < 16 or args.height < 16:
         return _fail(f"--width/--height: expected >= 16, got {args.width}x{args.height}")
     from viewer.camera import Camera, framing
