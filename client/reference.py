@@ -26,7 +26,7 @@ from collections.abc import Sequence
 import numpy as np
 import scipy.signal
 
-from solver.polygons import contains
+from solver.polygons import GEOMETRY_TOLERANCE, contains
 from solver.zmp import measured_zmp
 
 REFERENCE_RATE_HZ = 100.0
@@ -117,10 +117,10 @@ def contact_stability(
 
     Args:
         zmp: ``(T, 2)`` ZMP per tick, in m (NaN counts as outside).
-        support_polygons: ``T`` arrays ``(K, 2)``, the convex support polygon
-            of the feet in contact at each tick; an empty array (or fewer
-            than 3 vertices, or a degenerate polygon) is no contact area, so
-            outside.
+        support_polygons: ``T`` arrays ``(K, 2)``, the convex
+            counter-clockwise support polygon of the feet in contact at each
+            tick, in m; an empty array (or fewer than 3 vertices, or zero
+            area) is no contact area, so outside.
         valid: ``(T,)`` which ticks count (e.g. not flagged bad), all when
             ``None``.
 
@@ -128,7 +128,9 @@ def contact_stability(
         The fraction in [0, 1] over the valid ticks; NaN when none is valid.
 
     Raises:
-        ValueError: On mismatched lengths or shapes.
+        ValueError: On mismatched lengths or shapes, or a polygon with area
+            that is clockwise, not convex or not finite (it used to count as
+            "outside" silently).
     """
     points = np.asarray(zmp, dtype=float)
     if points.ndim != 2 or points.shape[1] != 2:
@@ -154,10 +156,19 @@ def contact_stability(
             raise ValueError(
                 f"support_polygons[{index}]: expected shape (K, 2), got {polygon.shape}"
             )
-        if len(polygon) < 3:
+        if len(polygon) < 3 or _degenerate(polygon):
             continue
         try:
             inside += bool(contains(polygon, points[index]))
-        except ValueError:
-            continue
+        except ValueError as error:  # clockwise, not convex, not finite: a caller's bug
+            raise ValueError(f"support_polygons[{index}]: {error}") from None
     return inside / total
+
+
+def _degenerate(polygon: np.ndarray) -> bool:
+    """Whether a ``(K, 2)`` polygon has no area (collinear or coincident soles)."""
+    following = np.roll(polygon, -1, axis=0)
+    area = 0.5 * float((polygon[:, 0] * following[:, 1] - following[:, 0] * polygon[:, 1]).sum())
+    with np.errstate(invalid="ignore"):
+        scale = float(np.ptp(polygon, axis=0).max())
+    return bool(abs(area) <= GEOMETRY_TOLERANCE * scale * scale)

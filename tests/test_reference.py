@@ -84,3 +84,15 @@ def test_contact_stability_validation() -> None:
         contact_stability(np.zeros((1, 2)), [np.zeros((4, 3))])
     with pytest.raises(ValueError, match=r"valid: expected shape \(1,\), got \(2,\)"):
         contact_stability(np.zeros((1, 2)), [SQUARE], np.ones(2, dtype=bool))
+
+
+def test_zero_area_support_is_outside_but_a_clockwise_one_is_an_error() -> None:
+    zmp = np.zeros((2, 2))
+    flat = np.array([[-1.0, 0.0], [0.0, 0.0], [1.0, 0.0]])  # collinear soles: no area
+    assert contact_stability(zmp, [SQUARE, flat]) == 0.5
+    with pytest.raises(
+        ValueError,
+        match=r"^support_polygons\[1\]: vertices: expected counter-clockwise vertices, got "
+        r"clockwise order$",
+    ):
+        contact_stability(zmp, [SQUARE, SQUARE[::-1]])  # silently "outside" before
