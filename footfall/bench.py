@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import importlib
 
+from footfall.cli import HelpFormatter
+
 TARGETS: dict[str, tuple[str, str]] = {
     "solver": ("solver.bench", "capture-problem solves: single, batched, per backend"),
     "planner": ("solver.planner_bench", "per-tick step planning on a walking sequence"),
@@ -26,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             name,
             help=summary,
             description=summary[0].upper() + summary[1:] + ".",
-            formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+            formatter_class=HelpFormatter,
         )
         target.set_defaults(_bench_module=module_name)
         try:

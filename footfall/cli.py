@@ -44,6 +44,19 @@ COMMANDS: dict[str, Command] = {
 }
 
 
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Show an option's default only when it has one worth reading.
+
+    ``ArgumentDefaultsHelpFormatter`` appends ``(default: None)`` to options
+    without a default and ``(default: False)`` to flags; those say nothing.
+    """
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.default is None or action.default is False or action.default == []:
+            return action.help
+        return super()._get_help_string(action)
+
+
 def _load(name: str) -> object:
     command = COMMANDS[name]
     try:
@@ -90,7 +103,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     sub = argparse.ArgumentParser(
         prog=f"footfall {name}",
         description=COMMANDS[name].summary[0].upper() + COMMANDS[name].summary[1:] + ".",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+        formatter_class=HelpFormatter,
     )
     module.add_arguments(sub)  # type: ignore[attr-defined]
     args = sub.parse_args(arguments[1:])

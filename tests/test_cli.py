@@ -1,6 +1,8 @@
 import subprocess
 import sys
 
+import pytest
+
 from footfall.cli import COMMANDS, main
 
 
@@ -22,3 +24,12 @@ def test_console_script_runs_as_module():
     )
     assert result.returncode == 0
     assert "solve" in result.stdout
+
+
+def test_help_shows_real_defaults_but_not_none_or_false(capsys):
+    with pytest.raises(SystemExit):
+        main(["reconstruct", "--help"])
+    out = capsys.readouterr().out
+    assert "(default: 1.75)" in out
+    assert "(default: None)" not in out
+    assert "(default: False)" not in out

@@ -181,8 +181,8 @@ PARENT_SCRIPT = textwrap.dedent(
     from footfall.processes import ProcessGroup, terminate_on_signals
     with terminate_on_signals(), ProcessGroup(stop_timeout_s=5.0) as group:
         child = group.start("sleeper", ["sleep", "60"])
-        print(child.pid, flush=True)
         try:
+            print(child.pid, flush=True)  # inside the try: the test signals once it reads this
             time.sleep(60)
         except KeyboardInterrupt:
             print("interrupted", flush=True)
