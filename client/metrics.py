@@ -55,6 +55,8 @@ class Trace:
         upper_body_errors: ``(T,)`` largest upper-body target error of the body
             IK per tick, in m (NaN where there is no body).
         ground_z: Height of the ground, in m.
+        body_com_positions: ``(T, 3)`` whole-body CoM from the segment masses
+            (``AvatarState.com_body``), world frame, in m; ``None`` when unknown.
     """
 
     times: np.ndarray
@@ -69,6 +71,7 @@ class Trace:
     tick_s: np.ndarray
     upper_body_errors: np.ndarray
     ground_z: float = 0.0
+    body_com_positions: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         count = len(self.times)
@@ -89,6 +92,14 @@ class Trace:
             got = np.shape(getattr(self, name))
             if got != shape:
                 raise ValueError(f"{name}: expected shape {shape}, got {got}")
+        if self.body_com_positions is not None and np.shape(self.body_com_positions) != (
+            count,
+            3,
+        ):
+            raise ValueError(
+                f"body_com_positions: expected shape {(count, 3)}, "
+                f"got {np.shape(self.body_com_positions)}"
+            )
         if len(self.support_polygons) != count:
             raise ValueError(
                 f"support_polygons: expected {count} polygons, got {len(self.support_polygons)}"
@@ -149,6 +160,9 @@ class Trace:
             if upper_body_errors is None
             else np.asarray(upper_body_errors, dtype=float),
             ground_z=ground_z,
+            body_com_positions=np.array([state.com_body for state in states], dtype=float)
+            if count
+            else None,
         )
 
 
@@ -447,6 +461,7 @@ def compute_metrics(trace: Trace) -> dict[str, float]:
         "tick_ms_p99": float(np.percentile(tick_ms, 99)) if tick_ms.size else math.nan,
         "upper_body_error_max_m": float(np.max(body_errors)) if body_errors.size else math.nan,
     }
+    metrics.update(body_com_offsets(trace))
     if trace.has_truth:
         pairs = match_steps(events, truth_steps)
         metrics.update(
@@ -464,6 +479,30 @@ def compute_metrics(trace: Trace) -> dict[str, float]:
             }
         )
     return metrics
+
+
+def body_com_offsets(trace: Trace) -> dict[str, float]:
+    """How far the whole-body CoM is from the tracked waist the planner uses.
+
+    SPEC §6 reports the avatar's own CoM (from the segment masses) beside the
+    tracked-waist CoM that drives the planner (as in the paper). Ticks where
+    either is not finite are left out.
+
+    Returns:
+        ``com_body_vertical_mean_m`` (mean of body CoM z minus waist z, in m)
+        and ``com_body_horizontal_rms_m`` (RMS horizontal distance, in m);
+        an empty dict when the run has no body CoM.
+    """
+    if trace.body_com_positions is None:
+        return {}
+    offsets = trace.body_com_positions - trace.waist_positions
+    offsets = offsets[np.isfinite(offsets).all(axis=1)]
+    if not len(offsets):
+        return {}
+    return {
+        "com_body_vertical_mean_m": float(np.mean(offsets[:, 2])),
+        "com_body_horizontal_rms_m": float(np.sqrt(np.mean(np.sum(offsets[:, :2] ** 2, axis=1)))),
+    }
 
 
 def truth_contact_stability(

@@ -245,3 +245,17 @@ def test_truth_footsteps_reproduce_the_readme_counts(shared_data, clip):
     raw = read_tracking_csv(path)
     steps = truth_footsteps(raw.times, raw.truth)
     assert len(steps) == info["steps_total"]
+
+
+def test_body_com_offsets_compare_the_segment_mass_com_with_the_tracked_waist():
+    trace = make_trace(100)
+    assert "com_body_horizontal_rms_m" not in compute_metrics(trace)  # no body CoM known
+    body = trace.waist_positions + np.array([0.03, 0.04, 0.05])
+    body[7] = np.nan  # a tick without a body is left out
+    with_body = Trace(**{**trace.__dict__, "body_com_positions": body})
+    metrics = compute_metrics(with_body)
+    assert metrics["com_body_vertical_mean_m"] == pytest.approx(0.05)
+    assert metrics["com_body_horizontal_rms_m"] == pytest.approx(0.05)
+    with pytest.raises(ValueError) as raised:
+        Trace(**{**trace.__dict__, "body_com_positions": body[:5]})
+    assert str(raised.value) == "body_com_positions: expected shape (100, 3), got (5, 3)"
