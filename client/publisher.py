@@ -6,7 +6,8 @@ message is queued and ``publish`` drops the state at once (counted in
 ``dropped``); ZeroMQ reconnects by itself every 0.1-1 s, and on every
 (re)connection the skeleton is sent again, as it is whenever the server asks
 for it (``SkeletonRequest``). The publisher stamps ``send_time_s`` with the
-wall clock at the moment of sending.
+wall clock at the moment of sending. ZMTP heartbeats replace a connection
+that went silent without closing (``HEARTBEAT_TIMEOUT_MS``).
 """
 
 from __future__ import annotations
@@ -24,6 +25,11 @@ from proto.footfall.v1 import footfall_pb2 as pb
 from server import codec, transport
 
 logger = logging.getLogger(__name__)
+
+HEARTBEAT_INTERVAL_MS = 500
+"""How often the client pings the server when nothing else is heard, in ms."""
+HEARTBEAT_TIMEOUT_MS = 2000
+"""Silence after a ping that ends the connection (then ZeroMQ reconnects), in ms."""
 
 
 class Publisher:
@@ -64,6 +70,12 @@ class Publisher:
         socket.setsockopt(zmq.RECONNECT_IVL, 100)
         socket.setsockopt(zmq.RECONNECT_IVL_MAX, 1000)
         socket.setsockopt(zmq.MAXMSGSIZE, 1024 * 1024)
+        # ZMTP heartbeats: a connection that goes silent (a cable pulled, a
+        # container cut off the network: no FIN, no RST) is dropped after
+        # HEARTBEAT_TIMEOUT_MS and replaced by a fresh one, instead of
+        # swallowing states until TCP gives up many minutes later.
+        socket.setsockopt(zmq.HEARTBEAT_IVL, HEARTBEAT_INTERVAL_MS)
+        socket.setsockopt(zmq.HEARTBEAT_TIMEOUT, HEARTBEAT_TIMEOUT_MS)
         if keys is not None:
             transport.apply_client_curve(socket, keys)
         self._monitor = socket.get_monitor_socket(

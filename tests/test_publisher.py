@@ -128,3 +128,117 @@ def test_an_endpoint_zeromq_refuses_is_a_value_error_and_leaves_no_socket():
     ending.start()
     ending.join(timeout=10)
     assert not ending.is_alive(), "a socket of the refused publisher is still open"
+
+
+class FreezingProxy:
+    """A TCP relay on 127.0.0.1 whose open connections can be frozen.
+
+    A frozen connection stays open but carries nothing more, as when a
+    container is cut off the network: no FIN, no RST, only silence. New
+    connections are relayed normally.
+    """
+
+    def __init__(self, target_port: int) -> None:
+        import socket as socket_module
+
+        self._socket_module = socket_module
+        self.target_port = target_port
+        self.listener = socket_module.socket()
+        self.listener.bind(("127.0.0.1", 0))
+        self.listener.listen(8)
+        self.listener.settimeout(0.05)
+        self.port = self.listener.getsockname()[1]
+        self.frozen: list[threading.Event] = []
+        self.stop = threading.Event()
+        self.sockets: list[socket_module.socket] = []
+        self.threads = [threading.Thread(target=self._accept, daemon=True)]
+        self.threads[0].start()
+
+    def _accept(self) -> None:
+        while not self.stop.is_set():
+            try:
+                downstream, _ = self.listener.accept()
+            except TimeoutError:
+                continue
+            upstream = self._socket_module.create_connection(("127.0.0.1", self.target_port))
+            frozen = threading.Event()
+            self.frozen.append(frozen)
+            self.sockets += [downstream, upstream]
+            for source, sink in ((downstream, upstream), (upstream, downstream)):
+                thread = threading.Thread(
+                    target=self._pump, args=(source, sink, frozen), daemon=True
+                )
+                thread.start()
+                self.threads.append(thread)
+
+    def _pump(self, source, sink, frozen: threading.Event) -> None:
+        import select
+
+        while not self.stop.is_set():
+            if frozen.is_set():
+                time.sleep(0.02)
+                continue
+            readable, _, _ = select.select([source], [], [], 0.05)
+            if not readable:
+                continue
+            try:
+                data = source.recv(65536)
+                if not data:
+                    return
+                sink.sendall(data)
+            except OSError:
+                return
+
+    def freeze_open_connections(self) -> None:
+        for frozen in self.frozen:
+            frozen.set()
+
+    def close(self) -> None:
+        self.stop.set()
+        for thread in self.threads:
+            thread.join(timeout=2)
+        for sock in [*self.sockets, self.listener]:
+            sock.close()
+
+
+def test_a_silently_dead_connection_is_dropped_and_replaced():
+    # Regression: a client cut off the network (docker network disconnect and
+    # back) kept writing into its dead TCP connection and never came back.
+    base = free_base_port()
+    context = zmq.Context()
+    router = context.socket(zmq.ROUTER)
+    router.setsockopt(zmq.LINGER, 0)
+    router.bind(f"tcp://127.0.0.1:{base}")
+    proxy = FreezingProxy(base)
+    publisher = Publisher(
+        transport.ServerAddress("127.0.0.1", proxy.port), make_skeleton(), context=context
+    )
+
+    def received_kinds(seconds: float, sequence: list[int]) -> list[str]:
+        kinds: list[str] = []
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            publisher.publish(make_state("a", sequence[0]))
+            sequence[0] += 1
+            while router.poll(10, zmq.POLLIN):
+                message = pb.ClientMessage.FromString(router.recv_multipart()[1])
+                kinds.append(message.WhichOneof("body"))
+            if kinds.count("skeleton") and kinds.count("state"):
+                break
+        return kinds
+
+    try:
+        sequence = [0]
+        first = received_kinds(10, sequence)
+        assert "skeleton" in first and "state" in first
+        proxy.freeze_open_connections()
+        time.sleep(0.5)
+        while router.poll(10, zmq.POLLIN):
+            router.recv_multipart()
+        again = received_kinds(15, sequence)
+        assert "skeleton" in again and "state" in again  # a fresh connection, skeleton re-sent
+    finally:
+        publisher.close()
+        proxy.close()
+        router.close(linger=0)
+        context.term()
