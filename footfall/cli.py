@@ -18,6 +18,8 @@ import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from footfall.processes import Terminated
+
 
 @dataclass(frozen=True)
 class Command:
@@ -111,6 +113,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(module.run(args) or 0)  # type: ignore[attr-defined]
     except KeyboardInterrupt:
         return 130
+    except Terminated as stop:  # SIGTERM/SIGHUP turned into an exception by a command
+        return 128 + stop.signal_number
 
 
 if __name__ == "__main__":  # pragma: no cover

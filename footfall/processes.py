@@ -329,3 +329,12 @@ def terminate_on_signals(
     finally:
         for signal_number, old in previous.items():
             signal.signal(signal_number, old)
+
+
+def die_with_parent() -> None:
+    """For ``subprocess.Popen(preexec_fn=...)``: SIGKILL the child when its parent dies.
+
+    Linux only (``PR_SET_PDEATHSIG``); elsewhere it does nothing. Covers a parent
+    killed by SIGKILL, which no ``finally`` or signal handler can.
+    """
+    _ask_for_death_signal()

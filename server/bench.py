@@ -33,6 +33,8 @@ from typing import Any
 
 import numpy as np
 
+from footfall.processes import die_with_parent, terminate_on_signals
+
 TARGET = {"clients": 64, "rate_hz": 100.0, "lost": 0, "latency_ms_p99": 5.0, "cpu": 0.5}
 
 
@@ -165,6 +167,7 @@ def _generate(
     from server import wire
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent()  # a bench killed by SIGKILL must not leave its load behind
     context = zmq.Context()
     sockets = []
     bases = []
@@ -310,6 +313,13 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def _prepare_server(nice: int) -> None:
+    """In the server child before exec: die with the bench, then take its nice value."""
+    die_with_parent()  # a bench killed by SIGKILL must not leave its server behind
+    if nice:
+        os.nice(nice)
+
+
 def measure(args: argparse.Namespace) -> dict[str, Any]:
     """Run the benchmark; the results dictionary."""
     base = args.port or _free_base_port()
@@ -319,7 +329,7 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         stdout=subprocess.DEVNULL,
         stderr=server_log,
         start_new_session=True,
-        preexec_fn=(lambda: os.nice(args.server_nice)) if args.server_nice else None,
+        preexec_fn=lambda: _prepare_server(args.server_nice),
     )
     if args.server_nice:
         # Linux autogroup scheduling shares CPU between sessions first; the
@@ -511,7 +521,8 @@ def run(args: argparse.Namespace) -> int:
             except OSError as error:
                 print(f"footfall bench network: cannot set --bench-nice: {error}", file=sys.stderr)
         try:
-            results = measure(args)
+            with terminate_on_signals():  # SIGTERM/SIGHUP run the clean-up in measure()
+                results = measure(args)
         finally:
             if previous is not None:
                 autogroup.write_text(previous)

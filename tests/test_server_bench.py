@@ -1,7 +1,11 @@
 import argparse
 import json
+import os
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 from network_helpers import REPO
@@ -77,3 +81,69 @@ def test_cost_only_pushes_every_state_through_the_real_ingest_path():
     result = measure_cost(clients=3, ticks=20, segments=21)
     assert result["states"] == 60 and result["rejected"] == {}
     assert result["server_cpu_us_per_state"] > 0
+
+
+def _server_processes(port: int) -> list[int]:
+    """Pids of live processes whose command line is ``... server --port PORT ...``."""
+    wanted = ["server", "--port", str(port)]
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            argv = (entry / "cmdline").read_bytes().decode(errors="replace").split("\0")
+            state = (entry / "stat").read_text().rsplit(")", 1)[1].split()[0]
+        except OSError:
+            continue
+        if state != "Z" and any(argv[k : k + 3] == wanted for k in range(len(argv))):
+            found.append(int(entry.name))
+    return found
+
+
+def _bench_processes(session: int) -> list[int]:
+    """Pids of live processes of the bench's session (the bench was its leader)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if fields[0] != "Z" and int(fields[3]) == session:  # field 6 of stat: the session id
+            found.append(int(entry.name))
+    return found
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux only")
+@pytest.mark.parametrize("stop_signal", [signal.SIGTERM, signal.SIGKILL])
+def test_a_stopped_bench_leaves_no_server_behind(stop_signal):
+    # Regression: a bench ended by SIGTERM or SIGKILL left its server subprocess running.
+    bench = subprocess.Popen(
+        [sys.executable, "-m", "footfall.cli", "bench", "network", "--clients", "2",
+         "--rate", "10", "--seconds", "60", "--generators", "1"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )
+    try:
+        assert bench.stderr is not None
+        line = bench.stderr.readline()  # "bench network: ... server on tcp://127.0.0.1:PORT"
+        port = int(line.rsplit(":", 1)[1])
+        deadline = time.monotonic() + 30
+        while not _server_processes(port) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert _server_processes(port), line
+        bench.send_signal(stop_signal)
+        bench.wait(timeout=30)
+        deadline = time.monotonic() + 15
+        while _server_processes(port) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _server_processes(port)
+        while _bench_processes(bench.pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _bench_processes(bench.pid)  # nor its load generators
+    finally:
+        if bench.poll() is None:
+            os.killpg(bench.pid, signal.SIGKILL)
+            bench.wait(timeout=10)
+        if bench.stderr is not None:
+            bench.stderr.close()
