@@ -15,12 +15,23 @@ tracked CoM state, the measured ZMP and the waist heading, asks a planner
   from the foot's current state to the new landing point over the new
   remaining time; the landing time may move only inside
   ``[lift-off + step_min_s, lift-off + step_max_s]``, fixed at lift-off, so
-  that a foot always lands. It lands exactly on the latest planned point;
+  that a foot always lands. It lands exactly on the latest planned point.
+  *When* it lands follows ``landing_rule``: ``"plan"`` lands at the plan's
+  t_c (SPEC §5); ``"transfer"`` (the default) lands when the measured ZMP
+  starts its transfer off the support foot (its speed exceeds
+  ``transfer_speed_mps``: it rolls at ~0.1 m/s over a stance sole and
+  crosses to the next foot at several m/s), which locks the avatar's steps
+  to the operator's own rhythm. A sole that reaches its landing point
+  before that waits ``hover_height_m`` above it. The rule applies while the
+  CoM moves at ``walking_speed_mps`` or faster; slower (standing, shifting
+  weight) the plan's t_c holds;
 * **double support** — after each landing both soles bear weight while the
   ZMP travels from the old stance foot to the new one (the hull of both soles
   covers it). The next step lifts the other foot (alternation) once the
-  weight has moved onto the new stance foot, or at the latest after
-  ``double_support_max_s``; when the CoM is captured the avatar stands.
+  weight has moved onto the new stance foot (the ZMP inside its sole, or,
+  with the ``"transfer"`` rule, the ZMP settled nearer to it than to the
+  other foot), or at the latest after ``double_support_max_s``; when the CoM
+  is captured the avatar stands.
 
 The first step from standing lifts the foot farthest from the ZMP. Feet yaw
 follows the waist heading: a swinging foot turns to the heading it lands
@@ -45,6 +56,8 @@ from solver.step_plan import PlannerInput, StepPlan
 
 LEFT, RIGHT = 0, 1
 PHASES: tuple[str, ...] = ("standing", "swing", "double_support")
+LANDING_RULES: tuple[str, ...] = ("transfer", "plan")
+SETTLE_PHASES = ("double_support",)
 _TIME_TOLERANCE_S = 1e-9
 REFERENCE_HEIGHT_M = 1.75
 """Body height the default lengths of ``GaitConfig`` are given for, in m."""
@@ -85,6 +98,20 @@ class GaitConfig:
             before a step starts from standing, in s (a standing human rides
             out brief excursions of the ZMP with the ankles and hips).
         ground_z: Height of the (flat) ground, in m.
+        landing_rule: When a swing lands: ``"transfer"`` when the measured ZMP
+            starts moving off the support foot faster than
+            ``transfer_speed_mps`` (at least ``step_min_s`` after lift-off, at
+            most ``step_max_s``), ``"plan"`` at the planner's t_c.
+        transfer_speed_mps: ZMP speed above which the weight is moving from
+            one foot to the other, in m/s.
+        zmp_speed_time_constant_s: Time constant of the low-pass on the ZMP
+            speed, in s.
+        hover_height_m: With the ``"transfer"`` rule, height above the ground
+            at which a swing sole that reached its landing point before the
+            transfer waits, in m.
+        walking_speed_mps: Horizontal CoM speed from which the ``"transfer"``
+            rule applies, in m/s; below it (standing, shifting weight) there
+            is no walking rhythm to lock to and the plan's t_c holds.
     """
 
     sole_length_m: float = 0.25
@@ -100,6 +127,11 @@ class GaitConfig:
     weight_margin_m: float = 0.0
     step_delay_s: float = 0.0
     ground_z: float = 0.0
+    landing_rule: str = "transfer"
+    transfer_speed_mps: float = 0.5
+    zmp_speed_time_constant_s: float = 0.015
+    hover_height_m: float = 0.02
+    walking_speed_mps: float = 0.3
 
     def __post_init__(self) -> None:
         positive = (
@@ -110,13 +142,21 @@ class GaitConfig:
             "swing_lateral_m",
             "step_min_s",
             "step_max_s",
+            "transfer_speed_mps",
+            "zmp_speed_time_constant_s",
         )
+        if self.landing_rule not in LANDING_RULES:
+            raise ValueError(
+                f"landing_rule: expected one of {', '.join(LANDING_RULES)}, "
+                f"got {self.landing_rule!r}"
+            )
         for name in positive:
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
                 raise ValueError(f"{name}: expected a finite value > 0, got {value}")
         for name in (
-            "double_support_min_s", "double_support_max_s", "weight_margin_m", "step_delay_s"
+            "double_support_min_s", "double_support_max_s", "weight_margin_m", "step_delay_s",
+            "hover_height_m", "walking_speed_mps",
         ):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
@@ -139,7 +179,7 @@ class GaitConfig:
             raise ValueError(f"ground_z: expected a finite height in m, got {self.ground_z}")
 
     @classmethod
-    def for_body(cls, height_m: float, **overrides: float) -> GaitConfig:
+    def for_body(cls, height_m: float, **overrides: float | str) -> GaitConfig:
         """Default lengths scaled with the body height (times are not scaled).
 
         Args:
@@ -153,7 +193,7 @@ class GaitConfig:
             raise ValueError(f"height_m: expected a finite height > 0 in m, got {height_m}")
         scale = height_m / REFERENCE_HEIGHT_M
         base = cls()
-        values: dict[str, float] = {
+        values: dict[str, float | str] = {
             name: getattr(base, name) * scale
             for name in (
                 "sole_length_m",
@@ -161,10 +201,11 @@ class GaitConfig:
                 "stance_width_m",
                 "swing_height_m",
                 "swing_lateral_m",
+                "hover_height_m",
             )
         }
         values.update(overrides)
-        return cls(**values)
+        return cls(**values)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
@@ -283,6 +324,8 @@ class Gait:
         self._double_support_start_s = math.nan
         self._double_support_s = 0.0
         self._unbalanced_since_s = math.nan
+        self._zmp_previous: np.ndarray | None = None
+        self._zmp_speed = 0.0
         self._steps = 0
         self._last_plan: StepPlan | None = None
         self._sole_cache: dict[
@@ -335,6 +378,7 @@ class Gait:
             raise ValueError(
                 f"time_s: expected a time after the previous tick ({self._time_s} s), got {time_s}"
             )
+        self._measure_zmp_speed(time_s, zmp)
         landed = False
         if self._feet is None:
             self._feet = self._initial_feet(com_position, heading)
@@ -345,6 +389,24 @@ class Gait:
         if self._phase != "swing" and not landed:
             self._advance_double_support(time_s, com_position, com_velocity, zmp, heading)
         return self._state(time_s, landed)
+
+    @property
+    def zmp_speed(self) -> float:
+        """Low-passed speed of the measured ZMP, in m/s."""
+        return self._zmp_speed
+
+    def _measure_zmp_speed(self, time_s: float, zmp: np.ndarray) -> None:
+        previous = self._zmp_previous
+        if previous is not None and time_s > self._time_s:
+            dt = time_s - self._time_s
+            speed = math.hypot(zmp[0] - previous[0], zmp[1] - previous[1]) / dt
+            keep = math.exp(-dt / self.config.zmp_speed_time_constant_s)
+            self._zmp_speed = keep * self._zmp_speed + (1.0 - keep) * speed
+        self._zmp_previous = zmp.copy()
+
+    def _transferring(self) -> bool:
+        """Whether the measured ZMP is crossing from one foot to the other."""
+        return self._zmp_speed > self.config.transfer_speed_mps
 
     # -- phases ---------------------------------------------------------------
 
@@ -378,6 +440,18 @@ class Gait:
         weight_moved = bool(
             contains_halfplanes(normals, offsets, zmp, margin=self.config.weight_margin_m)
         )
+        if (
+            self._phase in SETTLE_PHASES
+            and not weight_moved
+            and self.config.landing_rule == "transfer"
+            and not self._transferring()
+            and math.hypot(com_velocity[0], com_velocity[1]) >= self.config.walking_speed_mps
+        ):
+            # the ZMP stopped nearer the new stance foot: the weight is on it
+            # even when the sole does not quite cover it
+            near = feet[stance].position[:2] - zmp
+            far = feet[swing].position[:2] - zmp
+            weight_moved = float(near @ near) < float(far @ far)
         if self._phase == "double_support":
             # walking: the back foot lifts once the weight is on the front foot,
             # unless the CoM can be captured over the front foot alone
@@ -449,8 +523,21 @@ class Gait:
     ) -> bool:
         feet = self._require_feet()
         swing, stance = self._swing, self._stance
-        # a landing due before the next tick is not postponed by this tick's plan
-        due = time_s >= self._landing_time_s - 0.5 * (time_s - self._time_s)
+        half_tick = 0.5 * (time_s - self._time_s)
+        transfer_rule = (
+            self.config.landing_rule == "transfer"
+            and math.hypot(com_velocity[0], com_velocity[1]) >= self.config.walking_speed_mps
+        )
+        if transfer_rule:
+            # land as the weight starts to leave the support foot, or at the latest bound
+            elapsed = time_s - self._lift_time_s + _TIME_TOLERANCE_S
+            latest = self._lift_time_s + self.config.step_max_s
+            due = (elapsed >= self.config.step_min_s and self._transferring()) or (
+                time_s >= latest - half_tick
+            )
+        else:
+            # a landing due before the next tick is not postponed by this tick's plan
+            due = time_s >= self._landing_time_s - half_tick
         plan = self._plan(com_position, com_velocity, zmp, heading, stance, both=False)
         if plan.status != "captured":
             self._landing = self._landing_point(plan, feet[stance], swing)
@@ -465,7 +552,9 @@ class Gait:
         progress = min(max((time_s - self._lift_time_s) / total, 0.0), 1.0)
         blend = progress * progress * (3.0 - 2.0 * progress)
         foot.yaw = wrap_angle(self._lift_yaw + wrap_angle(heading - self._lift_yaw) * blend)
-        if due or time_s >= self._landing_time_s - _TIME_TOLERANCE_S:
+        arrived = time_s >= self._landing_time_s - _TIME_TOLERANCE_S
+        if due or (arrived and not transfer_rule):
+            swing_s = max(time_s - self._lift_time_s, total)
             foot.position = self._landing.copy()
             foot.velocity = np.zeros(3)
             foot.yaw = wrap_angle(heading)
@@ -477,11 +566,18 @@ class Gait:
             self._double_support_start_s = time_s
             fraction = self.config.double_support_fraction
             self._double_support_s = min(
-                max(total * fraction / (1.0 - fraction), self.config.double_support_min_s),
+                max(swing_s * fraction / (1.0 - fraction), self.config.double_support_min_s),
                 self.config.double_support_max_s,
             )
             self._landing_time_s = math.nan
             return True
+        target = self._landing.copy()
+        if transfer_rule:
+            # the sole waits just above its landing point for the weight to move
+            target[2] += self.config.hover_height_m
+        if arrived:
+            foot.position, foot.velocity = target, np.zeros(3)
+            return False
         middle_time = self._lift_time_s + 0.5 * total
         if time_s <= middle_time + _TIME_TOLERANCE_S:
             waypoint, waypoint_velocity = self._waypoint(feet[stance], swing, total)
@@ -492,7 +588,7 @@ class Gait:
         else:
             foot.position, foot.velocity = hermite(
                 self._time_s, foot.position, foot.velocity,
-                self._landing_time_s, self._landing, np.zeros(3), time_s,
+                self._landing_time_s, target, np.zeros(3), time_s,
             )
         if foot.position[2] < self.config.ground_z:
             # a landing moved in flight can bend the re-interpolated cubic below

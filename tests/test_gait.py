@@ -76,7 +76,7 @@ def stepper(length: float = 0.3, duration: float = 0.4) -> FakePlanner:
     return planner
 
 
-def run(gait: Gait, ticks: int, com=None, zmp=None, heading=0.0, start=0.0):
+def run(gait: Gait, ticks: int, com=None, zmp=None, heading=0.0, start=0.0, velocity=None):
     """Run the gait; ``zmp="stance"`` puts the ZMP on the foot that landed last."""
     states = []
     on_stance = np.array([0.0, -0.08])
@@ -92,7 +92,8 @@ def run(gait: Gait, ticks: int, com=None, zmp=None, heading=0.0, start=0.0):
         yaw = heading(time_s) if callable(heading) else heading
         if isinstance(gait.planner, FakePlanner):
             gait.planner.now = time_s
-        states.append(gait.update(time_s, position, np.zeros(3), point, yaw))
+        speed = np.zeros(3) if velocity is None else np.asarray(velocity, dtype=float)
+        states.append(gait.update(time_s, position, speed, point, yaw))
     return states
 
 
@@ -360,3 +361,106 @@ def test_update_rejects_bad_input():
     gait.update(1.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0)
     with pytest.raises(ValueError, match=r"^time_s: expected a time after the previous tick"):
         gait.update(1.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0)
+
+
+WALKING = np.array([1.0, 0.0, 0.0])
+"""A CoM velocity above ``GaitConfig.walking_speed_mps``: the transfer rule applies."""
+
+
+def transfer_at(start_s: float, speed_mps: float = 3.0):
+    """A ZMP resting on the right sole until ``start_s``, then crossing to the left at speed."""
+
+    def zmp(time_s: float) -> np.ndarray:
+        moved = max(time_s - start_s, 0.0) * speed_mps
+        return np.array([0.0, -0.1]) + moved * np.array([0.6, 0.8])
+
+    return zmp
+
+
+def test_walking_swing_waits_above_its_landing_point_for_the_weight_transfer():
+    config = GaitConfig()
+    gait = Gait(config, stepper(0.3, 0.45))
+    states = run(gait, 100, zmp=transfer_at(0.65), velocity=WALKING)
+    landing = next(k for k, state in enumerate(states) if state.landed)
+    # lift-off at tick 0; the plan says 0.45 s, the weight leaves the right sole at 0.65 s:
+    # the speed filter (15 ms) crosses 0.5 m/s within two ticks of the start of the transfer
+    assert 66 <= landing <= 67
+    waiting = states[50]
+    assert waiting.phase == "swing"
+    assert np.allclose(waiting.feet[LEFT].position, [0.3, 0.12, config.hover_height_m])
+    assert np.allclose(waiting.foot_velocities[LEFT], 0.0)
+    assert np.allclose(states[landing].feet[LEFT].position, [0.3, 0.12, 0.0], atol=1e-12)
+    path = np.array([s.feet[LEFT].position for s in states[: landing + 1]])
+    assert np.max(np.linalg.norm(np.diff(path, axis=0), axis=1)) < 0.05  # no jumps
+
+
+def test_walking_swing_lands_at_the_latest_bound_without_a_transfer():
+    config = GaitConfig(step_max_s=0.7)
+    gait = Gait(config, stepper(0.3, 0.45))
+    states = run(gait, 100, zmp=lambda t: np.array([0.0, -0.1]), velocity=WALKING)
+    landing = next(k for k, state in enumerate(states) if state.landed)
+    assert landing == 70
+
+
+def test_walking_swing_never_lands_before_the_shortest_step():
+    config = GaitConfig(step_min_s=0.3)
+    gait = Gait(config, stepper(0.3, 0.45))
+    states = run(gait, 100, zmp=transfer_at(0.1), velocity=WALKING)
+    landing = next(k for k, state in enumerate(states) if state.landed)
+    assert landing == 30
+
+
+def test_plan_rule_keeps_the_planned_landing_time_while_walking():
+    gait = Gait(GaitConfig(landing_rule="plan"), stepper(0.3, 0.45))
+    states = run(gait, 100, zmp=transfer_at(0.65), velocity=WALKING)
+    assert next(k for k, state in enumerate(states) if state.landed) == 45
+
+
+def test_a_slow_com_keeps_the_planned_landing_time():
+    # no walking rhythm to lock to below walking_speed_mps: the plan's time holds
+    gait = Gait(GaitConfig(walking_speed_mps=0.3), stepper(0.3, 0.45))
+    states = run(gait, 100, zmp=transfer_at(0.65), velocity=[0.2, 0.0, 0.0])
+    assert next(k for k, state in enumerate(states) if state.landed) == 45
+
+
+def test_zmp_speed_is_low_passed_with_its_time_constant():
+    config = GaitConfig(zmp_speed_time_constant_s=0.015)
+    gait = Gait(config, FakePlanner(captured))
+    run(gait, 40, zmp=lambda t: np.array([2.0 * t, 0.0]))
+    assert gait.zmp_speed == pytest.approx(2.0, rel=1e-6)
+    gait = Gait(config, FakePlanner(captured))
+    run(gait, 2, zmp=lambda t: np.array([2.0 * t, 0.0]))
+    assert gait.zmp_speed == pytest.approx(2.0 * (1.0 - np.exp(-DT / 0.015)), rel=1e-9)
+
+
+def test_walking_double_support_ends_when_the_zmp_settles_nearer_the_new_foot():
+    config = GaitConfig(double_support_max_s=0.4)
+
+    def zmp(time_s: float) -> np.ndarray:
+        # transfer at 0.65 s toward the landed left foot (0.3, 0.12), stopping 0.1 m short
+        # of it, outside its sole: nearer the new foot than the old one
+        start, end = np.array([0.0, -0.1]), np.array([0.3, 0.02])
+        share = min(max((time_s - 0.65) / 0.1, 0.0), 1.0)
+        return start + share * (end - start)
+
+    gait = Gait(config, stepper(0.3, 0.45))
+    states = run(gait, 140, zmp=zmp, velocity=WALKING)
+    landing = next(k for k, state in enumerate(states) if state.landed)
+    lift = next(k for k in range(landing, 140) if states[k].phase == "swing")
+    assert lift - landing < round(config.double_support_max_s / DT)
+    assert states[lift].swing_foot == RIGHT
+    plan_rule = Gait(GaitConfig(double_support_max_s=0.4, landing_rule="plan"), stepper(0.3, 0.45))
+    states = run(plan_rule, 140, zmp=zmp, velocity=WALKING)
+    landing = next(k for k, state in enumerate(states) if state.landed)
+    lift = next(k for k in range(landing, 140) if states[k].phase == "swing")
+    assert lift - landing == round(config.double_support_max_s / DT)
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [("landing_rule", "sometimes"), ("transfer_speed_mps", 0.0), ("hover_height_m", -0.01),
+     ("zmp_speed_time_constant_s", float("nan")), ("walking_speed_mps", -1.0)],
+)
+def test_transfer_rule_settings_are_validated(field, value):
+    with pytest.raises(ValueError, match=field):
+        GaitConfig(**{field: value})
