@@ -115,15 +115,17 @@ class StateNumbers(NamedTuple):
     Attributes:
         state: The view the numbers come from (to name a bad field).
         layout: ``(S, J, K)``: segments, joint angles, polygon vertices.
-        values: Raw little-endian doubles of every position and joint angle,
-            in ``_position_fields`` order then ``joint_angles``.
+        positions: Raw little-endian doubles of every position, in
+            ``_position_fields`` order.
+        angles: Raw doubles of ``joint_angles``.
         quaternions: Raw doubles of ``root_orientation`` then
             ``segment_orientations``.
     """
 
     state: pb.AvatarStateView
     layout: tuple[int, int, int]
-    values: bytes
+    positions: bytes
+    angles: bytes
     quaternions: bytes
 
 
@@ -157,7 +159,7 @@ def _name_the_bad_value(state: pb.AvatarStateView, limits: Limits) -> Verdict:
     quaternions = np.frombuffer(
         state.root_orientation + state.segment_orientations, dtype="<f8"
     ).reshape(-1, 4)
-    worst = int(np.argmax(np.abs(np.einsum("ij,ij->i", quaternions, quaternions) - 1.0)))
+    worst = int(np.argmax(np.abs(_squared_norms(quaternions) - 1.0)))
     name = "root_orientation" if worst == 0 else f"segment_orientations[{worst - 1}]"
     return Verdict("absurd_value", f"{name} is not a unit quaternion")
 
@@ -186,22 +188,41 @@ def check_state_structure(
         or plan.swing_foot not in _FEET
     ):
         return Verdict("unknown_enum", "method, plan.status or plan.swing_foot not in the schema")
-    fields = _position_fields(state)
+    # One read of every array field (each attribute of a view is a lookup).
+    left, right = state.left_foot, state.right_foot
+    segment_positions = state.segment_positions
+    root_position = state.root_position
+    com_tracked, com_body, zmp = state.com_tracked, state.com_body, state.zmp
+    left_position, right_position = left.position, right.position
+    landing = plan.landing
+    polygon = state.support_polygon
     root_orientation = state.root_orientation
     orientations = state.segment_orientations
     joints_raw = state.joint_angles
-    count = len(fields[0][1]) // 24
-    expected = (24 * count, 24, 24, 24, 24, 24, 24, 24)
-    for (name, raw), size in zip(fields, expected, strict=False):
-        if len(raw) != size:
-            return Verdict("bad_shape", f"{name} has {len(raw) / 8:g} values, expected {size // 8}")
+    size = len(segment_positions)
+    count = size // 24
+    if not (
+        size == 24 * count
+        and len(root_position) == 24
+        and len(com_tracked) == 24
+        and len(com_body) == 24
+        and len(zmp) == 24
+        and len(left_position) == 24
+        and len(right_position) == 24
+        and len(landing) == 24
+    ):  # name the first wrong field (the order of _position_fields)
+        expected = (24 * count, 24, 24, 24, 24, 24, 24, 24)
+        for (name, raw), wanted in zip(_position_fields(state), expected, strict=False):
+            if len(raw) != wanted:
+                return Verdict(
+                    "bad_shape", f"{name} has {len(raw) / 8:g} values, expected {wanted // 8}"
+                )
     if len(root_orientation) != 32 or len(orientations) != 32 * count:
         return Verdict(
             "bad_shape",
             f"root_orientation / segment_orientations have {len(root_orientation) / 8:g} / "
             f"{len(orientations) / 8:g} values, expected 4 / {4 * count}",
         )
-    polygon = fields[-1][1]
     if len(joints_raw) % 8 or len(polygon) % 16:
         return Verdict("bad_shape", "joint_angles or support_polygon has a partial value")
     joints, vertices = len(joints_raw) // 8, len(polygon) // 16
@@ -213,7 +234,7 @@ def check_state_structure(
         return Verdict("bad_shape", f"{count} segments, the skeleton has {segment_count}")
     if joint_count is not None and joints != joint_count:
         return Verdict("bad_shape", f"{joints} joint angles, the skeleton has {joint_count}")
-    left_yaw, right_yaw = state.left_foot.yaw, state.right_foot.yaw
+    left_yaw, right_yaw = left.yaw, right.yaw
     duration = plan.duration_s  # +inf: no contact switch planned (captured)
     send_time_s = state.send_time_s
     alpha, omega_i = plan.alpha, plan.omega_i
@@ -237,42 +258,60 @@ def check_state_structure(
                 return Verdict("not_finite", "metrics holds NaN or infinity")
             if abs(value) > 1e12:
                 return Verdict("absurd_value", "metrics exceeds +-1e+12")
-            verdict = _name(entry.key, "metrics key", limits)
-            if verdict:
-                return verdict
+            key = entry.key
+            if not key or len(key) > limits.max_name_length or not key.isprintable():
+                verdict = _name(key, "metrics key", limits)
+                if verdict:
+                    return verdict
     return StateNumbers(
         state,
         (count, joints, vertices),
-        b"".join((*(raw for _, raw in fields), joints_raw)),
+        b"".join(
+            (
+                segment_positions,
+                root_position,
+                com_tracked,
+                com_body,
+                zmp,
+                left_position,
+                right_position,
+                landing,
+                polygon,
+            )
+        ),
+        joints_raw,
         root_orientation + orientations,
     )
 
 
-class _Bounds:
-    """Per-layout bound vectors, built once per layout and limits."""
-
-    def __init__(self) -> None:
-        self._cache: dict[tuple[int, int, int, int], np.ndarray] = {}
-
-    def get(self, layout: tuple[int, int, int], limits: Limits) -> np.ndarray:
-        key = (id(limits), *layout)
-        bounds = self._cache.get(key)
-        if bounds is None:
-            count, joints, vertices = layout
-            positions = 3 * count + 3 * 7 + 2 * vertices  # segments, 7 vectors, polygon
-            bounds = np.concatenate(
-                (
-                    np.full(positions, limits.max_abs_position_m),
-                    np.full(joints, limits.max_abs_angle_rad),
-                )
-            )
-            if len(self._cache) > 1024:
-                self._cache.clear()
-            self._cache[key] = bounds
-        return bounds
+def _squared_norms(quaternions: np.ndarray) -> np.ndarray:
+    """Squared norm of every row of an ``(N, 4)`` array (one formula for both paths)."""
+    return np.add.reduce(np.square(quaternions), axis=1)
 
 
-_BOUNDS = _Bounds()
+def _all_fine(items: Sequence[StateNumbers], limits: Limits) -> bool:
+    """Whether every number of every item passes: one pass over the whole batch.
+
+    The usual case (nothing wrong) costs a few array operations per batch,
+    whatever the layouts; ``check_numbers`` looks item by item only after a
+    ``False`` here. NaN fails every comparison (``maximum`` propagates it).
+    """
+    positions = np.frombuffer(b"".join([item.positions for item in items]), dtype="<f8")
+    if positions.size and not np.maximum.reduce(np.abs(positions)) <= limits.max_abs_position_m:
+        return False
+    angles = np.frombuffer(b"".join([item.angles for item in items]), dtype="<f8")
+    if angles.size and not np.maximum.reduce(np.abs(angles)) <= limits.max_abs_angle_rad:
+        return False
+    quaternions = np.frombuffer(b"".join([item.quaternions for item in items]), dtype="<f8")
+    if quaternions.size:
+        tolerance = limits.quaternion_norm_tolerance
+        squared = _squared_norms(quaternions.reshape(-1, 4))
+        if not (
+            np.minimum.reduce(squared) >= (1.0 - tolerance) ** 2
+            and np.maximum.reduce(squared) <= (1.0 + tolerance) ** 2
+        ):
+            return False
+    return True
 
 
 def check_numbers(
@@ -287,23 +326,25 @@ def check_numbers(
         One entry per item: ``None`` when its numbers are fine.
     """
     verdicts: list[Verdict | None] = [None] * len(items)
+    if not items or _all_fine(items, limits):
+        return verdicts
     groups: dict[tuple[int, int, int], list[int]] = {}
     for index, item in enumerate(items):
         groups.setdefault(item.layout, []).append(index)
     tolerance = limits.quaternion_norm_tolerance
     low, high = (1.0 - tolerance) ** 2, (1.0 + tolerance) ** 2
-    for layout, indices in groups.items():
-        values = np.frombuffer(b"".join(items[k].values for k in indices), dtype="<f8")
-        values = values.reshape(len(indices), -1)
-        good = (np.abs(values) <= _BOUNDS.get(layout, limits)).all(axis=1)  # NaN fails too
-        quaternions = np.frombuffer(b"".join(items[k].quaternions for k in indices), dtype="<f8")
-        quaternions = quaternions.reshape(len(indices), -1, 4)
-        squared = np.einsum("nij,nij->ni", quaternions, quaternions)
-        good &= ((squared >= low) & (squared <= high)).all(axis=1)
-        if not good.all():
-            for position in np.flatnonzero(~good):
-                index = indices[int(position)]
-                verdicts[index] = _name_the_bad_value(items[index].state, limits)
+    for indices in groups.values():
+        rows = len(indices)
+        positions = np.frombuffer(b"".join([items[k].positions for k in indices]), dtype="<f8")
+        angles = np.frombuffer(b"".join([items[k].angles for k in indices]), dtype="<f8")
+        good = (np.abs(positions.reshape(rows, -1)) <= limits.max_abs_position_m).all(axis=1)
+        good &= (np.abs(angles.reshape(rows, -1)) <= limits.max_abs_angle_rad).all(axis=1)
+        quaternions = np.frombuffer(b"".join([items[k].quaternions for k in indices]), dtype="<f8")
+        squared = _squared_norms(quaternions.reshape(-1, 4)).reshape(rows, -1)
+        good &= ((squared >= low) & (squared <= high)).all(axis=1)  # NaN fails too
+        for position in np.flatnonzero(~good):
+            index = indices[int(position)]
+            verdicts[index] = _name_the_bad_value(items[index].state, limits)
     return verdicts
 
 

@@ -196,3 +196,83 @@ def test_numbers_of_a_batch_are_judged_per_state_across_layouts():
     assert verdicts[1].detail == "segment_positions holds NaN or infinity"
     assert verdicts[3].detail == "zmp exceeds +-10000"
     assert verdicts[4].detail == "root_orientation exceeds +-1.05"
+
+
+def _numbers_case(name):
+    """One state with one thing wrong with its numbers (or nothing), as StateNumbers."""
+    from server.validation import check_state_structure
+
+    message = state_message()
+    if name == "nan position":
+        message.segment_positions[4] = math.nan
+    elif name == "inf angle":
+        message.joint_angles[2] = -math.inf
+    elif name == "nan angle":
+        message.joint_angles[0] = math.nan
+    elif name == "far landing":
+        message.plan.landing[1] = 2e4
+    elif name == "angle too big":
+        message.joint_angles[-1] = 101.0
+    elif name == "long quaternion":
+        message.segment_orientations[0:4] = [1.2, 0.0, 0.0, 0.0]
+    elif name == "short quaternion":
+        message.segment_orientations[-4:] = [0.5, 0.0, 0.0, 0.0]
+    elif name == "nan quaternion":
+        message.root_orientation[1] = math.nan
+    elif name == "no joints":
+        del message.joint_angles[:]
+    elif name == "bigger polygon":
+        message.support_polygon.extend([0.3, 0.3, 0.2, 0.4])
+    elif name == "at the bounds":
+        message.zmp[:] = [10_000.0, -10_000.0, 0.0]
+        message.joint_angles[0] = 100.0
+        message.root_orientation[:] = [1.05, 0.0, 0.0, 0.0]
+    result = check_state_structure(as_view(message))
+    assert not isinstance(result, Verdict), name
+    return result
+
+
+NUMBERS_CASES = [
+    "good",
+    "nan position",
+    "inf angle",
+    "nan angle",
+    "far landing",
+    "angle too big",
+    "long quaternion",
+    "short quaternion",
+    "nan quaternion",
+    "no joints",
+    "bigger polygon",
+    "at the bounds",
+]
+
+
+def test_a_batch_gets_the_verdicts_its_states_get_one_by_one():
+    # check_numbers first judges a whole batch at once and looks state by state
+    # only when something failed: every mix must give the one-by-one verdicts
+    import random
+
+    from server.validation import check_numbers
+
+    items = {name: _numbers_case(name) for name in NUMBERS_CASES}
+    alone = {name: check_numbers([item])[0] for name, item in items.items()}
+    assert [name for name, verdict in alone.items() if verdict is None] == [
+        "good",
+        "no joints",
+        "bigger polygon",
+        "at the bounds",
+    ]
+    rng = random.Random(7)
+    for _ in range(200):
+        names = rng.choices(NUMBERS_CASES, k=rng.randint(1, 12))
+        verdicts = check_numbers([items[name] for name in names])
+        assert verdicts == [alone[name] for name in names], names
+
+
+def test_an_all_good_batch_of_mixed_layouts_passes_whole():
+    from server.validation import check_numbers
+
+    names = ["good", "no joints", "bigger polygon", "at the bounds", "good"]
+    assert check_numbers([_numbers_case(name) for name in names]) == [None] * 5
+    assert check_numbers([]) == []
