@@ -48,6 +48,10 @@ logger = logging.getLogger("footfall.server")
 _DRAIN_LIMIT = 256
 """Most ingest messages handled per wake-up before publishing again."""
 
+_NOBLOCK = int(zmq.NOBLOCK)
+_RCVMORE = int(zmq.RCVMORE)
+"""Plain ints: pyzmq turns an enum member back into an enum on every call."""
+
 
 @dataclass(frozen=True)
 class ServerConfig:
@@ -337,8 +341,10 @@ class MasterServer:
             return None
         self.accepted += 1
         self.latency.add((wall_s - state.send_time_s) * 1000.0)
-        self._maybe_request_skeleton(avatar, now_s)
-        return encoded if avatar.visible else None
+        if avatar.skeleton is None:
+            self._maybe_request_skeleton(avatar, now_s)
+            return None  # not visible before its skeleton
+        return encoded
 
     def _handle_skeleton(self, identity: bytes, skeleton: pb.Skeleton, now_s: float) -> None:
         verdict = check_skeleton(skeleton, self.config.limits)
@@ -366,11 +372,14 @@ class MasterServer:
 
     def _drain_ingest(self, pending: list[bytes]) -> None:
         screened: list[tuple[bytes, StateNumbers, float]] = []
+        receive, more = self.ingest.recv, self.ingest.get
         for _ in range(_DRAIN_LIMIT):
-            try:
-                frames = self.ingest.recv_multipart(zmq.NOBLOCK)
+            try:  # recv_multipart, without its per-frame enum conversions
+                frames = [receive(_NOBLOCK)]
             except zmq.Again:
                 break
+            while more(_RCVMORE):
+                frames.append(receive(_NOBLOCK))
             wall_s = time.time()
             try:
                 numbers = self._screen(frames, time.monotonic())
