@@ -151,6 +151,18 @@ def _messages(user: str, segments: int) -> tuple[bytes, bytes]:
     return pb.ClientMessage(skeleton=skeleton).SerializeToString(), state.SerializeToString()
 
 
+_GENERATOR_TICK_S = 0.0005
+"""Least time between two wake-ups of a load generator: whatever fell due
+meanwhile is sent then, each state stamped as it is sent (a client is at
+most this late on its schedule, never early, and keeps its rate)."""
+
+
+def _schedule(phases: list[float], period: float, start_at: float) -> tuple[list[int], list[float]]:
+    """Send order of the clients within a tick, and their first due times."""
+    order = sorted(range(len(phases)), key=lambda index: phases[index])
+    return order, [start_at + phases[index] * period for index in order]
+
+
 def _generate(
     ingest: str,
     users: list[str],
@@ -161,7 +173,16 @@ def _generate(
     stop_at: float,
     connection: Connection,
 ) -> None:
-    """One load generator process: send every user's states on schedule."""
+    """One load generator process: send every user's states on schedule.
+
+    Every user has its own DEALER (its own TCP connection) and sends one
+    complete ``AvatarState`` per ``1 / rate_hz`` at its phase of the tick.
+    The messages are pre-encoded; per send only the sequence and the two
+    timestamps are appended (protobuf's last-field-wins rule), the timestamps
+    taken just before the send. The clients fall due in a fixed order, so
+    the loop walks that order instead of scanning every client per wake-up,
+    and what was sent is kept in preallocated arrays (no per-send objects).
+    """
     import zmq
 
     from server import wire
@@ -170,7 +191,13 @@ def _generate(
     die_with_parent()  # a bench killed by SIGKILL must not leave its load behind
     context = zmq.Context()
     sockets = []
+    heads: list[dict[int, bytes]] = []
     bases = []
+    tag_sequence, tag_tracking, tag_send = (
+        wire.varint(3 << 3),
+        wire.varint(4 << 3 | 1),
+        wire.varint(5 << 3 | 1),
+    )
     for user in users:
         socket = context.socket(zmq.DEALER)
         socket.setsockopt(zmq.LINGER, 0)
@@ -180,48 +207,50 @@ def _generate(
         socket.send(skeleton)
         sockets.append(socket)
         bases.append(base)
+        heads.append({})
     period = 1.0 / rate_hz
-    due = [start_at + phase * period for phase in phases]
+    order, due = _schedule(phases, period, start_at)
+    capacity = math.ceil((stop_at - start_at) / period) + 2
+    stamps = np.full((len(users), capacity), np.nan)  # [client, sequence]: send time
     sequences = [0] * len(users)
-    sent: list[list[tuple[int, float]]] = [[] for _ in users]
     dropped = 0
-    tag_sequence, tag_tracking, tag_send = (
-        wire.varint(3 << 3),
-        wire.varint(4 << 3 | 1),
-        wire.varint(5 << 3 | 1),
-    )
-    pack = struct.pack
+    pack, now_s, sleep, varint = struct.pack, time.time, time.sleep, wire.varint
+    noblock = int(zmq.NOBLOCK)
+    position, rounds = 0, 0  # next client in ``order``; completed rounds
     while True:
-        now = time.time()
+        now = now_s()
         if now >= stop_at:
             break
-        earliest = min(due)
-        if earliest > now:
-            time.sleep(min(earliest - now, 0.001))
-            continue
-        for index, when in enumerate(due):
-            if when > now:
-                continue
-            due[index] = when + period
+        while due[position] + rounds * period <= now:
+            index = order[position]
             sequence = sequences[index]
             sequences[index] = sequence + 1
-            stamp = time.time()
+            encoded_sequence = varint(sequence)
+            head = heads[index].get(len(encoded_sequence))
+            if head is None:  # the field 1 header, for this length of the sequence
+                size = len(bases[index]) + 1 + len(encoded_sequence) + 18
+                head = b"\x0a" + varint(size) + bases[index] + tag_sequence
+                heads[index][len(encoded_sequence)] = head
+            stamp = now_s()
             packed = pack("<d", stamp)
-            inner = (
-                bases[index]
-                + tag_sequence
-                + wire.varint(sequence)
-                + tag_tracking
-                + packed
-                + tag_send
-                + packed
-            )
             try:
-                sockets[index].send(b"\x0a" + wire.varint(len(inner)) + inner, zmq.NOBLOCK)
+                sockets[index].send(
+                    b"".join((head, encoded_sequence, tag_tracking, packed, tag_send, packed)),
+                    noblock,
+                )
+                stamps[index, sequence] = stamp
             except zmq.Again:
                 dropped += 1
-                continue
-            sent[index].append((sequence, stamp))
+            position += 1
+            if position == len(order):
+                position, rounds = 0, rounds + 1
+        wake = due[position] + rounds * period
+        sleep(max(wake - now_s(), _GENERATOR_TICK_S))
+    sent = []
+    for index in range(len(users)):
+        row = stamps[index, : sequences[index]]
+        kept = np.flatnonzero(~np.isnan(row))
+        sent.append((kept, row[kept]))
     connection.send({"users": users, "sent": sent, "dropped": dropped})
     connection.close()
     for socket in sockets:
@@ -380,8 +409,13 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         viewer.setsockopt(zmq.SUBSCRIBE, transport.UPDATE_TOPIC)
         address = transport.ServerAddress("127.0.0.1", base)
         viewer.connect(address.scene)
-        first_seen: dict[tuple[str, int], float] = {}
-        message = pb.SceneState()
+        # latency of each (client, sequence) at its first sighting, preallocated
+        # (a dict of 10^5 tuples would cost the viewer loop garbage collections)
+        capacity = math.ceil((stop_at - start_at) * args.rate) + 2
+        rows = {user: k for k, user in enumerate(users)}
+        first_seen: list[list[float | None]] = [[None] * capacity for _ in users]
+        message = pb.SceneStateView()  # arrays as bytes: what the loop needs, parsed lighter
+        receive, noblock = viewer.recv_multipart, int(zmq.NOBLOCK)
         cpu_start = cpu_end = None
         wall_start = wall_end = 0.0
         deadline = stop_at + 1.0
@@ -405,15 +439,19 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
                 continue
             for _ in range(1000):
                 try:
-                    frames = viewer.recv_multipart(zmq.NOBLOCK)
+                    frames = receive(noblock)
                 except zmq.Again:
                     break
                 received = time.time()
                 message.ParseFromString(frames[1])
                 for state in message.avatars:
-                    key = (state.user, state.sequence)
-                    if key not in first_seen:
-                        first_seen[key] = received - state.send_time_s
+                    row = rows.get(state.user)
+                    sequence = state.sequence
+                    if row is None or sequence >= capacity:
+                        continue  # not a bench client's: never counted as received
+                    seen = first_seen[row]
+                    if seen[sequence] is None:
+                        seen[sequence] = received - state.send_time_s
         probe = query(address, 2.0, context=context)
         viewer.close(linger=0)
         context.term()
@@ -437,17 +475,16 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
     latencies = []
     dropped = sum(report["dropped"] for report in reports)
     for report in reports:
-        for user, sent in zip(report["users"], report["sent"], strict=True):
-            for sequence, stamp in sent:
-                if not measure_from <= stamp < stop_at:
-                    continue
-                measured_sent += 1
-                latency = first_seen.get((user, sequence))
-                if latency is None:
-                    lost += 1
-                else:
-                    latencies.append(latency * 1000.0)
-    values = np.asarray(latencies) if latencies else np.full(1, np.nan)
+        for user, (sequences, stamps) in zip(report["users"], report["sent"], strict=True):
+            window = (stamps >= measure_from) & (stamps < stop_at)
+            seen = np.array(first_seen[rows[user]], dtype=float)[sequences[window]]  # None: NaN
+            measured_sent += int(window.sum())
+            lost += int(np.isnan(seen).sum())
+            latencies.append(seen[~np.isnan(seen)] * 1000.0)
+    values = np.concatenate(latencies) if latencies else np.empty(0)
+    received_count = values.size
+    if not received_count:
+        values = np.full(1, np.nan)
     p50, p99 = np.percentile(values, [50, 99])
     cpu_fraction = (
         (cpu_end - cpu_start) / (wall_end - wall_start)
@@ -462,7 +499,7 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         "generators": args.generators,
         "server_nice": args.server_nice,
         "sent": measured_sent,
-        "received": len(latencies),
+        "received": received_count,
         "lost": lost + dropped,
         "dropped_at_clients": dropped,
         "latency_ms_p50": round(float(p50), 4),

@@ -147,3 +147,79 @@ def test_a_stopped_bench_leaves_no_server_behind(stop_signal):
             bench.wait(timeout=10)
         if bench.stderr is not None:
             bench.stderr.close()
+
+
+def test_load_generator_sends_real_states_per_client_connection_at_the_rate():
+    # the load must stay honest however cheap the generator is: one ZeroMQ
+    # connection per simulated client, every state complete and valid, each
+    # client at its rate, stamped when sent, and reported as sent exactly
+    import multiprocessing
+
+    import zmq
+    from network_helpers import free_base_port
+
+    from proto.footfall.v1 import footfall_pb2 as pb
+    from server.bench import _generate
+    from server.validation import as_view, check_state
+
+    port = free_base_port()
+    users, rate_hz, seconds = ["bench-a", "bench-b", "bench-c"], 50.0, 1.0
+    start_at = time.time() + 1.0
+    stop_at = start_at + seconds
+    fork = multiprocessing.get_context("fork")
+    receiver, sender = fork.Pipe(duplex=False)
+    generator = fork.Process(  # forked before this process has a ZeroMQ context
+        target=_generate,
+        args=(
+            f"tcp://127.0.0.1:{port}",
+            users,
+            [0.0, 1 / 3, 2 / 3],
+            rate_hz,
+            21,
+            start_at,
+            stop_at,
+            sender,
+        ),
+        daemon=True,
+    )
+    generator.start()
+    context = zmq.Context()
+    router = context.socket(zmq.ROUTER)
+    router.setsockopt(zmq.LINGER, 0)
+    router.bind(f"tcp://127.0.0.1:{port}")
+    received: dict[bytes, list] = {}
+    try:
+        deadline = stop_at + 2.0
+        while time.time() < deadline and not receiver.poll(0):
+            if router.poll(50, zmq.POLLIN):
+                identity, payload = router.recv_multipart()
+                received.setdefault(identity, []).append((time.time(), payload))
+        assert receiver.poll(10.0), "the generator did not report"
+        report = receiver.recv()
+        while router.poll(200, zmq.POLLIN):  # what was still in flight
+            identity, payload = router.recv_multipart()
+            received.setdefault(identity, []).append((time.time(), payload))
+    finally:
+        generator.join(timeout=10)
+        router.close(linger=0)
+        context.term()
+    assert report["users"] == users and report["dropped"] == 0
+    assert len(received) == len(users)  # one connection per client
+    for messages in received.values():
+        first = pb.ClientMessage.FromString(messages[0][1])
+        assert first.WhichOneof("body") == "skeleton"
+        user = first.skeleton.user
+        sequences, stamps = report["sent"][users.index(user)]
+        states = [pb.ClientMessage.FromString(payload).state for _, payload in messages[1:]]
+        assert [state.user for state in states] == [user] * len(states)
+        assert [state.sequence for state in states] == list(range(len(states)))
+        assert list(sequences) == list(range(len(states)))  # all sent, all arrived, in order
+        assert [state.send_time_s for state in states] == list(stamps)
+        assert all(state.tracking_time_s == state.send_time_s for state in states)
+        arrivals = [arrived for arrived, _ in messages[1:]]
+        assert all(  # stamped before it was sent, so before it arrived
+            state.send_time_s <= arrived for state, arrived in zip(states, arrivals, strict=True)
+        )
+        assert abs(len(states) - rate_hz * seconds) <= 2  # its rate, no burst of extras
+        assert all(start_at <= stamp < stop_at + 0.01 for stamp in stamps)
+        assert check_state(as_view(states[-1]), 21, 52) is None
