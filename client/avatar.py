@@ -22,7 +22,7 @@ import numpy as np
 
 from client.body import Body, BodyConfig, BodyPose, BodyTargets
 from client.estimation import ComEstimator, HeadingEstimator
-from client.gait import Gait, GaitConfig, GaitState
+from client.gait import LANDING_RULES, Gait, GaitConfig, GaitState
 from client.state import FOOT_NAMES, METHODS, AvatarState, Skeleton, StepPlanState
 from client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND, TrackingFrame
 from solver.planner import Planner, PlannerConfig
@@ -57,6 +57,9 @@ class AvatarConfig:
         colour: RGB in [0, 1] for the viewer; ``None`` for the body's default.
         rate_hz: Tick rate of the tracking frames, in Hz (the CoM filter's rate).
         ground_z: Height of the flat ground, in m.
+        landing_rule: When a walking swing lands (``client.gait.LANDING_RULES``):
+            ``"transfer"`` when the measured ZMP starts to move to the other
+            foot, ``"plan"`` at the planner's t_c (SPEC §5).
     """
 
     user: str = "operator"
@@ -66,8 +69,14 @@ class AvatarConfig:
     colour: tuple[float, float, float] | None = None
     rate_hz: float = 100.0
     ground_z: float = 0.0
+    landing_rule: str = "transfer"
 
     def __post_init__(self) -> None:
+        if self.landing_rule not in LANDING_RULES:
+            raise ValueError(
+                f"landing_rule: expected one of {', '.join(LANDING_RULES)}, "
+                f"got {self.landing_rule!r}"
+            )
         if not self.user:
             raise ValueError("user: expected a non-empty name, got ''")
         if self.method not in METHODS:
@@ -142,6 +151,7 @@ class Avatar:
             sole_length_m=self.planner_config.sole_length_m,
             sole_width_m=self.planner_config.sole_width_m,
             ground_z=self.config.ground_z,
+            landing_rule=self.config.landing_rule,
         )
         self._planner = _TimedPlanner(Planner(self.planner_config))
         self.gait = Gait(self.gait_config, self._planner)

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from client.avatar import AvatarConfig
+from client.gait import LANDING_RULES
 from client.reconstruct import reconstruct
 from client.result import save_result
 from client.state import METHODS
@@ -56,6 +57,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--user", default="operator", help="user name stored in the result")
     parser.add_argument("--bvh", metavar="OUT.bvh", help="also write the body motion as BVH")
     parser.add_argument("--seed", type=int, default=0, help="seed of synthetic motions")
+    parser.add_argument(
+        "--landing-rule",
+        choices=LANDING_RULES,
+        default="transfer",
+        help="when a walking swing lands: when the measured ZMP starts moving to the other "
+        "foot (transfer, default) or at the planner's contact-switch time t_c (plan, SPEC §5)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -101,6 +109,7 @@ def run(args: argparse.Namespace) -> int:
             height_m=args.height,
             mass_kg=args.mass,
             rate_hz=args.rate,
+            landing_rule=args.landing_rule,
         )
     except ValueError as error:
         return _fail(str(error))

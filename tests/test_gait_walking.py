@@ -9,33 +9,28 @@ Measured with seed 0 over 15 s: transfer rule 0.72, plan rule 0.54.
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import pytest
 
-import client.avatar
 from client.avatar import AvatarConfig
-from client.gait import GaitConfig
 from client.reconstruct import reconstruct
 from client.sources import load_recording
 
 SPEC = "synthetic:figure8?duration=15"
 
 
-def _run(monkeypatch: pytest.MonkeyPatch, rule: str) -> dict[str, float]:
-    original = GaitConfig.for_body
-
-    def for_body(height_m: float, **overrides: float | str) -> GaitConfig:
-        return replace(original(height_m, **overrides), landing_rule=rule)
-
-    monkeypatch.setattr(client.avatar.GaitConfig, "for_body", staticmethod(for_body))
+def _run(rule: str) -> dict[str, float]:
     frames = load_recording(SPEC, seed=0).frames()
-    return reconstruct(frames, AvatarConfig(method="cps")).metrics
+    return reconstruct(frames, AvatarConfig(method="cps", landing_rule=rule)).metrics
 
 
-def test_transfer_rule_keeps_the_avatar_in_step_with_the_walker(monkeypatch):
-    transfer = _run(monkeypatch, "transfer")
-    plan = _run(monkeypatch, "plan")
+def test_transfer_rule_keeps_the_avatar_in_step_with_the_walker():
+    transfer = _run("transfer")
+    plan = _run("plan")
     assert transfer["contact_stability"] >= plan["contact_stability"] + 0.15
     assert 0.9 <= transfer["step_count_ratio"] <= 1.1
     assert transfer["foot_skating_m"] == 0.0
+
+
+def test_avatar_rejects_an_unknown_landing_rule():
+    with pytest.raises(ValueError, match="landing_rule"):
+        AvatarConfig(landing_rule="whenever")

@@ -86,3 +86,20 @@ def test_help_explains_the_command(capsys):
     text = capsys.readouterr().out
     assert "--method {cps,cps-fixed,capture-point}" in text
     assert "--bvh" in text and "--metrics" in text
+
+
+def test_reconstruct_landing_rule_reaches_the_gait(tmp_path, capsys):
+    # the same 8 s walk with both rules: the plan rule lands every swing at the
+    # 0.3 s minimum, the transfer rule waits for the walker's weight transfer
+    durations = {}
+    for rule in ("transfer", "plan"):
+        out = tmp_path / f"{rule}.npz"
+        code = main(["reconstruct", "synthetic:figure8?duration=8", "--out", str(out),
+                     "--landing-rule", rule, "--quiet"])
+        assert code == 0
+        durations[rule] = json.loads(capsys.readouterr().out)["step_duration_mean_s"]
+    assert durations["plan"] < 0.36
+    assert durations["transfer"] > durations["plan"] + 0.03
+    with pytest.raises(SystemExit):
+        main(["reconstruct", "synthetic:figure8", "--out", str(tmp_path / "x.npz"),
+              "--landing-rule", "whenever"])
