@@ -149,6 +149,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--duration", type=float, metavar="S",
         help="length of the synthetic motions, s (their defaults otherwise)",
     )
+    parser.add_argument(
+        "--seeds", type=int, default=1, metavar="N",
+        help="run the synthetic experiments with seeds 0..N-1 and report the spread of their "
+        "contact stability (tables and plots show seed 0); default 1",
+    )
     parser.add_argument("--height", type=float, default=1.75, metavar="M", help="avatar height")
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -159,6 +164,29 @@ def _fail(message: str) -> int:
     return 2
 
 
+def _synthetic(experiment: Experiment) -> bool:
+    return experiment.spec.startswith("synthetic:")
+
+
+def seed_spread(values: list[float | None]) -> dict[str, object]:
+    """Mean, min and max of one method's contact stability over seeds 0..N-1.
+
+    Args:
+        values: Contact stability per seed (``None`` where it was undefined).
+
+    Returns:
+        ``{"contact_stability": values, "mean": m, "min": lo, "max": hi}``,
+        the statistics over the defined values (``None`` when there is none).
+    """
+    defined = [float(value) for value in values if value is not None]
+    return {
+        "contact_stability": values,
+        "mean": float(np.mean(defined)) if defined else None,
+        "min": min(defined) if defined else None,
+        "max": max(defined) if defined else None,
+    }
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``footfall eval``; returns the exit code (2 on bad input)."""
     from client.sources import open_source
@@ -167,6 +195,8 @@ def run(args: argparse.Namespace) -> int:
     experiments = synthetic_experiments(args.duration)
     if args.duration is not None and not (1.0 <= args.duration <= 600.0):
         return _fail(f"--duration: expected a length in [1, 600] s, got {args.duration}")
+    if not 1 <= args.seeds <= 100:
+        return _fail(f"--seeds: expected a count in [1, 100], got {args.seeds}")
     if args.data:
         data = Path(args.data)
         if not data.is_dir():
@@ -179,7 +209,8 @@ def run(args: argparse.Namespace) -> int:
             return _fail(f"--only: unknown experiment {', '.join(unknown)} (choose from {names})")
         experiments = [experiment for experiment in experiments if experiment.name in args.only]
     out.mkdir(parents=True, exist_ok=True)
-    total = len(experiments) * len(args.methods)
+    seeded = [experiment for experiment in experiments if _synthetic(experiment)]
+    total = (len(experiments) + (args.seeds - 1) * len(seeded)) * len(args.methods)
     results: list[dict[str, object]] = []
     started = time.perf_counter()
     done = 0
@@ -199,6 +230,22 @@ def run(args: argparse.Namespace) -> int:
             traces[method] = result.trace
             runs[method] = json_ready(result.metrics)
             done += 1
+        spread: dict[str, dict[str, object]] = {}
+        if args.seeds > 1 and _synthetic(experiment):
+            for method in args.methods:
+                values = [runs[method].get("contact_stability")]
+                for seed in range(1, args.seeds):
+                    label = f"[{done + 1}/{total}] {experiment.name} {method} seed {seed}"
+                    seeded_source = open_source(experiment.spec, seed=seed)
+                    seeded_frames = list(seeded_source.frames())
+                    seeded_source.close()
+                    config = AvatarConfig(method=method, height_m=args.height)
+                    result = reconstruct(
+                        seeded_frames, config, ProgressBar(label, enabled=not args.quiet)
+                    )
+                    values.append(json_ready(result.metrics).get("contact_stability"))
+                    done += 1
+                spread[method] = seed_spread(values)
         if not args.no_plots:
             from client.eval_plots import plot_experiment
 
@@ -211,6 +258,7 @@ def run(args: argparse.Namespace) -> int:
                 "kind": experiment.kind,
                 "paper": experiment.paper,
                 "runs": runs,
+                **({"seeds": spread} if spread else {}),
             }
         )
     document = {
@@ -309,6 +357,29 @@ def report(results: Iterable[dict[str, object]], methods: list[str]) -> str:
                 )
                 + " |"
             )
+    spread_rows = [row for row in rows if row.get("seeds")]
+    if spread_rows:
+        lines += [
+            "",
+            "## Seed spread of contact stability (synthetic experiments)",
+            "",
+            "| experiment | method | seeds | mean | min | max |",
+            "|---|---|---|---|---|---|",
+        ]
+        for row in spread_rows:
+            seeds = cast(dict[str, dict[str, object]], row["seeds"])
+            for method in methods:
+                if method not in seeds:
+                    continue
+                figures = seeds[method]
+                count = len(cast(list[object], figures["contact_stability"]))
+                lines.append(
+                    f"| {row['name']} | {method} | {count} | "
+                    + " | ".join(
+                        _cell(cast(float | None, figures[key])) for key in ("mean", "min", "max")
+                    )
+                    + " |"
+                )
     lines += ["", "## Targets (cps)", "", "| experiment | target | met |", "|---|---|---|"]
     for row in rows:
         runs = cast(dict[str, dict[str, float | None]], row["runs"])

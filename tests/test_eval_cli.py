@@ -5,7 +5,13 @@ import json
 import numpy as np
 import pytest
 
-from client.eval_cli import clip_experiments, report, synthetic_experiments, target_checks
+from client.eval_cli import (
+    clip_experiments,
+    report,
+    seed_spread,
+    synthetic_experiments,
+    target_checks,
+)
 from client.eval_plots import running_fraction
 from client.sources import load_recording
 from client.sources.csv import write_tracking_csv
@@ -47,6 +53,7 @@ def test_eval_runs_experiments_and_clips_with_every_method(tmp_path, capsys):
         (["--data", "nowhere"], "footfall eval: --data: no such folder nowhere"),
         (["--only", "moon-walk"], "footfall eval: --only: unknown experiment moon-walk"),
         (["--duration", "0.1"], "footfall eval: --duration: expected a length in [1, 600] s"),
+        (["--seeds", "0"], "footfall eval: --seeds: expected a count in [1, 100]"),
     ],
 )
 def test_bad_arguments_exit_2(tmp_path, capsys, arguments, message):
@@ -97,3 +104,44 @@ def test_running_fraction():
     fraction = running_fraction(inside, times, window_s=1.0)
     assert fraction[0] == 1.0
     assert fraction[3] == pytest.approx(1 / 3)
+
+
+def test_eval_seeds_reports_the_spread_of_synthetic_runs(tmp_path, capsys):
+    data = tmp_path / "data"
+    data.mkdir()
+    recording = load_recording("synthetic:standing?duration=2")
+    write_tracking_csv(data / "quiet.csv", recording.times, recording.positions,
+                       recording.orientations)
+    out = tmp_path / "eval"
+    code = main(["eval", "--out", str(out), "--data", str(data), "--duration", "3",
+                 "--only", "ideal-double-loop", "quiet", "--methods", "cps", "--seeds", "3",
+                 "--no-plots"])
+    assert code == 0
+    document = json.loads((out / "results.json").read_text())
+    loop, clip = document["experiments"]
+    assert "seeds" not in clip  # a recording has no seed
+    spread = loop["seeds"]["cps"]
+    values = spread["contact_stability"]
+    assert len(values) == 3
+    assert values[0] == loop["runs"]["cps"]["contact_stability"]
+    # each seed is its own run of the same pipeline (checked against a direct run)
+    from client.avatar import AvatarConfig
+    from client.reconstruct import reconstruct
+
+    frames = load_recording("synthetic:figure8?duration=3", seed=2).frames()
+    assert values[2] == pytest.approx(
+        reconstruct(frames, AvatarConfig(method="cps")).metrics["contact_stability"]
+    )
+    assert spread["mean"] == pytest.approx(sum(values) / 3)
+    assert spread["min"] == min(values) and spread["max"] == max(values)
+    text = (out / "report.md").read_text()
+    assert "## Seed spread of contact stability (synthetic experiments)" in text
+    assert "| ideal-double-loop | cps | 3 |" in text
+    assert "[3/4] ideal-double-loop cps seed 2 [" in capsys.readouterr().err
+
+
+def test_seed_spread_skips_undefined_values():
+    figures = seed_spread([0.5, None, 0.7])
+    assert figures["mean"] == pytest.approx(0.6)
+    assert figures["min"] == 0.5 and figures["max"] == 0.7
+    assert seed_spread([None])["mean"] is None
