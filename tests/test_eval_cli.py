@@ -18,12 +18,18 @@ from client.sources.csv import write_tracking_csv
 from footfall.cli import main
 
 
-def test_eval_runs_experiments_and_clips_with_every_method(tmp_path, capsys):
+def _quiet_clip(tmp_path):
+    """A data folder holding one 2 s standing clip, ``quiet.csv``."""
     data = tmp_path / "data"
     data.mkdir()
     recording = load_recording("synthetic:standing?duration=2")
     write_tracking_csv(data / "quiet.csv", recording.times, recording.positions,
                        recording.orientations)
+    return data
+
+
+def test_eval_runs_experiments_and_clips_with_every_method(tmp_path, capsys):
+    data = _quiet_clip(tmp_path)
     (data / "quiet.json").write_text(json.dumps({"kind": "b: standing", "steps_total": 0}))
     out = tmp_path / "eval"
     code = main(["eval", "--out", str(out), "--data", str(data), "--duration", "2",
@@ -107,11 +113,7 @@ def test_running_fraction():
 
 
 def test_eval_seeds_reports_the_spread_of_synthetic_runs(tmp_path, capsys):
-    data = tmp_path / "data"
-    data.mkdir()
-    recording = load_recording("synthetic:standing?duration=2")
-    write_tracking_csv(data / "quiet.csv", recording.times, recording.positions,
-                       recording.orientations)
+    data = _quiet_clip(tmp_path)
     out = tmp_path / "eval"
     code = main(["eval", "--out", str(out), "--data", str(data), "--duration", "3",
                  "--only", "ideal-double-loop", "quiet", "--methods", "cps", "--seeds", "3",
