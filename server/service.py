@@ -50,6 +50,7 @@ _DRAIN_LIMIT = 256
 
 _NOBLOCK = int(zmq.NOBLOCK)
 _RCVMORE = int(zmq.RCVMORE)
+_SNDMORE = int(zmq.SNDMORE)
 """Plain ints: pyzmq turns an enum member back into an enum on every call."""
 
 
@@ -482,8 +483,9 @@ class MasterServer:
                 pass
 
     def _publish(self, topic: bytes, payload: bytes) -> None:
-        try:
-            self.publisher.send_multipart([topic, payload], zmq.NOBLOCK)
+        try:  # send_multipart, without its per-frame enum conversions
+            self.publisher.send(topic, _SNDMORE | _NOBLOCK)
+            self.publisher.send(payload, _NOBLOCK)
         except zmq.Again:  # pragma: no cover - XPUB drops rather than raising
             pass
 
