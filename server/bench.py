@@ -157,6 +157,14 @@ meanwhile is sent then, each state stamped as it is sent (a client is at
 most this late on its schedule, never early, and keeps its rate)."""
 
 
+def _capacity(start_at: float, stop_at: float, rate_hz: float) -> int:
+    """Room for every sequence one client can send between the two times.
+
+    The generators and the bench viewer size their arrays with it.
+    """
+    return math.ceil((stop_at - start_at) * rate_hz) + 2
+
+
 def _schedule(phases: list[float], period: float, start_at: float) -> tuple[list[int], list[float]]:
     """Send order of the clients within a tick, and their first due times."""
     order = sorted(range(len(phases)), key=lambda index: phases[index])
@@ -210,7 +218,7 @@ def _generate(
         heads.append({})
     period = 1.0 / rate_hz
     order, due = _schedule(phases, period, start_at)
-    capacity = math.ceil((stop_at - start_at) / period) + 2
+    capacity = _capacity(start_at, stop_at, rate_hz)
     stamps = np.full((len(users), capacity), np.nan)  # [client, sequence]: send time
     sequences = [0] * len(users)
     dropped = 0
@@ -411,7 +419,7 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         viewer.connect(address.scene)
         # latency of each (client, sequence) at its first sighting, preallocated
         # (a dict of 10^5 tuples would cost the viewer loop garbage collections)
-        capacity = math.ceil((stop_at - start_at) * args.rate) + 2
+        capacity = _capacity(start_at, stop_at, args.rate)
         rows = {user: k for k, user in enumerate(users)}
         first_seen: list[list[float | None]] = [[None] * capacity for _ in users]
         message = pb.SceneStateView()  # arrays as bytes: what the loop needs, parsed lighter

@@ -223,3 +223,17 @@ def test_load_generator_sends_real_states_per_client_connection_at_the_rate():
         assert abs(len(states) - rate_hz * seconds) <= 2  # its rate, no burst of extras
         assert all(start_at <= stamp < stop_at + 0.01 for stamp in stamps)
         assert check_state(as_view(states[-1]), 21, 52) is None
+
+
+@pytest.mark.parametrize("rate_hz", [7.3, 20.0, 100.0, 333.0, 1000.0])
+@pytest.mark.parametrize("seconds", [0.5, 1.37, 13.0])
+def test_the_arrays_have_room_for_every_sequence_a_client_can_send(rate_hz, seconds):
+    # the generators and the bench viewer size their per-client arrays with one
+    # function, so a sequence the one can send always has a slot in the other
+    from server.bench import _capacity
+
+    start_at = 1_700_000_000.123
+    stop_at = start_at + seconds
+    period = 1.0 / rate_hz
+    sends = sum(1 for k in range(10**5) if start_at + k * period < stop_at)
+    assert sends < _capacity(start_at, stop_at, rate_hz)
