@@ -85,6 +85,7 @@ class Publisher:
             | zmq.EVENT_HANDSHAKE_FAILED_PROTOCOL
         )
         try:
+            transport.prepare_socket(socket, self.address.ingest)
             socket.connect(self.address.ingest)
         except zmq.ZMQError as error:
             socket.disable_monitor()

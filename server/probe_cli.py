@@ -67,6 +67,7 @@ def query(
             transport.apply_client_curve(
                 socket, transport.load_client_keys(curve_dir, ephemeral=True)
             )
+        transport.prepare_socket(socket, address.control)
         socket.connect(address.control)
         request = pb.ControlRequest(probe=pb.ProbeRequest())
         socket.send(request.SerializeToString())
@@ -100,6 +101,7 @@ def end_to_end_latency_ms(
                 socket, transport.load_client_keys(curve_dir, ephemeral=True)
             )
         socket.setsockopt(zmq.SUBSCRIBE, transport.UPDATE_TOPIC)
+        transport.prepare_socket(socket, address.scene)
         socket.connect(address.scene)
         deadline = time.monotonic() + seconds
         message = pb.SceneState()

@@ -116,6 +116,7 @@ def run(args: argparse.Namespace) -> int:
     socket.setsockopt(zmq.SNDHWM, 32)
     socket.setsockopt(zmq.XPUB_VERBOSE, 1)
     try:
+        transport.prepare_socket(socket, address.scene)
         socket.bind(address.scene)
     except zmq.ZMQError as error:
         socket.close(linger=0)

@@ -194,9 +194,14 @@ class MasterServer:
         self.control.setsockopt(zmq.MAXMSGSIZE, 64 * 1024)
         self.control.setsockopt(zmq.SNDHWM, 100)
         host = config.bind_host
-        self.ingest.bind(f"tcp://{host}:{config.port}")
-        self.publisher.bind(f"tcp://{host}:{config.port + transport.SCENE_PORT_OFFSET}")
-        self.control.bind(f"tcp://{host}:{config.port + transport.CONTROL_PORT_OFFSET}")
+        for socket, offset in (
+            (self.ingest, 0),
+            (self.publisher, transport.SCENE_PORT_OFFSET),
+            (self.control, transport.CONTROL_PORT_OFFSET),
+        ):
+            endpoint = transport.tcp_endpoint(host, config.port + offset)
+            transport.prepare_socket(socket, endpoint)
+            socket.bind(endpoint)
         self.recorder = SceneRecorder(config.record_path) if config.record_path else None
         self.curve = keys is not None
 

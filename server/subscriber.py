@@ -78,6 +78,7 @@ class SceneSubscriber:
         if updates:
             self._socket.setsockopt(zmq.SUBSCRIBE, transport.UPDATE_TOPIC)
         try:
+            transport.prepare_socket(self._socket, self.address)
             self._socket.connect(self.address)
         except zmq.ZMQError as error:
             self._socket.close(linger=0)

@@ -87,17 +87,33 @@ class ServerAddress:
     @property
     def ingest(self) -> str:
         """Endpoint of the ingest socket (clients)."""
-        return f"tcp://{self.host}:{self.port}"
+        return tcp_endpoint(self.host, self.port)
 
     @property
     def scene(self) -> str:
         """Endpoint of the scene socket (viewers)."""
-        return f"tcp://{self.host}:{self.port + SCENE_PORT_OFFSET}"
+        return tcp_endpoint(self.host, self.port + SCENE_PORT_OFFSET)
 
     @property
     def control(self) -> str:
         """Endpoint of the control socket (probe)."""
-        return f"tcp://{self.host}:{self.port + CONTROL_PORT_OFFSET}"
+        return tcp_endpoint(self.host, self.port + CONTROL_PORT_OFFSET)
+
+
+def tcp_endpoint(host: str, port: int) -> str:
+    """``tcp://HOST:PORT``, with an IPv6 literal host in brackets (``tcp://[::1]:5570``)."""
+    bare = host.removeprefix("[").removesuffix("]")
+    return f"tcp://[{bare}]:{port}" if ":" in bare else f"tcp://{bare}:{port}"
+
+
+def prepare_socket(socket: zmq.Socket, endpoint: str) -> None:
+    """Enable IPv6 on ``socket`` when ``endpoint`` names a bracketed IPv6 host.
+
+    ZeroMQ sockets are IPv4-only by default: without ``zmq.IPV6`` a bind or
+    connect to ``tcp://[::1]:PORT`` fails. IPv4 endpoints leave the socket as it is.
+    """
+    if endpoint.startswith("tcp://["):
+        socket.setsockopt(zmq.IPV6, 1)
 
 
 _HOST_NAME = re.compile(r"[A-Za-z0-9._*-]+")
@@ -124,6 +140,11 @@ def parse_server(spec: str | None) -> ServerAddress:
     if host.startswith("[") and host.endswith("]"):
         host, allowed = host[1:-1], _IPV6_LITERAL
     if not allowed.fullmatch(host):
+        if allowed is _HOST_NAME and ":" in host:
+            raise ValueError(
+                f"server: expected HOST[:PORT] with an IPv6 address in brackets "
+                f"([::1]:{DEFAULT_PORT}), got {spec!r}"
+            )
         raise ValueError(f"server: expected HOST[:PORT], got {spec!r}")
     try:
         port = int(port_text)
@@ -135,13 +156,22 @@ def parse_server(spec: str | None) -> ServerAddress:
 
 
 def parse_scene_address(spec: str | None) -> str:
-    """A viewer's scene endpoint: ``tcp://...`` as is, else ``HOST[:PORT]`` base + 1."""
-    if (
-        spec is not None
-        and spec.startswith(("tcp://", "ipc://", "inproc://"))
-        and (not spec.startswith("tcp://") or spec.count(":") == 2)
-    ):
+    """A viewer's scene endpoint from ``tcp://HOST:PORT``, ``ipc://``, or ``HOST[:PORT]``.
+
+    A ``tcp://`` (or ``ipc://``, ``inproc://``) endpoint is the scene socket
+    itself; ``HOST[:PORT]`` names the server's base port, and the scene is base + 1.
+
+    Raises:
+        ValueError: As ``parse_server``.
+    """
+    if spec is not None and spec.startswith(("ipc://", "inproc://")):
         return spec
+    if spec is not None and spec.strip().startswith("tcp://"):
+        text = spec.strip()
+        host, separator, _ = text.removeprefix("tcp://").rpartition(":")
+        if separator and host:
+            address = parse_server(text)  # validates host and port
+            return tcp_endpoint(address.host, address.port)
     return parse_server(spec).scene
 
 

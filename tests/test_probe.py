@@ -3,6 +3,7 @@
 import argparse
 import json
 import math
+import re
 import signal
 
 import pytest
@@ -107,12 +108,13 @@ def test_server_specs(spec, expected):
         ("host:65535", "server: expected PORT in 1..65533, got 65535"),
         ("exa mple", "server: expected HOST[:PORT], got 'exa mple'"),
         ("host/path:5570", "server: expected HOST[:PORT], got 'host/path:5570'"),
-        ("::1", "server: expected HOST[:PORT], got '::1'"),
+        ("::1", "server: expected HOST[:PORT] with an IPv6 address in brackets "
+                "([::1]:5570), got '::1'"),
         ("[exa mple]:5570", "server: expected HOST[:PORT], got '[exa mple]:5570'"),
     ],
 )
 def test_bad_server_specs(spec, message):
-    with pytest.raises(ValueError, match=f"^{message}$".replace("[", r"\[").replace("]", r"\]")):
+    with pytest.raises(ValueError, match=f"^{re.escape(message)}$"):
         transport.parse_server(spec)
 
 

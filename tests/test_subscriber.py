@@ -87,9 +87,12 @@ def test_unusable_curve_keys_raise_before_any_socket_is_opened(tmp_path):
 
 def test_an_endpoint_zeromq_refuses_is_a_value_error():
     context = zmq.Context()
+    # a wildcard host passes the address check (servers bind to it) but cannot be connected to
     with pytest.raises(
-        ValueError, match=r"^address: cannot connect to 'tcp://exa mple:5571': Invalid argument"
+        ValueError, match=r"^address: cannot connect to 'tcp://\*:5571': Invalid argument"
     ):
+        SceneSubscriber("tcp://*:5571", context=context)
+    with pytest.raises(ValueError, match=r"^server: expected HOST\[:PORT\], got 'tcp://exa mple"):
         SceneSubscriber("tcp://exa mple:5571", context=context)
     ending = threading.Thread(target=context.term, daemon=True)
     ending.start()
