@@ -97,6 +97,7 @@ class Scene:
         self.avatars: dict[str, Avatar] = {}
         self._removed: list[str] = []
         self._new_skeletons: set[str] = set()
+        self._reshaped: set[str] = set()
 
     def claim(self, user: str, session_id: str, identity: bytes, now_s: float) -> Avatar | None:
         """The session's avatar, created when the name is free; ``None`` if taken.
@@ -133,15 +134,34 @@ class Scene:
     def accept_skeleton(
         self, avatar: Avatar, skeleton: bytes, segment_count: int, joint_count: int, now_s: float
     ) -> None:
-        """Store a validated skeleton (announced to viewers with the next scene)."""
+        """Store a validated skeleton (announced to viewers with the next full scene).
+
+        A skeleton of another shape (segment or joint count) makes the stored
+        state meaningless: the avatar leaves the scene, and viewers are told
+        so with the next full scene, until a state of the new shape arrives;
+        it then comes back with its new skeleton.
+        """
         if skeleton != avatar.skeleton:
             self._new_skeletons.add(avatar.user)
         if segment_count != avatar.segment_count or joint_count != avatar.joint_count:
+            if avatar.visible and avatar.user not in self._removed:
+                self._removed.append(avatar.user)
+            if avatar.skeleton is not None:
+                self._reshaped.add(avatar.user)
             avatar.state = None  # the old state no longer matches the body
         avatar.skeleton = skeleton
         avatar.segment_count = segment_count
         avatar.joint_count = joint_count
         avatar.last_seen_s = now_s
+
+    def may_update(self, avatar: Avatar) -> bool:
+        """Whether this avatar's states may go out in update scenes.
+
+        Not after a skeleton of another shape, until a full scene has carried
+        it: a viewer would pair the new states with the old skeleton. (Before
+        the first skeleton, viewers simply skip states they have no skeleton for.)
+        """
+        return avatar.user not in self._reshaped
 
     def touch(self, avatar: Avatar, now_s: float) -> None:
         """A heartbeat: the session is alive."""
@@ -170,6 +190,7 @@ class Scene:
     def _remove(self, user: str) -> None:
         avatar = self.avatars.pop(user)
         self._new_skeletons.discard(user)
+        self._reshaped.discard(user)
         if avatar.visible:
             self._removed.append(user)
 
@@ -201,6 +222,7 @@ class Scene:
             parts.append(wire.varint_field(7, 1))
         self._removed.clear()
         self._new_skeletons.difference_update(avatar.user for avatar in visible)
+        self._reshaped.difference_update(avatar.user for avatar in visible)
         return b"".join(parts)
 
 

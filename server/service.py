@@ -350,6 +350,8 @@ class MasterServer:
         if avatar.skeleton is None:
             self._maybe_request_skeleton(avatar, now_s)
             return None  # not visible before its skeleton
+        if not self.scene.may_update(avatar):
+            return None  # reshaped: the next full scene carries it with its skeleton
         return encoded
 
     def _handle_skeleton(self, identity: bytes, skeleton: pb.Skeleton, now_s: float) -> None:

@@ -110,3 +110,35 @@ def test_a_full_scene_refuses_new_users_but_keeps_serving_the_live_ones():
     join(scene, "b", "s-b")
     assert scene.claim("c", "s-c", b"z", 0.0) is None
     assert scene.claim("a", "s-a", b"a2", 0.1) is not None
+
+
+def test_a_skeleton_of_another_shape_removes_the_avatar_until_a_matching_state():
+    scene = Scene()
+    avatar = join(scene, "a")
+    assert [s.user for s in decode(scene.full_scene(0.0, 1, False)).avatars] == ["a"]
+    assert scene.may_update(avatar)
+    reshaped = codec.skeleton_to_proto(make_skeleton(height_m=1.6), "a", "s-a").SerializeToString()
+    scene.accept_skeleton(avatar, reshaped, 14, 39, 0.1)
+    assert not scene.may_update(avatar)  # its states must not go out in updates
+    gone = decode(scene.full_scene(0.1, 2, False))
+    assert list(gone.avatars) == [] and list(gone.removed) == ["a"]  # viewers are told
+    assert scene.accept_state(avatar, 1, encoded_state("a", 1), 0.2)
+    back = decode(scene.full_scene(0.2, 3, False))
+    assert [s.user for s in back.avatars] == ["a"]
+    assert [s.SerializeToString() for s in back.skeletons] == [reshaped]
+    assert list(back.removed) == []
+    assert scene.may_update(avatar)
+
+
+def test_a_new_skeleton_of_the_same_shape_keeps_the_avatar_and_is_announced():
+    scene = Scene()
+    avatar = join(scene, "a")
+    scene.full_scene(0.0, 1, False)
+    recoloured = codec.skeleton_to_proto(
+        make_skeleton(colour=(0.1, 0.9, 0.1)), "a", "s-a"
+    ).SerializeToString()
+    scene.accept_skeleton(avatar, recoloured, 13, 36, 0.1)
+    assert scene.may_update(avatar)  # same shape: the old skeleton still fits its states
+    scene_message = decode(scene.full_scene(0.1, 2, False))
+    assert [s.user for s in scene_message.avatars] == ["a"] and list(scene_message.removed) == []
+    assert [s.SerializeToString() for s in scene_message.skeletons] == [recoloured]
