@@ -57,7 +57,6 @@ from solver.step_plan import PlannerInput, StepPlan
 LEFT, RIGHT = 0, 1
 PHASES: tuple[str, ...] = ("standing", "swing", "double_support")
 LANDING_RULES: tuple[str, ...] = ("transfer", "plan")
-SETTLE_PHASES = ("double_support",)
 _TIME_TOLERANCE_S = 1e-9
 REFERENCE_HEIGHT_M = 1.75
 """Body height the default lengths of ``GaitConfig`` are given for, in m."""
@@ -404,6 +403,13 @@ class Gait:
             self._zmp_speed = keep * self._zmp_speed + (1.0 - keep) * speed
         self._zmp_previous = zmp.copy()
 
+    def _transfer_rule(self, com_velocity: np.ndarray) -> bool:
+        """Whether the ``"transfer"`` rule times this tick: configured, and walking."""
+        return (
+            self.config.landing_rule == "transfer"
+            and math.hypot(com_velocity[0], com_velocity[1]) >= self.config.walking_speed_mps
+        )
+
     def _transferring(self) -> bool:
         """Whether the measured ZMP is crossing from one foot to the other."""
         return self._zmp_speed > self.config.transfer_speed_mps
@@ -441,11 +447,10 @@ class Gait:
             contains_halfplanes(normals, offsets, zmp, margin=self.config.weight_margin_m)
         )
         if (
-            self._phase in SETTLE_PHASES
+            self._phase == "double_support"
             and not weight_moved
-            and self.config.landing_rule == "transfer"
+            and self._transfer_rule(com_velocity)
             and not self._transferring()
-            and math.hypot(com_velocity[0], com_velocity[1]) >= self.config.walking_speed_mps
         ):
             # the ZMP stopped nearer the new stance foot: the weight is on it
             # even when the sole does not quite cover it
@@ -524,10 +529,7 @@ class Gait:
         feet = self._require_feet()
         swing, stance = self._swing, self._stance
         half_tick = 0.5 * (time_s - self._time_s)
-        transfer_rule = (
-            self.config.landing_rule == "transfer"
-            and math.hypot(com_velocity[0], com_velocity[1]) >= self.config.walking_speed_mps
-        )
+        transfer_rule = self._transfer_rule(com_velocity)
         if transfer_rule:
             # land as the weight starts to leave the support foot, or at the latest bound
             elapsed = time_s - self._lift_time_s + _TIME_TOLERANCE_S
