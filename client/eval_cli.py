@@ -232,20 +232,20 @@ def run(args: argparse.Namespace) -> int:
             done += 1
         spread: dict[str, dict[str, object]] = {}
         if args.seeds > 1 and _synthetic(experiment):
-            for method in args.methods:
-                values = [runs[method].get("contact_stability")]
-                for seed in range(1, args.seeds):
+            values = {method: [runs[method].get("contact_stability")] for method in args.methods}
+            for seed in range(1, args.seeds):
+                seeded_source = open_source(experiment.spec, seed=seed)
+                seeded_frames = list(seeded_source.frames())
+                seeded_source.close()
+                for method in args.methods:
                     label = f"[{done + 1}/{total}] {experiment.name} {method} seed {seed}"
-                    seeded_source = open_source(experiment.spec, seed=seed)
-                    seeded_frames = list(seeded_source.frames())
-                    seeded_source.close()
                     config = AvatarConfig(method=method, height_m=args.height)
                     result = reconstruct(
                         seeded_frames, config, ProgressBar(label, enabled=not args.quiet)
                     )
-                    values.append(json_ready(result.metrics).get("contact_stability"))
+                    values[method].append(json_ready(result.metrics).get("contact_stability"))
                     done += 1
-                spread[method] = seed_spread(values)
+            spread = {method: seed_spread(values[method]) for method in args.methods}
         if not args.no_plots:
             from client.eval_plots import plot_experiment
 
