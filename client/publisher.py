@@ -98,6 +98,7 @@ class Publisher:
         self._user: str | None = None
         self._session_id: str | None = None
         self._skeleton_message: bytes | None = None
+        self._skeleton_due = False
         self._message = pb.ClientMessage()
         self._warned: set[str] = set()
         self.connected = False
@@ -173,12 +174,20 @@ class Publisher:
         return True
 
     def _send_skeleton(self) -> None:
+        """Send the skeleton now; if ZeroMQ cannot take it, keep it due for the next send.
+
+        The handshake event can be read before the new connection's pipe is
+        attached to the socket (``IMMEDIATE`` then refuses the message): a
+        skeleton dropped there would leave the server without it until it asks.
+        While connected, ``publish`` and ``heartbeat`` retry a due skeleton first.
+        """
+        self._skeleton_due = True
         if self._user is None or self._session_id is None:
             return
         if self._skeleton_message is None:
             skeleton = codec.skeleton_to_proto(self.skeleton, self._user, self._session_id)
             self._skeleton_message = pb.ClientMessage(skeleton=skeleton).SerializeToString()
-        self._send(self._skeleton_message)
+        self._skeleton_due = not self._send(self._skeleton_message)
 
     def publish(self, state: AvatarState) -> bool:
         """Send one state now (never blocks).
@@ -201,6 +210,8 @@ class Publisher:
             )
         self._events()
         self._replies()
+        if self._skeleton_due and self.connected:
+            self._send_skeleton()
         message = self._message
         codec.state_to_proto(state, message.state)
         message.state.send_time_s = time.time()
@@ -212,6 +223,8 @@ class Publisher:
         self._replies()
         if self._user is None or self._session_id is None:
             return False
+        if self._skeleton_due and self.connected:
+            self._send_skeleton()
         heartbeat = pb.Heartbeat(
             user=self._user, session_id=self._session_id, send_time_s=time.time()
         )

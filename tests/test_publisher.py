@@ -242,3 +242,42 @@ def test_a_silently_dead_connection_is_dropped_and_replaced():
         proxy.close()
         router.close(linger=0)
         context.term()
+
+
+def test_a_skeleton_zeromq_refused_at_the_handshake_goes_out_with_the_next_state(monkeypatch):
+    # the handshake event can be read before the connection's pipe is attached;
+    # IMMEDIATE then refuses the skeleton. It must not be lost (a bare ROUTER never asks).
+    base = free_base_port()
+    context = zmq.Context()
+    router = context.socket(zmq.ROUTER)
+    router.setsockopt(zmq.LINGER, 0)
+    router.bind(f"tcp://127.0.0.1:{base}")
+    publisher = Publisher(f"127.0.0.1:{base}", make_skeleton(), context=context)
+    real_send = publisher._send
+    refused: list[bool] = []
+
+    def send(payload: bytes) -> bool:
+        # refuse the skeleton at join and the one sent on the handshake event
+        if len(refused) < 2 and pb.ClientMessage.FromString(payload).HasField("skeleton"):
+            refused.append(publisher.connected)
+            publisher.dropped += 1
+            return False
+        return real_send(payload)
+
+    monkeypatch.setattr(publisher, "_send", send)
+    kinds: list[str] = []
+    sequence = 0
+    try:
+        deadline = time.monotonic() + 10
+        while "skeleton" not in kinds and time.monotonic() < deadline:
+            publisher.publish(make_state("a", sequence))
+            sequence += 1
+            while router.poll(20, zmq.POLLIN):
+                message = pb.ClientMessage.FromString(router.recv_multipart()[1])
+                kinds.append(message.WhichOneof("body"))
+        assert refused == [False, True]  # the second one was the handshake's
+        assert kinds.count("skeleton") == 1
+    finally:
+        publisher.close()
+        router.close(linger=0)
+        context.term()
