@@ -527,7 +527,15 @@ class PlannerConfig:
         leg_length_m: Leg length (hip to sole), in m.
         sole_length_m: Sole length, in m.
         sole_width_m: Sole width, in m.
-        levels: Number K of reachable areas R_0 ... R_(K-1).
+        levels: Number K of reachable areas R_0 ... R_(K-1). r_f lands on
+            the edge of the smallest area that admits it, so the growth from
+            one level to the next is how far a step may overshoot the
+            shortest one that captures: 16 levels grow the forward reach by
+            0.055 m each (SPEC §5 suggests ~8: 0.117 m). Measured with
+            ``cps`` on the synthetic walks, seeds 0-5: double loop 0.668 ->
+            0.710, with height variation 0.681 -> 0.718, straight walk
+            0.928 -> 0.979 (its seed 4 0.70 -> 0.95) for 8 -> 16; with 12,
+            24, 32 or 64 levels 0.66-0.70, 0.69-0.71 and 0.980-0.984.
         reach_min_m: Half-length and width of R_0, in m.
         forward_reach_ratio: Forward/backward reach of the largest area, in leg
             lengths.
@@ -562,7 +570,7 @@ class PlannerConfig:
     leg_length_m: float = 0.92
     sole_length_m: float = 0.25
     sole_width_m: float = 0.10
-    levels: int = 8
+    levels: int = 16
     reach_min_m: float = 0.10
     forward_reach_ratio: float = 1.0
     lateral_inner_m: float = 0.04

@@ -3,8 +3,15 @@
 On the project's own inverted-pendulum double loop (its measured ZMP is the
 walker's footprints, which score 1.0), landing when the measured ZMP starts
 its transfer keeps the avatar in step with the walker; landing at the plan's
-t_c (which the projected r_i makes ~0) drifts half a cycle out of phase.
-Measured with seed 0 over 15 s: transfer rule 0.72, plan rule 0.54.
+t_c (which the projected r_i makes ~0) drifts out of phase as the walk goes
+on. Measured with seed 0 over the whole 30 s: transfer rule 0.73, plan rule
+0.53 (over the first 15 s only 0.73 against 0.68).
+
+The planner's reachable areas grow in 16 levels (0.055 m of forward reach
+each): with 8 (0.117 m each) r_f sat on the edge of a coarse area up to a
+level's growth beyond where the walker steps, and seed 4 of the straight walk
+settled into a mode with the avatar's feet 0.14 m ahead of the walker's
+(contact stability 0.70; 0.95 with 16 levels).
 """
 
 from __future__ import annotations
@@ -15,7 +22,7 @@ from client.avatar import AvatarConfig
 from client.reconstruct import reconstruct
 from client.sources import load_recording
 
-SPEC = "synthetic:figure8?duration=15"
+SPEC = "synthetic:figure8"
 
 
 def _run(rule: str) -> dict[str, float]:
@@ -29,6 +36,14 @@ def test_transfer_rule_keeps_the_avatar_in_step_with_the_walker():
     assert transfer["contact_stability"] >= plan["contact_stability"] + 0.15
     assert 0.9 <= transfer["step_count_ratio"] <= 1.1
     assert transfer["foot_skating_m"] == 0.0
+
+
+def test_straight_walk_does_not_settle_ahead_of_the_walker():
+    frames = load_recording("synthetic:figure8?size=60&duration=20", seed=4).frames()
+    metrics = reconstruct(frames, AvatarConfig(method="cps")).metrics
+    assert metrics["contact_stability"] >= 0.93
+    assert metrics["landing_error_mean_m"] <= 0.07
+    assert 0.9 <= metrics["step_count_ratio"] <= 1.1
 
 
 def test_avatar_rejects_an_unknown_landing_rule():
