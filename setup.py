@@ -1,8 +1,11 @@
-"""Build the compiled kernel of the capture-problem solver (the rest is in pyproject.toml).
+"""Build the compiled kernels (the rest is in pyproject.toml).
 
-The extension is optional: without a C compiler or the Python headers the
-install still succeeds and the ``fast`` backend falls back to its numpy twin
-(same answers, about 100x slower). ``solver.backends.fast.COMPILED`` tells.
+``solver.backends._active_set``: the capture-problem solver of the ``fast``
+backend; ``solver._alpha_table``: the planner's feasible-alpha table. Both are
+optional: without a C compiler or the Python headers the install still
+succeeds and the numpy twins give the same answers, slower
+(``solver.backends.fast.COMPILED`` and ``solver.planner.ALPHA_TABLE_COMPILED``
+tell).
 """
 
 from setuptools import Extension, setup
@@ -14,6 +17,12 @@ setup(
             sources=["solver/backends/_active_set.c"],
             extra_compile_args=["-O3", "-std=c99", "-fno-math-errno"],
             optional=True,
-        )
+        ),
+        Extension(
+            "solver._alpha_table",
+            sources=["solver/_alpha_table.c"],
+            extra_compile_args=["-O3", "-std=c99", "-fno-math-errno"],
+            optional=True,
+        ),
     ]
 )

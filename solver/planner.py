@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from types import ModuleType
 
 import numpy as np
 
@@ -61,6 +62,15 @@ from solver.polygons import (
 from solver.step_plan import PlannerInput, StepPlan
 from solver.timing import SwitchTimer, partition_from_delta, uniform_partition
 from solver.zmp import capture_point, final_zmp
+
+_kernel: ModuleType | None
+try:
+    from solver import _alpha_table as _kernel
+except ImportError:  # pragma: no cover - only without a compiler
+    _kernel = None
+
+ALPHA_TABLE_COMPILED = _kernel is not None
+"""True when the planner's feasible-α table runs compiled (``solver/_alpha_table.c``)."""
 
 REFERENCE_HEIGHT_M = 1.75
 """Body height the defaults of ``PlannerConfig`` are given for, in m."""
@@ -182,8 +192,33 @@ def _alpha_table_rows(
     """``alpha_interval_table`` on rows that already hold the ω rows.
 
     Rows with u = v = 0 and w <= 0 hold for every (α, ω_i): they may pad a
-    stack of regions with different edge counts.
+    stack of regions with different edge counts. Runs the compiled twin
+    (same operations, same answers to the last bit; ~100x faster on the
+    planner's 17 x 8 rows) when it is built, else ``_alpha_table_numpy``.
     """
+    if _kernel is None or full_u.ndim != 2 or not 1 <= full_u.shape[1] <= _KERNEL_MAX_ROWS:
+        return _alpha_table_numpy(full_u, full_v, full_w)
+    regions, rows = full_u.shape
+    lower = np.empty((regions, rows + 1))
+    upper = np.empty((regions, rows + 1))
+    _kernel.alpha_table(
+        regions, rows,
+        np.ascontiguousarray(full_u, dtype=float),
+        np.ascontiguousarray(full_v, dtype=float),
+        np.ascontiguousarray(full_w, dtype=float),
+        lower, upper,
+    )
+    return lower, upper
+
+
+_KERNEL_MAX_ROWS = 64
+"""Most rows per region the compiled table takes (``MAX_ROWS`` in the C file)."""
+
+
+def _alpha_table_numpy(
+    full_u: np.ndarray, full_v: np.ndarray, full_w: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The numpy twin of the compiled table (any leading shape ``(..., m)``)."""
     breakpoints = np.divide(full_u, full_v, out=np.ones_like(full_u), where=full_v != 0.0)
     breakpoints[(breakpoints <= 0.0) | (breakpoints >= 1.0)] = 1.0
     breakpoints.sort(axis=-1)

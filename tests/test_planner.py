@@ -9,8 +9,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
+import solver.planner as planner_module
 from solver.capture_problem import solve_batch
 from solver.planner import (
+    ALPHA_TABLE_COMPILED,
     PlanDetails,
     Planner,
     PlannerConfig,
@@ -147,6 +149,40 @@ def test_alpha_table_is_batched_over_regions() -> None:
         single_lower, single_upper = alpha_interval_table(a, b, c, 2.5, 4.5)
         np.testing.assert_allclose(lower[index], single_lower)
         np.testing.assert_allclose(upper[index], single_upper)
+
+
+def _random_row_stack(seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows of 1-19 regions with 1-11 rows each, with padding, v = 0 and dead rows."""
+    rng = np.random.default_rng(seed)
+    regions, rows = int(rng.integers(1, 20)), int(rng.integers(1, 12))
+    u, v, w = (rng.normal(size=(regions, rows)) for _ in range(3))
+    if seed % 3 == 0:  # a padding row (always holds) or a dead one (never holds)
+        u[:, -1], v[:, -1], w[:, -1] = 0.0, 0.0, rng.choice([-1.0, 1.0])
+    if seed % 5 == 0:  # the ω rows have v = 0
+        v[:, 0] = 0.0
+    return u, v, w
+
+
+@pytest.mark.skipif(not ALPHA_TABLE_COMPILED, reason="solver/_alpha_table.c is not built")
+def test_compiled_alpha_table_gives_the_numpy_answers_to_the_last_bit() -> None:
+    for seed in range(300):
+        u, v, w = _random_row_stack(seed)
+        compiled = planner_module._alpha_table_rows(u, v, w)
+        reference = planner_module._alpha_table_numpy(u, v, w)
+        np.testing.assert_array_equal(compiled[0], reference[0])
+        np.testing.assert_array_equal(compiled[1], reference[1])
+
+
+def test_planner_plans_the_same_on_the_numpy_alpha_table(monkeypatch) -> None:
+    states = [walking_state(seed) for seed in range(40)]
+    compiled = [PLANNER.plan(state) for state in states]
+    monkeypatch.setattr(planner_module, "_kernel", None)
+    planner = Planner(CONFIG)
+    for state, expected in zip(states, compiled, strict=True):
+        plan = planner.plan(state)
+        assert plan.status == expected.status
+        np.testing.assert_array_equal(plan.landing, expected.landing)
+        assert plan.alpha == expected.alpha and plan.region_index == expected.region_index
 
 
 def test_spread_candidates_fill_the_union_evenly() -> None:
