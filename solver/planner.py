@@ -186,6 +186,10 @@ def alpha_interval_table(
     return _alpha_table_rows(full_u, full_v, full_w)
 
 
+_KERNEL_MAX_ROWS = 64
+"""Most rows per region the compiled table takes (``MAX_ROWS`` in the C file)."""
+
+
 def _alpha_table_rows(
     full_u: np.ndarray, full_v: np.ndarray, full_w: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -193,8 +197,9 @@ def _alpha_table_rows(
 
     Rows with u = v = 0 and w <= 0 hold for every (α, ω_i): they may pad a
     stack of regions with different edge counts. Runs the compiled twin
-    (same operations, same answers to the last bit; ~100x faster on the
-    planner's 17 x 8 rows) when it is built, else ``_alpha_table_numpy``.
+    (same operations, same answers to the last bit; 21 µs a call against
+    245 µs on the planner's 17 x 8 rows) when it is built, else
+    ``_alpha_table_numpy``.
     """
     if _kernel is None or full_u.ndim != 2 or not 1 <= full_u.shape[1] <= _KERNEL_MAX_ROWS:
         return _alpha_table_numpy(full_u, full_v, full_w)
@@ -209,10 +214,6 @@ def _alpha_table_rows(
         lower, upper,
     )
     return lower, upper
-
-
-_KERNEL_MAX_ROWS = 64
-"""Most rows per region the compiled table takes (``MAX_ROWS`` in the C file)."""
 
 
 def _alpha_table_numpy(
