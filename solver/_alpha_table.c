@@ -20,7 +20,7 @@
 
 #include <math.h>
 
-#define MAX_ROWS 64
+#define MAX_ROWS 32
 
 static void sort_small(double *values, Py_ssize_t count)
 {

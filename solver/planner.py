@@ -186,7 +186,7 @@ def alpha_interval_table(
     return _alpha_table_rows(full_u, full_v, full_w)
 
 
-_KERNEL_MAX_ROWS = 64
+_KERNEL_MAX_ROWS = 32
 """Most rows per region the compiled table takes (``MAX_ROWS`` in the C file)."""
 
 
