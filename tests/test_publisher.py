@@ -12,6 +12,15 @@ from proto.footfall.v1 import footfall_pb2 as pb
 from server import transport
 
 
+def _bound_router(context: zmq.Context) -> tuple[int, zmq.Socket]:
+    """A ROUTER standing in for the server, bound on a free loopback port: (port, socket)."""
+    base = free_base_port()
+    router = context.socket(zmq.ROUTER)
+    router.setsockopt(zmq.LINGER, 0)
+    router.bind(f"tcp://127.0.0.1:{base}")
+    return base, router
+
+
 def test_publish_without_a_server_drops_at_once_and_never_blocks():
     base = free_base_port()
     with Publisher(f"127.0.0.1:{base}", make_skeleton()) as publisher:
@@ -21,11 +30,8 @@ def test_publish_without_a_server_drops_at_once_and_never_blocks():
 
 
 def test_first_message_is_the_skeleton_then_states_stamped_at_send():
-    base = free_base_port()
     context = zmq.Context()
-    router = context.socket(zmq.ROUTER)
-    router.setsockopt(zmq.LINGER, 0)
-    router.bind(f"tcp://127.0.0.1:{base}")
+    base, router = _bound_router(context)
     publisher = Publisher(
         transport.ServerAddress("127.0.0.1", base), make_skeleton(), context=context
     )
@@ -49,11 +55,8 @@ def test_first_message_is_the_skeleton_then_states_stamped_at_send():
 
 
 def test_answers_a_skeleton_request():
-    base = free_base_port()
     context = zmq.Context()
-    router = context.socket(zmq.ROUTER)
-    router.setsockopt(zmq.LINGER, 0)
-    router.bind(f"tcp://127.0.0.1:{base}")
+    base, router = _bound_router(context)
     publisher = Publisher(f"127.0.0.1:{base}", make_skeleton(), context=context)
     sequence = 0
     identities: list[bytes] = []
@@ -204,11 +207,8 @@ class FreezingProxy:
 def test_a_silently_dead_connection_is_dropped_and_replaced():
     # Regression: a client cut off the network (docker network disconnect and
     # back) kept writing into its dead TCP connection and never came back.
-    base = free_base_port()
     context = zmq.Context()
-    router = context.socket(zmq.ROUTER)
-    router.setsockopt(zmq.LINGER, 0)
-    router.bind(f"tcp://127.0.0.1:{base}")
+    base, router = _bound_router(context)
     proxy = FreezingProxy(base)
     publisher = Publisher(
         transport.ServerAddress("127.0.0.1", proxy.port), make_skeleton(), context=context
@@ -247,11 +247,8 @@ def test_a_silently_dead_connection_is_dropped_and_replaced():
 def test_a_skeleton_zeromq_refused_at_the_handshake_goes_out_with_the_next_state(monkeypatch):
     # the handshake event can be read before the connection's pipe is attached;
     # IMMEDIATE then refuses the skeleton. It must not be lost (a bare ROUTER never asks).
-    base = free_base_port()
     context = zmq.Context()
-    router = context.socket(zmq.ROUTER)
-    router.setsockopt(zmq.LINGER, 0)
-    router.bind(f"tcp://127.0.0.1:{base}")
+    base, router = _bound_router(context)
     publisher = Publisher(f"127.0.0.1:{base}", make_skeleton(), context=context)
     real_send = publisher._send
     refused: list[bool] = []
