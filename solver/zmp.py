@@ -6,6 +6,8 @@ units, z up; ZMPs are horizontal ``(x, y)`` points on the contact, in m.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 STANDARD_GRAVITY = 9.81
@@ -50,6 +52,8 @@ def measured_zmp(
     acceleration = _vectors("com_acceleration", com_acceleration, 3)
     if not np.isfinite(g) or g <= 0.0:
         raise ValueError(f"g: expected a positive gravity in m/s^2, got {g}")
+    if position.shape == (3,) and acceleration.shape == (3,) and isinstance(ground_z, float | int):
+        return _measured_zmp_one(position, acceleration, float(ground_z), float(g))
     try:
         shape = np.broadcast_shapes(position.shape, acceleration.shape)
         height = position[..., 2] - np.asarray(ground_z, dtype=float)
@@ -65,6 +69,29 @@ def measured_zmp(
         zmp = position[..., :2] - acceleration[..., :2] / stiffness[..., None]
         valid &= np.all(np.isfinite(zmp), axis=-1)
     return np.where(valid[..., None], zmp, np.nan)
+
+
+def _measured_zmp_one(
+    position: np.ndarray, acceleration: np.ndarray, ground_z: float, g: float
+) -> np.ndarray:
+    """``measured_zmp`` of one sample in plain floats (the client's every tick).
+
+    The same operations in the same order as the vectorized path, so the same
+    IEEE results (a test holds them equal); about 10x faster for one sample.
+    """
+    x, y, z = position.tolist()
+    acceleration_x, acceleration_y, acceleration_z = acceleration.tolist()
+    height = z - ground_z
+    if not height > 0.0:
+        return np.array([math.nan, math.nan])
+    stiffness = (g + acceleration_z) / height
+    if not (stiffness > 0.0 and math.isfinite(stiffness)):
+        return np.array([math.nan, math.nan])
+    zmp_x = x - acceleration_x / stiffness
+    zmp_y = y - acceleration_y / stiffness
+    if not (math.isfinite(zmp_x) and math.isfinite(zmp_y)):
+        return np.array([math.nan, math.nan])
+    return np.array([zmp_x, zmp_y])
 
 
 def final_zmp(

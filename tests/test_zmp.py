@@ -53,6 +53,25 @@ def test_measured_zmp_is_nan_without_a_pushing_contact() -> None:
     assert np.all(np.isnan(measured_zmp(positions, accelerations, 0.0)))
 
 
+def test_measured_zmp_of_one_sample_equals_the_vectorized_path() -> None:
+    # the client's per-tick path (plain floats) against the array path, bit for
+    # bit, including samples with no physical ZMP
+    rng = np.random.default_rng(3)
+    positions = rng.uniform(-1.0, 1.5, (400, 3))
+    accelerations = rng.normal(0.0, 6.0, (400, 3))
+    accelerations[:40, 2] = -G - rng.uniform(0.0, 5.0, 40)  # no pushing force
+    positions[40:50, 2] = rng.uniform(-0.5, 0.0, 10)  # CoM below the ground
+    positions[50, 0] = np.nan
+    accelerations[51, 1] = np.inf
+    accelerations[52, 2] = np.inf
+    for ground in (0.0, 0.1, 1):
+        batched = measured_zmp(positions, accelerations, ground)
+        one = np.array([measured_zmp(p, a, ground) for p, a in zip(positions, accelerations,
+                                                                    strict=True)])
+        assert np.array_equal(one, batched, equal_nan=True)
+        assert np.isnan(one).any() and np.isfinite(one).any()
+
+
 def test_measured_zmp_rejects_bad_shapes_and_gravity() -> None:
     message = r"^com_position: expected shape \(\.\.\., 3\), got \(2,\)$"
     with pytest.raises(ValueError, match=message):
