@@ -8,7 +8,9 @@ frames seen so far. ``footfall client`` publishes its states, ``footfall
 reconstruct`` and ``footfall eval`` run it over recordings.
 
 Frames and units: world frame, SI units, z up; quaternions ``(w, x, y, z)``.
-The planner's CoM is the tracked waist (pelvis), as in the paper.
+The planner's CoM is the tracked waist (pelvis), as in the paper; the
+avatar's upper-body CoM (from its segment masses, one tick old) may in
+addition keep a standing avatar from stepping (``AvatarConfig.standing_com``).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import numpy as np
 
 from client.body import Body, BodyConfig, BodyPose, BodyTargets
 from client.estimation import ComEstimator, HeadingEstimator
-from client.gait import LANDING_RULES, Gait, GaitConfig, GaitState
+from client.gait import LANDING_RULES, ComState, Gait, GaitConfig, GaitState
 from client.state import FOOT_NAMES, METHODS, AvatarState, Skeleton, StepPlanState
 from client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND, TrackingFrame
 from solver.planner import Planner, PlannerConfig
@@ -43,6 +45,8 @@ contact stability 0.62 (0.04) -> 0.89 (0.10) -> 0.98 (0.12) -> 0.88 (0.14); on t
 tight synthetic double loop (turn radii down to 0.3-0.5 m at 1 m/s, where the
 pendulum asks for crossing steps that the areas forbid) 0.39 / 0.50 / 0.41 / 0.45."""
 _MIN_TIME_STEP_S = 1e-6
+STANDING_COMS: tuple[str, ...] = ("upper-body", "waist")
+"""What may keep a standing avatar standing (``AvatarConfig.standing_com``)."""
 
 
 @dataclass(frozen=True)
@@ -60,6 +64,19 @@ class AvatarConfig:
         landing_rule: When a walking swing lands (``client.gait.LANDING_RULES``):
             ``"transfer"`` when the measured ZMP starts to move to the other
             foot, ``"plan"`` at the planner's t_c (SPEC §5).
+        standing_com: What must be capturable over both soles for a standing
+            avatar to stay standing (one of ``STANDING_COMS``):
+            ``"upper-body"`` either the tracked waist or the CoM of the
+            avatar's upper body (pelvis, trunk, head and arms of its pose,
+            which follows the head and hand trackers: a bend of the trunk
+            moves the pelvis 0.1-0.5 m while the body's CoM stays over the
+            feet, and the operator does not step), ``"waist"`` the waist
+            alone (the paper). Steps themselves are always planned from the
+            waist. The legs are left out because they stand on the avatar's
+            own feet: before the first step of a walk they hold the
+            whole-body CoM back and delay the step (synthetic straight walk,
+            seed 0: contact stability 0.93 with the whole-body CoM, 0.986
+            with the upper body's or the waist alone).
     """
 
     user: str = "operator"
@@ -70,8 +87,14 @@ class AvatarConfig:
     rate_hz: float = 100.0
     ground_z: float = 0.0
     landing_rule: str = "transfer"
+    standing_com: str = "upper-body"
 
     def __post_init__(self) -> None:
+        if self.standing_com not in STANDING_COMS:
+            raise ValueError(
+                f"standing_com: expected one of {', '.join(STANDING_COMS)}, "
+                f"got {self.standing_com!r}"
+            )
         if self.landing_rule not in LANDING_RULES:
             raise ValueError(
                 f"landing_rule: expected one of {', '.join(LANDING_RULES)}, "
@@ -156,6 +179,9 @@ class Avatar:
         self._planner = _TimedPlanner(Planner(self.planner_config))
         self.gait = Gait(self.gait_config, self._planner)
         self.estimator = ComEstimator(rate_hz=self.config.rate_hz)
+        self.body_com_estimator = ComEstimator(rate_hz=self.config.rate_hz)
+        """Filters the avatar's upper-body CoM like the waist (``standing_com``)."""
+        self._body_com: ComState | None = None
         self.heading_estimator = HeadingEstimator()
         if self.config.colour is None:
             body_config = BodyConfig(height_m=self.config.height_m, mass_kg=self.config.mass_kg)
@@ -217,11 +243,13 @@ class Avatar:
         estimated = time.perf_counter()
 
         self._planner.elapsed_s = 0.0
-        gait = self.gait.update(time_s, com_position, com_velocity, zmp, heading)
+        gait = self.gait.update(time_s, com_position, com_velocity, zmp, heading, self._body_com)
         planned = time.perf_counter()
 
         pose = self.body.solve(self._targets(frame, waist, gait))
         solved = time.perf_counter()
+        if self.config.standing_com == "upper-body":
+            self._body_com = self._body_com_state(time_s, pose)
 
         self.last_gait, self.last_pose = gait, pose
         state = self._state(frame, time_s, waist, zmp, gait, pose)
@@ -234,6 +262,20 @@ class Avatar:
         return state
 
     # -- helpers --------------------------------------------------------------
+
+    def _body_com_state(self, time_s: float, pose: BodyPose) -> ComState | None:
+        """The filtered upper-body CoM of this tick's pose, for the next tick's gait."""
+        estimate = self.body_com_estimator.update(
+            time_s, np.asarray(pose.com_upper_body, dtype=float)
+        )
+        position = np.asarray(estimate.position, dtype=float)
+        zmp = measured_zmp(position, np.asarray(estimate.acceleration), self.config.ground_z)
+        velocity = np.asarray(estimate.velocity, dtype=float)
+        if not (np.all(np.isfinite(position)) and np.all(np.isfinite(velocity))):
+            return None
+        if not np.all(np.isfinite(zmp)):
+            zmp = position[:2].copy()
+        return ComState(position, velocity, zmp)
 
     def _heading(self, frame: TrackingFrame, time_s: float, com_velocity: np.ndarray) -> float:
         heading = float(

@@ -6,7 +6,13 @@ tracked CoM state, the measured ZMP and the waist heading, asks a planner
 ``solver.planner.Planner``) where and when to step, and moves the feet:
 
 * **standing** — both soles in contact, the CoM capturable inside their hull:
-  nothing moves (no stepping in place);
+  nothing moves (no stepping in place). A second CoM estimate may be given
+  (``ComState``; the avatar passes the CoM of its upper body, from the
+  segment masses of the pose that follows the head and hand trackers); a
+  step then starts from standing only when neither CoM is capturable, so an
+  operator who bends the trunk or shifts the pelvis over planted feet (the
+  pelvis moves 0.1–0.5 m while the body's CoM stays over the soles) does not
+  make the avatar step;
 * **swing** — one foot in the air, moved by cubic Hermite interpolation from
   its lift-off state through a mid-swing waypoint (``swing_height_m`` above
   the ground, at least ``swing_lateral_m`` sideways away from the support
@@ -240,6 +246,21 @@ class GaitState:
     landed: bool = False
 
 
+@dataclass(frozen=True)
+class ComState:
+    """A CoM state besides the tracked waist's, for the standing test.
+
+    Attributes:
+        position: ``(3,)`` CoM position, world frame, in m.
+        velocity: ``(3,)`` CoM velocity, in m/s.
+        zmp: ``(2,)`` ZMP of that CoM (SPEC §1), horizontal world frame, in m.
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    zmp: np.ndarray
+
+
 def hermite(
     t0: float,
     p0: np.ndarray,
@@ -349,6 +370,7 @@ class Gait:
         com_velocity: np.ndarray,
         zmp: np.ndarray,
         heading: float,
+        body_com: ComState | None = None,
     ) -> GaitState:
         """Advance the gait to ``time_s``.
 
@@ -358,6 +380,11 @@ class Gait:
             com_velocity: ``(3,)`` CoM velocity, in m/s.
             zmp: ``(2,)`` measured ZMP (SPEC §1), horizontal world frame, in m.
             heading: Waist heading (yaw about world z), in rad.
+            body_com: A second CoM state of the body (the avatar passes its
+                upper body's), or ``None``: while standing, a step starts
+                only when neither this CoM nor the waist's is capturable
+                over both soles. It never moves a planned step (the planner
+                always plans from the waist).
 
         Returns:
             The feet, contacts, support polygon and plan of this tick.
@@ -373,6 +400,12 @@ class Gait:
             raise ValueError(f"time_s: expected a finite time in s, got {time_s}")
         if not math.isfinite(heading):
             raise ValueError(f"heading: expected a finite angle in rad, got {heading}")
+        if body_com is not None:
+            body_com = ComState(
+                _vector("body_com.position", body_com.position, 3),
+                _vector("body_com.velocity", body_com.velocity, 3),
+                _vector("body_com.zmp", body_com.zmp, 2),
+            )
         if self._feet is not None and not time_s > self._time_s:
             raise ValueError(
                 f"time_s: expected a time after the previous tick ({self._time_s} s), got {time_s}"
@@ -386,7 +419,9 @@ class Gait:
             landed = self._advance_swing(time_s, com_position, com_velocity, zmp, heading)
         self._time_s = time_s
         if self._phase != "swing" and not landed:
-            self._advance_double_support(time_s, com_position, com_velocity, zmp, heading)
+            self._advance_double_support(
+                time_s, com_position, com_velocity, zmp, heading, body_com
+            )
         return self._state(time_s, landed)
 
     @property
@@ -432,6 +467,7 @@ class Gait:
         com_velocity: np.ndarray,
         zmp: np.ndarray,
         heading: float,
+        body_com: ComState | None,
     ) -> None:
         feet = self._require_feet()
         if self._phase == "standing":
@@ -477,6 +513,12 @@ class Gait:
             return
         # standing: step only when the hull of both soles cannot capture the CoM
         both = self._plan(*state, stance, both=True)
+        if both.status != "captured" and body_com is not None:
+            body = self._plan(
+                body_com.position, body_com.velocity, body_com.zmp, heading, stance, both=True
+            )
+            if body.status == "captured":
+                both = body
         if both.status == "captured":
             self._unbalanced_since_s = math.nan
             return
@@ -714,6 +756,7 @@ def _vector(name: str, value: np.ndarray, size: int) -> np.ndarray:
     array = np.asarray(value, dtype=float)
     if array.shape != (size,):
         raise ValueError(f"{name}: expected shape ({size},), got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name}: expected finite values, got {array.tolist()}")
+    values = array.tolist()
+    if not all(map(math.isfinite, values)):  # plain floats: 5x faster than np.isfinite here
+        raise ValueError(f"{name}: expected finite values, got {values}")
     return array

@@ -13,7 +13,7 @@ import math
 import sys
 from pathlib import Path
 
-from client.avatar import AvatarConfig
+from client.avatar import STANDING_COMS, AvatarConfig
 from client.gait import LANDING_RULES
 from client.reconstruct import reconstruct
 from client.result import save_result
@@ -64,6 +64,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="when a walking swing lands: when the measured ZMP starts moving to the other "
         "foot (transfer, default) or at the planner's contact-switch time t_c (plan, SPEC §5)",
     )
+    parser.add_argument(
+        "--standing-com",
+        choices=STANDING_COMS,
+        default="upper-body",
+        help="what keeps a standing avatar standing: the tracked waist or the CoM of the "
+        "avatar's upper body capturable over its soles (upper-body, default: a trunk bend "
+        "over planted feet makes no step), or the waist alone (waist, the paper)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -110,6 +118,7 @@ def run(args: argparse.Namespace) -> int:
             mass_kg=args.mass,
             rate_hz=args.rate,
             landing_rule=args.landing_rule,
+            standing_com=args.standing_com,
         )
     except ValueError as error:
         return _fail(str(error))

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from motions import trunk_bend
 
 from client.avatar import Avatar, AvatarConfig
 from client.sources import open_source
@@ -114,9 +115,28 @@ def test_untracked_waist_is_held_and_time_going_back_is_repaired(walk):
             {"colour": (2.0, 0.0, 0.0)},
             "colour: expected three values in [0, 1], got (2.0, 0.0, 0.0)",
         ),
+        (
+            {"standing_com": "body"},
+            "standing_com: expected one of upper-body, waist, got 'body'",
+        ),
     ],
 )
 def test_config_validation(kwargs, message):
     with pytest.raises(ValueError) as error:
         AvatarConfig(**kwargs)
     assert str(error.value) == message
+
+
+def test_a_trunk_bend_over_planted_feet_makes_no_step():
+    bend = trunk_bend()
+    still = Avatar(AvatarConfig())
+    states = run(still, bend)
+    assert states[-1].metrics["steps"] == 0
+    # the waist left the soles, the upper body's CoM did not
+    middle = 300
+    polygon = states[middle].support_polygon
+    assert np.min(polygon[:, 0]) > states[middle].com_tracked[0]
+    assert still.config.standing_com == "upper-body"
+    # the paper's waist-only test steps on the same motion
+    waist_only = Avatar(AvatarConfig(standing_com="waist"))
+    assert run(waist_only, bend)[-1].metrics["steps"] >= 2

@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from client.gait import LEFT, RIGHT, Gait, GaitConfig, hermite, wrap_angle
+from client.gait import LEFT, RIGHT, ComState, Gait, GaitConfig, hermite, wrap_angle
 from solver.polygons import contains, sole_polygon
 from solver.step_plan import PlannerInput, StepPlan
 
@@ -189,6 +189,54 @@ def test_a_step_from_standing_waits_out_the_step_delay():
     states = run(gait, 40, zmp=lambda t: np.array([0.0, -0.08]))
     lift = next(k for k, s in enumerate(states) if s.phase == "swing")
     assert lift == 12
+
+
+ON_RIGHT = np.array([0.0, -0.08])
+"""A ZMP on the right sole of the initial stance: a step from standing may start at once."""
+AHEAD = np.array([0.2, 0.0, 0.9])
+"""A waist 0.2 m ahead of the initial soles' centres."""
+
+
+def waist_only_steps(planner_input: PlannerInput) -> tuple[str, np.ndarray, float]:
+    """Not captured for a CoM ahead of the soles (x > 0.1 m), captured otherwise."""
+    if planner_input.com_position[0] > 0.1:
+        return step_ahead()(planner_input)
+    return "captured", np.zeros(3), 0.0
+
+
+def standing_gait(config: GaitConfig, rule) -> Gait:
+    """A gait whose feet were placed under a CoM at the origin (first tick at t = -DT)."""
+    gait = Gait(config, FakePlanner(rule))
+    gait.update(-DT, np.array([0.0, 0.0, 0.9]), np.zeros(3), ON_RIGHT, 0.0)
+    return gait
+
+
+def test_a_capturable_second_com_keeps_the_avatar_standing():
+    # the waist is past the soles, the upper body's CoM (x = 0) is over them
+    over_the_feet = ComState(np.array([0.0, 0.0, 0.9]), np.zeros(3), np.zeros(2))
+    gait = standing_gait(GaitConfig(), waist_only_steps)
+    for tick in range(100):
+        state = gait.update(tick * DT, AHEAD, np.zeros(3), ON_RIGHT, 0.0, over_the_feet)
+        assert state.phase == "standing" and state.steps == 0
+    assert isinstance(gait.planner, FakePlanner)
+    assert any(p.com_position[0] == 0.0 for p in gait.planner.inputs)  # it was asked
+    # without it the same waist steps at once
+    gait = standing_gait(GaitConfig(), waist_only_steps)
+    assert gait.update(0.0, AHEAD, np.zeros(3), ON_RIGHT, 0.0).phase == "swing"
+    # and so it does when the second CoM is past the soles too
+    gait = standing_gait(GaitConfig(), waist_only_steps)
+    beyond = ComState(np.array([0.15, 0.0, 0.9]), np.zeros(3), np.zeros(2))
+    assert gait.update(0.0, AHEAD, np.zeros(3), ON_RIGHT, 0.0, beyond).phase == "swing"
+
+
+def test_update_rejects_a_bad_second_com():
+    gait = Gait(GaitConfig(), FakePlanner(captured))
+    bad = ComState(np.zeros(2), np.zeros(3), np.zeros(2))
+    with pytest.raises(ValueError, match=r"^body_com.position: expected shape \(3,\), got \(2,\)$"):
+        gait.update(0.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0, bad)
+    bad = ComState(np.zeros(3), np.array([0.0, math.nan, 0.0]), np.zeros(2))
+    with pytest.raises(ValueError, match=r"^body_com.velocity: expected finite values"):
+        gait.update(0.0, np.zeros(3), np.zeros(3), np.zeros(2), 0.0, bad)
 
 
 def test_captured_over_the_new_stance_foot_means_standing_still():

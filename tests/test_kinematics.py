@@ -138,14 +138,32 @@ def test_joint_axes_give_the_finite_difference_jacobian(seed):
         np.testing.assert_allclose(angular[:, :, j], omega, atol=1e-6)
 
 
-def test_whole_body_com_is_the_mass_weighted_mean_of_segment_coms():
-    rng = np.random.default_rng(7)
-    q = random_q(rng)
-    state = KINEMATICS.forward(q)
+def reference_segment_coms(seed: int):
+    """A random pose's kinematic state and its segment CoMs from ``reference_forward``."""
+    q = random_q(np.random.default_rng(seed))
     rotations, positions = reference_forward(MODEL, q)
-    coms = positions + np.einsum("kij,kj->ki", rotations, MODEL.com_local)
+    return KINEMATICS.forward(q), positions + np.einsum("kij,kj->ki", rotations, MODEL.com_local)
+
+
+def test_whole_body_com_is_the_mass_weighted_mean_of_segment_coms():
+    state, coms = reference_segment_coms(7)
     expected = (MODEL.masses[:, None] * coms).sum(axis=0) / MODEL.masses.sum()
     np.testing.assert_allclose(KINEMATICS.com(state), expected, atol=1e-12)
+
+
+def test_upper_body_com_leaves_out_the_legs():
+    state, coms = reference_segment_coms(8)
+    upper = [SEGMENT_INDEX[name] for name in (
+        "pelvis", "abdomen", "thorax", "neck", "head",
+        "left_clavicle", "left_upper_arm", "left_forearm", "left_hand",
+        "right_clavicle", "right_upper_arm", "right_forearm", "right_hand",
+    )]
+    masses = MODEL.masses[upper]
+    expected = (masses[:, None] * coms[upper]).sum(axis=0) / masses.sum()
+    whole, upper_body = KINEMATICS.coms(state)
+    np.testing.assert_allclose(upper_body, expected, atol=1e-12)
+    np.testing.assert_allclose(whole, KINEMATICS.com(state), atol=1e-12)
+    assert 0.55 < masses.sum() / MODEL.masses.sum() < 0.7  # about two thirds
 
 
 def test_standing_com_is_above_the_feet_at_about_55_percent_of_height():

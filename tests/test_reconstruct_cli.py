@@ -4,7 +4,9 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
+from motions import trunk_bend
 
 from client.reconstruct_cli import REQUIRED_METRICS
 from client.result import load_result
@@ -103,3 +105,23 @@ def test_reconstruct_landing_rule_reaches_the_gait(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["reconstruct", "synthetic:figure8", "--out", str(tmp_path / "x.npz"),
               "--landing-rule", "whenever"])
+
+
+def test_reconstruct_standing_com_reaches_the_avatar(tmp_path, capsys):
+    # a trunk bend over planted feet, as a tracking CSV: only the waist-only
+    # standing test steps
+    bend = trunk_bend()
+    recording = tmp_path / "bend.csv"
+    write_tracking_csv(recording, np.array([f.time_s for f in bend]),
+                       np.stack([f.positions for f in bend]))
+    steps = {}
+    for choice in ("upper-body", "waist"):
+        code = main(["reconstruct", str(recording), "--out", str(tmp_path / f"{choice}.npz"),
+                     "--standing-com", choice, "--quiet"])
+        assert code == 0
+        steps[choice] = json.loads(capsys.readouterr().out)["steps"]
+    assert steps["upper-body"] == 0
+    assert steps["waist"] >= 2
+    with pytest.raises(SystemExit):
+        main(["reconstruct", str(recording), "--out", str(tmp_path / "x.npz"),
+              "--standing-com", "feet"])

@@ -210,6 +210,8 @@ class BodyPose:
         segment_positions: ``(S, 3)`` world origin (proximal joint) of every segment, m.
         segment_orientations: ``(S, 4)`` world orientation of every segment (w, x, y, z).
         com: ``(3,)`` whole-body CoM from the segment masses, m.
+        com_upper_body: ``(3,)`` CoM of the segments above the legs (pelvis,
+            trunk, head, arms), m.
         errors: Distance from each target of ``TARGET_NAMES`` to the point of the
             body that should be on it, m (NaN where the target is not given),
             plus the orientation errors of ``ORIENTATION_ERROR_NAMES``, rad.
@@ -221,6 +223,7 @@ class BodyPose:
     segment_positions: np.ndarray
     segment_orientations: np.ndarray
     com: np.ndarray
+    com_upper_body: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
     errors: dict[str, float] = field(default_factory=dict)
     upper_body_error_max_m: float = 0.0
     refined: bool = False
@@ -405,11 +408,13 @@ class Body:
                 self._rejected_ticks = 0
         self._refined_last = refined
         self._q = q
+        com, com_upper_body = self.kinematics.coms(state)
         return BodyPose(
             joint_angles=q.copy(),
             segment_positions=state.positions.copy(),
             segment_orientations=quaternions_about_heading(state.rotations, float(q[3])),
-            com=self.kinematics.com(state),
+            com=com,
+            com_upper_body=com_upper_body,
             errors=errors,
             upper_body_error_max_m=float(upper),
             refined=refined,

@@ -82,6 +82,10 @@ class Kinematics:
         self._rotational_sign = self._slot_sign[rotational]
         self._masses = model.masses
         self._total_mass = float(model.masses.sum())
+        legs = [k for k, name in enumerate(model.segment_names) if _is_leg(name)]
+        self._upper_masses = model.masses.copy()
+        self._upper_masses[legs] = 0.0
+        self._upper_mass = float(self._upper_masses.sum())
         self._com_local = model.com_local
         self._q_buffer = np.zeros(model.n_dofs + 1)
         transforms = np.zeros((n, 4, 4))
@@ -160,6 +164,22 @@ class Kinematics:
     def com(self, state: KinematicState) -> np.ndarray:
         """Whole-body CoM ``(3,)`` from the segment masses, world frame, m."""
         return self._masses @ self.segment_coms(state) / self._total_mass
+
+    def coms(self, state: KinematicState) -> tuple[np.ndarray, np.ndarray]:
+        """Whole-body and upper-body CoM, each ``(3,)``, world frame, m.
+
+        The upper body is every segment but the legs (pelvis, trunk, head
+        and arms: what the trackers move; about two thirds of the mass).
+        """
+        segment_coms = self.segment_coms(state)
+        whole = self._masses @ segment_coms / self._total_mass
+        upper = self._upper_masses @ segment_coms / self._upper_mass
+        return whole, upper
+
+
+def _is_leg(segment_name: str) -> bool:
+    """Whether a segment belongs to a leg (thigh, shank, foot, toes)."""
+    return segment_name.split("_", 1)[-1] in ("thigh", "shank", "foot", "toes")
 
 
 def forward_kinematics(model: BodyModel, q: np.ndarray) -> KinematicState:
