@@ -27,7 +27,7 @@ import numpy as np
 from client.avatar import AvatarConfig
 from client.metrics import Trace, zmp_inside
 from client.reconstruct import reconstruct
-from client.reconstruct_cli import ProgressBar, json_ready
+from client.reconstruct_cli import ProgressBar, add_balance_arguments, json_ready
 from client.state import METHODS
 
 CLIP_SUFFIXES = (".csv", ".bvh", ".c3d")
@@ -155,6 +155,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "contact stability (tables and plots show seed 0); default 1",
     )
     parser.add_argument("--height", type=float, default=1.75, metavar="M", help="avatar height")
+    add_balance_arguments(parser)
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -185,6 +186,15 @@ def seed_spread(values: list[float | None]) -> dict[str, object]:
         "min": min(defined) if defined else None,
         "max": max(defined) if defined else None,
     }
+
+
+def _avatar_config(args: argparse.Namespace, method: str) -> AvatarConfig:
+    return AvatarConfig(
+        method=method,
+        height_m=args.height,
+        landing_rule=args.landing_rule,
+        standing_com=args.standing_com,
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -225,7 +235,7 @@ def run(args: argparse.Namespace) -> int:
         runs: dict[str, dict[str, float | None]] = {}
         for method in args.methods:
             label = f"[{done + 1}/{total}] {experiment.name} {method}"
-            config = AvatarConfig(method=method, height_m=args.height)
+            config = _avatar_config(args, method)
             result = reconstruct(frames, config, ProgressBar(label, enabled=not args.quiet))
             traces[method] = result.trace
             runs[method] = json_ready(result.metrics)
@@ -239,7 +249,7 @@ def run(args: argparse.Namespace) -> int:
                 seeded_source.close()
                 for method in args.methods:
                     label = f"[{done + 1}/{total}] {experiment.name} {method} seed {seed}"
-                    config = AvatarConfig(method=method, height_m=args.height)
+                    config = _avatar_config(args, method)
                     result = reconstruct(
                         seeded_frames, config, ProgressBar(label, enabled=not args.quiet)
                     )
@@ -266,6 +276,11 @@ def run(args: argparse.Namespace) -> int:
         "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
         "python": platform.python_version(),
         "wall_time_s": time.perf_counter() - started,
+        "avatar": {
+            "height_m": args.height,
+            "landing_rule": args.landing_rule,
+            "standing_com": args.standing_com,
+        },
         "targets": {
             "walking_contact_stability": WALKING_STABILITY_TARGET,
             "standing_contact_stability": STANDING_STABILITY_TARGET,
@@ -276,7 +291,10 @@ def run(args: argparse.Namespace) -> int:
         "experiments": results,
     }
     (out / "results.json").write_text(json.dumps(document, indent=2) + "\n")
-    (out / "report.md").write_text(report(results, args.methods))
+    (out / "report.md").write_text(
+        report(results, args.methods, landing_rule=args.landing_rule,
+               standing_com=args.standing_com)
+    )
     if not args.no_plots and results:
         from client.eval_plots import plot_summary
 
@@ -317,11 +335,27 @@ def target_checks(kind: str, metrics: dict[str, float | None]) -> list[tuple[str
     return checks
 
 
-def report(results: Iterable[dict[str, object]], methods: list[str]) -> str:
-    """The markdown report: one table of every run, then the cps targets."""
+def report(
+    results: Iterable[dict[str, object]],
+    methods: list[str],
+    landing_rule: str = "transfer",
+    standing_com: str = "upper-body",
+) -> str:
+    """The markdown report: one table of every run, then the cps targets.
+
+    Args:
+        results: The experiments of ``results.json``.
+        methods: The methods run, in table order.
+        landing_rule: The gait's landing rule of every run (stated in the report).
+        standing_com: The standing test of every run (stated in the report).
+    """
     rows = list(results)
     lines = [
         "# Footfall evaluation",
+        "",
+        f"Every method ran with landing rule `{landing_rule}` and standing test "
+        f"`{standing_com}` (the paper's configuration: `--landing-rule plan "
+        "--standing-com waist`).",
         "",
         "Contact stability uses the fixed reference estimator of SPEC §7 (waist resampled to "
         "100 Hz, zero-phase 2nd-order Butterworth at 6 Hz, central differences). Steps per "

@@ -57,6 +57,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--user", default="operator", help="user name stored in the result")
     parser.add_argument("--bvh", metavar="OUT.bvh", help="also write the body motion as BVH")
     parser.add_argument("--seed", type=int, default=0, help="seed of synthetic motions")
+    add_balance_arguments(parser)
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def add_balance_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--landing-rule`` and ``--standing-com``, shared by reconstruct and eval.
+
+    ``--landing-rule plan --standing-com waist`` is the paper's configuration.
+    """
     parser.add_argument(
         "--landing-rule",
         choices=LANDING_RULES,
@@ -72,7 +81,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "avatar's upper body capturable over its soles (upper-body, default: a trunk bend "
         "over planted feet makes no step), or the waist alone (waist, the paper)",
     )
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def _fail(message: str) -> int:

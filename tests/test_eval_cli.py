@@ -142,6 +142,32 @@ def test_eval_seeds_reports_the_spread_of_synthetic_runs(tmp_path, capsys):
     assert "[3/4] ideal-double-loop cps seed 2 [" in capsys.readouterr().err
 
 
+def test_eval_runs_the_papers_configuration_on_request(tmp_path, capsys):
+    out = tmp_path / "eval"
+    code = main(["eval", "--out", str(out), "--duration", "8", "--only", "ideal-double-loop",
+                 "--methods", "cps", "--no-plots", "--quiet",
+                 "--landing-rule", "plan", "--standing-com", "waist"])
+    assert code == 0
+    document = json.loads((out / "results.json").read_text())
+    assert document["avatar"] == {"height_m": 1.75, "landing_rule": "plan",
+                                  "standing_com": "waist"}
+    run = document["experiments"][0]["runs"]["cps"]
+    from client.avatar import AvatarConfig
+    from client.reconstruct import reconstruct
+
+    frames = load_recording("synthetic:figure8?duration=8").frames()
+    paper = reconstruct(frames, AvatarConfig(landing_rule="plan", standing_com="waist"))
+    assert run["contact_stability"] == pytest.approx(paper.metrics["contact_stability"])
+    assert run["step_duration_mean_s"] == pytest.approx(paper.metrics["step_duration_mean_s"])
+    default = reconstruct(frames, AvatarConfig())
+    assert run["step_duration_mean_s"] != pytest.approx(default.metrics["step_duration_mean_s"])
+    text = (out / "report.md").read_text()
+    assert "landing rule `plan` and standing test `waist`" in text
+    with pytest.raises(SystemExit):
+        main(["eval", "--out", str(out), "--standing-com", "knees"])
+    assert "invalid choice: 'knees'" in capsys.readouterr().err
+
+
 def test_seed_spread_skips_undefined_values():
     figures = seed_spread([0.5, None, 0.7])
     assert figures["mean"] == pytest.approx(0.6)
