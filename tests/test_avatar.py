@@ -140,3 +140,21 @@ def test_a_trunk_bend_over_planted_feet_makes_no_step():
     # the paper's waist-only test steps on the same motion
     waist_only = Avatar(AvatarConfig(standing_com="waist"))
     assert run(waist_only, bend)[-1].metrics["steps"] >= 2
+
+
+def test_the_live_inside_test_matches_the_array_expression():
+    # client.avatar._inside (plain floats, every tick) against the array form it replaced
+    from client.avatar import _inside
+    from solver.polygons import convex_hull
+
+    rng = np.random.default_rng(11)
+    for _ in range(300):
+        polygon = convex_hull(rng.uniform(-0.3, 0.3, (int(rng.integers(3, 9)), 2)))
+        points = np.vstack([rng.uniform(-0.35, 0.35, (6, 2)), polygon[:1],
+                            0.5 * (polygon[0] + polygon[1]), [[np.nan, 0.0]]])
+        edges = np.roll(polygon, -1, axis=0) - polygon
+        for point in points:
+            relative = point - polygon
+            expected = bool(np.all(edges[:, 0] * relative[:, 1] - edges[:, 1] * relative[:, 0]
+                                   > 0.0))
+            assert _inside(polygon, point) is expected

@@ -86,6 +86,10 @@ class Kinematics:
         self._upper_masses = model.masses.copy()
         self._upper_masses[legs] = 0.0
         self._upper_mass = float(self._upper_masses.sum())
+        self._com_weights = np.stack(
+            [self._masses / self._total_mass, self._upper_masses / self._upper_mass]
+        )
+        """``(2, S)`` segment weights of the whole-body and the upper-body CoM."""
         self._com_local = model.com_local
         self._q_buffer = np.zeros(model.n_dofs + 1)
         transforms = np.zeros((n, 4, 4))
@@ -171,9 +175,7 @@ class Kinematics:
         The upper body is every segment but the legs (pelvis, trunk, head
         and arms: what the trackers move; about two thirds of the mass).
         """
-        segment_coms = self.segment_coms(state)
-        whole = self._masses @ segment_coms / self._total_mass
-        upper = self._upper_masses @ segment_coms / self._upper_mass
+        whole, upper = self._com_weights @ self.segment_coms(state)
         return whole, upper
 
 
