@@ -4,6 +4,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from client.body.rotations import (
+    _quaternion_shepperd,
+    _shepperd_one,
     axis_rotation,
     elementary_rotations,
     euler_from_matrix,
@@ -97,3 +99,46 @@ def test_quaternions_about_a_heading_equal_the_plain_conversion(yaw):
     np.testing.assert_allclose(
         quaternions_about_heading(matrix_from_quaternion(q), yaw), q, atol=1e-12
     )
+
+
+def large_turns(rng, count, yaw):
+    """``(count, 3, 3)`` rotations, mostly past 145 degrees from the heading ``yaw``.
+
+    Random ones, exact half turns about random axes, half turns about the
+    coordinate axes after a turn to the heading or away from it, and turns
+    near 145 degrees (w ~ 0.3, where the trace formula hands over to Shepperd).
+    """
+    rotations = np.empty((count, 3, 3))
+    for index in range(count):
+        kind = index % 5
+        if kind == 0:
+            rotations[index] = matrix_from_quaternion(rng.normal(size=4))
+        elif kind == 1:
+            axis = rng.normal(size=3)
+            axis /= np.linalg.norm(axis)
+            rotations[index] = 2.0 * np.outer(axis, axis) - np.eye(3)
+        elif kind == 2:
+            heading = yaw + rng.choice([0.0, np.pi])
+            rotations[index] = axis_rotation(2, heading) @ axis_rotation(
+                int(rng.integers(0, 3)), np.pi
+            )
+        elif kind == 3:
+            axis = rng.normal(size=3)
+            axis /= np.linalg.norm(axis)
+            angle = 2.0 * np.arccos(0.3) + rng.uniform(-1e-3, 1e-3)
+            turn = np.concatenate([[np.cos(0.5 * angle)], np.sin(0.5 * angle) * axis])
+            rotations[index] = axis_rotation(2, yaw) @ matrix_from_quaternion(turn)
+        else:
+            rotations[index] = axis_rotation(2, yaw + np.pi) @ matrix_from_quaternion(
+                np.concatenate([[1.0], rng.normal(0.0, 0.2, 3)])
+            )
+    return rotations
+
+
+def test_vectorized_shepperd_gives_the_plain_float_answers():
+    # quaternion_from_matrix switches between the two at eight rows; a row's
+    # answer must not depend on the rows that come with it
+    rotation = large_turns(np.random.default_rng(23), 300, 0.4)
+    vectorized = _quaternion_shepperd(rotation)
+    one_by_one = np.array([_shepperd_one(row.reshape(-1).tolist()) for row in rotation])
+    np.testing.assert_array_equal(vectorized, one_by_one)

@@ -73,7 +73,8 @@ def quaternion_from_matrix(rotation: np.ndarray) -> np.ndarray:
     if np.any(small):
         rows = r[small]
         if len(rows) <= 8:
-            # A few rows: plain floats cost less than the vectorized method's calls.
+            # A few rows: plain floats cost less than the vectorized method's calls
+            # (the same operations: the same answers).
             out[small] = [_shepperd_one(row.reshape(-1).tolist()) for row in rows]
         else:
             out[small] = _quaternion_shepperd(rows)
@@ -100,33 +101,40 @@ def _shepperd_one(m: list[float]) -> tuple[float, float, float, float]:
 
 
 def _quaternion_shepperd(r: np.ndarray) -> np.ndarray:
-    """Quaternions ``(N, 4)`` of ``(N, 3, 3)`` matrices by Shepperd's method (any angle)."""
-    m00, m11, m22 = r[..., 0, 0], r[..., 1, 1], r[..., 2, 2]
-    candidates = np.stack(
-        [
-            1.0 + m00 + m11 + m22,
-            1.0 + m00 - m11 - m22,
-            1.0 - m00 + m11 - m22,
-            1.0 - m00 - m11 + m22,
-        ],
+    """Quaternions ``(N, 4)`` of ``(N, 3, 3)`` matrices by Shepperd's method (any angle).
+
+    ``_shepperd_one`` row by row, vectorized: the same branches and operations,
+    so a row's quaternion does not depend on how many rows come with it (the
+    sign of a half turn's w ~ 0 included).
+    """
+    m00, m01, m02 = r[..., 0, 0], r[..., 0, 1], r[..., 0, 2]
+    m10, m11, m12 = r[..., 1, 0], r[..., 1, 1], r[..., 1, 2]
+    m20, m21, m22 = r[..., 2, 0], r[..., 2, 1], r[..., 2, 2]
+    trace = m00 + m11 + m22
+    radicands = np.stack(
+        [1.0 + trace, 1.0 + m00 - m11 - m22, 1.0 - m00 + m11 - m22, 1.0 - m00 - m11 + m22],
         axis=-1,
     )
-    best = np.argmax(candidates, axis=-1)
-    s = np.sqrt(np.maximum(np.take_along_axis(candidates, best[..., None], -1)[..., 0], 1e-300))
-    a = r[..., 2, 1] - r[..., 1, 2]
-    b = r[..., 0, 2] - r[..., 2, 0]
-    c = r[..., 1, 0] - r[..., 0, 1]
-    d = r[..., 0, 1] + r[..., 1, 0]
-    e = r[..., 0, 2] + r[..., 2, 0]
-    f = r[..., 1, 2] + r[..., 2, 1]
-    half = 0.5 * s
-    inv = 0.5 / s
+    best = np.select(
+        [(trace >= m00) & (trace >= m11) & (trace >= m22), (m00 >= m11) & (m00 >= m22), m11 >= m22],
+        [0, 1, 2],
+        3,
+    )
+    chosen = np.take_along_axis(radicands, best[..., None], -1)[..., 0]
+    s = 2.0 * np.sqrt(np.maximum(chosen, 1e-300))
+    quarter = 0.25 * s
+    a = (m21 - m12) / s
+    b = (m02 - m20) / s
+    c = (m10 - m01) / s
+    d = (m01 + m10) / s
+    e = (m02 + m20) / s
+    f = (m12 + m21) / s
     q = np.empty((*r.shape[:-2], 4))
-    q[..., 0] = np.choose(best, [half, a * inv, b * inv, c * inv])
-    q[..., 1] = np.choose(best, [a * inv, half, d * inv, e * inv])
-    q[..., 2] = np.choose(best, [b * inv, d * inv, half, f * inv])
-    q[..., 3] = np.choose(best, [c * inv, e * inv, f * inv, half])
-    q *= np.where(q[..., :1] < 0.0, -1.0, 1.0)
+    q[..., 0] = np.choose(best, [quarter, a, b, c])
+    q[..., 1] = np.choose(best, [a, quarter, d, e])
+    q[..., 2] = np.choose(best, [b, d, quarter, f])
+    q[..., 3] = np.choose(best, [c, e, f, quarter])
+    q *= np.where(q[..., :1] >= 0.0, 1.0, -1.0)
     return q
 
 
@@ -262,8 +270,13 @@ def quaternions_about_heading(rotation: np.ndarray, yaw: float) -> np.ndarray:
     through Shepperd's method). Result with w >= 0.
     """
     cosine, sine = math.cos(yaw), math.sin(yaw)
-    unturn = np.array([[cosine, sine, 0.0], [-sine, cosine, 0.0], [0.0, 0.0, 1.0]])
-    relative = quaternion_from_matrix(unturn @ rotation)
+    # R_z(-yaw) R row by row: elementwise products and sums, which round the same
+    # everywhere (numpy's matmul rounds as its BLAS does).
+    unturned = np.empty_like(rotation)
+    unturned[:, 0] = cosine * rotation[:, 0] + sine * rotation[:, 1]
+    unturned[:, 1] = -sine * rotation[:, 0] + cosine * rotation[:, 1]
+    unturned[:, 2] = rotation[:, 2]
+    relative = quaternion_from_matrix(unturned)
     half_cos, half_sin = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
     w, x, y, z = relative[:, 0], relative[:, 1], relative[:, 2], relative[:, 3]
     out = np.stack(
