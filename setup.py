@@ -1,11 +1,12 @@
 """Build the compiled kernels (the rest is in pyproject.toml).
 
 ``solver.backends._active_set``: the capture-problem solver of the ``fast``
-backend; ``solver._alpha_table``: the planner's feasible-alpha table. Both are
-optional: without a C compiler or the Python headers the install still
-succeeds and the numpy twins give the same answers, slower
-(``solver.backends.fast.COMPILED`` and ``solver.planner.ALPHA_TABLE_COMPILED``
-tell).
+backend; ``solver._alpha_table``: the planner's feasible-alpha table;
+``client.body._kinematics``: the body's forward kinematics and segment
+quaternions. All are optional: without a C compiler or the Python headers the
+install still succeeds and the numpy twins give the same answers, slower
+(``solver.backends.fast.COMPILED``, ``solver.planner.ALPHA_TABLE_COMPILED``
+and ``client.body.kinematics.KINEMATICS_COMPILED`` tell).
 """
 
 from setuptools import Extension, setup
@@ -21,6 +22,12 @@ setup(
         Extension(
             "solver._alpha_table",
             sources=["solver/_alpha_table.c"],
+            extra_compile_args=["-O3", "-std=c99", "-fno-math-errno"],
+            optional=True,
+        ),
+        Extension(
+            "client.body._kinematics",
+            sources=["client/body/_kinematics.c"],
             extra_compile_args=["-O3", "-std=c99", "-fno-math-errno"],
             optional=True,
         ),

@@ -7,6 +7,8 @@ import pytest
 from motions import trunk_bend
 
 from client.avatar import Avatar, AvatarConfig
+from client.body import kinematics as kinematics_module
+from client.body import rotations as rotations_module
 from client.sources import open_source
 from client.state import METHODS, AvatarState
 from client.tracking import PELVIS, TrackingFrame
@@ -158,3 +160,31 @@ def test_the_live_inside_test_matches_the_array_expression():
             expected = bool(np.all(edges[:, 0] * relative[:, 1] - edges[:, 1] * relative[:, 0]
                                    > 0.0))
             assert _inside(polygon, point) is expected
+
+
+@pytest.mark.skipif(
+    not kinematics_module.KINEMATICS_COMPILED, reason="client/body/_kinematics.c is not built"
+)
+@pytest.mark.parametrize("method", METHODS)
+def test_the_avatar_moves_the_same_on_the_numpy_kinematics(monkeypatch, walk, method):
+    # the compiled forward kinematics and segment quaternions against their numpy twins
+    sequence = walk
+    compiled = run(Avatar(AvatarConfig(method=method)), sequence)
+    monkeypatch.setattr(kinematics_module, "_kernel", None)
+    monkeypatch.setattr(rotations_module, "_kernel", None)
+    twin = run(Avatar(AvatarConfig(method=method)), sequence)
+    assert len(compiled) == len(twin) == len(sequence) >= 600
+    assert compiled[-1].metrics["steps"] >= 3  # a walk, not a stand
+    for tick, (got, expected) in enumerate(zip(compiled, twin, strict=True)):
+        for name in ("joint_angles", "segment_positions", "segment_orientations", "com_body",
+                     "root_position", "root_orientation", "zmp"):
+            np.testing.assert_allclose(getattr(got, name), getattr(expected, name), rtol=0.0,
+                                       atol=1e-9, err_msg=f"{name} at tick {tick}")
+        for foot, twin_foot in zip(got.feet, expected.feet, strict=True):
+            np.testing.assert_allclose(foot.position, twin_foot.position, rtol=0.0, atol=1e-9)
+            assert foot.in_contact == twin_foot.in_contact
+        assert got.plan.status == expected.plan.status
+        assert got.metrics["steps"] == expected.metrics["steps"]
+        assert got.metrics["upper_body_error_max_m"] == pytest.approx(
+            expected.metrics["upper_body_error_max_m"], abs=1e-9
+        )

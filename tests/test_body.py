@@ -12,6 +12,8 @@ from body_poses import (
 )
 
 from client.body import Body, BodyConfig, BodyPose, BodyTargets
+from client.body import kinematics as kinematics_module
+from client.body import rotations as rotations_module
 from client.body.body import TARGET_NAMES
 from client.body.skeleton import SEGMENT_INDEX
 from client.state import FootState, Skeleton
@@ -253,6 +255,44 @@ def test_dls_method_converges_when_warm_started_tick_after_tick():
     assert errors[-1] <= 1e-3
     assert errors[-1] <= errors[0]
     assert within_limits(body, body.joint_angles)
+
+
+def _dls_poses():
+    """Poses of a DLS body solving random targets, then a hand sweeping out of reach."""
+    body = Body(BodyConfig(method="dls"))
+    rng = np.random.default_rng(31)
+    poses = []
+    for _ in range(4):
+        q = random_upper_body_q(body.model, rng)
+        state = body.kinematics.forward(q)
+        targets = targets_from_state(body, state, feet_under_hips(body, state, rng))
+        poses += [body.solve(targets) for _ in range(3)]
+    for k in range(20):
+        hand = np.array([0.3 + 1.5 * np.sin(0.05 * k), 2.0 * np.cos(0.05 * k), 1.3])
+        poses.append(body.solve(reach_targets(body, hand)))
+    return poses
+
+
+@pytest.mark.skipif(
+    not kinematics_module.KINEMATICS_COMPILED, reason="client/body/_kinematics.c is not built"
+)
+def test_the_dls_solves_the_same_on_the_numpy_kinematics(monkeypatch):
+    compiled = _dls_poses()
+    monkeypatch.setattr(kinematics_module, "_kernel", None)
+    monkeypatch.setattr(rotations_module, "_kernel", None)
+    twin = _dls_poses()
+    # The twins' world poses differ by rounding (~1e-16: numpy's matmul rounds its
+    # own way). The DLS stops at a tolerance and warm-starts from the last tick,
+    # so that moves where it stops, measured at 1.5e-7 rad after 32 ticks: a
+    # micrometre at the hands, against the millimetre the DLS aims for.
+    for index, (got, expected) in enumerate(zip(compiled, twin, strict=True)):
+        assert got.refined and expected.refined
+        np.testing.assert_allclose(got.joint_angles, expected.joint_angles, rtol=0.0, atol=1e-6,
+                                   err_msg=f"pose {index}")
+        np.testing.assert_allclose(got.segment_positions, expected.segment_positions, rtol=0.0,
+                                   atol=1e-6, err_msg=f"pose {index}")
+        assert got.upper_body_error_max_m == pytest.approx(expected.upper_body_error_max_m,
+                                                           abs=1e-6)
 
 
 @pytest.mark.parametrize(

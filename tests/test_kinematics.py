@@ -1,9 +1,14 @@
+import shutil
+import sysconfig
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from client.body.kinematics import Kinematics, forward_kinematics
+from client.body import kinematics as kinematics_module
+from client.body.kinematics import KINEMATICS_COMPILED, Kinematics, forward_kinematics
 from client.body.rotations import axis_rotation
 from client.body.skeleton import SEGMENT_INDEX, build_model
 
@@ -178,3 +183,140 @@ def test_bad_q_shape_is_rejected():
     with pytest.raises(ValueError) as error:
         forward_kinematics(MODEL, np.zeros(5))
     assert str(error.value) == "q: expected shape (52,), got (5,)"
+
+
+CAN_BUILD = (shutil.which("cc") or shutil.which("gcc")) is not None and (
+    Path(sysconfig.get_paths()["include"]) / "Python.h"
+).exists()
+STATE_FIELDS = ("rotations", "positions", "first_local", "first_two_local")
+needs_kernel = pytest.mark.skipif(
+    not KINEMATICS_COMPILED, reason="client/body/_kinematics.c is not built"
+)
+
+
+@pytest.mark.skipif(not CAN_BUILD, reason="no C compiler or Python headers: numpy twin only")
+def test_the_compiled_kinematics_is_built():
+    # With a compiler present a failed optional build is a bug, and it would make
+    # the agreement tests below skip.
+    assert KINEMATICS_COMPILED
+
+
+@needs_kernel
+@pytest.mark.parametrize("fraction", [0.3, 1.0, 3.0])
+def test_compiled_forward_gives_the_numpy_twin_s_state(fraction):
+    # fraction 3.0 goes past the joint limits: the twins must agree on any angles
+    for seed in range(300):
+        q = random_q(np.random.default_rng(seed), fraction)
+        compiled = KINEMATICS.forward(q)
+        twin = KINEMATICS._forward_numpy(q)
+        for name in STATE_FIELDS:
+            got, expected = getattr(compiled, name), getattr(twin, name)
+            assert got.shape == expected.shape, name
+            np.testing.assert_allclose(got, expected, rtol=0.0, atol=1e-12, err_msg=name)
+
+
+@needs_kernel
+def test_compiled_forward_matches_segment_by_segment_fk():
+    q = random_q(np.random.default_rng(12))
+    state = KINEMATICS.forward(q)
+    rotations, positions = reference_forward(MODEL, q)
+    np.testing.assert_allclose(state.rotations, rotations, atol=1e-12)
+    np.testing.assert_allclose(state.positions, positions, atol=1e-12)
+
+
+@needs_kernel
+def test_compiled_forward_returns_fresh_arrays():
+    # the IK keeps earlier states while it tries candidates
+    rest = KINEMATICS.forward(MODEL.rest_pose())
+    kept = rest.positions.copy()
+    KINEMATICS.forward(random_q(np.random.default_rng(4)))
+    np.testing.assert_array_equal(rest.positions, kept)
+
+
+def test_forward_rejects_a_q_of_the_wrong_shape():
+    for bad in (np.zeros(51), np.zeros((52, 1)), np.zeros(0)):
+        with pytest.raises(ValueError) as error:
+            KINEMATICS.forward(bad)
+        assert str(error.value) == f"q: expected shape (52,), got {bad.shape}"
+
+
+def test_numpy_forward_is_used_without_the_kernel(monkeypatch):
+    q = random_q(np.random.default_rng(5))
+    monkeypatch.setattr(kinematics_module, "_kernel", None)
+    state = KINEMATICS.forward(q)
+    twin = KINEMATICS._forward_numpy(q)
+    for name in STATE_FIELDS:
+        np.testing.assert_array_equal(getattr(state, name), getattr(twin, name))
+
+
+def _kernel_arguments(**changes):
+    """Arguments of ``_kinematics.forward`` for the test model, some replaced."""
+    n = MODEL.n_segments
+    arguments = {
+        "q": MODEL.rest_pose(),
+        "parents": MODEL.parents.astype(np.int64),
+        "slot_dof": MODEL.slot_dof.astype(np.int64),
+        "slot_axis": MODEL.slot_axis.astype(np.int64),
+        "slot_sign": MODEL.slot_sign.astype(float),
+        "joint_offsets": MODEL.joint_offsets.astype(float),
+        "rotations_out": np.empty((n, 3, 3)),
+        "positions_out": np.empty((n, 3)),
+        "first_out": np.empty((n, 3, 3)),
+        "first_two_out": np.empty((n, 3, 3)),
+    }
+    arguments.update(changes)
+    return list(arguments.values())
+
+
+def _bad_parents():
+    parents = MODEL.parents.astype(np.int64)
+    parents[5] = 7
+    return parents
+
+
+def _bad_dofs():
+    dofs = MODEL.slot_dof.astype(np.int64)
+    dofs[2, 1] = 52
+    return dofs
+
+
+@needs_kernel
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        ({"q": np.zeros(52, dtype=np.float32)}, "q: expected float64 values, got format 'f'"),
+        ({"q": np.zeros((52, 2))[:, 0]}, "q: expected a C-contiguous float64 array, got "
+         "numpy.ndarray"),
+        ({"q": [0.0] * 52}, "q: expected a C-contiguous float64 array, got list"),
+        ({"parents": MODEL.parents.astype(np.int32)}, "parents: expected int64 values, got "
+         "format 'i'"),
+        ({"slot_dof": np.zeros((20, 3), dtype=np.int64)}, "slot_dof: expected 63 int64 values, "
+         "got 60"),
+        ({"joint_offsets": np.zeros((21, 2))}, "joint_offsets: expected 63 float64 values, "
+         "got 42"),
+        ({"rotations_out": np.empty((21, 3))}, "rotations_out: expected 189 float64 values, "
+         "got 63"),
+        ({"positions_out": np.empty((21, 3)).T}, "positions_out: expected a writable "
+         "C-contiguous float64 array, got numpy.ndarray"),
+        ({"first_out": bytes(189 * 8)}, "first_out: expected a writable C-contiguous float64 "
+         "array, got bytes"),
+        ({"parents": _bad_parents()}, "parents: expected -1 for segment 0 and 0 <= parents[k] "
+         "< k for the others, got parents[5] = 7"),
+        ({"slot_dof": _bad_dofs()}, "slot_dof: expected -1 or an index into q (< 52), got 52 "
+         "at [2, 1]"),
+        ({"slot_axis": np.full((21, 3), 3, dtype=np.int64)}, "slot_axis: expected 0, 1 or 2, "
+         "got 3 at [0, 0]"),
+        ({"q": np.zeros(2)}, "q: expected at least 3 values (the root position), got 2"),
+        ({"parents": np.zeros(0, dtype=np.int64), "slot_dof": np.zeros(0, dtype=np.int64),
+          "slot_axis": np.zeros(0, dtype=np.int64), "slot_sign": np.zeros(0),
+          "joint_offsets": np.zeros(0), "rotations_out": np.zeros(0),
+          "positions_out": np.zeros(0), "first_out": np.zeros(0),
+          "first_two_out": np.zeros(0)}, "parents: expected at least one segment, got 0"),
+    ],
+)
+def test_compiled_forward_rejects_bad_buffers(changes, message):
+    from client.body import _kinematics
+
+    with pytest.raises(ValueError) as error:
+        _kinematics.forward(*_kernel_arguments(**changes))
+    assert str(error.value) == message

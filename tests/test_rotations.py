@@ -3,14 +3,18 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from client.body import rotations as rotations_module
+from client.body.kinematics import KINEMATICS_COMPILED
 from client.body.rotations import (
     _quaternion_shepperd,
+    _quaternions_about_heading_numpy,
     _shepperd_one,
     axis_rotation,
     elementary_rotations,
     euler_from_matrix,
     matrix_from_quaternion,
     quaternion_from_matrix,
+    quaternions_about_heading,
     rotation_angle,
     rotation_between,
     rotation_vector,
@@ -90,8 +94,6 @@ def test_rotation_between_takes_one_direction_to_another():
 
 @pytest.mark.parametrize("yaw", [0.0, 3.0, -2.5, 10.0])
 def test_quaternions_about_a_heading_equal_the_plain_conversion(yaw):
-    from client.body.rotations import quaternions_about_heading
-
     rng = np.random.default_rng(5)
     q = rng.normal(size=(40, 4))
     q /= np.linalg.norm(q, axis=1, keepdims=True)
@@ -99,6 +101,11 @@ def test_quaternions_about_a_heading_equal_the_plain_conversion(yaw):
     np.testing.assert_allclose(
         quaternions_about_heading(matrix_from_quaternion(q), yaw), q, atol=1e-12
     )
+
+
+needs_kernel = pytest.mark.skipif(
+    not KINEMATICS_COMPILED, reason="client/body/_kinematics.c is not built"
+)
 
 
 def large_turns(rng, count, yaw):
@@ -135,6 +142,36 @@ def large_turns(rng, count, yaw):
     return rotations
 
 
+@needs_kernel
+def test_compiled_quaternions_about_heading_give_the_numpy_twin_s_to_the_last_bit():
+    rng = np.random.default_rng(21)
+    shepperd_rows = 0
+    for trial in range(400):
+        yaw = float(rng.uniform(-10.0, 10.0))
+        count = int(rng.integers(0, 30))  # below and above the eight-row Shepperd switch
+        rotation = large_turns(rng, count, yaw)
+        compiled = quaternions_about_heading(rotation, yaw)
+        twin = _quaternions_about_heading_numpy(rotation, yaw)
+        assert compiled.shape == (count, 4)
+        np.testing.assert_allclose(compiled, twin, rtol=0.0, atol=1e-12, err_msg=str(trial))
+        np.testing.assert_array_equal(compiled, twin, err_msg=str(trial))
+        assert np.all(compiled[:, 0] >= 0.0)
+        unturned = axis_rotation(2, -yaw) @ rotation
+        shepperd_rows += int(np.count_nonzero(1.0 + np.trace(unturned, axis1=1, axis2=2) < 0.36))
+    assert shepperd_rows > 1000  # the large turns do go through Shepperd's method
+
+
+@needs_kernel
+def test_compiled_quaternions_about_heading_are_the_rotations():
+    rng = np.random.default_rng(22)
+    yaw = 2.9
+    rotation = large_turns(rng, 200, yaw)
+    q = quaternions_about_heading(rotation, yaw)
+    np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-15)
+    np.testing.assert_allclose(matrix_from_quaternion(q), rotation, atol=1e-12)
+    assert np.all(q[:, 0] >= 0.0)
+
+
 def test_vectorized_shepperd_gives_the_plain_float_answers():
     # quaternion_from_matrix switches between the two at eight rows; a row's
     # answer must not depend on the rows that come with it
@@ -142,3 +179,44 @@ def test_vectorized_shepperd_gives_the_plain_float_answers():
     vectorized = _quaternion_shepperd(rotation)
     one_by_one = np.array([_shepperd_one(row.reshape(-1).tolist()) for row in rotation])
     np.testing.assert_array_equal(vectorized, one_by_one)
+
+
+def test_quaternions_about_heading_without_the_kernel_use_the_numpy_twin(monkeypatch):
+    rotation = large_turns(np.random.default_rng(24), 40, -1.2)
+    expected = _quaternions_about_heading_numpy(rotation, -1.2)
+    monkeypatch.setattr(rotations_module, "_kernel", None)
+    np.testing.assert_array_equal(quaternions_about_heading(rotation, -1.2), expected)
+
+
+@pytest.mark.parametrize("shape", [(3, 3), (4, 3, 4), (2, 9), (5, 3, 3, 1), (0,)])
+def test_quaternions_about_heading_reject_other_shapes(shape):
+    with pytest.raises(ValueError) as error:
+        quaternions_about_heading(np.zeros(shape), 0.0)
+    assert str(error.value) == f"rotation: expected shape (S, 3, 3), got {shape}"
+
+
+@needs_kernel
+@pytest.mark.parametrize(
+    "rotation, out, message",
+    [
+        (np.zeros((2, 3, 3)), np.empty((3, 4)), "out: expected 8 float64 values, got 12"),
+        (np.zeros((2, 3, 3)), np.empty((2, 4), dtype=np.float32), "out: expected float64 "
+         "values, got format 'f'"),
+        (np.zeros((2, 3, 3)), np.empty((4, 2)).T, "out: expected a writable C-contiguous "
+         "float64 array, got numpy.ndarray"),
+        (np.zeros((2, 3, 3)), bytes(64), "out: expected a writable C-contiguous float64 array, "
+         "got bytes"),
+        (np.zeros(10), np.empty((1, 4)), "rotation: expected a multiple of 9 float64 values "
+         "(S, 3, 3), got 10"),
+        (np.zeros((2, 3, 3), dtype=np.int64), np.empty((2, 4)), "rotation: expected float64 "
+         "values, got format 'l'"),
+        (np.zeros((3, 3, 2))[..., 0], np.empty((3, 4)), "rotation: expected a C-contiguous "
+         "float64 array, got numpy.ndarray"),
+    ],
+)
+def test_compiled_quaternions_reject_bad_buffers(rotation, out, message):
+    from client.body import _kinematics
+
+    with pytest.raises(ValueError) as error:
+        _kinematics.quaternions_about_heading(rotation, 0.0, out)
+    assert str(error.value) == message

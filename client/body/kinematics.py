@@ -1,18 +1,33 @@
 """Vectorized forward kinematics of a ``BodyModel``: segment poses, joint axes, CoM.
 
 World frame, SI units, z up. ``q`` is the ``(J,)`` coordinate vector of the
-model (root translation in m, angles in rad). Everything is computed for all
-segments at once, level by level down the tree, so one call costs a few dozen
-numpy operations whatever the number of segments.
+model (root translation in m, angles in rad). ``Kinematics.forward`` runs the
+compiled twin ``client/body/_kinematics.c`` when it is built
+(``KINEMATICS_COMPILED`` tells; the same C module computes
+``client.body.rotations.quaternions_about_heading``), else
+``Kinematics._forward_numpy``: all segments at once, level by level down the
+tree, a few dozen numpy operations whatever the number of segments. The two
+agree to rounding (1e-12, tests/test_kinematics.py); the compiled one skips
+numpy's small-array overhead (timed alone: ~9 against ~85 us a call).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 
 from client.body.skeleton import BodyModel
+
+_kernel: ModuleType | None
+try:
+    from client.body import _kinematics as _kernel
+except ImportError:  # pragma: no cover - only without a compiler
+    _kernel = None
+
+KINEMATICS_COMPILED = _kernel is not None
+"""True when ``Kinematics.forward`` and ``rotations.quaternions_about_heading`` run compiled."""
 
 
 @dataclass(frozen=True)
@@ -96,6 +111,12 @@ class Kinematics:
         transforms[:, 3, 3] = 1.0
         transforms[:, :3, 3] = model.joint_offsets
         self._local_transforms = transforms
+        # The compiled twin's tables: C-contiguous int64 and float64 copies.
+        self._parents = np.ascontiguousarray(model.parents, dtype=np.int64)
+        self._slot_dof = np.ascontiguousarray(model.slot_dof, dtype=np.int64)
+        self._slot_axis = np.ascontiguousarray(model.slot_axis, dtype=np.int64)
+        self._slot_sign_table = np.ascontiguousarray(model.slot_sign, dtype=float)
+        self._joint_offsets = np.ascontiguousarray(model.joint_offsets, dtype=float)
 
     def local_rotations(self, q: np.ndarray) -> np.ndarray:
         """``(S, 3, 3, 3)`` elementary rotation of every slot (identity when empty)."""
@@ -114,14 +135,35 @@ class Kinematics:
         return out.reshape(self._n, 3, 3, 3)
 
     def forward(self, q: np.ndarray) -> KinematicState:
-        """Segment poses for coordinates ``q``.
+        """Segment poses for coordinates ``q`` (compiled when ``KINEMATICS_COMPILED``).
 
         Args:
-            q: ``(J,)`` coordinates.
+            q: ``(J,)`` coordinates: root position in m, angles in rad.
 
         Returns:
-            The kinematic state.
+            The kinematic state (fresh arrays: a caller may keep it).
+
+        Raises:
+            ValueError: If ``q`` does not have shape ``(J,)``.
         """
+        q = np.ascontiguousarray(q, dtype=float)
+        if q.shape != (self.model.n_dofs,):
+            raise ValueError(f"q: expected shape ({self.model.n_dofs},), got {q.shape}")
+        if _kernel is None:
+            return self._forward_numpy(q)
+        n = self._n
+        state = KinematicState(
+            np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3, 3))
+        )
+        _kernel.forward(
+            q, self._parents, self._slot_dof, self._slot_axis, self._slot_sign_table,
+            self._joint_offsets,
+            state.rotations, state.positions, state.first_local, state.first_two_local,
+        )
+        return state
+
+    def _forward_numpy(self, q: np.ndarray) -> KinematicState:
+        """The numpy twin of the compiled ``forward``, for a checked ``(J,)`` float ``q``."""
         elementary = self.local_rotations(q)
         first = elementary[:, 0]
         first_two = first @ elementary[:, 1]
@@ -186,7 +228,4 @@ def _is_leg(segment_name: str) -> bool:
 
 def forward_kinematics(model: BodyModel, q: np.ndarray) -> KinematicState:
     """One-off forward kinematics (builds a ``Kinematics``; keep one for repeated use)."""
-    q = np.asarray(q, dtype=float)
-    if q.shape != (model.n_dofs,):
-        raise ValueError(f"q: expected shape ({model.n_dofs},), got {q.shape}")
     return Kinematics(model).forward(q)

@@ -1,16 +1,27 @@
 """Rotation helpers for the body: elementary rotations, quaternions, Euler angles.
 
-Pure numpy, vectorized over leading dimensions. Conventions as in
-``client.state``: rotation matrices are active (segment frame to world frame,
-columns are the segment axes in the world), quaternions are unit, scalar first
-``(w, x, y, z)``, Hamilton convention. Axes are numbered ``0 = x, 1 = y, 2 = z``.
+Numpy, vectorized over leading dimensions; ``quaternions_about_heading`` (once
+a tick for every segment) runs the compiled twin in ``client/body/_kinematics.c``
+when it is built (``client.body.kinematics.KINEMATICS_COMPILED`` tells), else
+``_quaternions_about_heading_numpy``, with the same answers to the last bit.
+Conventions as in ``client.state``: rotation matrices are active (segment
+frame to world frame, columns are the segment axes in the world), quaternions
+are unit, scalar first ``(w, x, y, z)``, Hamilton convention. Axes are
+numbered ``0 = x, 1 = y, 2 = z``.
 """
 
 from __future__ import annotations
 
 import math
+from types import ModuleType
 
 import numpy as np
+
+_kernel: ModuleType | None
+try:
+    from client.body import _kinematics as _kernel
+except ImportError:  # pragma: no cover - only without a compiler
+    _kernel = None
 
 _NEXT = (1, 2, 0)
 
@@ -267,11 +278,31 @@ def quaternions_about_heading(rotation: np.ndarray, yaw: float) -> np.ndarray:
     The same as ``quaternion_from_matrix``, computed as ``q_z(yaw) * q(R_z(-yaw) R)``:
     relative to the heading the rotations of a body are small, where the trace
     formula is exact and cheap (facing backward no longer sends every segment
-    through Shepperd's method). Result with w >= 0.
+    through Shepperd's method). Result with w >= 0. Compiled when
+    ``client.body.kinematics.KINEMATICS_COMPILED``.
+
+    Args:
+        rotation: ``(S, 3, 3)`` segment-to-world rotation matrices.
+        yaw: Heading about world z, in rad.
+
+    Raises:
+        ValueError: If ``rotation`` does not have shape ``(S, 3, 3)``.
     """
+    rotation = np.asarray(rotation, dtype=float)
+    if rotation.ndim != 3 or rotation.shape[1:] != (3, 3):
+        raise ValueError(f"rotation: expected shape (S, 3, 3), got {rotation.shape}")
+    if _kernel is None:
+        return _quaternions_about_heading_numpy(rotation, yaw)
+    out = np.empty((rotation.shape[0], 4))
+    _kernel.quaternions_about_heading(np.ascontiguousarray(rotation), float(yaw), out)
+    return out
+
+
+def _quaternions_about_heading_numpy(rotation: np.ndarray, yaw: float) -> np.ndarray:
+    """The numpy twin of the compiled ``quaternions_about_heading`` (checked ``(S, 3, 3)``)."""
     cosine, sine = math.cos(yaw), math.sin(yaw)
-    # R_z(-yaw) R row by row: elementwise products and sums, which round the same
-    # everywhere (numpy's matmul rounds as its BLAS does).
+    # R_z(-yaw) R row by row (elementwise: numpy's matmul would round differently
+    # from the compiled twin, and a half turn's w ~ 0 could change sign).
     unturned = np.empty_like(rotation)
     unturned[:, 0] = cosine * rotation[:, 0] + sine * rotation[:, 1]
     unturned[:, 1] = -sine * rotation[:, 0] + cosine * rotation[:, 1]
