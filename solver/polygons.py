@@ -9,7 +9,17 @@ k to vertex k+1) and ``p`` the ``(K,)`` offsets (SPEC §4, step 1).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+PLAIN_FLOAT_MAX_EDGES = 8
+"""Polygons with at most this many edges take the plain-float paths of
+``_nearest_on_boundary`` and ``_offset_vertices`` (the planner's soles, hulls
+and reachable areas: four to eight edges, several calls a tick), where a
+dozen numpy calls on arrays of four rows cost more than the arithmetic. The
+plain-float paths do the same operations in the same order; tests hold them
+equal to the array paths."""
 
 #: Relative tolerance (times the polygon's size) below which lengths, areas and
 #: turns count as zero.
@@ -212,6 +222,34 @@ def clip_halfplanes(normals: np.ndarray, offsets: np.ndarray, bound: float) -> n
 
 
 def _nearest_on_boundary(polygon: np.ndarray, point: np.ndarray) -> np.ndarray:
+    if polygon.shape[0] <= PLAIN_FLOAT_MAX_EDGES:
+        return _nearest_on_boundary_plain(polygon, point)
+    return _nearest_on_boundary_numpy(polygon, point)
+
+
+def _nearest_on_boundary_plain(polygon: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """``_nearest_on_boundary_numpy`` in plain floats (the first nearest edge point wins)."""
+    x, y = point.tolist()
+    vertices = polygon.tolist()
+    count = len(vertices)
+    best_x = best_y = best_distance = math.nan
+    for index in range(count):
+        start_x, start_y = vertices[index]
+        end_x, end_y = vertices[(index + 1) % count]
+        edge_x, edge_y = end_x - start_x, end_y - start_y
+        squared = edge_x * edge_x + edge_y * edge_y
+        safe = squared if squared > 0.0 else 1.0
+        fraction = ((x - start_x) * edge_x + (y - start_y) * edge_y) / safe
+        fraction = min(max(fraction, 0.0), 1.0)
+        candidate_x = start_x + fraction * edge_x
+        candidate_y = start_y + fraction * edge_y
+        distance = (candidate_x - x) * (candidate_x - x) + (candidate_y - y) * (candidate_y - y)
+        if index == 0 or distance < best_distance:
+            best_x, best_y, best_distance = candidate_x, candidate_y, distance
+    return np.array([best_x, best_y])
+
+
+def _nearest_on_boundary_numpy(polygon: np.ndarray, point: np.ndarray) -> np.ndarray:
     starts = polygon
     edges = np.concatenate((polygon[1:], polygon[:1])) - starts
     squared = (edges * edges).sum(axis=1)
@@ -258,6 +296,45 @@ def _offset_vertices(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray | N
     Returns ``None`` when that shortcut does not give the polygon (an edge of
     zero or negative length after shrinking, parallel consecutive edges).
     """
+    if normals.shape[0] <= PLAIN_FLOAT_MAX_EDGES:
+        return _offset_vertices_plain(normals, offsets)
+    return _offset_vertices_numpy(normals, offsets)
+
+
+def _offset_vertices_plain(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray | None:
+    """``_offset_vertices_numpy`` in plain floats."""
+    rows = normals.tolist()
+    values = offsets.tolist()
+    count = len(rows)
+    vertices = []
+    for index in range(count):
+        previous_x, previous_y = rows[index - 1]
+        normal_x, normal_y = rows[index]
+        previous_offset, offset = values[index - 1], values[index]
+        determinant = previous_x * normal_y - previous_y * normal_x
+        if abs(determinant) <= 1e-12:
+            return None
+        vertices.append((
+            (previous_offset * normal_y - offset * previous_y) / determinant,
+            (previous_x * offset - normal_x * previous_offset) / determinant,
+        ))
+    scale = 1e-9 * (1.0 + max(abs(value) for value in values))
+    for vertex_x, vertex_y in vertices:
+        for (normal_x, normal_y), offset in zip(rows, values, strict=True):
+            if vertex_x * normal_x + vertex_y * normal_y - offset > scale:
+                return None
+    # each edge must keep a positive length in its own direction
+    for index in range(count):
+        start_x, start_y = vertices[index]
+        end_x, end_y = vertices[(index + 1) % count]
+        normal_x, normal_y = rows[index]
+        if (end_x - start_x) * -normal_y + (end_y - start_y) * normal_x <= 0.0:
+            return None
+    return np.array(vertices)
+
+
+def _offset_vertices_numpy(normals: np.ndarray, offsets: np.ndarray) -> np.ndarray | None:
+    """The array form of ``_offset_vertices`` (any number of edges)."""
     previous_normals = np.concatenate((normals[-1:], normals[:-1]))
     previous_offsets = np.concatenate((offsets[-1:], offsets[:-1]))
     determinant = previous_normals[:, 0] * normals[:, 1] - previous_normals[:, 1] * normals[:, 0]

@@ -234,3 +234,36 @@ def test_sole_polygon_rejects_bad_sizes() -> None:
         sole_polygon(np.zeros(2), 0.0, 0.25, 0.0)
     with pytest.raises(ValueError, match=r"^yaw: expected a finite angle in rad, got nan$"):
         sole_polygon(np.zeros(2), math.nan, 0.25, 0.1)
+
+
+def test_plain_float_polygon_paths_equal_the_array_paths():
+    # the planner's small polygons take plain-float twins of two helpers;
+    # same operations in the same order: the same answers, bit for bit
+    from solver.polygons import (
+        PLAIN_FLOAT_MAX_EDGES,
+        _nearest_on_boundary_numpy,
+        _nearest_on_boundary_plain,
+        _offset_vertices_numpy,
+        _offset_vertices_plain,
+    )
+
+    rng = np.random.default_rng(5)
+    none_count = 0
+    for trial in range(400):
+        count = int(rng.integers(3, PLAIN_FLOAT_MAX_EDGES + 1))
+        polygon = random_convex(trial, count)
+        normals, offsets = halfplanes(polygon)
+        for margin in (0.0, float(rng.uniform(0.0, 0.6)), 2.0):
+            plain = _offset_vertices_plain(normals, offsets - margin)
+            array = _offset_vertices_numpy(normals, offsets - margin)
+            assert (plain is None) == (array is None)
+            if plain is None:
+                none_count += 1
+            else:
+                assert np.array_equal(plain, array)
+        points = np.vstack([rng.uniform(-3.0, 3.0, (8, 2)), polygon[:2],
+                            0.5 * (polygon[0] + polygon[1])])
+        for point in points:
+            assert np.array_equal(_nearest_on_boundary_plain(polygon, point),
+                                  _nearest_on_boundary_numpy(polygon, point))
+    assert none_count > 0  # a shrink that makes an edge vanish was among them
