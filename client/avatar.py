@@ -24,7 +24,8 @@ import numpy as np
 
 from client.body import Body, BodyConfig, BodyPose, BodyTargets
 from client.estimation import ComEstimator, HeadingEstimator
-from client.gait import LANDING_RULES, ComState, Gait, GaitConfig, GaitState
+from client.gait import ComState, Gait, GaitConfig, GaitState
+from client.options import LANDING_RULES, STANDING_COMS
 from client.state import FOOT_NAMES, METHODS, AvatarState, Skeleton, StepPlanState
 from client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND, TrackingFrame
 from solver.planner import Planner, PlannerConfig
@@ -45,8 +46,6 @@ contact stability 0.62 (0.04) -> 0.89 (0.10) -> 0.98 (0.12) -> 0.88 (0.14); on t
 tight synthetic double loop (turn radii down to 0.3-0.5 m at 1 m/s, where the
 pendulum asks for crossing steps that the areas forbid) 0.39 / 0.50 / 0.41 / 0.45."""
 _MIN_TIME_STEP_S = 1e-6
-STANDING_COMS: tuple[str, ...] = ("upper-body", "waist")
-"""What may keep a standing avatar standing (``AvatarConfig.standing_com``)."""
 
 
 @dataclass(frozen=True)

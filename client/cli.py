@@ -21,10 +21,15 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 from types import FrameType
+from typing import TYPE_CHECKING
 
+from client.options import add_balance_arguments
 from client.state import METHODS
 from client.tracking import TrackingFrame
 from server import transport
+
+if TYPE_CHECKING:  # the avatar (numpy, the solver) is imported when the client runs
+    from client.avatar import AvatarConfig
 
 logger = logging.getLogger("footfall.client")
 
@@ -39,6 +44,26 @@ def _colour(text: str) -> tuple[float, float, float]:
     if len(values) != 3 or not all(0.0 <= value <= 1.0 for value in values):
         raise argparse.ArgumentTypeError(f"expected R,G,B with each in [0, 1], got {text!r}")
     return values  # type: ignore[return-value]
+
+
+def avatar_config(args: argparse.Namespace) -> AvatarConfig:
+    """The avatar configuration of parsed ``footfall client`` options.
+
+    Raises:
+        ValueError: as ``AvatarConfig`` for values out of range.
+    """
+    from client.avatar import AvatarConfig
+
+    return AvatarConfig(
+        user=args.user,
+        method=args.method,
+        height_m=args.height,
+        mass_kg=args.mass,
+        colour=args.colour,
+        rate_hz=args.rate,
+        landing_rule=args.landing_rule,
+        standing_com=args.standing_com,
+    )
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -63,6 +88,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mass", type=float, default=70.0, metavar="KG", help="user mass, kg")
     parser.add_argument("--colour", type=_colour, metavar="R,G,B", help="avatar colour, [0, 1]")
     parser.add_argument("--rate", type=float, default=100.0, help="tick rate, Hz")
+    add_balance_arguments(parser)
     parser.add_argument(
         "--curve",
         type=Path,
@@ -107,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
         stream=sys.stderr,
     )
-    from client.avatar import Avatar, AvatarConfig
+    from client.avatar import Avatar
     from client.publisher import Publisher
     from client.sources import open_source
 
@@ -117,14 +143,7 @@ def run(args: argparse.Namespace) -> int:
         if args.seconds is not None and not args.seconds > 0:
             raise ValueError(f"--seconds: expected > 0, got {args.seconds}")
         address = transport.parse_server(args.server)
-        config = AvatarConfig(
-            user=args.user,
-            method=args.method,
-            height_m=args.height,
-            mass_kg=args.mass,
-            colour=args.colour,
-            rate_hz=args.rate,
-        )
+        config = avatar_config(args)
         source = open_source(args.source, rate_hz=args.rate, realtime=True, seed=args.seed)
     except ValueError as error:
         print(f"footfall client: {error}", file=sys.stderr)

@@ -26,8 +26,9 @@ import numpy as np
 
 from client.avatar import AvatarConfig
 from client.metrics import Trace, zmp_inside
+from client.options import add_balance_arguments
 from client.reconstruct import reconstruct
-from client.reconstruct_cli import ProgressBar, add_balance_arguments, json_ready
+from client.reconstruct_cli import ProgressBar, json_ready
 from client.state import METHODS
 
 CLIP_SUFFIXES = (".csv", ".bvh", ".c3d")

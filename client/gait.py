@@ -56,13 +56,13 @@ from typing import Protocol
 
 import numpy as np
 
+from client.options import LANDING_RULES
 from client.state import FootState
 from solver.polygons import contains_halfplanes, convex_hull, halfplanes, sole_polygon
 from solver.step_plan import PlannerInput, StepPlan
 
 LEFT, RIGHT = 0, 1
 PHASES: tuple[str, ...] = ("standing", "swing", "double_support")
-LANDING_RULES: tuple[str, ...] = ("transfer", "plan")
 _TIME_TOLERANCE_S = 1e-9
 REFERENCE_HEIGHT_M = 1.75
 """Body height the default lengths of ``GaitConfig`` are given for, in m."""

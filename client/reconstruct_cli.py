@@ -13,8 +13,8 @@ import math
 import sys
 from pathlib import Path
 
-from client.avatar import STANDING_COMS, AvatarConfig
-from client.gait import LANDING_RULES
+from client.avatar import AvatarConfig
+from client.options import add_balance_arguments
 from client.reconstruct import reconstruct
 from client.result import save_result
 from client.state import METHODS
@@ -59,28 +59,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of synthetic motions")
     add_balance_arguments(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-
-
-def add_balance_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--landing-rule`` and ``--standing-com``, shared by reconstruct and eval.
-
-    ``--landing-rule plan --standing-com waist`` is the paper's configuration.
-    """
-    parser.add_argument(
-        "--landing-rule",
-        choices=LANDING_RULES,
-        default="transfer",
-        help="when a walking swing lands: when the measured ZMP starts moving to the other "
-        "foot (transfer, default) or at the planner's contact-switch time t_c (plan, SPEC §5)",
-    )
-    parser.add_argument(
-        "--standing-com",
-        choices=STANDING_COMS,
-        default="upper-body",
-        help="what keeps a standing avatar standing: the tracked waist or the CoM of the "
-        "avatar's upper body capturable over its soles (upper-body, default: a trunk bend "
-        "over planted feet makes no step), or the waist alone (waist, the paper)",
-    )
 
 
 def _fail(message: str) -> int:

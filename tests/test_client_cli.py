@@ -92,3 +92,19 @@ def test_once_stops_at_the_end_of_a_short_source(processes):
     assert client.wait(timeout=60) == 0
     ticks = re.search(r"stopped after (\d+) ticks", processes.log(client))
     assert ticks is not None and 50 <= int(ticks.group(1)) <= 51  # 0.5 s at 100 Hz
+
+
+def test_balance_options_reach_the_avatar_config():
+    import argparse
+
+    from client.cli import add_arguments, avatar_config
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    default = avatar_config(parser.parse_args(["--source", "figure8"]))
+    assert (default.landing_rule, default.standing_com) == ("transfer", "upper-body")
+    paper = avatar_config(parser.parse_args(
+        ["--source", "figure8", "--user", "ada", "--landing-rule", "plan",
+         "--standing-com", "waist", "--height", "1.6"]))
+    assert (paper.landing_rule, paper.standing_com) == ("plan", "waist")
+    assert (paper.user, paper.height_m) == ("ada", 1.6)

@@ -1,0 +1,38 @@
+"""The avatar's balance options and their command-line form, shared by every command.
+
+Kept free of numpy and the solver so that ``footfall client --help`` and the
+other commands' help stay fast: ``client.gait`` and ``client.avatar`` take
+their choices from here.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+LANDING_RULES: tuple[str, ...] = ("transfer", "plan")
+"""When a walking swing lands (``client.gait.GaitConfig.landing_rule``)."""
+
+STANDING_COMS: tuple[str, ...] = ("upper-body", "waist")
+"""What may keep a standing avatar standing (``client.avatar.AvatarConfig.standing_com``)."""
+
+
+def add_balance_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--landing-rule`` and ``--standing-com`` (reconstruct, eval and client).
+
+    ``--landing-rule plan --standing-com waist`` is the paper's configuration.
+    """
+    parser.add_argument(
+        "--landing-rule",
+        choices=LANDING_RULES,
+        default="transfer",
+        help="when a walking swing lands: when the measured ZMP starts moving to the other "
+        "foot (transfer, default) or at the planner's contact-switch time t_c (plan, SPEC §5)",
+    )
+    parser.add_argument(
+        "--standing-com",
+        choices=STANDING_COMS,
+        default="upper-body",
+        help="what keeps a standing avatar standing: the tracked waist or the CoM of the "
+        "avatar's upper body capturable over its soles (upper-body, default: a trunk bend "
+        "over planted feet makes no step), or the waist alone (waist, the paper)",
+    )
