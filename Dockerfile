@@ -73,6 +73,6 @@ COPY --from=build /wheels /wheels
 RUN pip install --quiet --no-deps /wheels/*.whl \
     && rm -rf /wheels \
     && python -c "from solver.backends.fast import COMPILED; assert COMPILED, 'no compiled solver kernel'" \
-    && python -c "from solver.planner import ALPHA_TABLE_COMPILED as A; from client.body.kinematics import KINEMATICS_COMPILED as K; assert A and K, 'a compiled planner or body kernel is missing'" \
+    && python -c "from solver.planner import ALPHA_TABLE_COMPILED as A, VERTICAL_RANGE_COMPILED as V; from client.body.kinematics import KINEMATICS_COMPILED as K; assert A and V and K, 'a compiled planner or body kernel is missing'" \
     && footfall --help >/dev/null
 USER footfall

@@ -72,6 +72,15 @@ except ImportError:  # pragma: no cover - only without a compiler
 ALPHA_TABLE_COMPILED = _kernel is not None
 """True when the planner's feasible-α table runs compiled (``solver/_alpha_table.c``)."""
 
+_vertical_kernel: ModuleType | None
+try:
+    from solver import _vertical_range as _vertical_kernel
+except ImportError:  # pragma: no cover - only without a compiler
+    _vertical_kernel = None
+
+VERTICAL_RANGE_COMPILED = _vertical_kernel is not None
+"""True when ``VerticalRange`` runs compiled (``solver/_vertical_range.c``)."""
+
 REFERENCE_HEIGHT_M = 1.75
 """Body height the defaults of ``PlannerConfig`` are given for, in m."""
 
@@ -331,6 +340,10 @@ def spread_candidates(lower: np.ndarray, upper: np.ndarray, count: int) -> np.nd
     return np.asarray(lower[index] + (positions - before))
 
 
+_VERTICAL_MAX_COLUMNS = 128
+"""Most partition segments minus one the compiled range takes (``MAX_COLUMNS`` in the C file)."""
+
+
 class VerticalRange:
     """The ω_i for which the capture problem's vertical part can be satisfied.
 
@@ -368,16 +381,31 @@ class VerticalRange:
         late = np.clip(extra[:, None] - before_backward, 0.0, room)
         fills = np.concatenate((early, late), axis=0)  # (2S, n-1)
         # φ_2 .. φ_n minus φ_1, for both profiles
-        self.rest = np.cumsum(low_steps + fills, axis=1)
+        self.rest = np.ascontiguousarray(np.cumsum(low_steps + fills, axis=1))
+        self.delta = np.ascontiguousarray(self.delta)
+        columns = self.rest.shape[1]
+        self._fits_kernel = samples >= 1 and 1 <= columns <= _VERTICAL_MAX_COLUMNS
+        self._kernel_args = (samples, columns, self.delta, self.rest, float(g))
 
     def __call__(self, z_bar: float, zd_bar: float, z_f: float) -> tuple[float, float]:
         """``(low, high)`` in 1/s for one state; low > high when none is feasible.
+
+        Runs the compiled twin (same operations, same answers to the last bit)
+        when it is built, else ``_call_numpy``.
 
         Args:
             z_bar: CoM height above the contact, in m, > 0.
             zd_bar: Its rate, in m/s.
             z_f: Target final height, in m, > 0.
         """
+        kernel = _vertical_kernel
+        if kernel is None or not self._fits_kernel:
+            return self._call_numpy(z_bar, zd_bar, z_f)
+        samples, columns, delta, rest, g = self._kernel_args
+        return kernel.vertical_range(samples, columns, delta, rest, g, z_bar, zd_bar, z_f)
+
+    def _call_numpy(self, z_bar: float, zd_bar: float, z_f: float) -> tuple[float, float]:
+        """The numpy twin of the compiled range (see ``__call__``)."""
         first = self.delta[0] * self.g / z_f
         roots = np.sqrt(self.rest + first)  # (2S, n-1): sqrt φ_2 .. sqrt φ_n
         root_first = math.sqrt(first)
