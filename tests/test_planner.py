@@ -13,10 +13,12 @@ import solver.planner as planner_module
 from solver.capture_problem import solve_batch
 from solver.planner import (
     ALPHA_TABLE_COMPILED,
+    VERTICAL_RANGE_COMPILED,
     PlanDetails,
     Planner,
     PlannerConfig,
     RegionFamily,
+    VerticalRange,
     alpha_interval_table,
     default_regions,
     feasible_alpha_intervals,
@@ -25,6 +27,7 @@ from solver.planner import (
     spread_candidates,
     vertical_omega_range,
 )
+from solver.planner_bench import synthetic_walk
 from solver.polygons import convex_hull, halfplanes, segment_exit_fraction, sole_polygon
 from solver.step_plan import PlannerInput
 from solver.timing import node_times, phi_at, uniform_partition
@@ -173,16 +176,22 @@ def test_compiled_alpha_table_gives_the_numpy_answers_to_the_last_bit() -> None:
         np.testing.assert_array_equal(compiled[1], reference[1])
 
 
-def test_planner_plans_the_same_on_the_numpy_alpha_table(monkeypatch) -> None:
-    states = [walking_state(seed) for seed in range(40)]
+def _assert_plans_the_same_without(monkeypatch, kernel: str, states: list[PlannerInput]) -> None:
+    """A planner built with ``solver.planner.<kernel>`` = None plans ``states`` like PLANNER."""
     compiled = [PLANNER.plan(state) for state in states]
-    monkeypatch.setattr(planner_module, "_kernel", None)
+    monkeypatch.setattr(planner_module, kernel, None)
     planner = Planner(CONFIG)
     for state, expected in zip(states, compiled, strict=True):
         plan = planner.plan(state)
         assert plan.status == expected.status
         np.testing.assert_array_equal(plan.landing, expected.landing)
+        np.testing.assert_array_equal(plan.zmp_initial, expected.zmp_initial)
+        assert plan.duration_s == expected.duration_s and plan.omega_i == expected.omega_i
         assert plan.alpha == expected.alpha and plan.region_index == expected.region_index
+
+
+def test_planner_plans_the_same_on_the_numpy_alpha_table(monkeypatch) -> None:
+    _assert_plans_the_same_without(monkeypatch, "_kernel", [walking_state(s) for s in range(40)])
 
 
 def test_spread_candidates_fill_the_union_evenly() -> None:
@@ -228,6 +237,68 @@ def test_vertical_omega_range_brackets_the_feasible_omegas_for_random_states(
                            zd_bar=zd_bar, z_f=z_f, **bounds)
     # outside the range either b = 0 or the linear constraints (reachable φ_n) fail
     assert solution.optimal.tolist() == [False, True, True, True, False]
+
+
+def _vertical_states(seed: int, count: int, h_min: float, h_max: float) -> list[tuple[float, ...]]:
+    """(z̄, ż̄, z̄_f): z̄ 0.3-1.3 m, ż̄ -1..1 m/s, z̄_f at h_min, at h_max and between."""
+    rng = np.random.default_rng(seed)
+    states = []
+    for index in range(count):
+        z_f = (h_min, h_max, float(rng.uniform(h_min, h_max)))[index % 3]
+        states.append((float(rng.uniform(0.3, 1.3)), float(rng.uniform(-1.0, 1.0)), z_f))
+    # the ends of the ranges: standing still at the limits, the fastest rates
+    states += [(z, zd, z_f) for z in (0.3, h_min, h_max, 1.3) for zd in (-1.0, 0.0, 1.0)
+               for z_f in (h_min, h_max)]
+    return states
+
+
+@pytest.mark.skipif(not VERTICAL_RANGE_COMPILED, reason="solver/_vertical_range.c is not built")
+@pytest.mark.parametrize(
+    ("n", "samples"), [(CONFIG.n, 48), (2, 48), (3, 5), (6, 2), (10, 7), (17, 33), (40, 100)]
+)
+def test_compiled_vertical_range_gives_the_numpy_answers_to_the_last_bit(
+    n: int, samples: int
+) -> None:
+    planner = PLANNER if (n, samples) == (CONFIG.n, 48) else None
+    finder = planner._vertical if planner is not None else VerticalRange(
+        uniform_partition(n), g=G, lambda_min=G / CONFIG.h_max, lambda_max=G / CONFIG.h_min,
+        samples=samples,
+    )
+    ends = {"low inf": 0, "high -inf": 0, "finite": 0}
+    for state in _vertical_states(n * 1000 + samples, 2000, CONFIG.h_min, CONFIG.h_max):
+        compiled = finder(*state)
+        reference = finder._call_numpy(*state)
+        assert compiled == reference, state  # == on floats: the same to the last bit
+        assert all(type(value) is float for value in compiled)
+        ends["low inf"] += reference[0] == math.inf
+        ends["high -inf"] += reference[1] == -math.inf
+        ends["finite"] += math.isfinite(reference[0]) and math.isfinite(reference[1])
+    assert min(ends.values()) > 0, ends  # the infinite ends are covered too
+
+
+@pytest.mark.skipif(not VERTICAL_RANGE_COMPILED, reason="solver/_vertical_range.c is not built")
+def test_compiled_vertical_range_rejects_bad_buffers() -> None:
+    kernel = planner_module._vertical_kernel
+    assert kernel is not None
+    finder = PLANNER._vertical
+    samples, columns = finder.samples, finder.rest.shape[1]
+    state = (G, 0.9, 0.0, 0.9)
+    with pytest.raises(ValueError, match=r"delta must have 80 bytes \(float64\), got 72"):
+        kernel.vertical_range(samples, columns, finder.delta[:-1].copy(), finder.rest, *state)
+    with pytest.raises(ValueError, match=r"rest must have \d+ bytes \(float64\), got"):
+        kernel.vertical_range(samples, columns, finder.delta, finder.rest[1:].copy(), *state)
+    with pytest.raises(ValueError, match="rest must have"):
+        kernel.vertical_range(samples, columns, finder.delta, finder.rest.astype(np.float32),
+                              *state)
+    with pytest.raises(ValueError, match=r"expected samples >= 1 and 1 <= columns <= 128"):
+        kernel.vertical_range(0, columns, finder.delta, finder.rest, *state)
+    with pytest.raises(ValueError, match=r"expected samples >= 1 and 1 <= columns <= 128"):
+        kernel.vertical_range(samples, 0, finder.delta, finder.rest, *state)
+
+
+def test_planner_plans_the_same_on_the_numpy_vertical_range(monkeypatch) -> None:
+    # a continuous walk: the planner's per-support caches carry over between ticks
+    _assert_plans_the_same_without(monkeypatch, "_vertical_kernel", synthetic_walk(4.0))
 
 
 def test_default_regions_are_nested_rectangles_on_the_swing_side() -> None:
