@@ -20,16 +20,17 @@ import time
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import cast
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from client.avatar import AvatarConfig
-from client.metrics import Trace, zmp_inside
 from client.options import add_balance_arguments
-from client.reconstruct import reconstruct
 from client.reconstruct_cli import ProgressBar, json_ready
 from client.state import METHODS
+
+if TYPE_CHECKING:  # the avatar, the metrics and scipy are imported when a command runs
+    from client.avatar import AvatarConfig
+    from client.metrics import Trace
 
 CLIP_SUFFIXES = (".csv", ".bvh", ".c3d")
 WALKING_STABILITY_TARGET = 0.95
@@ -190,6 +191,8 @@ def seed_spread(values: list[float | None]) -> dict[str, object]:
 
 
 def _avatar_config(args: argparse.Namespace, method: str) -> AvatarConfig:
+    from client.avatar import AvatarConfig
+
     return AvatarConfig(
         method=method,
         height_m=args.height,
@@ -200,6 +203,7 @@ def _avatar_config(args: argparse.Namespace, method: str) -> AvatarConfig:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``footfall eval``; returns the exit code (2 on bad input)."""
+    from client.reconstruct import reconstruct
     from client.sources import open_source
 
     out = Path(args.out)
@@ -441,6 +445,7 @@ def report(
 
 def stability_series(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
     """Reference ZMP ``(T, 2)`` and per-tick inside flags ``(T,)`` of a run."""
+    from client.metrics import zmp_inside
     from client.reference import reference_zmp
 
     zmp = reference_zmp(trace.times, trace.waist_positions, trace.ground_z)

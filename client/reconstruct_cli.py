@@ -13,10 +13,7 @@ import math
 import sys
 from pathlib import Path
 
-from client.avatar import AvatarConfig
 from client.options import add_balance_arguments
-from client.reconstruct import reconstruct
-from client.result import save_result
 from client.state import METHODS
 
 REQUIRED_METRICS: tuple[str, ...] = (
@@ -94,6 +91,10 @@ class ProgressBar:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``footfall reconstruct``; returns the exit code (2 on bad input)."""
+    # the avatar (solver, body) is imported here: ``footfall reconstruct --help`` stays fast
+    from client.avatar import AvatarConfig
+    from client.reconstruct import reconstruct
+    from client.result import save_result
     from client.sources import open_source
 
     try:

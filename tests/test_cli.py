@@ -33,3 +33,22 @@ def test_help_shows_real_defaults_but_not_none_or_false(capsys):
     assert "(default: 1.75)" in out
     assert "(default: None)" not in out
     assert "(default: False)" not in out
+
+
+@pytest.mark.parametrize("command", ["client", "reconstruct", "eval"])
+def test_help_of_the_avatar_commands_does_not_load_the_avatar(command):
+    # their --help is read before anything runs: the solver, the body and scipy
+    # are imported only when the command does its work
+    code = (
+        "import sys\n"
+        "from footfall.cli import main\n"
+        "try:\n"
+        f"    main([{command!r}, '--help'])\n"
+        "except SystemExit:\n"
+        "    pass\n"
+        "heavy = [m for m in ('client.avatar', 'solver.planner', 'scipy') if m in sys.modules]\n"
+        "print('loaded:' + ','.join(heavy))\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            timeout=60, check=True)
+    assert result.stdout.splitlines()[-1] == "loaded:"
