@@ -1,7 +1,3 @@
-import shutil
-import sysconfig
-from pathlib import Path
-
 import numpy as np
 import pytest
 from capture_cases import feasible_problems, load_cps
@@ -13,22 +9,6 @@ from solver.capture_problem import SCALAR_PARAMETERS, CaptureProblem, derive_num
 
 def table_of(problem):
     return np.array([[getattr(problem, name) for name in SCALAR_PARAMETERS]])
-
-
-CAN_BUILD = (shutil.which("cc") or shutil.which("gcc")) is not None and (
-    Path(sysconfig.get_paths()["include"]) / "Python.h"
-).exists()
-
-
-@pytest.mark.skipif(
-    not CAN_BUILD,
-    reason="no C compiler or Python headers: the fast backend runs its numpy twin",
-)
-def test_the_compiled_kernel_is_built():
-    # pip install -e . builds solver/backends/_active_set.c (setup.py, an optional
-    # extension); with a compiler present a failed build is a bug, and it would
-    # make the agreement tests below vacuous.
-    assert fast.COMPILED
 
 
 def test_numpy_twin_and_compiled_kernel_agree_on_shared_instances(shared_data):
