@@ -194,7 +194,8 @@ class Publisher:
 
         Returns:
             Whether it was handed to ZeroMQ (``False``: no server connected,
-            the state was dropped).
+            or the skeleton of this connection not out yet; the state was
+            dropped).
 
         Raises:
             ValueError: When ``state`` changes user or session, or has a
@@ -212,6 +213,12 @@ class Publisher:
         self._replies()
         if self._skeleton_due and self.connected:
             self._send_skeleton()
+        if self._skeleton_due:
+            # no state before the skeleton of this connection: the pipe can attach
+            # between a refused skeleton and the next send, before the handshake
+            # event is read, and the state would then reach the server first
+            self.dropped += 1
+            return False
         message = self._message
         codec.state_to_proto(state, message.state)
         message.state.send_time_s = time.time()
@@ -225,6 +232,9 @@ class Publisher:
             return False
         if self._skeleton_due and self.connected:
             self._send_skeleton()
+        if self._skeleton_due:  # as in ``publish``: nothing before the skeleton
+            self.dropped += 1
+            return False
         heartbeat = pb.Heartbeat(
             user=self._user, session_id=self._session_id, send_time_s=time.time()
         )

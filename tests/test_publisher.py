@@ -244,9 +244,14 @@ def test_a_silently_dead_connection_is_dropped_and_replaced():
         context.term()
 
 
-def test_a_skeleton_zeromq_refused_at_the_handshake_goes_out_with_the_next_state(monkeypatch):
+@pytest.mark.parametrize("refusals", [2, 3])
+def test_a_skeleton_zeromq_refused_at_the_handshake_goes_out_with_the_next_state(
+    monkeypatch, refusals
+):
     # the handshake event can be read before the connection's pipe is attached;
-    # IMMEDIATE then refuses the skeleton. It must not be lost (a bare ROUTER never asks).
+    # IMMEDIATE then refuses the skeleton. It must not be lost (a bare ROUTER never asks),
+    # and no state may overtake it: with a third refusal (the retry in the same
+    # publish) the state of that tick used to reach the server first
     context = zmq.Context()
     base, router = _bound_router(context)
     publisher = Publisher(f"127.0.0.1:{base}", make_skeleton(), context=context)
@@ -254,8 +259,8 @@ def test_a_skeleton_zeromq_refused_at_the_handshake_goes_out_with_the_next_state
     refused: list[bool] = []
 
     def send(payload: bytes) -> bool:
-        # refuse the skeleton at join and the one sent on the handshake event
-        if len(refused) < 2 and pb.ClientMessage.FromString(payload).HasField("skeleton"):
+        # refuse the skeleton at join, the one sent on the handshake event (and its retry)
+        if len(refused) < refusals and pb.ClientMessage.FromString(payload).HasField("skeleton"):
             refused.append(publisher.connected)
             publisher.dropped += 1
             return False
@@ -272,8 +277,9 @@ def test_a_skeleton_zeromq_refused_at_the_handshake_goes_out_with_the_next_state
             while router.poll(20, zmq.POLLIN):
                 message = pb.ClientMessage.FromString(router.recv_multipart()[1])
                 kinds.append(message.WhichOneof("body"))
-        assert refused == [False, True]  # the second one was the handshake's
+        assert refused == [False] + [True] * (refusals - 1)  # then the handshake's
         assert kinds.count("skeleton") == 1
+        assert kinds[0] == "skeleton"
     finally:
         publisher.close()
         router.close(linger=0)
