@@ -14,31 +14,22 @@ install still succeeds and the numpy twins give the same answers, slower
 
 from setuptools import Extension, setup
 
+COMPILE_ARGS = ["-O3", "-std=c99", "-fno-math-errno"]
+
+
+def kernel(name: str, *extra_args: str) -> Extension:
+    """An optional extension ``name`` built from the C file of the same dotted path."""
+    source = name.replace(".", "/") + ".c"
+    return Extension(
+        name, sources=[source], extra_compile_args=[*COMPILE_ARGS, *extra_args], optional=True
+    )
+
+
 setup(
     ext_modules=[
-        Extension(
-            "solver.backends._active_set",
-            sources=["solver/backends/_active_set.c"],
-            extra_compile_args=["-O3", "-std=c99", "-fno-math-errno"],
-            optional=True,
-        ),
-        Extension(
-            "solver._alpha_table",
-            sources=["solver/_alpha_table.c"],
-            extra_compile_args=["-O3", "-std=c99", "-fno-math-errno"],
-            optional=True,
-        ),
-        Extension(
-            "solver._vertical_range",
-            sources=["solver/_vertical_range.c"],
-            extra_compile_args=["-O3", "-std=c99", "-fno-math-errno", "-ffp-contract=off"],
-            optional=True,
-        ),
-        Extension(
-            "client.body._kinematics",
-            sources=["client/body/_kinematics.c"],
-            extra_compile_args=["-O3", "-std=c99", "-fno-math-errno"],
-            optional=True,
-        ),
+        kernel("solver.backends._active_set"),
+        kernel("solver._alpha_table"),
+        kernel("solver._vertical_range", "-ffp-contract=off"),  # no FMA: bit-equal to numpy
+        kernel("client.body._kinematics"),
     ]
 )
