@@ -378,6 +378,7 @@ def test_wrap_angle():
 def test_for_body_scales_lengths_with_height():
     config = GaitConfig.for_body(1.5)
     assert config.sole_length_m == pytest.approx(0.25 * 1.5 / 1.75)
+    assert config.transfer_line_reach_m == pytest.approx(0.125 * 1.5 / 1.75)
     assert config.step_min_s == 0.3
     assert GaitConfig.for_body(1.5, step_max_s=0.7).step_max_s == 0.7
 
@@ -426,7 +427,7 @@ def transfer_at(start_s: float, speed_mps: float = 3.0):
 
 
 def test_walking_swing_waits_above_its_landing_point_for_the_weight_transfer():
-    config = GaitConfig()
+    config = GaitConfig(transfer_line_reach_m=0.0)  # the landing point as planned
     gait = Gait(config, stepper(0.3, 0.45))
     states = run(gait, 100, zmp=transfer_at(0.65), velocity=WALKING)
     landing = next(k for k, state in enumerate(states) if state.landed)
@@ -440,6 +441,47 @@ def test_walking_swing_waits_above_its_landing_point_for_the_weight_transfer():
     assert np.allclose(states[landing].feet[LEFT].position, [0.3, 0.12, 0.0], atol=1e-12)
     path = np.array([s.feet[LEFT].position for s in states[: landing + 1]])
     assert np.max(np.linalg.norm(np.diff(path, axis=0), axis=1)) < 0.05  # no jumps
+
+
+def transfer_toward(point, start_s: float = 0.65, speed_mps: float = 3.0):
+    """A ZMP resting on the right sole (0, -0.1) until ``start_s``, then heading for ``point``."""
+    origin = np.array([0.0, -0.1])
+    direction = (np.asarray(point, dtype=float) - origin) / np.linalg.norm(point - origin)
+
+    def zmp(time_s: float) -> np.ndarray:
+        return origin + max(time_s - start_s, 0.0) * speed_mps * direction
+
+    return zmp, origin, direction
+
+
+def test_a_walking_landing_moves_onto_the_line_the_zmp_travels_along():
+    # planned landing (0.3, 0.12); the weight heads for a foot 5 cm to its left
+    planned = np.array([0.3, 0.12])
+    zmp, origin, direction = transfer_toward(planned + [0.0, 0.05])
+    states = run(Gait(GaitConfig(), stepper(0.3, 0.45)), 100, zmp=zmp, velocity=WALKING)
+    landing = next(k for k, state in enumerate(states) if state.landed)
+    nearest = origin + float((planned - origin) @ direction) * direction
+    assert np.linalg.norm(nearest - planned) == pytest.approx(0.05 * 0.3 / np.hypot(0.3, 0.27))
+    assert np.allclose(states[landing].feet[LEFT].position, [*nearest, 0.0], atol=1e-9)
+    # the foot stays where it landed
+    assert np.allclose(states[landing + 5].feet[LEFT].position, [*nearest, 0.0], atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "config, offset",
+    [
+        (GaitConfig(), [0.0, 0.30]),  # the line passes 0.15 m away: noise, the plan stands
+        (GaitConfig(transfer_line_reach_m=0.0), [0.0, 0.05]),  # turned off
+        # the plan rule lands at t_c (0.45 s) with the ZMP already on its way: not moved
+        (GaitConfig(landing_rule="plan"), [0.0, 0.05]),
+    ],
+)
+def test_a_landing_far_from_the_zmp_line_or_not_timed_by_it_stays_as_planned(config, offset):
+    planned = np.array([0.3, 0.12])
+    zmp, _, _ = transfer_toward(planned + offset, start_s=0.35)
+    states = run(Gait(config, stepper(0.3, 0.45)), 100, zmp=zmp, velocity=WALKING)
+    landing = next(k for k, state in enumerate(states) if state.landed)
+    assert np.allclose(states[landing].feet[LEFT].position, [*planned, 0.0], atol=1e-12)
 
 
 def test_walking_swing_lands_at_the_latest_bound_without_a_transfer():
@@ -507,7 +549,8 @@ def test_walking_double_support_ends_when_the_zmp_settles_nearer_the_new_foot():
 @pytest.mark.parametrize(
     "field, value",
     [("landing_rule", "sometimes"), ("transfer_speed_mps", 0.0), ("hover_height_m", -0.01),
-     ("zmp_speed_time_constant_s", float("nan")), ("walking_speed_mps", -1.0)],
+     ("zmp_speed_time_constant_s", float("nan")), ("walking_speed_mps", -1.0),
+     ("transfer_line_reach_m", -0.1), ("transfer_line_reach_m", float("inf"))],
 )
 def test_transfer_rule_settings_are_validated(field, value):
     with pytest.raises(ValueError, match=field):
