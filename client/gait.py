@@ -126,10 +126,10 @@ class GaitConfig:
             within this distance of the planned point, in m; 0 turns it off.
             The default is half a sole length: farther, the causal ZMP's
             direction is taken for noise and the plan stands. Measured with
-            ``cps``, seeds 0-5 (``footfall eval --seeds 6``): double loop
-            0.709 -> 0.825, with height variation 0.733 -> 0.816, straight
-            walk 0.980 -> 0.975; the capture point 0.702 -> 0.841,
-            0.747 -> 0.831, 0.989 -> 0.980.
+            ``cps``, seeds 0-5: double loop 0.709 -> 0.825, with height
+            variation 0.733 -> 0.816, straight walk 0.980 -> 0.975; with the
+            planner's crossover fallback (``PlannerConfig.crossover_m``)
+            0.933 and 0.923.
     """
 
     sole_length_m: float = 0.25

@@ -73,12 +73,14 @@ def plan_capture_point(
     support_offsets: np.ndarray,
     region_normals: np.ndarray,
     region_offsets: np.ndarray,
+    fallback_halfplanes: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> StepPlan:
     """The classical capture-point step (α = 1, ω = sqrt(g/z̄_f), fixed period).
 
     ``captured`` when the capture point is inside the (shrunk) support polygon;
     ``feasible`` with the smallest region that contains it; otherwise
-    ``fallback`` with the capture point projected onto the largest region.
+    ``fallback`` with the capture point projected onto the fallback area
+    (the largest region when none is given).
 
     Args:
         com_position: ``(3,)`` CoM, world frame, in m.
@@ -92,6 +94,9 @@ def plan_capture_point(
         support_offsets: ``(K,)`` support offsets, shrunk by the margin, in m.
         region_normals: ``(R, m, 2)`` reachable-area normals, world frame.
         region_offsets: ``(R, m)`` reachable-area offsets, shrunk by the margin.
+        fallback_halfplanes: ``((m, 2) normals, (m,) offsets)`` of the
+            fallback area in the world frame, shrunk by the margin
+            (``solver.planner`` passes its ``crossover_area``), or ``None``.
 
     Returns:
         The ``StepPlan``.
@@ -113,9 +118,10 @@ def plan_capture_point(
     if level < 0:
         status = "fallback"
         level = region_normals.shape[0] - 1
-        projected = project_inside_halfplanes(
-            region_normals[level], region_offsets[level], target
-        )
+        normals, offsets = region_normals[level], region_offsets[level]
+        if fallback_halfplanes is not None:
+            normals, offsets = fallback_halfplanes
+        projected = project_inside_halfplanes(normals, offsets, target)
         target = projected if projected is not None else target
     return StepPlan(
         status=status,

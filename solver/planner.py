@@ -53,6 +53,7 @@ from solver.baselines import (
 )
 from solver.capture_problem import BatchSolution, BatchSolver
 from solver.polygons import (
+    convex_hull,
     exit_fraction_halfplanes,
     halfplanes,
     nearest_in_vertices,
@@ -481,6 +482,29 @@ def default_regions(config: PlannerConfig) -> tuple[np.ndarray, ...]:
     return tuple(regions)
 
 
+def crossover_area(largest: np.ndarray, crossover_m: float) -> np.ndarray:
+    """The fallback area: the largest reachable area widened across the support foot.
+
+    The convex hull of ``largest`` and ``largest`` moved toward the stance
+    side (-y) until its innermost vertex lies ``crossover_m`` beyond the
+    support centre; ``largest`` itself when it already reaches that far.
+
+    Args:
+        largest: ``(K, 2)`` counter-clockwise vertices of R_K (left swing,
+            heading frame, around the support centre), in m.
+        crossover_m: Reach across the support centre, in m, >= 0.
+
+    Returns:
+        ``(M, 2)`` counter-clockwise vertices, in m.
+    """
+    vertices = np.asarray(largest, dtype=float)
+    shift = float(vertices[:, 1].min()) + crossover_m
+    if shift <= 0.0:
+        return vertices
+    moved = vertices - np.array([0.0, shift])
+    return convex_hull(np.vstack((vertices, moved)))
+
+
 @dataclass(frozen=True)
 class RegionFamily:
     """Nested reachable areas in half-plane form, precomputed in the heading frame.
@@ -609,6 +633,22 @@ class PlannerConfig:
         support_margin_m: Margin kept from the support polygon's edges, for r_i
             and for r_f in the captured test, in m.
         region_margin_m: Margin kept from a reachable area's edges for r_f, in m.
+        crossover_m: How far across the support foot's centre (toward the
+            stance side) a fallback step may land, in m: when no area admits
+            a plan (SPEC §4 step 3) the step goes toward the capture point
+            as far as ``crossover_area`` allows, R_K widened across the
+            support foot, since a walker in a tight turn crosses over (the
+            capture point, extrapolated along the tangent, then lies beyond
+            the stance foot). Only while the CoM itself is across the support
+            foot's centre: a slow walker whose capture point stays near the
+            support foot keeps its step width (crossing whenever the capture
+            point did took ``bandai2_walk_elderly`` from 0.15 m wide steps,
+            the recorded 0.148, to 0.03). ``None`` keeps fallbacks inside R_K.
+            Measured with
+            ``cps`` through the avatar, seeds 0-5: double loop 0.825 -> 0.933,
+            with height variation 0.816 -> 0.923, with the gait's landing on
+            the ZMP's line of travel (``GaitConfig.transfer_line_reach_m``);
+            0.15-0.35 m alike.
         alpha_min: Smallest α candidate, in (0, 1). Below 0.5 the ZMP weight
             f = (s ω/ω_i)^(α/(1-α)) decays slower than the pendulum's own
             e^(-ω t), and a plan takes far longer than the 4 s the forward
@@ -641,6 +681,7 @@ class PlannerConfig:
     lateral_reach_m: float = 0.45
     support_margin_m: float = 0.01
     region_margin_m: float = 0.002
+    crossover_m: float | None = 0.15
     alpha_min: float = 0.5
     alpha_max: float = 0.98
     alpha_candidates: int = 8
@@ -661,6 +702,13 @@ class PlannerConfig:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
                 raise ValueError(f"{name}: expected a positive finite number, got {value!r}")
+        crossover = self.crossover_m
+        if crossover is not None and (
+            not isinstance(crossover, (int, float)) or not math.isfinite(crossover) or crossover < 0
+        ):
+            raise ValueError(
+                f"crossover_m: expected None or a finite number >= 0, got {crossover!r}"
+            )
         for name in ("lateral_inner_m", "support_margin_m", "region_margin_m"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
@@ -714,6 +762,8 @@ class PlannerConfig:
             "lateral_inner_m", "lateral_reach_m",
         )
         values: dict[str, object] = {name: getattr(reference, name) * scale for name in lengths}
+        crossover = reference.crossover_m
+        values["crossover_m"] = None if crossover is None else crossover * scale
         values["method"] = method
         unknown = sorted(set(overrides) - set(cls.__dataclass_fields__))
         if unknown:
@@ -780,6 +830,9 @@ class _Tick:
     region_offsets: np.ndarray
     omega_low: float
     omega_high: float
+    support_centre: np.ndarray
+    heading: float
+    swing_side: int
 
 
 @dataclass(frozen=True)
@@ -817,7 +870,13 @@ class Planner:
         self.config = config if config is not None else PlannerConfig()
         if not isinstance(self.config, PlannerConfig):
             raise ValueError(f"config: expected a PlannerConfig, got {type(config).__name__}")
-        self.regions = RegionFamily.from_vertices(self.config.region_vertices())
+        vertices = self.config.region_vertices()
+        self.regions = RegionFamily.from_vertices(vertices)
+        crossover = self.config.crossover_m
+        self.fallback_area = RegionFamily.from_vertices(
+            (vertices[-1] if crossover is None else crossover_area(vertices[-1], crossover),)
+        )
+        """Where a fallback step may land while the CoM is across the support foot."""
         self.delta = uniform_partition(self.config.n)
         self.grid = partition_from_delta(self.delta)
         self.grid.setflags(write=False)  # shared by every PlanDetails
@@ -932,7 +991,38 @@ class Planner:
             region_offsets=region_offsets - self.config.region_margin_m,
             omega_low=omega_low,
             omega_high=omega_high,
+            support_centre=centre[:2],
+            heading=float(heading),
+            swing_side=side,
         )
+
+    def _fallback_halfplanes(
+        self, tick: _Tick, margin: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Where a fallback may land, in the world frame, shrunk by ``margin`` (m).
+
+        The crossover area while the CoM itself is across the support foot's
+        centre (on the stance side: the walker is turning or crossing over),
+        R_K otherwise (a slow walker whose capture point stays near the
+        support foot keeps its step width).
+
+        Returns:
+            ``(m, 2)`` outward normals and ``(m,)`` offsets, in m.
+        """
+        if self.config.crossover_m is not None:
+            cosine, sine = math.cos(tick.heading), math.sin(tick.heading)
+            across = tick.swing_side * (
+                -sine * (tick.com_position[0] - tick.support_centre[0])
+                + cosine * (tick.com_position[1] - tick.support_centre[1])
+            )
+            if across < 0.0:
+                normals, offsets = self.fallback_area.in_world(
+                    tick.support_centre, tick.heading, tick.swing_side
+                )
+                return normals[0], offsets[0] - margin
+        last = self.regions.levels - 1
+        offsets = tick.region_offsets[last] + self.config.region_margin_m  # unshrunk
+        return tick.region_normals[last], offsets - margin
 
     def _support(self, polygon: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Half-planes and margin-shrunk vertices of the support polygon, validated.
@@ -1100,23 +1190,21 @@ class Planner:
             support_offsets=tick.support_offsets - self.config.support_margin_m,
             region_normals=tick.region_normals,
             region_offsets=tick.region_offsets,
+            fallback_halfplanes=self._fallback_halfplanes(tick, self.config.region_margin_m),
         )
 
     def _fallback(self, tick: _Tick) -> StepPlan:
-        """Step toward the capture point as far as the largest region allows."""
+        """Step toward the capture point as far as the fallback area allows."""
         omega = math.sqrt(self.config.g / tick.z_f)
         target = capture_point(tick.com_position, tick.com_velocity, omega)
-        last = self.regions.levels - 1
+        normals, offsets = self._fallback_halfplanes(tick)
         projected = project_inside_halfplanes(
-            tick.region_normals[last], tick.region_offsets[last], target
+            normals, offsets - self.config.region_margin_m, target
         )
-        if projected is None:  # margin larger than the region: its unshrunk projection
-            projected = project_inside_halfplanes(
-                tick.region_normals[last],
-                tick.region_offsets[last] + self.config.region_margin_m,
-                target,
-            )
+        if projected is None:  # margin larger than the area: its unshrunk projection
+            projected = project_inside_halfplanes(normals, offsets, target)
         landing = projected if projected is not None else target
+        last = self.regions.levels - 1
         return self._make_plan(
             "fallback", landing, self.config.fallback_duration_s, 1.0, omega, last, tick
         )

@@ -13,11 +13,13 @@ level's growth beyond where the walker steps, and seed 4 of the straight walk
 settled into a mode with the avatar's feet 0.14 m ahead of the walker's
 (contact stability 0.70; 0.95 with 16 levels).
 
-In the loop's tight turns the capture point lies far outside the walker's
-next footprint (the walker keeps turning; the pendulum's capture assumes it
-stops); a landing timed by the transfer moves onto the line the ZMP travels
-along toward the walker's new foot (``GaitConfig.transfer_line_reach_m``):
-seed 0 0.732 -> 0.827.
+In the loop's tight turns the capture point lies far from the walker's next
+footprint (the walker keeps turning; the pendulum's capture assumes it
+stops). A landing timed by the transfer moves onto the line the ZMP travels
+along toward the walker's new foot (``GaitConfig.transfer_line_reach_m``),
+and a step no reachable area admits may cross over the support foot as the
+walker's does (``PlannerConfig.crossover_m``): seed 0 0.732 -> 0.827 with
+the first, 0.933 with both.
 """
 
 from __future__ import annotations
@@ -44,10 +46,10 @@ def test_transfer_rule_keeps_the_avatar_in_step_with_the_walker():
     assert transfer["foot_skating_m"] == 0.0
 
 
-def test_landing_on_the_zmp_line_of_travel_follows_the_walker_through_the_turns():
+def test_the_avatar_follows_the_walker_through_the_turns():
     metrics = _run("transfer")
-    assert metrics["contact_stability"] >= 0.80  # 0.732 without
-    assert metrics["landing_error_mean_m"] <= 0.075  # 0.081 without
+    assert metrics["contact_stability"] >= 0.90  # 0.827 without the crossover, 0.732 neither
+    assert metrics["landing_error_mean_m"] <= 0.06  # 0.068 without the crossover, 0.081
     assert 0.9 <= metrics["step_count_ratio"] <= 1.1
 
 

@@ -20,6 +20,7 @@ from solver.planner import (
     RegionFamily,
     VerticalRange,
     alpha_interval_table,
+    crossover_area,
     default_regions,
     feasible_alpha_intervals,
     omega_bounds,
@@ -494,6 +495,82 @@ def test_uncapturable_states_give_a_flagged_fallback_inside_the_largest_region(
     normals, offsets = family.in_world(state.support_centre[:2], 0.0, 1)
     assert np.all(normals[-1] @ plan.landing[:2] <= offsets[-1] + 1e-9)
     assert math.isfinite(plan.duration_s) and plan.duration_s > 0
+
+
+def crossing_state(lateral_velocity: float, com_across_m: float = 0.02) -> PlannerInput:
+    """A CoM far too fast for any area, ``com_across_m`` across the support foot, drifting on."""
+    foot = np.array([0.0, -0.1, 0.0])
+    return PlannerInput(
+        com_position=np.array([0.0, -0.1 - com_across_m, 0.95]),
+        com_velocity=np.array([6.0, lateral_velocity, 0.0]),
+        zmp=foot[:2].copy(),
+        support_polygon=sole_polygon(foot[:2], 0.0, 0.25, 0.10),
+        support_centre=foot,
+        heading=0.0,
+        swing_side=1,
+    )
+
+
+@pytest.mark.parametrize("method", ["cps", "cps-fixed", "capture-point"])
+@pytest.mark.parametrize(
+    "lateral_velocity, expected_y",
+    [
+        (-0.3, -0.12 - 0.3 / math.sqrt(G / 0.95)),  # the capture point, 0.113 m across
+        (-0.6, -0.1 - 0.15 + 0.002),  # 0.207 m across: at crossover_m (less the margin)
+    ],
+)
+def test_a_fallback_crosses_over_the_support_foot_as_far_as_crossover_m(
+    method: str, lateral_velocity: float, expected_y: float
+) -> None:
+    config = PlannerConfig(method=method)
+    plan = Planner(config).plan(crossing_state(lateral_velocity))
+    assert plan.status == "fallback"
+    assert plan.landing[0] == pytest.approx(config.leg_length_m - config.region_margin_m)
+    assert plan.landing[1] == pytest.approx(expected_y, abs=1e-12)
+
+
+@pytest.mark.parametrize("method", ["cps", "capture-point"])
+@pytest.mark.parametrize(
+    "crossover_m, com_across_m",
+    [(None, 0.02), (0.15, -0.02)],  # turned off; the CoM still on the swing side
+)
+def test_a_fallback_keeps_to_the_largest_area_otherwise(
+    method: str, crossover_m: float | None, com_across_m: float
+) -> None:
+    config = PlannerConfig(method=method, crossover_m=crossover_m)
+    plan = Planner(config).plan(crossing_state(-0.6, com_across_m))
+    assert plan.status == "fallback"
+    inner = -0.1 + config.lateral_inner_m + config.region_margin_m
+    assert plan.landing[1] == pytest.approx(inner, abs=1e-12)
+
+
+def test_crossover_area_widens_the_largest_area_across_the_support_centre() -> None:
+    rectangle = np.array([[-0.9, 0.12], [0.9, 0.12], [0.9, 0.45], [-0.9, 0.45]])
+    widened = crossover_area(rectangle, 0.15)
+    normals, offsets = halfplanes(widened)
+    assert widened[:, 1].min() == pytest.approx(-0.15)
+    assert widened[:, 1].max() == pytest.approx(0.45)
+    assert np.all(rectangle @ normals.T <= offsets + 1e-12)  # it holds R_K
+    assert len(widened) == 4
+    # an area already reaching that far across is kept as it is
+    wide = rectangle - np.array([0.0, 0.4])
+    np.testing.assert_array_equal(crossover_area(wide, 0.15), wide)
+    # a triangle: the hull of it and of its copy moved across
+    triangle = np.array([[0.0, 0.1], [0.5, 0.2], [0.0, 0.4]])
+    hull = crossover_area(triangle, 0.05)
+    expected = convex_hull(np.vstack((triangle, triangle - np.array([0.0, 0.15]))))
+    np.testing.assert_allclose(hull, expected)
+
+
+@pytest.mark.parametrize("value", [-0.1, float("nan"), "wide"])
+def test_crossover_m_is_validated(value: object) -> None:
+    with pytest.raises(ValueError, match=r"^crossover_m: expected None or a finite number >= 0"):
+        PlannerConfig(crossover_m=value)  # type: ignore[arg-type]
+
+
+def test_for_body_scales_the_crossover() -> None:
+    assert PlannerConfig.for_body(1.5).crossover_m == pytest.approx(0.15 * 1.5 / 1.75)
+    assert PlannerConfig.for_body(1.5, crossover_m=None).crossover_m is None
 
 
 finite = st.floats(-1e3, 1e3, allow_nan=False)
