@@ -640,15 +640,21 @@ class PlannerConfig:
             support foot, since a walker in a tight turn crosses over (the
             capture point, extrapolated along the tangent, then lies beyond
             the stance foot). Only while the CoM itself is across the support
-            foot's centre: a slow walker whose capture point stays near the
-            support foot keeps its step width (crossing whenever the capture
-            point did took ``bandai2_walk_elderly`` from 0.15 m wide steps,
-            the recorded 0.148, to 0.03). ``None`` keeps fallbacks inside R_K.
+            foot's centre and moves at least ``crossover_speed_mps``: a slow
+            walker whose capture point stays near the support foot keeps its
+            step width (crossing whenever the capture point did took
+            ``bandai2_walk_elderly`` from 0.15 m wide steps, the recorded
+            0.148, to 0.03), and a dancer shifting on the spot does not cross
+            (``mct_dance1`` 18-25 steps over five body heights, 23-30 with
+            crossovers at any speed). ``None`` keeps fallbacks inside R_K.
             Measured with
             ``cps`` through the avatar, seeds 0-5: double loop 0.825 -> 0.933,
             with height variation 0.816 -> 0.923, with the gait's landing on
             the ZMP's line of travel (``GaitConfig.transfer_line_reach_m``);
             0.15-0.35 m alike.
+        crossover_speed_mps: Horizontal CoM speed from which a fallback may
+            cross over (``crossover_m``), in m/s: a crossover is a walking
+            turn's step.
         alpha_min: Smallest α candidate, in (0, 1). Below 0.5 the ZMP weight
             f = (s ω/ω_i)^(α/(1-α)) decays slower than the pendulum's own
             e^(-ω t), and a plan takes far longer than the 4 s the forward
@@ -682,6 +688,7 @@ class PlannerConfig:
     support_margin_m: float = 0.01
     region_margin_m: float = 0.002
     crossover_m: float | None = 0.15
+    crossover_speed_mps: float = 0.6
     alpha_min: float = 0.5
     alpha_max: float = 0.98
     alpha_candidates: int = 8
@@ -709,7 +716,8 @@ class PlannerConfig:
             raise ValueError(
                 f"crossover_m: expected None or a finite number >= 0, got {crossover!r}"
             )
-        for name in ("lateral_inner_m", "support_margin_m", "region_margin_m"):
+        for name in ("lateral_inner_m", "support_margin_m", "region_margin_m",
+                     "crossover_speed_mps"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                 raise ValueError(f"{name}: expected a finite number >= 0, got {value!r}")
@@ -1002,14 +1010,14 @@ class Planner:
         """Where a fallback may land, in the world frame, shrunk by ``margin`` (m).
 
         The crossover area while the CoM itself is across the support foot's
-        centre (on the stance side: the walker is turning or crossing over),
-        R_K otherwise (a slow walker whose capture point stays near the
-        support foot keeps its step width).
+        centre (on the stance side: the walker is turning or crossing over)
+        at walking speed (``crossover_speed_mps``), R_K otherwise.
 
         Returns:
             ``(m, 2)`` outward normals and ``(m,)`` offsets, in m.
         """
-        if self.config.crossover_m is not None:
+        speed = math.hypot(tick.com_velocity[0], tick.com_velocity[1])
+        if self.config.crossover_m is not None and speed >= self.config.crossover_speed_mps:
             cosine, sine = math.cos(tick.heading), math.sin(tick.heading)
             across = tick.swing_side * (
                 -sine * (tick.com_position[0] - tick.support_centre[0])

@@ -531,13 +531,17 @@ def test_a_fallback_crosses_over_the_support_foot_as_far_as_crossover_m(
 
 @pytest.mark.parametrize("method", ["cps", "capture-point"])
 @pytest.mark.parametrize(
-    "crossover_m, com_across_m",
-    [(None, 0.02), (0.15, -0.02)],  # turned off; the CoM still on the swing side
+    "crossover_m, com_across_m, speed_mps",
+    [
+        (None, 0.02, 0.6),  # turned off
+        (0.15, -0.02, 0.6),  # the CoM still on the swing side
+        (0.15, 0.02, 6.1),  # slower than crossover_speed_mps (6.0 m/s ahead, 0.6 across)
+    ],
 )
 def test_a_fallback_keeps_to_the_largest_area_otherwise(
-    method: str, crossover_m: float | None, com_across_m: float
+    method: str, crossover_m: float | None, com_across_m: float, speed_mps: float
 ) -> None:
-    config = PlannerConfig(method=method, crossover_m=crossover_m)
+    config = PlannerConfig(method=method, crossover_m=crossover_m, crossover_speed_mps=speed_mps)
     plan = Planner(config).plan(crossing_state(-0.6, com_across_m))
     assert plan.status == "fallback"
     inner = -0.1 + config.lateral_inner_m + config.region_margin_m
@@ -566,6 +570,8 @@ def test_crossover_area_widens_the_largest_area_across_the_support_centre() -> N
 def test_crossover_m_is_validated(value: object) -> None:
     with pytest.raises(ValueError, match=r"^crossover_m: expected None or a finite number >= 0"):
         PlannerConfig(crossover_m=value)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"^crossover_speed_mps: expected a finite number >= 0"):
+        PlannerConfig(crossover_speed_mps=-1.0)
 
 
 def test_for_body_scales_the_crossover() -> None:
