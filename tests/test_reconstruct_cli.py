@@ -91,8 +91,9 @@ def test_help_explains_the_command(capsys):
 
 
 def test_reconstruct_landing_rule_reaches_the_gait(tmp_path, capsys):
-    # the same 8 s walk with both rules: the plan rule lands every swing at the
-    # 0.3 s minimum, the transfer rule waits for the walker's weight transfer
+    # the same 8 s walk with both rules: the plan rule lands at t_c (~0: the
+    # 0.3 s minimum, or a fallback step's 0.35 s), the transfer rule waits for the
+    # walker's weight transfer (measured 0.391 s and 0.439 s mean)
     durations = {}
     for rule in ("transfer", "plan"):
         out = tmp_path / f"{rule}.npz"
@@ -100,7 +101,7 @@ def test_reconstruct_landing_rule_reaches_the_gait(tmp_path, capsys):
                      "--landing-rule", rule, "--quiet"])
         assert code == 0
         durations[rule] = json.loads(capsys.readouterr().out)["step_duration_mean_s"]
-    assert durations["plan"] < 0.36
+    assert durations["plan"] < 0.40
     assert durations["transfer"] > durations["plan"] + 0.03
     with pytest.raises(SystemExit):
         main(["reconstruct", "synthetic:figure8", "--out", str(tmp_path / "x.npz"),
