@@ -58,7 +58,13 @@ import numpy as np
 
 from client.options import LANDING_RULES
 from client.state import FootState
-from solver.polygons import contains_halfplanes, convex_hull, halfplanes, sole_polygon
+from solver.polygons import (
+    contains_halfplanes,
+    convex_hull,
+    halfplanes,
+    polygons_overlap,
+    sole_polygon,
+)
 from solver.step_plan import PlannerInput, StepPlan
 
 LEFT, RIGHT = 0, 1
@@ -130,6 +136,11 @@ class GaitConfig:
             variation 0.733 -> 0.816, straight walk 0.980 -> 0.975; with the
             planner's crossover fallback (``PlannerConfig.crossover_m``)
             0.933 and 0.923.
+        sole_clearance_m: Least gap kept between a landing sole and the
+            stance sole, in m: a landing point (planned, or moved onto the
+            ZMP's line) whose sole would overlap the stance sole moves
+            sideways until it clears it (``bandai1_dance_63s`` had 10-13 of
+            71-79 landings on the other sole).
     """
 
     sole_length_m: float = 0.25
@@ -151,6 +162,7 @@ class GaitConfig:
     hover_height_m: float = 0.02
     walking_speed_mps: float = 0.3
     transfer_line_reach_m: float = 0.125
+    sole_clearance_m: float = 0.01
 
     def __post_init__(self) -> None:
         positive = (
@@ -175,7 +187,7 @@ class GaitConfig:
                 raise ValueError(f"{name}: expected a finite value > 0, got {value}")
         for name in (
             "double_support_min_s", "double_support_max_s", "weight_margin_m", "step_delay_s",
-            "hover_height_m", "walking_speed_mps", "transfer_line_reach_m",
+            "hover_height_m", "walking_speed_mps", "transfer_line_reach_m", "sole_clearance_m",
         ):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
@@ -222,6 +234,7 @@ class GaitConfig:
                 "swing_lateral_m",
                 "hover_height_m",
                 "transfer_line_reach_m",
+                "sole_clearance_m",
             )
         }
         values.update(overrides)
@@ -542,14 +555,16 @@ class Gait:
                 if single.status == "captured":
                     self._phase = "standing"
                 else:
-                    self._lift_off(time_s, swing, single, stance)
+                    self._lift_off(time_s, swing, single, stance, heading)
                 return
             both = self._plan(*state, stance, both=True)
             if elapsed >= self.config.double_support_max_s:
                 if both.status == "captured":
                     self._phase = "standing"
                 else:
-                    self._lift_off(time_s, swing, self._plan(*state, stance, both=False), stance)
+                    self._lift_off(
+                        time_s, swing, self._plan(*state, stance, both=False), stance, heading
+                    )
             return
         # standing: step only when the hull of both soles cannot capture the CoM
         both = self._plan(*state, stance, both=True)
@@ -569,7 +584,7 @@ class Gait:
             return
         if weight_moved or waited >= self.config.step_delay_s + self.config.double_support_max_s:
             self._unbalanced_since_s = math.nan
-            self._lift_off(time_s, swing, self._plan(*state, stance, both=False), stance)
+            self._lift_off(time_s, swing, self._plan(*state, stance, both=False), stance, heading)
 
     def _plan(
         self,
@@ -586,7 +601,9 @@ class Gait:
         self._last_plan = plan
         return plan
 
-    def _lift_off(self, time_s: float, swing: int, plan: StepPlan, stance: int) -> None:
+    def _lift_off(
+        self, time_s: float, swing: int, plan: StepPlan, stance: int, heading: float
+    ) -> None:
         feet = self._require_feet()
         foot = feet[swing]
         foot.in_contact = False
@@ -597,7 +614,7 @@ class Gait:
         self._lift_time_s = time_s
         self._lift_position = foot.position.copy()
         self._lift_yaw = foot.yaw
-        self._landing = self._landing_point(plan, feet[stance], swing)
+        self._landing = self._landing_point(plan, feet[stance], swing, heading)
         self._landing_time_s = self._bounded_landing_time(time_s, plan)
 
     def _advance_swing(
@@ -624,7 +641,7 @@ class Gait:
             due = time_s >= self._landing_time_s - half_tick
         plan = self._plan(com_position, com_velocity, zmp, heading, stance, both=False)
         if plan.status != "captured":
-            self._landing = self._landing_point(plan, feet[stance], swing)
+            self._landing = self._landing_point(plan, feet[stance], swing, heading)
             if not due:
                 landing_time = self._bounded_landing_time(time_s, plan)
                 if plan.status == "fallback":
@@ -640,7 +657,8 @@ class Gait:
         if due or (arrived and not transfer_rule):
             swing_s = max(time_s - self._lift_time_s, total)
             if transfer_rule:
-                self._landing = self._onto_transfer_line(self._landing, zmp)
+                moved = self._onto_transfer_line(self._landing, zmp)
+                self._landing = self._clear_of_stance(moved, heading, feet[stance], swing)
             foot.position = self._landing.copy()
             foot.velocity = np.zeros(3)
             foot.yaw = wrap_angle(heading)
@@ -698,11 +716,48 @@ class Gait:
         velocity[2] = 0.0
         return point, velocity
 
-    def _landing_point(self, plan: StepPlan, stance: _Foot, swing: int) -> np.ndarray:
+    def _landing_point(
+        self, plan: StepPlan, stance: _Foot, swing: int, heading: float
+    ) -> np.ndarray:
         landing = np.asarray(plan.landing, dtype=float)
         if landing.shape != (3,) or not np.all(np.isfinite(landing[:2])):
             return self._landing.copy()
-        return np.array([landing[0], landing[1], self.config.ground_z])
+        point = np.array([landing[0], landing[1], self.config.ground_z])
+        return self._clear_of_stance(point, heading, stance, swing)
+
+    def _clear_of_stance(
+        self, landing: np.ndarray, yaw: float, stance: _Foot, swing: int
+    ) -> np.ndarray:
+        """``landing`` moved sideways until a sole there (turned to ``yaw``) clears the stance sole.
+
+        A sole that would overlap the stance sole moves along the stance
+        foot's lateral axis, away from it (toward the side it already lies
+        on; the swing side when centred), by the least distance (to 1 mm,
+        by bisection) that leaves ``sole_clearance_m`` between them.
+        """
+        length, width = self.config.sole_length_m, self.config.sole_width_m
+        gap = self.config.sole_clearance_m
+        apart = math.hypot(landing[0] - stance.position[0], landing[1] - stance.position[1])
+        if apart > math.hypot(length, width) + gap:  # beyond both soles' circumcircles
+            return landing
+        stance_sole = sole_polygon(stance.position[:2], stance.yaw, length, width)
+
+        def overlaps(point: np.ndarray) -> bool:
+            return polygons_overlap(sole_polygon(point[:2], yaw, length, width), stance_sole, gap)
+
+        if not overlaps(landing):
+            return landing
+        left = np.array([-math.sin(stance.yaw), math.cos(stance.yaw), 0.0])
+        lateral = float((landing - stance.position) @ left)
+        side = math.copysign(1.0, lateral) if lateral != 0.0 else (1.0 if swing == LEFT else -1.0)
+        low, high = 0.0, length + width + gap
+        while high - low > 1e-3:
+            middle = 0.5 * (low + high)
+            if overlaps(landing + side * middle * left):
+                low = middle
+            else:
+                high = middle
+        return landing + side * high * left
 
     def _bounded_landing_time(self, time_s: float, plan: StepPlan) -> float:
         duration = plan.duration_s

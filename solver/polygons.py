@@ -456,6 +456,37 @@ def exit_fraction_halfplanes(
     return np.minimum(np.maximum(limits.min(axis=1), 0.0), 1.0)
 
 
+def polygons_overlap(first: np.ndarray, second: np.ndarray, gap: float = 0.0) -> bool:
+    """Whether two convex polygons overlap, or come closer than ``gap`` along some edge normal.
+
+    The separating-axis test over both polygons' edge normals: they are apart
+    when the projections on one normal are separated by more than ``gap``
+    (polygons that only touch are apart for ``gap = 0``).
+
+    Args:
+        first: ``(K, 2)`` counter-clockwise vertices, in m.
+        second: ``(M, 2)`` counter-clockwise vertices, in m.
+        gap: Clearance to require along the separating normal, in m, >= 0.
+
+    Returns:
+        ``True`` when no edge normal separates them by more than ``gap``.
+    """
+    a = np.asarray(first, dtype=float)
+    b = np.asarray(second, dtype=float)
+    for polygon in (a, b):
+        edges = np.roll(polygon, -1, axis=0) - polygon
+        lengths = np.hypot(edges[:, 0], edges[:, 1])
+        normals = np.column_stack((edges[:, 1], -edges[:, 0])) / lengths[:, None]
+        on_a = a @ normals.T
+        on_b = b @ normals.T
+        apart = (on_a.min(axis=0) >= on_b.max(axis=0) + gap) | (
+            on_b.min(axis=0) >= on_a.max(axis=0) + gap
+        )
+        if bool(apart.any()):
+            return False
+    return True
+
+
 def sole_polygon(centre: np.ndarray, yaw: float, length: float, width: float) -> np.ndarray:
     """Rectangle of a rigid sole on the ground.
 

@@ -484,6 +484,31 @@ def test_a_landing_far_from_the_zmp_line_or_not_timed_by_it_stays_as_planned(con
     assert np.allclose(states[landing].feet[LEFT].position, [*planned, 0.0], atol=1e-12)
 
 
+def on_the_stance_sole(planner_input: PlannerInput) -> tuple[str, np.ndarray, float]:
+    """Always step, to a point 0.1 m ahead of the stance sole's centre: on that sole."""
+    forward = np.array([math.cos(planner_input.heading), math.sin(planner_input.heading), 0.0])
+    return "feasible", planner_input.support_centre + 0.1 * forward, 0.4
+
+
+@pytest.mark.parametrize("rule", ["plan", "transfer"])
+def test_a_landing_on_the_stance_sole_moves_sideways_until_it_clears_it(rule):
+    config = GaitConfig(landing_rule=rule)
+    gait = Gait(config, FakePlanner(on_the_stance_sole))
+    states = run(gait, 100, zmp=transfer_at(0.65), velocity=WALKING)
+    landing = next(k for k, state in enumerate(states) if state.landed)
+    left, right = states[landing].feet[LEFT], states[landing].feet[RIGHT]
+    assert states[landing].stance_foot == LEFT  # the left foot swung from beside the right
+    # same yaw: the soles clear each other once 0.10 m (width) + 0.01 m apart sideways
+    offset = left.position[:2] - right.position[:2]
+    assert config.sole_width_m + config.sole_clearance_m <= offset[1]
+    if rule == "plan":  # the least move (the transfer rule then moves it onto the ZMP's line)
+        assert offset[0] == pytest.approx(0.1, abs=1e-12)
+        assert offset[1] <= config.sole_width_m + config.sole_clearance_m + 1e-3
+    # and the swing never hovered over the other sole either
+    for state in states[: landing + 1]:
+        assert state.feet[LEFT].position[1] - state.feet[RIGHT].position[1] >= 0.1
+
+
 def test_walking_swing_lands_at_the_latest_bound_without_a_transfer():
     config = GaitConfig(step_max_s=0.7)
     gait = Gait(config, stepper(0.3, 0.45))
@@ -550,7 +575,8 @@ def test_walking_double_support_ends_when_the_zmp_settles_nearer_the_new_foot():
     "field, value",
     [("landing_rule", "sometimes"), ("transfer_speed_mps", 0.0), ("hover_height_m", -0.01),
      ("zmp_speed_time_constant_s", float("nan")), ("walking_speed_mps", -1.0),
-     ("transfer_line_reach_m", -0.1), ("transfer_line_reach_m", float("inf"))],
+     ("transfer_line_reach_m", -0.1), ("transfer_line_reach_m", float("inf")),
+     ("sole_clearance_m", -0.01)],
 )
 def test_transfer_rule_settings_are_validated(field, value):
     with pytest.raises(ValueError, match=field):

@@ -13,6 +13,7 @@ from solver.polygons import (
     convex_hull,
     exit_fraction_halfplanes,
     halfplanes,
+    polygons_overlap,
     project_inside,
     segment_exit_fraction,
     sole_polygon,
@@ -227,6 +228,22 @@ def test_sole_polygon_is_a_rotated_ccw_rectangle() -> None:
     normals, offsets = halfplanes(sole)
     widths = offsets + offsets[[2, 3, 0, 1]]
     np.testing.assert_allclose(np.sort(widths), [0.1, 0.1, 0.25, 0.25])
+
+
+def test_polygons_overlap_by_separating_axes() -> None:
+    unit = sole_polygon(np.zeros(2), 0.0, 1.0, 1.0)
+    assert polygons_overlap(unit, sole_polygon(np.array([0.9, 0.0]), 0.0, 1.0, 1.0))
+    assert not polygons_overlap(unit, sole_polygon(np.array([1.2, 0.3]), 0.0, 1.0, 1.0))
+    touching = sole_polygon(np.array([1.0, 0.0]), 0.0, 1.0, 1.0)
+    assert not polygons_overlap(unit, touching)
+    assert polygons_overlap(unit, touching, gap=0.01)  # closer than the gap
+    # a diamond whose bounding box overlaps the square's but which only a
+    # diagonal axis (its own edge normal) separates
+    diamond = sole_polygon(np.array([1.05, 1.05]), math.pi / 4, 1.0, 1.0)
+    assert not polygons_overlap(unit, diamond)
+    assert polygons_overlap(unit, sole_polygon(np.array([0.8, 0.8]), math.pi / 4, 1.0, 1.0))
+    # symmetric in its arguments
+    assert polygons_overlap(diamond, unit) == polygons_overlap(unit, diamond)
 
 
 def test_sole_polygon_rejects_bad_sizes() -> None:
