@@ -47,12 +47,12 @@ services:
   client-ben:
     <<: *curve-client
     command: ["client", "--server", "server:5570", "--curve", "/keys", "--user", "ben",
-              "--source", "standing", "--colour", "0.25,0.35,0.95"]
+              "--source", "synthetic:standing?y=2.5", "--colour", "0.25,0.35,0.95"]
 
   client-cleo:
     <<: *curve-client
     command: ["client", "--server", "server:5570", "--curve", "/keys", "--user", "cleo",
-              "--source", "figure8-height", "--colour", "0.85,0.30,0.75"]
+              "--source", "synthetic:figure8-height?y=-2.5", "--colour", "0.85,0.30,0.75"]
 
   viewer:
     command: ["viewer", "--server", "server:5570", "--curve-dir", "/keys", "--headless",

@@ -72,13 +72,13 @@ services:
   client-ben:
     <<: *client
     command: ["client", "--server", "server:5570", "--user", "ben",
-              "--source", "standing", "--colour", "0.25,0.35,0.95"]
+              "--source", "synthetic:standing?y=2.5", "--colour", "0.25,0.35,0.95"]
     environment: {FOOTFALL_USER: ben}
 
   client-cleo:
     <<: *client
     command: ["client", "--server", "server:5570", "--user", "cleo",
-              "--source", "figure8-height", "--colour", "0.85,0.30,0.75"]
+              "--source", "synthetic:figure8-height?y=-2.5", "--colour", "0.85,0.30,0.75"]
     environment: {FOOTFALL_USER: cleo}
 
   viewer:

@@ -54,12 +54,19 @@ class Operator:
 
 OPERATORS: tuple[Operator, ...] = (
     Operator("ada", "figure8", "walks a double loop", (0.10, 0.70, 0.75)),
-    Operator("ben", "standing", "stands at a bench working with the hands", (0.25, 0.35, 0.95)),
-    Operator("cleo", "figure8-height", "walks a double loop with squats", (0.85, 0.30, 0.75)),
+    Operator(
+        "ben", "synthetic:standing?y=2.5", "stands at a bench working with the hands",
+        (0.25, 0.35, 0.95),
+    ),
+    Operator(
+        "cleo", "synthetic:figure8-height?y=-2.5", "walks a double loop with squats",
+        (0.85, 0.30, 0.75),
+    ),
 )
 """The three operators of the demo (and of docker-compose.yml): teal, blue and
 magenta, hues apart from each other and from the viewer's overlays (green and
-red support polygons, yellow ZMP)."""
+red support polygons, yellow ZMP). Their motions stand 2.5 m apart (the
+double loop is 4 m x 2 m), so no two avatars walk through each other."""
 
 DEFAULT_OUT = Path("footfall-demo-out")
 DEFAULT_HEADLESS_SECONDS = 10.0

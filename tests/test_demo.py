@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from footfall import demo
@@ -65,10 +66,21 @@ def test_three_operators_with_distinct_users_motions_and_colours():
     assert len({o.colour for o in OPERATORS}) == 3
 
 
-def test_operator_sources_are_synthetic_motions_the_client_knows():
+def test_operator_sources_are_synthetic_motions_that_stay_apart():
     sources = pytest.importorskip("client.sources")
+    from client.tracking import PELVIS
+
+    waists = []
     for operator in OPERATORS:
-        assert operator.source in sources.SYNTHETIC_MOTIONS
+        recording = sources.load_recording(operator.source)
+        assert recording.name in sources.SYNTHETIC_MOTIONS
+        waists.append(recording.positions[:, PELVIS, :2])
+    # no two avatars walk through each other: waists at least 1 m apart at every instant
+    count = min(len(waist) for waist in waists)
+    for first in range(len(waists)):
+        for second in range(first + 1, len(waists)):
+            gaps = np.linalg.norm(waists[first][:count] - waists[second][:count], axis=1)
+            assert gaps.min() >= 1.0, (OPERATORS[first].user, OPERATORS[second].user)
 
 
 def test_command_lines(tmp_path):

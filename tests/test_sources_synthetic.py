@@ -314,3 +314,17 @@ def test_noise_is_seeded() -> None:
     clean = generate("standing", SyntheticOptions(duration_s=2.0), seed=1)
     np.testing.assert_array_equal(a.positions, b.positions)
     assert 0.0005 < np.std(a.positions - clean.positions) < 0.002
+
+
+@pytest.mark.parametrize("motion", ["figure8", "standing"])
+def test_x_and_y_options_move_the_whole_motion_and_its_feet(motion: str) -> None:
+    here = load_recording(f"synthetic:{motion}?duration=4")
+    there = load_recording(f"synthetic:{motion}?duration=4&x=1.5&y=-2.5")
+    shift = np.array([1.5, -2.5, 0.0])
+    np.testing.assert_allclose(there.positions, here.positions + shift, atol=1e-12)
+    np.testing.assert_array_equal(there.orientations, here.orientations)
+    finite = np.isfinite(here.truth)
+    np.testing.assert_array_equal(np.isfinite(there.truth), finite)
+    np.testing.assert_allclose(there.truth[finite], (here.truth + shift)[finite], atol=1e-12)
+    with pytest.raises(ValueError, match=r"^origin_y_m: expected a number in"):
+        load_recording(f"synthetic:{motion}?y=5000")

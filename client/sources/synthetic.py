@@ -71,8 +71,9 @@ Options of ``synthetic:NAME?key=value&...``: ``duration`` (s), ``speed``
 (m/s), ``size`` (m), ``height`` (m, of the actor), ``sway`` (scale),
 ``depth`` (m), ``period`` (s), ``noise`` (m, standard deviation of white
 tracking noise added to positions, default 0), ``cadence`` (steps/s, 0 =
-from the speed) and ``model`` (``ipm`` or ``kinematic``), e.g.
-``synthetic:figure8?model=kinematic``.
+from the speed), ``model`` (``ipm`` or ``kinematic``) and ``x``, ``y`` (m,
+where the motion's origin stands in the world; default 0, 0), e.g.
+``synthetic:figure8?model=kinematic`` or ``synthetic:standing?y=2.5``.
 """
 
 from __future__ import annotations
@@ -131,6 +132,9 @@ class SyntheticOptions:
             ``"kinematic"`` (the closed-form sway model) for ``figure8`` and
             ``figure8-height``; ``standing`` and ``squat`` ignore it (they
             have only their closed-form model).
+        origin_x_m: World x of the motion's origin (the figure-eight's
+            centre, the standing spot), in m.
+        origin_y_m: World y of the motion's origin, in m.
     """
 
     duration_s: float = 30.0
@@ -143,6 +147,8 @@ class SyntheticOptions:
     noise_m: float = 0.0
     cadence_steps_per_s: float = 0.0
     model: str = "ipm"
+    origin_x_m: float = 0.0
+    origin_y_m: float = 0.0
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
@@ -166,6 +172,8 @@ class SyntheticOptions:
             "depth_m": (0.0, 1.5),
             "period_s": (0.5, 3600.0),
             "noise_m": (0.0, 1.0),
+            "origin_x_m": (-1000.0, 1000.0),
+            "origin_y_m": (-1000.0, 1000.0),
         }
         for name, (low, high) in limits.items():
             value = getattr(self, name)
@@ -187,6 +195,8 @@ OPTION_KEYS: dict[str, str] = {
     "noise": "noise_m",
     "cadence": "cadence_steps_per_s",
     "model": "model",
+    "x": "origin_x_m",
+    "y": "origin_y_m",
 }
 """Query keys of a ``synthetic:`` spec and the option each sets."""
 
@@ -668,13 +678,18 @@ def generate(
     rng = np.random.default_rng(seed)
     body = GENERATORS[motion](times, options, rng)
     positions = body.positions
+    truth = body.truth
+    origin = np.array([options.origin_x_m, options.origin_y_m, 0.0])
+    if origin.any():
+        positions = positions + origin
+        truth = truth + origin
     if options.noise_m > 0:
         positions = positions + rng.normal(0.0, options.noise_m, positions.shape)
     return TrackingRecording(
         times=times,
         positions=positions,
         orientations=body.orientations,
-        truth=body.truth,
+        truth=truth,
         name=motion,
         flags=np.zeros(count, dtype=np.int64),
     )
