@@ -470,13 +470,15 @@ def polygons_overlap(first: np.ndarray, second: np.ndarray, gap: float = 0.0) ->
 
     Returns:
         ``True`` when no edge normal separates them by more than ``gap``.
+
+    Raises:
+        ValueError: either polygon is not convex and counter-clockwise
+            (``halfplanes``).
     """
     a = np.asarray(first, dtype=float)
     b = np.asarray(second, dtype=float)
     for polygon in (a, b):
-        edges = np.roll(polygon, -1, axis=0) - polygon
-        lengths = np.hypot(edges[:, 0], edges[:, 1])
-        normals = np.column_stack((edges[:, 1], -edges[:, 0])) / lengths[:, None]
+        normals, _ = halfplanes(polygon)
         on_a = a @ normals.T
         on_b = b @ normals.T
         apart = (on_a.min(axis=0) >= on_b.max(axis=0) + gap) | (

@@ -244,6 +244,8 @@ def test_polygons_overlap_by_separating_axes() -> None:
     assert polygons_overlap(unit, sole_polygon(np.array([0.8, 0.8]), math.pi / 4, 1.0, 1.0))
     # symmetric in its arguments
     assert polygons_overlap(diamond, unit) == polygons_overlap(unit, diamond)
+    with pytest.raises(ValueError, match="counter-clockwise"):
+        polygons_overlap(unit[::-1], diamond)
 
 
 def test_sole_polygon_rejects_bad_sizes() -> None:
