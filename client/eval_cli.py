@@ -340,6 +340,19 @@ def target_checks(kind: str, metrics: dict[str, float | None]) -> list[tuple[str
     return checks
 
 
+def _beyond_ceiling(kind: object, metrics: dict[str, float | None]) -> str:
+    """Why a missed stability target could not be met by placement alone, if so."""
+    target = STANDING_STABILITY_TARGET if kind == "standing" else WALKING_STABILITY_TARGET
+    ceiling = metrics.get("contact_stability_ceiling")
+    if not isinstance(ceiling, (int, float)) or not ceiling < target:
+        return ""
+    recorded = metrics.get("truth_contact_stability_ceiling")
+    text = f" (ceiling {ceiling:.3f} with this timing"
+    if isinstance(recorded, (int, float)) and math.isfinite(recorded):
+        text += f", {recorded:.3f} with the recorded feet's"
+    return text + ")"
+
+
 def report(
     results: Iterable[dict[str, object]],
     methods: list[str],
@@ -367,9 +380,16 @@ def report(
         "17 s count avatar landings while the operator stands (no recorded step, or a still "
         "waist without recorded feet).",
         "",
-        "| experiment | kind | paper | method | contact stability | steps | truth steps | "
-        "ratio | spurious / 17 s | skating mm | infeasible | landing err m | tick ms median |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "`ceiling` is the most any placement of the soles could score with the run's own step "
+        "timing (every double-support tick counted as covered, each stance's sole free in "
+        "position and yaw; `client.ceiling`); `recorded ceiling` the same for the recorded "
+        "feet's timing. A target above the ceiling cannot be met by placing the feet "
+        "elsewhere, only by stepping at other times.",
+        "",
+        "| experiment | kind | paper | method | contact stability | ceiling | recorded ceiling | "
+        "steps | truth steps | ratio | spurious / 17 s | skating mm | infeasible | "
+        "landing err m | tick ms median |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         runs = cast(dict[str, dict[str, float | None]], row["runs"])
@@ -384,6 +404,8 @@ def report(
                         str(row["paper"]) or "–",
                         method,
                         _cell(metrics.get("contact_stability")),
+                        _cell(metrics.get("contact_stability_ceiling")),
+                        _cell(metrics.get("truth_contact_stability_ceiling")),
                         _cell(metrics.get("steps"), 0),
                         _cell(metrics.get("truth_steps"), 0),
                         _cell(metrics.get("step_count_ratio"), 2),
@@ -425,7 +447,10 @@ def report(
         if "cps" not in runs:
             continue
         for label, met in target_checks(str(row["kind"]), runs["cps"]):
-            lines.append(f"| {row['name']} | {label} | {'yes' if met else '**no**'} |")
+            verdict = "yes" if met else "**no**"
+            if not met and label.startswith("stability"):
+                verdict += _beyond_ceiling(row["kind"], runs["cps"])
+            lines.append(f"| {row['name']} | {label} | {verdict} |")
         stabilities = {
             method: runs[method].get("contact_stability") for method in methods if method in runs
         }

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from client.ceiling import contact_stability_ceiling, runs
 from client.reference import contact_stability, reference_zmp
 from client.state import AvatarState
 from client.tracking import FrameFlag, TrackingFrame
@@ -57,6 +58,8 @@ class Trace:
         ground_z: Height of the ground, in m.
         body_com_positions: ``(T, 3)`` whole-body CoM from the segment masses
             (``AvatarState.com_body``), world frame, in m; ``None`` when unknown.
+        sole_length_m: Length of the avatar's soles, in m.
+        sole_width_m: Width of the avatar's soles, in m.
     """
 
     times: np.ndarray
@@ -72,11 +75,18 @@ class Trace:
     upper_body_errors: np.ndarray
     ground_z: float = 0.0
     body_com_positions: np.ndarray | None = None
+    sole_length_m: float = 0.25
+    sole_width_m: float = 0.10
 
     def __post_init__(self) -> None:
         count = len(self.times)
         if count < 1:
             raise ValueError("times: expected at least one tick, got 0")
+        if not (self.sole_length_m > 0.0 and self.sole_width_m > 0.0):
+            raise ValueError(
+                f"sole: expected a positive length and width, got "
+                f"{self.sole_length_m} x {self.sole_width_m}"
+            )
         shapes = {
             "waist_positions": (count, 3),
             "feet_positions": (count, 2, 3),
@@ -118,6 +128,8 @@ class Trace:
         tick_s: Sequence[float] | np.ndarray | None = None,
         upper_body_errors: Sequence[float] | np.ndarray | None = None,
         ground_z: float = 0.0,
+        sole_length_m: float = 0.25,
+        sole_width_m: float = 0.10,
     ) -> Trace:
         """Collect the arrays of a run from its avatar states and tracking frames.
 
@@ -127,6 +139,8 @@ class Trace:
             tick_s: Measured tick durations, in s.
             upper_body_errors: Largest upper-body error per tick, in m.
             ground_z: Ground height, in m.
+            sole_length_m: Length of the avatar's soles, in m.
+            sole_width_m: Width of the avatar's soles, in m.
 
         Raises:
             ValueError: empty or mismatched sequences.
@@ -163,6 +177,8 @@ class Trace:
             body_com_positions=np.array([state.com_body for state in states], dtype=float)
             if count
             else None,
+            sole_length_m=sole_length_m,
+            sole_width_m=sole_width_m,
         )
 
 
@@ -212,16 +228,6 @@ class TruthStep:
     start_time_s: float
     end_time_s: float
     position: np.ndarray
-
-
-def runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """Maximal runs of True in a boolean array, as ``(start, stop)`` pairs, stop exclusive."""
-    values = np.asarray(mask, dtype=bool)
-    if values.size == 0:
-        return []
-    edges = np.diff(np.concatenate(([0], values.astype(np.int8), [0])))
-    return list(zip(np.flatnonzero(edges == 1).tolist(), np.flatnonzero(edges == -1).tolist(),
-                    strict=True))
 
 
 def zmp_inside(zmp: np.ndarray, support_polygons: Sequence[np.ndarray]) -> np.ndarray:
@@ -412,14 +418,18 @@ def compute_metrics(trace: Trace) -> dict[str, float]:
 
     Returns:
         A flat dict (JSON-ready; NaN where a figure does not apply) with
-        ``frames``, ``duration_s``, ``contact_stability``, ``steps``,
+        ``frames``, ``duration_s``, ``contact_stability``,
+        ``contact_stability_ceiling`` (the most any placement of the soles could
+        reach with this run's step timing, ``client.ceiling``), ``steps``,
         ``step_period_mean_s``, ``step_duration_mean_s``, ``step_length_mean_m``,
         ``standing_s``, ``spurious_steps``, ``spurious_steps_per_17s``,
         ``infeasible_fraction``, ``foot_skating_m``, ``foot_penetration_m``,
         ``bad_frames``, ``tick_ms_median``, ``tick_ms_p99``,
         ``upper_body_error_max_m``; and with recorded feet ``truth_steps``,
         ``step_count_ratio``, ``matched_steps``, ``landing_error_mean_m``,
-        ``timing_error_mean_s``, ``truth_contact_stability``.
+        ``timing_error_mean_s``, ``truth_contact_stability`` and
+        ``truth_contact_stability_ceiling`` (the same ceiling for the recorded
+        feet's timing, with the 0.25 x 0.10 m soles of ``truth_contact_stability``).
     """
     times = trace.times
     zmp = reference_zmp(times, trace.waist_positions, trace.ground_z)
@@ -444,6 +454,9 @@ def compute_metrics(trace: Trace) -> dict[str, float]:
         "frames": float(len(times)),
         "duration_s": duration,
         "contact_stability": float(stability),
+        "contact_stability_ceiling": contact_stability_ceiling(
+            zmp, trace.feet_contact, trace.sole_length_m, trace.sole_width_m, valid
+        ),
         "steps": float(len(events)),
         "step_period_mean_s": _finite_mean(walking_gaps.tolist()),
         "step_duration_mean_s": _finite_mean([e.land_time_s - e.lift_time_s for e in events]),
@@ -476,6 +489,9 @@ def compute_metrics(trace: Trace) -> dict[str, float]:
                     [abs(e.land_time_s - t.start_time_s) for e, t in pairs]
                 ),
                 "truth_contact_stability": truth_contact_stability(trace, zmp),
+                "truth_contact_stability_ceiling": contact_stability_ceiling(
+                    zmp, truth_foot_flat(trace), 0.25, 0.10, valid
+                ),
             }
         )
     return metrics
@@ -505,22 +521,16 @@ def body_com_offsets(trace: Trace) -> dict[str, float]:
     }
 
 
-def truth_contact_stability(
-    trace: Trace, zmp: np.ndarray, sole_length_m: float = 0.25, sole_width_m: float = 0.10
-) -> float:
-    """Contact stability of the recorded human's own feet under the same yardstick.
+def truth_foot_flat(trace: Trace) -> np.ndarray:
+    """Per tick, which recorded feet are flat on the ground (in contact).
 
-    A recorded foot is in contact while foot-flat (README method, without the
-    step rule); its sole is the ankle-to-toe segment widened to
-    ``sole_width_m`` (or a ``sole_length_m`` square around the ankle without a
-    toe marker).
+    A recorded foot is flat while its ankle and toe markers (or its ankle
+    alone) move slowly: the slower under 0.25 m/s and the faster under
+    0.5 m/s, after a 50 ms box smoothing, with gaps under 60 ms closed.
 
     Returns:
-        Fraction of ticks with the ZMP strictly inside the hull of the
-        recorded soles in contact.
+        ``(T, 2)`` booleans, left then right (all False for a foot not recorded).
     """
-    from solver.polygons import convex_hull
-
     times, truth = trace.times, trace.truth
     rate = (len(times) - 1) / float(times[-1] - times[0]) if len(times) > 1 else 1.0
     width = max(1, int(round(0.05 * rate)))
@@ -537,11 +547,31 @@ def truth_contact_stability(
         )
         flat = (speeds.min(axis=0) < 0.25) & (speeds.max(axis=0) < 0.5)
         flats.append(_close_gaps(flat, rate, 0.06))
+    return np.stack(flats, axis=1)
+
+
+def truth_contact_stability(
+    trace: Trace, zmp: np.ndarray, sole_length_m: float = 0.25, sole_width_m: float = 0.10
+) -> float:
+    """Contact stability of the recorded human's own feet under the same yardstick.
+
+    A recorded foot is in contact while foot-flat (``truth_foot_flat``); its
+    sole is the ankle-to-toe segment widened to ``sole_width_m`` (or a
+    ``sole_length_m`` square around the ankle without a toe marker).
+
+    Returns:
+        Fraction of ticks with the ZMP strictly inside the hull of the
+        recorded soles in contact.
+    """
+    from solver.polygons import convex_hull
+
+    times, truth = trace.times, trace.truth
+    flats = truth_foot_flat(trace)
     polygons: list[np.ndarray] = []
     for index in range(len(times)):
         corners = []
         for foot in (0, 1):
-            if not flats[foot][index]:
+            if not flats[index, foot]:
                 continue
             ankle, toe = truth[index, foot, :2], truth[index, foot + 2, :2]
             if not np.all(np.isfinite(toe)) or np.hypot(*(toe - ankle)) < 1e-3:

@@ -84,7 +84,13 @@ def reconstruct(
             progress(index + 1, len(frames))
     errors = np.array([pose.upper_body_error_max_m for pose in poses], dtype=float)
     trace = Trace.from_run(
-        states, frames, tick_s=tick_s, upper_body_errors=errors, ground_z=config.ground_z
+        states,
+        frames,
+        tick_s=tick_s,
+        upper_body_errors=errors,
+        ground_z=config.ground_z,
+        sole_length_m=avatar.gait_config.sole_length_m,
+        sole_width_m=avatar.gait_config.sole_width_m,
     )
     return Reconstruction(
         config=config,

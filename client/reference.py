@@ -141,9 +141,7 @@ def contact_stability(
             f"support_polygons: expected {count} polygons (one per tick), got "
             f"{len(support_polygons)}"
         )
-    mask = np.ones(count, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
-    if mask.shape != (count,):
-        raise ValueError(f"valid: expected shape ({count},), got {mask.shape}")
+    mask = valid_mask(valid, count)
     total = int(mask.sum())
     if total == 0:
         return float("nan")
@@ -163,6 +161,18 @@ def contact_stability(
         except ValueError as error:  # clockwise, not convex, not finite: a caller's bug
             raise ValueError(f"support_polygons[{index}]: {error}") from None
     return inside / total
+
+
+def valid_mask(valid: np.ndarray | None, count: int) -> np.ndarray:
+    """The ``(count,)`` mask of ticks that count: all when ``valid`` is None.
+
+    Raises:
+        ValueError: ``valid`` of another shape.
+    """
+    mask = np.ones(count, dtype=bool) if valid is None else np.asarray(valid, dtype=bool)
+    if mask.shape != (count,):
+        raise ValueError(f"valid: expected shape ({count},), got {mask.shape}")
+    return mask
 
 
 def _degenerate(polygon: np.ndarray) -> bool:

@@ -102,6 +102,15 @@ def test_target_checks_and_report():
     text = report(rows, ["cps", "capture-point"])
     assert "| a | cps beats the baselines | yes |" in text
     assert "| a | stability >= 0.98 | **no** |" in text
+    # a target above the ceiling of the run's timing says so
+    capped = {**standing, "contact_stability_ceiling": 0.9, "truth_contact_stability_ceiling": 0.8}
+    rows[0]["runs"]["cps"] = capped
+    text = report(rows, ["cps", "capture-point"])
+    assert ("| a | stability >= 0.98 | **no** (ceiling 0.900 with this timing, 0.800 with the "
+            "recorded feet's) |") in text
+    assert "| a | standing | – | cps | 0.970 | 0.900 | 0.800 |" in text
+    rows[0]["runs"]["cps"] = {**standing, "contact_stability_ceiling": 0.99}
+    assert "| a | stability >= 0.98 | **no** |" in report(rows, ["cps", "capture-point"])
 
 
 def test_running_fraction():

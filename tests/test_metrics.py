@@ -128,6 +128,8 @@ def test_contact_stability_and_infeasible_fraction():
     contact[100:] = False
     trace = make_trace(200, contact=contact)
     assert compute_metrics(trace)["contact_stability"] == pytest.approx(0.5)
+    # no foot down for half the run: no placement could do better
+    assert compute_metrics(trace)["contact_stability_ceiling"] == pytest.approx(0.5)
     zmp = np.zeros((200, 2))
     assert zmp_inside(zmp, trace.support_polygons).sum() == 100
 
@@ -139,6 +141,7 @@ def test_lost_frames_do_not_count_toward_contact_stability():
     flags[100:] = FrameFlag.LOST
     metrics = compute_metrics(make_trace(200, contact=contact, flags=flags))
     assert metrics["contact_stability"] == 1.0
+    assert metrics["contact_stability_ceiling"] == 1.0
     assert metrics["bad_frames"] == 100
 
 
@@ -201,6 +204,10 @@ def test_truth_comparison_metrics():
     assert metrics["landing_error_mean_m"] == pytest.approx(0.075, abs=1e-9)
     assert metrics["timing_error_mean_s"] < 0.1
     assert 0.0 <= metrics["truth_contact_stability"] <= 1.0
+    # no placement beats its ceiling: the avatar's soles, and the recorded ones
+    assert metrics["contact_stability"] <= metrics["contact_stability_ceiling"] <= 1.0
+    assert (metrics["truth_contact_stability"] <= metrics["truth_contact_stability_ceiling"]
+            <= 1.0)
     pairs = match_steps(step_events(trace), truth_footsteps(trace.times, truth))
     assert all(event.foot == step.foot for event, step in pairs)
 
@@ -209,7 +216,7 @@ def test_metrics_are_json_ready_and_named():
     metrics = compute_metrics(make_trace(50))
     for key in ("frames", "duration_s", "contact_stability", "steps", "step_period_mean_s",
                 "infeasible_fraction", "foot_skating_m", "bad_frames", "tick_ms_median",
-                "tick_ms_p99", "upper_body_error_max_m"):
+                "tick_ms_p99", "upper_body_error_max_m", "contact_stability_ceiling"):
         assert key in metrics
     assert metrics["tick_ms_median"] == pytest.approx(0.5)
     json.dumps(metrics)
@@ -221,6 +228,8 @@ def test_trace_validation():
         Trace(**{**trace.__dict__, "feet_yaw": np.zeros((9, 2))})
     with pytest.raises(ValueError, match=r"^support_polygons: expected 10 polygons, got 3$"):
         Trace(**{**trace.__dict__, "support_polygons": trace.support_polygons[:3]})
+    with pytest.raises(ValueError, match=r"^sole: expected a positive length and width"):
+        Trace(**{**trace.__dict__, "sole_width_m": 0.0})
 
 
 WALKING_CLIPS = (
