@@ -30,6 +30,8 @@ YAW_STEP_RAD = math.radians(3.0)
 """Spacing of the sole yaws searched, rad (rectangles repeat every pi)."""
 CELL_M = 0.005
 """Side of the grid cells the ZMP samples are counted in, m."""
+_DENSE_CELLS = 1 << 20
+"""Largest grid counted in one summed-area table (8 MiB)."""
 
 
 def runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -108,20 +110,44 @@ def sole_coverage_ceiling(
         across = samples[:, 1] * cosine - samples[:, 0] * sine
         rows = np.floor((along - along.min()) / cell_m).astype(np.int64)
         columns = np.floor((across - across.min()) / cell_m).astype(np.int64)
-        shape = (int(rows.max()) + 1 + cells_long, int(columns.max()) + 1 + cells_wide)
-        counts = np.zeros(shape, dtype=np.int64)
-        np.add.at(counts, (rows + cells_long, columns + cells_wide), 1)
-        table = counts.cumsum(axis=0).cumsum(axis=1)
-        windows = (
-            table[cells_long:, cells_wide:]
-            - table[:-cells_long, cells_wide:]
-            - table[cells_long:, :-cells_wide]
-            + table[:-cells_long, :-cells_wide]
-        )
-        best = max(best, int(windows.max()))
+        best = max(best, _most_in_window(rows, columns, cells_long, cells_wide))
         if best == len(samples):
             break
     return best
+
+
+def _most_in_window(rows: np.ndarray, columns: np.ndarray, long: int, wide: int) -> int:
+    """Most points, given by non-negative cell indices, in any ``long`` x ``wide`` window of cells.
+
+    One summed-area table over the points' extent when it is small; otherwise
+    (a ZMP far off, where the vertical acceleration nears -g) one per block of
+    the window's size that holds a point, over the 3 x 3 blocks around it: a
+    window holding a point of a block lies within those, so its count is
+    exact there, and the memory stays bounded whatever the spread.
+    """
+    if (int(rows.max()) + 1 + long) * (int(columns.max()) + 1 + wide) <= _DENSE_CELLS:
+        return _dense_most_in_window(rows, columns, long, wide)
+    block_rows, block_columns = rows // long, columns // wide
+    best = 0
+    for block_row, block_column in set(zip(block_rows.tolist(), block_columns.tolist(),
+                                           strict=True)):
+        near = (np.abs(block_rows - block_row) <= 1) & (np.abs(block_columns - block_column) <= 1)
+        best = max(best, _dense_most_in_window(
+            rows[near] - (block_row - 1) * long, columns[near] - (block_column - 1) * wide,
+            long, wide,
+        ))
+    return best
+
+
+def _dense_most_in_window(rows: np.ndarray, columns: np.ndarray, long: int, wide: int) -> int:
+    shape = (int(rows.max()) + 1 + long, int(columns.max()) + 1 + wide)
+    counts = np.zeros(shape, dtype=np.int64)
+    np.add.at(counts, (rows + long, columns + wide), 1)
+    table = counts.cumsum(axis=0).cumsum(axis=1)
+    windows = (
+        table[long:, wide:] - table[:-long, wide:] - table[long:, :-wide] + table[:-long, :-wide]
+    )
+    return int(windows.max())
 
 
 def contact_stability_ceiling(

@@ -138,3 +138,23 @@ def test_bad_input_is_refused(arguments, message):
     contact[:, 1] = False  # single support, so the sole is used
     with pytest.raises(ValueError, match=message):
         contact_stability_ceiling(arguments[0], contact, *arguments[2:])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_blocks_count_like_one_table(monkeypatch, seed):
+    import client.ceiling as ceiling
+
+    rng = np.random.default_rng(seed)
+    points = rng.normal(size=(60, 2)) * 0.4
+    whole = sole_coverage_ceiling(points, LENGTH, WIDTH)
+    monkeypatch.setattr(ceiling, "_DENSE_CELLS", 16)  # every yaw goes through the blocks
+    assert sole_coverage_ceiling(points, LENGTH, WIDTH) == whole
+
+
+def test_a_zmp_far_off_costs_neither_memory_nor_coverage():
+    # where the waist's vertical acceleration nears -g the ZMP flies off by kilometres:
+    # one summed-area table over that extent would take terabytes
+    rng = np.random.default_rng(5)
+    cluster = rng.uniform([-0.1, -0.04], [0.1, 0.04], size=(30, 2))
+    outliers = np.array([[3.0e3, -2.0e3], [-1.0e4, 4.0e4], [3.0e3, -2.0e3 + 0.01]])
+    assert sole_coverage_ceiling(np.vstack([cluster, outliers]), LENGTH, WIDTH) == 30
