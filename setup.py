@@ -5,11 +5,14 @@ backend; ``solver._alpha_table``: the planner's feasible-alpha table;
 ``solver._vertical_range``: the planner's feasible vertical omega range
 (built with ``-ffp-contract=off``: no FMA, so it gives the numpy twin's answers
 to the last bit); ``client.body._kinematics``: the body's forward kinematics and segment
-quaternions. All are optional: without a C compiler or the Python headers the
-install still succeeds and the numpy twins give the same answers, slower
+quaternions; ``client.body._analytic``: the closed-form leg and arm IK (the
+Python twins' answers to the last bit). All are optional: without a C
+compiler or the Python headers the install still succeeds and the numpy (or
+Python) twins give the same answers, slower
 (``solver.backends.fast.COMPILED``, ``solver.planner.ALPHA_TABLE_COMPILED``,
-``solver.planner.VERTICAL_RANGE_COMPILED`` and
-``client.body.kinematics.KINEMATICS_COMPILED`` tell).
+``solver.planner.VERTICAL_RANGE_COMPILED``,
+``client.body.kinematics.KINEMATICS_COMPILED`` and
+``client.body.analytic.ANALYTIC_COMPILED`` tell).
 """
 
 from setuptools import Extension, setup
@@ -31,5 +34,7 @@ setup(
         kernel("solver._alpha_table"),
         kernel("solver._vertical_range", "-ffp-contract=off"),  # no FMA: bit-equal to numpy
         kernel("client.body._kinematics"),
+        # no FMA, and pow(x, 2) from libm as Python's x**2 (not x*x): bit-equal to Python
+        kernel("client.body._analytic", "-ffp-contract=off", "-fno-builtin-pow"),
     ]
 )

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from client.body import scalar
+from client.body import analytic, scalar
 from client.body.analytic import SpineSolver, solve_arm, solve_leg, two_bone
 from client.body.kinematics import Kinematics
 from client.body.skeleton import SEGMENT_INDEX, build_model
@@ -145,3 +145,108 @@ def test_spine_flexion_shrinks_the_chain_monotonically_and_aims_the_head():
     q[spine_dofs] = angles
     head = KINEMATICS.forward(q).positions[INDEX["head"]]
     np.testing.assert_allclose(head, target, atol=1e-6)
+
+
+# -- the compiled twins (client/body/_analytic.c) --------------------------------------------
+
+needs_kernel = pytest.mark.skipif(
+    not analytic.ANALYTIC_COMPILED, reason="client.body._analytic is not built (no compiler)"
+)
+
+
+def _rotation(rng):
+    return scalar.from_quaternion(*rng.normal(size=4))
+
+
+def _limits(rng, count, narrow):
+    """Joint limits around 0: wide, or narrow enough that the solution is clipped."""
+    half = rng.uniform(0.05, 0.4, size=count) if narrow else rng.uniform(1.0, 3.0, size=count)
+    centre = rng.uniform(-0.3, 0.3, size=count)
+    return (centre - half).tolist(), (centre + half).tolist()
+
+
+def _leg_arguments(rng):
+    lower, upper = _limits(rng, 7, narrow=rng.random() < 0.5)
+    pelvis = tuple(rng.normal([0.0, 0.0, 0.9], 0.1))
+    reach = rng.uniform(0.2, 1.1)  # out of reach too
+    direction = rng.normal(size=3) + [0.0, 0.0, -2.0]
+    target = tuple(np.asarray(pelvis) + reach * direction / np.linalg.norm(direction))
+    swivel = 0.0 if rng.random() < 0.3 else float(rng.uniform(-1.0, 1.0))
+    return (pelvis, _rotation(rng), (0.0, 0.09, -0.05), 0.42, 0.41, (0.06, 0.0, -0.06),
+            target, _rotation(rng), lower, upper, swivel)
+
+
+def _arm_arguments(rng):
+    lower, upper = _limits(rng, 9, narrow=rng.random() < 0.5)
+    shoulder = tuple(rng.normal([0.0, 0.2, 1.4], 0.05))
+    wrist = tuple(np.asarray(shoulder) + rng.normal(size=3) * rng.uniform(0.05, 0.4))
+    hand = None if rng.random() < 0.3 else _rotation(rng)
+    previous = None if rng.random() < 0.3 else rng.uniform(-2.0, 2.0, size=9).tolist()
+    return (_rotation(rng), shoulder, wrist, tuple(rng.normal(size=3)), 0.3, 0.27, hand,
+            lower, upper, previous)
+
+
+@needs_kernel
+@pytest.mark.parametrize("seed", range(4))
+def test_the_compiled_leg_is_the_python_leg_to_the_last_bit(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(250):
+        arguments = _leg_arguments(rng)
+        assert analytic.solve_leg(*arguments) == analytic.solve_leg_python(*arguments)
+
+
+@needs_kernel
+@pytest.mark.parametrize("seed", range(4))
+def test_the_compiled_arm_is_the_python_arm_to_the_last_bit(seed):
+    rng = np.random.default_rng(100 + seed)
+    for _ in range(250):
+        arguments = _arm_arguments(rng)
+        assert analytic.arm_from_pole(*arguments) == analytic.arm_from_pole_python(*arguments)
+
+
+@needs_kernel
+def test_a_pole_along_the_chain_and_a_target_on_the_root_match_too():
+    rotation = scalar.IDENTITY
+    lower, upper = [-3.0] * 9, [3.0] * 9
+    for pole, wrist in (((0.0, 0.0, -1.0), (0.0, 0.0, 1.0)), ((1.0, 0.0, 0.0), (0.0, 0.0, 1.4))):
+        arguments = (rotation, (0.0, 0.0, 1.4), wrist, pole, 0.3, 0.27, None, lower, upper)
+        assert analytic.arm_from_pole(*arguments) == analytic.arm_from_pole_python(*arguments)
+
+
+@needs_kernel
+@pytest.mark.parametrize(
+    ("position", "value", "message"),
+    [
+        (0, (0.0, 0.0), r"^pelvis_position: expected 3 floats, got 2$"),
+        (1, None, r"^pelvis_rotation: expected a sequence of 9 floats, got NoneType$"),
+        (8, [0.0] * 6 + ["x"], r"^lower: item 6 is not a number \(str\)$"),
+    ],
+)
+def test_the_compiled_leg_names_a_bad_argument(position, value, message):
+    arguments = list(_leg_arguments(np.random.default_rng(0)))
+    arguments[position] = value
+    with pytest.raises(ValueError, match=message):
+        analytic.solve_leg(*arguments)
+
+
+@needs_kernel
+def test_a_walking_body_is_the_same_with_either_twin(monkeypatch):
+    from client.avatar import Avatar, AvatarConfig
+    from client.body import body
+    from client.sources import load_recording
+
+    frames = list(load_recording("synthetic:figure8?duration=2").frames())
+
+    def angles():
+        avatar = Avatar(AvatarConfig(method="cps"))
+        for frame in frames:
+            avatar.step(frame)
+            yield avatar.last_pose.joint_angles.copy()
+
+    compiled_run = list(angles())
+    monkeypatch.setattr(body, "solve_leg", analytic.solve_leg_python)
+    monkeypatch.setattr(analytic, "arm_from_pole", analytic.arm_from_pole_python)
+    python_run = list(angles())
+    assert len(compiled_run) == len(python_run) == len(frames)
+    for got, expected in zip(compiled_run, python_run, strict=True):
+        np.testing.assert_array_equal(got, expected)

@@ -27,6 +27,7 @@ CAN_BUILD = (shutil.which("cc") or shutil.which("gcc")) is not None and (
         ("solver.planner", "ALPHA_TABLE_COMPILED"),
         ("solver.planner", "VERTICAL_RANGE_COMPILED"),
         ("client.body.kinematics", "KINEMATICS_COMPILED"),
+        ("client.body.analytic", "ANALYTIC_COMPILED"),
     ],
 )
 def test_the_compiled_kernel_is_built(module: str, flag: str) -> None:

@@ -9,15 +9,33 @@ algebra is a few hundred flops, cheaper in plain floats than in numpy calls).
 Results are joint angles clipped to the limits; the caller recomputes the
 reached poses by forward kinematics, so a clipped angle shows as an error and
 is never hidden.
+
+``solve_leg`` and the arm's per-pole solve run as compiled twins
+(``client/body/_analytic.c``) when they are built (``ANALYTIC_COMPILED``
+tells): the same operations in the same order, equal to the last bit
+(tests/test_analytic.py). Timed alone on random limbs: a leg 2.5 against
+109 us (up to three passes), an arm's pole 1.4 against 37 us.
+``solve_leg_python`` and ``arm_from_pole_python`` are the Python ones.
 """
 
 from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Callable
+from types import ModuleType
 
 from client.body import scalar
 from client.body.scalar import Matrix, Vector
+
+_kernel: ModuleType | None
+try:
+    from client.body import _analytic as _kernel
+except ImportError:  # pragma: no cover - only without a compiler
+    _kernel = None
+
+ANALYTIC_COMPILED = _kernel is not None
+"""True when ``solve_leg`` and the arms' per-pole solve run compiled."""
 
 PREFERRED_SUPINATION_RAD = 0.5
 """Forearm twist from the palms-down rest that the elbow swivel aims for, rad."""
@@ -87,11 +105,22 @@ def two_bone(
     return middle, end, axis_unit, bend
 
 
+def _summed_gaps(wanted: list[float], got: list[float]) -> float:
+    """Sum of |wanted - got|, added left to right, as the compiled twin adds.
+
+    (``sum`` of floats compensates its rounding from Python 3.12 on.)
+    """
+    total = 0.0
+    for w, g in zip(wanted, got, strict=True):
+        total += abs(w - g)
+    return total
+
+
 def _clipped(values: list[float], lower: list[float], upper: list[float]) -> list[float]:
     return [scalar.clip(v, lo, hi) for v, lo, hi in zip(values, lower, upper, strict=True)]
 
 
-def solve_leg(
+def solve_leg_python(
     pelvis_position: Vector,
     pelvis_rotation: Matrix,
     hip_offset: Vector,
@@ -251,7 +280,7 @@ def solve_arm(
         turned = pole
         if swivel:
             turned = scalar.apply(scalar.axis_angle_rotation(axis, swivel), pole)
-        return _arm_from_pole(
+        return arm_from_pole(
             clavicle,
             shoulder,
             wrist_target,
@@ -289,7 +318,7 @@ def solve_arm(
     return [*clavicle_angles, *best[1]], best[2]
 
 
-def _arm_from_pole(
+def arm_from_pole_python(
     clavicle: Matrix,
     shoulder: Vector,
     wrist_target: Vector,
@@ -324,7 +353,7 @@ def _arm_from_pole(
         None if previous_angles is None else previous_angles[2:5],
     )
     shoulder_angles = _clipped(wanted, lower[2:5], upper[2:5])
-    violation = sum(abs(w - c) for w, c in zip(wanted, shoulder_angles, strict=True))
+    violation = _summed_gaps(wanted, shoulder_angles)
     upper_arm = scalar.matmul(
         clavicle, scalar.joint_rotation(_SHOULDER_AXES, _SHOULDER_SIGNS, shoulder_angles)
     )
@@ -341,8 +370,18 @@ def _arm_from_pole(
             scalar.transpose_matmul(forearm, hand_rotation), _WRIST_AXES, _WRIST_SIGNS
         )
     wrist_angles = _clipped(wrist_wanted, lower[6:], upper[6:])
-    violation += sum(abs(w - c) for w, c in zip(wrist_wanted, wrist_angles, strict=True))
+    violation += _summed_gaps(wrist_wanted, wrist_angles)
     return violation, [*shoulder_angles, elbow_angle, *wrist_angles]
+
+
+solve_leg: Callable[..., tuple[list[float], tuple[Vector, Vector, Vector]]] = (
+    solve_leg_python if _kernel is None else _kernel.solve_leg
+)
+"""``solve_leg_python``, compiled when built."""
+arm_from_pole: Callable[..., tuple[float, list[float]]] = (
+    arm_from_pole_python if _kernel is None else _kernel.arm_from_pole
+)
+"""``arm_from_pole_python``, compiled when built."""
 
 
 class SpineSolver:

@@ -203,7 +203,10 @@ def joint_angles_within(
 
 
 def _distance(a: list[float], b: list[float]) -> float:
-    return sum(abs(math.remainder(x - y, 2.0 * math.pi)) for x, y in zip(a, b, strict=True))
+    total = 0.0  # added left to right, like the compiled twin (sum compensates from 3.12)
+    for x, y in zip(a, b, strict=True):
+        total += abs(math.remainder(x - y, 2.0 * math.pi))
+    return total
 
 
 def clip(value: float, lower: float, upper: float) -> float:
