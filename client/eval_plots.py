@@ -140,21 +140,29 @@ def plot_experiment(out: Path, experiment: Experiment, traces: dict[str, Trace])
 
 
 def plot_summary(out: Path, results: Sequence[dict[str, object]], methods: Sequence[str]) -> Path:
-    """Grouped bars of contact stability per experiment and method."""
+    """Grouped bars of contact stability per experiment and method, each with its ceiling.
+
+    The ceiling (``client.ceiling``) marks the most any placement of the soles
+    could score with that run's step timing.
+    """
     plt = _pyplot()
     names = [str(row["name"]) for row in results]
     figure, axis = plt.subplots(figsize=(max(8.0, 0.7 * len(names) + 3), 4.5))
     width = 0.8 / max(len(methods), 1)
     positions = np.arange(len(names))
     for index, method in enumerate(methods):
-        values = []
+        values, ceilings = [], []
         for row in results:
             runs = row["runs"]
             metrics = runs.get(method, {}) if isinstance(runs, dict) else {}
-            value = metrics.get("contact_stability") if isinstance(metrics, dict) else None
-            values.append(float(value) if isinstance(value, (int, float)) else np.nan)
-        axis.bar(positions + (index - (len(methods) - 1) / 2) * width, values, width,
-                 label=method, color=COLOURS.get(method))
+            for key, into in (("contact_stability", values),
+                              ("contact_stability_ceiling", ceilings)):
+                value = metrics.get(key) if isinstance(metrics, dict) else None
+                into.append(float(value) if isinstance(value, (int, float)) else np.nan)
+        centres = positions + (index - (len(methods) - 1) / 2) * width
+        axis.bar(centres, values, width, label=method, color=COLOURS.get(method))
+        axis.scatter(centres, ceilings, marker="_", s=60, color="k", linewidths=1.2,
+                     label="ceiling of the run's step timing" if index == 0 else None, zorder=3)
     axis.axhline(0.95, color="k", linestyle="--", linewidth=0.8, label="walking target 0.95")
     axis.axhline(0.98, color="k", linestyle=":", linewidth=0.8, label="standing target 0.98")
     axis.set_xticks(positions)
