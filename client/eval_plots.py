@@ -151,7 +151,8 @@ def plot_summary(out: Path, results: Sequence[dict[str, object]], methods: Seque
     width = 0.8 / max(len(methods), 1)
     positions = np.arange(len(names))
     for index, method in enumerate(methods):
-        values, ceilings = [], []
+        values: list[float] = []
+        ceilings: list[float] = []
         for row in results:
             runs = row["runs"]
             metrics = runs.get(method, {}) if isinstance(runs, dict) else {}
