@@ -45,6 +45,24 @@ step width. Measured on the synthetic straight walk (figure8?size=100, 30 s):
 contact stability 0.62 (0.04) -> 0.89 (0.10) -> 0.98 (0.12) -> 0.88 (0.14); on the
 tight synthetic double loop (turn radii down to 0.3-0.5 m at 1 m/s, where the
 pendulum asks for crossing steps that the areas forbid) 0.39 / 0.50 / 0.41 / 0.45."""
+TRANSFER_STEP_ALPHA_MIN = 0.85
+"""Smallest α of a step plan while the gait lands on the ZMP's transfer (``PlannerConfig``).
+
+With that landing rule the swing lands as the measured ZMP starts to leave
+the support foot, so the plan's t_c no longer times anything, but the SPEC's
+α search still picks the α whose t_c is nearest the 0.5 s target: often the
+smallest admitted α, whose r_f overshoots the capture point by (1/α - 1)
+(CP - r_i). The plan's ZMP then moves to r_f with time constant
+τ = (1-α)/(α ω); for it to arrive (3 τ, 95 %) within the gait's double support
+T_ds ≈ 0.15 s (``GaitConfig.double_support_fraction`` of a 0.75 s step) at
+ω ≈ 3.3 /s, α ≥ 1 / (1 + ω T_ds / 3) ≈ 0.86. On the synthetic double loop
+(seeds 0-2) the 5 of 84 feasible landings planned with α < 0.85 overshot the
+walker's feet by 0.06-0.16 m and held 21 % of the uncovered ticks. Seeds 0-5,
+cps, double loop / with height variation / straight walk: 0.933 / 0.923 /
+0.975 with 0.5, 0.941 / 0.926 / 0.987 with 0.7, 0.947 / 0.933 / 0.987 with
+0.8, 0.947 / 0.933 / 0.984 with 0.85, 0.947 / 0.932 / 0.984 with 0.9,
+0.948 / 0.931 / 0.982 with 0.95. With the ``plan`` landing rule t_c times
+the step and the full range stays (0.85 there: straight walk 0.968 -> 0.492)."""
 _MIN_TIME_STEP_S = 1e-6
 
 
@@ -167,6 +185,11 @@ class Avatar:
             self.config.height_m,
             method=self.config.method,
             lateral_inner_m=LATERAL_INNER_M * self.config.height_m / 1.75,
+            **(
+                {"step_alpha_min": TRANSFER_STEP_ALPHA_MIN}
+                if self.config.landing_rule == "transfer"
+                else {}
+            ),
         )
         self.gait_config = GaitConfig.for_body(
             self.config.height_m,

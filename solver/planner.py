@@ -659,6 +659,13 @@ class PlannerConfig:
             f = (s ω/ω_i)^(α/(1-α)) decays slower than the pendulum's own
             e^(-ω t), and a plan takes far longer than the 4 s the forward
             simulation test allows to come to rest over r_f.
+        step_alpha_min: Smallest α of a step plan (the reachable areas' α
+            sets; the captured test keeps ``alpha_min``), in
+            [alpha_min, alpha_max); ``cps`` only. With ω about constant the
+            plan's ZMP weight falls as e^(-t/τ) with τ = (1-α)/(α ω): the
+            SPEC's α search may then pick a slow transfer (α = 0.5: τ ≈ 0.3 s)
+            to stretch t_c toward ``target_period_s``. The avatar raises it
+            when a gait, not t_c, times the landing (``client.avatar``).
         alpha_max: Largest α candidate, in (alpha_min, 1).
         alpha_candidates: Candidate α per tick for the step search.
         capture_candidates: Candidate α per tick for the captured test.
@@ -690,6 +697,7 @@ class PlannerConfig:
     crossover_m: float | None = 0.15
     crossover_speed_mps: float = 0.6
     alpha_min: float = 0.5
+    step_alpha_min: float = 0.5
     alpha_max: float = 0.98
     alpha_candidates: int = 8
     capture_candidates: int = 2
@@ -727,6 +735,11 @@ class PlannerConfig:
             raise ValueError(
                 "alpha_min, alpha_max: expected 0 < alpha_min < alpha_max < 1, got "
                 f"{self.alpha_min}, {self.alpha_max}"
+            )
+        if not self.alpha_min <= self.step_alpha_min < self.alpha_max:
+            raise ValueError(
+                f"step_alpha_min: expected a value in [alpha_min, alpha_max) = ({self.alpha_min}, "
+                f"{self.alpha_max}), got {self.step_alpha_min}"
             )
         if not self.alpha_min < self.fixed_alpha < self.alpha_max:
             raise ValueError(
@@ -1081,6 +1094,8 @@ class Planner:
         lower = np.maximum(lower, self.config.alpha_min)
         upper = np.minimum(upper, self.config.alpha_max)
         fixed = self.config.method == "cps-fixed"
+        if not fixed:  # the step search's own floor; the captured test (row 0) keeps alpha_min
+            lower[1:] = np.maximum(lower[1:], self.config.step_alpha_min)
         if fixed:  # the baseline: the first region whose α set holds the fixed α
             level = fixed_alpha_candidate(lower[1:], upper[1:], self.config.fixed_alpha)
             captured = fixed_alpha_candidate(lower[:1], upper[:1], self.config.fixed_alpha) == 0

@@ -188,3 +188,22 @@ def test_the_avatar_moves_the_same_on_the_numpy_kinematics(monkeypatch, walk, me
         assert got.metrics["upper_body_error_max_m"] == pytest.approx(
             expected.metrics["upper_body_error_max_m"], abs=1e-9
         )
+
+
+def test_the_step_alpha_floor_follows_the_landing_rule():
+    from client.avatar import TRANSFER_STEP_ALPHA_MIN
+    from solver.planner import PlannerConfig
+
+    transfer = Avatar(AvatarConfig(landing_rule="transfer"))
+    assert transfer.planner_config.step_alpha_min == TRANSFER_STEP_ALPHA_MIN == 0.85
+    # at the planner's t_c the α search times the step: the SPEC's whole range
+    plan = Avatar(AvatarConfig(landing_rule="plan"))
+    assert plan.planner_config.step_alpha_min == PlannerConfig().step_alpha_min == 0.5
+    # and a walk's feasible steps keep to it
+    frames = list(open_source("figure8").frames())[:1000]
+    alphas = []
+    for frame in frames:
+        state = transfer.step(frame)
+        if state.plan.status == "feasible":
+            alphas.append(state.plan.alpha)
+    assert alphas and min(alphas) >= 0.85

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 
@@ -721,3 +722,30 @@ def test_the_ipopt_reference_backend_gives_the_same_plans() -> None:
         assert (slow.status, slow.region_index) == (fast.status, fast.region_index)
         np.testing.assert_allclose(slow.landing, fast.landing, atol=1e-6)
         assert slow.duration_s == pytest.approx(fast.duration_s, rel=1e-5, abs=1e-7)
+
+
+def test_step_alpha_min_floors_the_steps_and_leaves_the_captured_test() -> None:
+    floored = Planner(dataclasses.replace(CONFIG, step_alpha_min=0.85))
+    lowered = 0
+    for seed in range(60):
+        state = walking_state(seed)
+        details = floored.plan_details(state)
+        if details.plan.status == "feasible":
+            assert details.plan.alpha >= 0.85
+            assert np.all(details.candidate_alpha >= 0.85)
+            lowered += PLANNER.plan(state).alpha < 0.85
+    assert lowered > 0  # the default range does plan below the floor on these states
+    # a standing CoM is captured with the same α as without the floor
+    standing = standing_state()
+    assert floored.plan(standing).status == PLANNER.plan(standing).status == "captured"
+    assert floored.plan(standing).alpha == PLANNER.plan(standing).alpha
+    # the fixed-α baseline keeps its α
+    fixed = Planner(dataclasses.replace(CONFIG, method="cps-fixed", step_alpha_min=0.85))
+    plans = [fixed.plan(walking_state(seed)) for seed in range(20)]
+    assert {plan.alpha for plan in plans if plan.status == "feasible"} == {CONFIG.fixed_alpha}
+
+
+@pytest.mark.parametrize("value", [0.4, 0.98, 1.0])
+def test_step_alpha_min_outside_the_range_is_refused(value: float) -> None:
+    with pytest.raises(ValueError, match=r"^step_alpha_min: expected a value in \[alpha_min"):
+        PlannerConfig(step_alpha_min=value)
