@@ -738,7 +738,7 @@ class PlannerConfig:
             )
         if not self.alpha_min <= self.step_alpha_min < self.alpha_max:
             raise ValueError(
-                f"step_alpha_min: expected a value in [alpha_min, alpha_max) = ({self.alpha_min}, "
+                f"step_alpha_min: expected a value in [alpha_min, alpha_max) = [{self.alpha_min}, "
                 f"{self.alpha_max}), got {self.step_alpha_min}"
             )
         if not self.alpha_min < self.fixed_alpha < self.alpha_max:
