@@ -8,8 +8,8 @@ other stance, and every double-support tick counts as covered (two soles can
 always be spread to span the ZMP; that is what makes the figure an upper
 bound rather than an estimate). Only single-support ticks are left to the
 one sole in contact, and how many of a stance's single-support ZMP samples
-one sole can cover is bounded exactly enough by a search over yaw and a
-cell grid.
+one sole can cover is bounded from above by a search over yaw and a cell
+grid whose slack only ever over-counts (``sole_coverage_ceiling``).
 
 So if the ceiling of a run's timeline is below a target, no controller that
 steps at those times can meet the target, wherever it puts the feet: what is
