@@ -476,6 +476,7 @@ def compute_metrics(trace: Trace) -> dict[str, float]:
     }
     metrics.update(body_com_offsets(trace))
     if trace.has_truth:
+        flats = truth_foot_flat(trace)
         pairs = match_steps(events, truth_steps)
         metrics.update(
             {
@@ -488,9 +489,9 @@ def compute_metrics(trace: Trace) -> dict[str, float]:
                 "timing_error_mean_s": _finite_mean(
                     [abs(e.land_time_s - t.start_time_s) for e, t in pairs]
                 ),
-                "truth_contact_stability": truth_contact_stability(trace, zmp),
+                "truth_contact_stability": truth_contact_stability(trace, zmp, flats=flats),
                 "truth_contact_stability_ceiling": contact_stability_ceiling(
-                    zmp, truth_foot_flat(trace), 0.25, 0.10, valid
+                    zmp, flats, 0.25, 0.10, valid
                 ),
             }
         )
@@ -551,13 +552,24 @@ def truth_foot_flat(trace: Trace) -> np.ndarray:
 
 
 def truth_contact_stability(
-    trace: Trace, zmp: np.ndarray, sole_length_m: float = 0.25, sole_width_m: float = 0.10
+    trace: Trace,
+    zmp: np.ndarray,
+    sole_length_m: float = 0.25,
+    sole_width_m: float = 0.10,
+    flats: np.ndarray | None = None,
 ) -> float:
     """Contact stability of the recorded human's own feet under the same yardstick.
 
     A recorded foot is in contact while foot-flat (``truth_foot_flat``); its
     sole is the ankle-to-toe segment widened to ``sole_width_m`` (or a
     ``sole_length_m`` square around the ankle without a toe marker).
+
+    Args:
+        trace: The run, with recorded feet.
+        zmp: ``(T, 2)`` ZMP of the fixed reference estimator, in m.
+        sole_length_m: Sole length where a toe marker is missing, in m.
+        sole_width_m: Sole width, in m.
+        flats: ``truth_foot_flat(trace)`` when the caller already has it.
 
     Returns:
         Fraction of ticks with the ZMP strictly inside the hull of the
@@ -566,7 +578,8 @@ def truth_contact_stability(
     from solver.polygons import convex_hull
 
     times, truth = trace.times, trace.truth
-    flats = truth_foot_flat(trace)
+    if flats is None:
+        flats = truth_foot_flat(trace)
     polygons: list[np.ndarray] = []
     for index in range(len(times)):
         corners = []

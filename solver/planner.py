@@ -1094,12 +1094,12 @@ class Planner:
         lower = np.maximum(lower, self.config.alpha_min)
         upper = np.minimum(upper, self.config.alpha_max)
         fixed = self.config.method == "cps-fixed"
-        if not fixed:  # the step search's own floor; the captured test (row 0) keeps alpha_min
-            lower[1:] = np.maximum(lower[1:], self.config.step_alpha_min)
         if fixed:  # the baseline: the first region whose α set holds the fixed α
             level = fixed_alpha_candidate(lower[1:], upper[1:], self.config.fixed_alpha)
             captured = fixed_alpha_candidate(lower[:1], upper[:1], self.config.fixed_alpha) == 0
         else:
+            # the step search's own floor; the captured test (row 0) keeps alpha_min
+            lower[1:] = np.maximum(lower[1:], self.config.step_alpha_min)
             admits = (upper > lower).any(axis=-1)
             hits = np.flatnonzero(admits[1:])
             level = int(hits[0]) if hits.size else -1
