@@ -25,7 +25,7 @@ tracked CoM state, the measured ZMP and the waist heading, asks a planner
   *When* it lands follows ``landing_rule``: ``"plan"`` lands at the plan's
   t_c (SPEC §5); ``"transfer"`` (the default) lands when the measured ZMP
   starts its transfer off the support foot (its speed exceeds
-  ``transfer_speed_mps``: it rolls at ~0.1 m/s over a stance sole and
+  ``transfer_speed_mps``: it rolls at ~0.15 m/s over a stance sole and
   crosses to the next foot at several m/s), which locks the avatar's steps
   to the operator's own rhythm. A sole that reaches its landing point
   before that waits ``hover_height_m`` above it. The rule applies while the
@@ -116,7 +116,19 @@ class GaitConfig:
             ``transfer_speed_mps`` (at least ``step_min_s`` after lift-off, at
             most ``step_max_s``), ``"plan"`` at the planner's t_c.
         transfer_speed_mps: ZMP speed above which the weight is moving from
-            one foot to the other, in m/s.
+            one foot to the other, in m/s. The landing also reads the
+            transfer's direction then (``transfer_line_reach_m``): just
+            above the stance roll (0.15 m/s median, 0.6-0.7 m/s 99th
+            percentile 0.1-0.3 s into a swing on the synthetic double loop)
+            the roll still bends the ZMP's velocity away from the walker's
+            new foot. Measured with ``cps``, seeds 0-5, double loop / with
+            height variation / straight walk: 0.947 / 0.933 / 0.984 with
+            0.5, 0.960 / 0.956 / 0.983 with 0.6, 0.960 / 0.957 / 0.982 with
+            0.75, 0.958 / 0.957 / 0.977 with 0.9, 0.954 / 0.955 / 0.974
+            with 1.0 (the landing comes later); without the transfer line
+            0.5 gave 0.788 / 0.803 and 0.75 0.737 / 0.766 on the loops. The
+            threshold that ends a double support (the ZMP settled) is the
+            same; moving it alone changed nothing there.
         zmp_speed_time_constant_s: Time constant of the low-pass on the ZMP
             speed, in s.
         hover_height_m: With the ``"transfer"`` rule, height above the ground
@@ -157,7 +169,7 @@ class GaitConfig:
     step_delay_s: float = 0.0
     ground_z: float = 0.0
     landing_rule: str = "transfer"
-    transfer_speed_mps: float = 0.5
+    transfer_speed_mps: float = 0.75
     zmp_speed_time_constant_s: float = 0.015
     hover_height_m: float = 0.02
     walking_speed_mps: float = 0.3

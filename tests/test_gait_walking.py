@@ -61,6 +61,19 @@ def test_straight_walk_does_not_settle_ahead_of_the_walker():
     assert 0.9 <= metrics["step_count_ratio"] <= 1.1
 
 
+def test_height_variation_loop_keeps_the_zmp_covered():
+    """The landing reads the transfer's direction once the transfer dominates the roll.
+
+    At a 0.5 m/s transfer speed the ZMP's stance roll still bent the line the
+    landing moves onto (``GaitConfig.transfer_speed_mps``): seed 2 scored
+    0.916, 0.954 at 0.75 m/s.
+    """
+    frames = load_recording("synthetic:figure8-height", seed=2).frames()
+    metrics = reconstruct(frames, AvatarConfig(method="cps")).metrics
+    assert metrics["contact_stability"] >= 0.945  # 0.916 with a 0.5 m/s transfer speed
+    assert 0.9 <= metrics["step_count_ratio"] <= 1.1
+
+
 def test_avatar_rejects_an_unknown_landing_rule():
     with pytest.raises(ValueError, match="landing_rule"):
         AvatarConfig(landing_rule="whenever")
