@@ -93,7 +93,16 @@ class AvatarConfig:
             own feet: before the first step of a walk they hold the
             whole-body CoM back and delay the step (synthetic straight walk,
             seed 0: contact stability 0.93 with the whole-body CoM, 0.986
-            with the upper body's or the waist alone).
+            with the upper body's or the waist alone). Only while the body
+            folds at the hips (the waist and the upper-body CoM moving
+            horizontally in opposite directions: a bend or a scoop sends
+            the pelvis back as the trunk goes forward, a walk start or a
+            lean moves them together) does the whole-body CoM, legs on the
+            avatar's soles, also keep it standing: ``cmu02_06_bend_scoop``
+            took 8-12 steps for the operator's 1 at body heights
+            1.65-1.85 m without it, 2-3 with it; the synthetic walks and
+            every other clip of the shared data are unchanged but
+            ``bandai1_dance_63s`` (0.317 -> 0.323).
     """
 
     user: str = "operator"
@@ -204,6 +213,9 @@ class Avatar:
         self.body_com_estimator = ComEstimator(rate_hz=self.config.rate_hz)
         """Filters the avatar's upper-body CoM like the waist (``standing_com``)."""
         self._body_com: ComState | None = None
+        self.whole_body_com_estimator = ComEstimator(rate_hz=self.config.rate_hz)
+        """Filters the avatar's whole-body CoM (legs on its soles) for a folding body."""
+        self._whole_body_com: ComState | None = None
         self.heading_estimator = HeadingEstimator()
         if self.config.colour is None:
             body_config = BodyConfig(height_m=self.config.height_m, mass_kg=self.config.mass_kg)
@@ -265,13 +277,21 @@ class Avatar:
         estimated = time.perf_counter()
 
         self._planner.elapsed_s = 0.0
-        gait = self.gait.update(time_s, com_position, com_velocity, zmp, heading, self._body_com)
+        gait = self.gait.update(
+            time_s, com_position, com_velocity, zmp, heading, self._body_com, self._whole_body_com
+        )
         planned = time.perf_counter()
 
         pose = self.body.solve(self._targets(frame, waist, gait))
         solved = time.perf_counter()
         if self.config.standing_com == "upper-body":
-            self._body_com = self._body_com_state(time_s, pose)
+            ground_z = self.config.ground_z
+            self._body_com = self._filtered_com_state(
+                self.body_com_estimator, time_s, pose.com_upper_body, ground_z
+            )
+            self._whole_body_com = self._filtered_com_state(
+                self.whole_body_com_estimator, time_s, pose.com, ground_z
+            )
 
         self.last_gait, self.last_pose = gait, pose
         state = self._state(frame, time_s, waist, zmp, gait, pose)
@@ -285,13 +305,16 @@ class Avatar:
 
     # -- helpers --------------------------------------------------------------
 
-    def _body_com_state(self, time_s: float, pose: BodyPose) -> ComState | None:
-        """The filtered upper-body CoM of this tick's pose, for the next tick's gait."""
-        estimate = self.body_com_estimator.update(time_s, pose.com_upper_body)
+    @staticmethod
+    def _filtered_com_state(
+        estimator: ComEstimator, time_s: float, position: np.ndarray, ground_z: float
+    ) -> ComState | None:
+        """A CoM of this tick's pose, filtered like the waist, for the next tick's gait."""
+        estimate = estimator.update(time_s, position)
         position, velocity = estimate.position, estimate.velocity
         if not all(map(math.isfinite, (*position.tolist(), *velocity.tolist()))):
             return None
-        zmp = measured_zmp(position, estimate.acceleration, self.config.ground_z)
+        zmp = measured_zmp(position, estimate.acceleration, ground_z)
         if not all(map(math.isfinite, zmp.tolist())):
             zmp = position[:2].copy()  # no pushing contact force: static ZMP
         return ComState(position, velocity, zmp)

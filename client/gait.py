@@ -12,7 +12,13 @@ tracked CoM state, the measured ZMP and the waist heading, asks a planner
   step then starts from standing only when neither CoM is capturable, so an
   operator who bends the trunk or shifts the pelvis over planted feet (the
   pelvis moves 0.1–0.5 m while the body's CoM stays over the soles) does not
-  make the avatar step;
+  make the avatar step. A third, the whole body's CoM (legs standing on the
+  avatar's soles), counts while the body folds at the hips: the waist and
+  the upper body moving apart, their horizontal velocities opposed, as in
+  a bend or a scoop, where the pelvis goes back as the trunk goes forward
+  and neither alone stays over the feet. A walk start or a lean moves them
+  together, and there the legs, still on the old soles, would hold the
+  whole-body CoM back and delay the first step;
 * **swing** — one foot in the air, moved by cubic Hermite interpolation from
   its lift-off state through a mid-swing waypoint (``swing_height_m`` above
   the ground, at least ``swing_lateral_m`` sideways away from the support
@@ -412,6 +418,7 @@ class Gait:
         zmp: np.ndarray,
         heading: float,
         body_com: ComState | None = None,
+        whole_body_com: ComState | None = None,
     ) -> GaitState:
         """Advance the gait to ``time_s``.
 
@@ -426,6 +433,11 @@ class Gait:
                 only when neither this CoM nor the waist's is capturable
                 over both soles. It never moves a planned step (the planner
                 always plans from the waist).
+            whole_body_com: The CoM state of the whole body, legs included
+                (the avatar's pose on its own soles), or ``None``: while
+                standing and folding (``body_com`` moving horizontally against
+                the waist), a step also waits while this CoM is capturable
+                over both soles.
 
         Returns:
             The feet, contacts, support polygon and plan of this tick.
@@ -441,12 +453,8 @@ class Gait:
             raise ValueError(f"time_s: expected a finite time in s, got {time_s}")
         if not math.isfinite(heading):
             raise ValueError(f"heading: expected a finite angle in rad, got {heading}")
-        if body_com is not None:
-            body_com = ComState(
-                _vector("body_com.position", body_com.position, 3),
-                _vector("body_com.velocity", body_com.velocity, 3),
-                _vector("body_com.zmp", body_com.zmp, 2),
-            )
+        body_com = _com_state("body_com", body_com)
+        whole_body_com = _com_state("whole_body_com", whole_body_com)
         if self._feet is not None and not time_s > self._time_s:
             raise ValueError(
                 f"time_s: expected a time after the previous tick ({self._time_s} s), got {time_s}"
@@ -461,7 +469,7 @@ class Gait:
         self._time_s = time_s
         if self._phase != "swing" and not landed:
             self._advance_double_support(
-                time_s, com_position, com_velocity, zmp, heading, body_com
+                time_s, com_position, com_velocity, zmp, heading, body_com, whole_body_com
             )
         return self._state(time_s, landed)
 
@@ -533,6 +541,7 @@ class Gait:
         zmp: np.ndarray,
         heading: float,
         body_com: ComState | None,
+        whole_body_com: ComState | None,
     ) -> None:
         feet = self._require_feet()
         if self._phase == "standing":
@@ -586,6 +595,13 @@ class Gait:
             )
             if body.status == "captured":
                 both = body
+            elif whole_body_com is not None and _folding(com_velocity, body_com.velocity):
+                whole = self._plan(
+                    whole_body_com.position, whole_body_com.velocity, whole_body_com.zmp,
+                    heading, stance, both=True,
+                )
+                if whole.status == "captured":
+                    both = whole
         if both.status == "captured":
             self._unbalanced_since_s = math.nan
             return
@@ -859,6 +875,22 @@ class Gait:
             steps=self._steps,
             landed=landed,
         )
+
+
+def _folding(waist_velocity: np.ndarray, body_velocity: np.ndarray) -> bool:
+    """Whether the waist and the upper body move apart: horizontal velocities opposed."""
+    return float(waist_velocity[0] * body_velocity[0] + waist_velocity[1] * body_velocity[1]) < 0.0
+
+
+def _com_state(name: str, state: ComState | None) -> ComState | None:
+    """``state`` with its arrays checked (shapes, finite values), or ``None``."""
+    if state is None:
+        return None
+    return ComState(
+        _vector(f"{name}.position", state.position, 3),
+        _vector(f"{name}.velocity", state.velocity, 3),
+        _vector(f"{name}.zmp", state.zmp, 2),
+    )
 
 
 def _vector(name: str, value: np.ndarray, size: int) -> np.ndarray:

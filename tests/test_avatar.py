@@ -207,3 +207,47 @@ def test_the_step_alpha_floor_follows_the_landing_rule():
         if state.plan.status == "feasible":
             alphas.append(state.plan.alpha)
     assert alphas and min(alphas) >= 0.85
+
+
+def test_the_gait_gets_the_whole_body_com_of_the_last_pose(monkeypatch):
+    avatar = Avatar(AvatarConfig())
+    passed = []
+    update = avatar.gait.update
+
+    def recording_update(*args, **kwargs):
+        passed.append(args[6] if len(args) > 6 else kwargs.get("whole_body_com"))
+        return update(*args, **kwargs)
+
+    monkeypatch.setattr(avatar.gait, "update", recording_update)
+    poses = []
+    for frame in trunk_bend()[:300]:
+        avatar.step(frame)
+        assert avatar.last_pose is not None
+        poses.append(avatar.last_pose.com.copy())
+    assert passed[0] is None  # no pose before the first tick
+    for whole, previous in zip(passed[50:], poses[49:-1], strict=True):
+        assert whole is not None
+        assert np.allclose(whole.position, previous, atol=5e-3)  # filtered, one tick old
+    # the paper's waist-only test passes neither CoM
+    waist_only = Avatar(AvatarConfig(standing_com="waist"))
+    for frame in trunk_bend()[:5]:
+        waist_only.step(frame)
+    assert waist_only._whole_body_com is None and waist_only._body_com is None
+
+
+def test_a_recorded_scoop_over_planted_feet_takes_few_steps(shared_data):
+    """``cmu02_06_bend_scoop``: the operator folds at the hips twice and steps once.
+
+    The pelvis goes back as the trunk goes forward, so neither the waist nor
+    the upper body's CoM stays capturable over the soles; the whole body's,
+    legs on the soles, does. Without it the avatar took 10 steps (8-12 over
+    body heights 1.65-1.85 m); with it 2 (2-3).
+    """
+    from client.reconstruct import reconstruct
+    from client.sources import load_recording
+
+    clip = shared_data / "mocap" / "cmu02_06_bend_scoop_iclone.csv"
+    recording = load_recording(str(clip))
+    metrics = reconstruct(recording.frames(), AvatarConfig()).metrics
+    assert metrics["truth_steps"] == 1
+    assert metrics["steps"] <= 3

@@ -229,6 +229,28 @@ def test_a_capturable_second_com_keeps_the_avatar_standing():
     assert gait.update(0.0, AHEAD, np.zeros(3), ON_RIGHT, 0.0, beyond).phase == "swing"
 
 
+def test_the_whole_body_com_keeps_a_folding_body_standing():
+    # a bend: the waist goes back past the soles, the upper body forward past them,
+    # and the whole body's CoM, legs on the soles, stays over them
+    back, forward = np.array([-0.3, 0.0, 0.0]), np.array([0.3, 0.0, 0.0])
+    upper = ComState(np.array([0.15, 0.0, 0.9]), forward, np.zeros(2))
+    whole = ComState(np.array([0.0, 0.0, 0.9]), np.zeros(3), np.zeros(2))
+    gait = standing_gait(GaitConfig(), waist_only_steps)
+    for tick in range(100):
+        state = gait.update(tick * DT, AHEAD, back, ON_RIGHT, 0.0, upper, whole)
+        assert state.phase == "standing" and state.steps == 0
+    # without the whole body's CoM the same fold steps at once
+    gait = standing_gait(GaitConfig(), waist_only_steps)
+    assert gait.update(0.0, AHEAD, back, ON_RIGHT, 0.0, upper).phase == "swing"
+    # and a body that does not fold (a walk start: both move forward) steps even with it
+    gait = standing_gait(GaitConfig(), waist_only_steps)
+    assert gait.update(0.0, AHEAD, forward, ON_RIGHT, 0.0, upper, whole).phase == "swing"
+    bad = ComState(np.zeros(3), np.zeros(3), np.zeros(3))
+    message = r"^whole_body_com.zmp: expected shape \(2,\), got \(3,\)$"
+    with pytest.raises(ValueError, match=message):
+        gait.update(1.0, AHEAD, back, ON_RIGHT, 0.0, upper, bad)
+
+
 def test_update_rejects_a_bad_second_com():
     gait = Gait(GaitConfig(), FakePlanner(captured))
     bad = ComState(np.zeros(2), np.zeros(3), np.zeros(2))
