@@ -768,6 +768,8 @@ class Gait:
         apart = math.hypot(landing[0] - stance.position[0], landing[1] - stance.position[1])
         if apart > math.hypot(length, width) + gap:  # beyond both soles' circumcircles
             return landing
+        if separated_on_stance_axes(landing, yaw, stance.position, stance.yaw, length, width, gap):
+            return landing  # the usual landing beside the stance foot, without the arrays
         stance_sole = sole_polygon(stance.position[:2], stance.yaw, length, width)
 
         def overlaps(point: np.ndarray) -> bool:
@@ -875,6 +877,47 @@ class Gait:
             steps=self._steps,
             landed=landed,
         )
+
+
+def separated_on_stance_axes(
+    point: np.ndarray,
+    yaw: float,
+    stance_position: np.ndarray,
+    stance_yaw: float,
+    length: float,
+    width: float,
+    gap: float,
+) -> bool:
+    """Whether a sole at ``point`` (turned to ``yaw``) clears the stance sole by more than ``gap``.
+
+    The separating-axis test of ``solver.polygons.polygons_overlap``
+    restricted to the stance sole's own two axes, in plain floats: along an
+    axis at an angle δ to its own, a sole of ``length`` x ``width`` reaches
+    L/2 |cos δ| + W/2 |sin δ| from its centre. ``True`` means the soles are
+    apart (the full test would say so too); ``False`` leaves the answer to it
+    (the other sole's axes may still separate them). Every swing tick asks
+    this of its landing point, where the polygon test cost ~60 us.
+
+    Args:
+        point: ``(>=2,)`` centre of the landing sole, horizontal world frame, in m.
+        yaw: Heading of the landing sole, in rad.
+        stance_position: ``(>=2,)`` centre of the stance sole, in m.
+        stance_yaw: Heading of the stance sole, in rad.
+        length: Sole length, in m.
+        width: Sole width, in m.
+        gap: Clearance required between them, in m.
+    """
+    cos_yaw, sin_yaw = math.cos(stance_yaw), math.sin(stance_yaw)
+    dx = float(point[0]) - float(stance_position[0])
+    dy = float(point[1]) - float(stance_position[1])
+    along = cos_yaw * dx + sin_yaw * dy
+    lateral = cos_yaw * dy - sin_yaw * dx
+    turn = yaw - stance_yaw
+    cos_turn, sin_turn = abs(math.cos(turn)), abs(math.sin(turn))
+    half_length, half_width = 0.5 * length, 0.5 * width
+    along_reach = half_length + half_length * cos_turn + half_width * sin_turn
+    lateral_reach = half_width + half_length * sin_turn + half_width * cos_turn
+    return abs(along) > along_reach + gap or abs(lateral) > lateral_reach + gap
 
 
 def _folding(waist_velocity: np.ndarray, body_velocity: np.ndarray) -> bool:

@@ -77,3 +77,34 @@ def test_height_variation_loop_keeps_the_zmp_covered():
 def test_avatar_rejects_an_unknown_landing_rule():
     with pytest.raises(ValueError, match="landing_rule"):
         AvatarConfig(landing_rule="whenever")
+
+
+def test_the_quick_clearance_test_changes_no_step(monkeypatch):
+    """Skipping the polygon test for soles apart on the stance axes moves no foot."""
+    import math
+
+    import numpy as np
+
+    import client.gait as gait_module
+    from solver.polygons import polygons_overlap, sole_polygon
+
+    # never "apart" where the full separating-axis test finds an overlap
+    rng = np.random.default_rng(7)
+    for _ in range(3000):
+        stance, stance_yaw = rng.uniform(-0.5, 0.5, 2), rng.uniform(-math.pi, math.pi)
+        point, yaw = stance + rng.uniform(-0.35, 0.35, 2), stance_yaw + rng.normal(0.0, 0.4)
+        if gait_module.separated_on_stance_axes(point, yaw, stance, stance_yaw, 0.25, 0.1, 0.01):
+            assert not polygons_overlap(
+                sole_polygon(point, yaw, 0.25, 0.1), sole_polygon(stance, stance_yaw, 0.25, 0.1),
+                0.01,
+            )
+    frames = load_recording(SPEC, seed=0).frames()[:1500]
+
+    def feet(states):
+        return np.array([[foot.position for foot in state.feet] for state in states])
+
+    quick = reconstruct(frames, AvatarConfig(method="cps"))
+    monkeypatch.setattr(gait_module, "separated_on_stance_axes", lambda *args: False)
+    full = reconstruct(frames, AvatarConfig(method="cps"))
+    assert np.array_equal(feet(quick.states), feet(full.states))
+    assert quick.metrics["steps"] == full.metrics["steps"] > 15
