@@ -24,11 +24,16 @@ the first, 0.933 with both.
 
 from __future__ import annotations
 
+import math
+
+import numpy as np
 import pytest
 
+import client.gait as gait_module
 from client.avatar import AvatarConfig
 from client.reconstruct import reconstruct
 from client.sources import load_recording
+from solver.polygons import polygons_overlap, sole_polygon
 
 SPEC = "synthetic:figure8"
 
@@ -81,13 +86,6 @@ def test_avatar_rejects_an_unknown_landing_rule():
 
 def test_the_quick_clearance_test_changes_no_step(monkeypatch):
     """Skipping the polygon test for soles apart on the stance axes moves no foot."""
-    import math
-
-    import numpy as np
-
-    import client.gait as gait_module
-    from solver.polygons import polygons_overlap, sole_polygon
-
     # never "apart" where the full separating-axis test finds an overlap
     rng = np.random.default_rng(7)
     for _ in range(3000):
