@@ -124,7 +124,7 @@ class GaitConfig:
         transfer_speed_mps: ZMP speed above which the weight is moving from
             one foot to the other, in m/s. The landing also reads the
             transfer's direction then (``transfer_line_reach_m``): just
-            above the stance roll (0.15 m/s median, 0.6-0.7 m/s 99th
+            above the stance roll (0.15 m/s median, 0.63-0.74 m/s 99th
             percentile 0.1-0.3 s into a swing on the synthetic double loop)
             the roll still bends the ZMP's velocity away from the walker's
             new foot. Measured with ``cps``, seeds 0-5, double loop / with
