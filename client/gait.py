@@ -43,7 +43,9 @@ tracked CoM state, the measured ZMP and the waist heading, asks a planner
   weight has moved onto the new stance foot (the ZMP inside its sole, or,
   with the ``"transfer"`` rule, the ZMP settled nearer to it than to the
   other foot), or at the latest after ``double_support_max_s``; when the CoM
-  is captured the avatar stands.
+  is captured the avatar stands. A walk that stops this way first closes
+  its stance (``closing_stagger_m``): a rear foot left behind steps beside
+  the front one, as a walker's last step does.
 
 The first step from standing lifts the foot farthest from the ZMP. Feet yaw
 follows the waist heading: a swinging foot turns to the heading it lands
@@ -159,6 +161,20 @@ class GaitConfig:
             ZMP's line) whose sole would overlap the stance sole moves
             sideways until it clears it (``bandai1_dance_63s`` had 10-13 of
             71-79 landings on the other sole).
+        closing_stagger_m: A walk that stops closes its stance: when a double
+            support ends with the CoM captured over the front sole and the
+            rear foot at least this far behind it (along the front foot's
+            heading), the rear foot steps beside the front one
+            (``stance_width_m`` apart) over ``step_min_s`` instead of the
+            avatar standing in its last stride, in m; 0 turns it off. A
+            walker settles with its feet side by side and its CoM between
+            them, outside a staggered stance: on the synthetic straight
+            walk, seeds 0-2, the last stance left 19 ticks uncovered with
+            ``cps`` (9-17 with the capture point), none with the closing
+            step.
+        closing_walk_steps: Transfer-timed landings in a row (a walk) before
+            a stance is closed; a spurious step or two while standing (the
+            ``cmu02_06_bend_scoop`` clip) closes nothing.
     """
 
     sole_length_m: float = 0.25
@@ -181,6 +197,8 @@ class GaitConfig:
     walking_speed_mps: float = 0.3
     transfer_line_reach_m: float = 0.125
     sole_clearance_m: float = 0.01
+    closing_stagger_m: float = 0.10
+    closing_walk_steps: int = 3
 
     def __post_init__(self) -> None:
         positive = (
@@ -206,10 +224,17 @@ class GaitConfig:
         for name in (
             "double_support_min_s", "double_support_max_s", "weight_margin_m", "step_delay_s",
             "hover_height_m", "walking_speed_mps", "transfer_line_reach_m", "sole_clearance_m",
+            "closing_stagger_m",
         ):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
                 raise ValueError(f"{name}: expected a finite value >= 0, got {value}")
+        if isinstance(self.closing_walk_steps, bool) or not isinstance(
+            self.closing_walk_steps, int
+        ) or self.closing_walk_steps < 1:
+            raise ValueError(
+                f"closing_walk_steps: expected an integer >= 1, got {self.closing_walk_steps!r}"
+            )
         if self.step_max_s < self.step_min_s:
             raise ValueError(
                 f"step_max_s: expected >= step_min_s ({self.step_min_s}), got {self.step_max_s}"
@@ -253,6 +278,7 @@ class GaitConfig:
                 "hover_height_m",
                 "transfer_line_reach_m",
                 "sole_clearance_m",
+                "closing_stagger_m",
             )
         }
         values.update(overrides)
@@ -394,6 +420,9 @@ class Gait:
         self._zmp_speed = 0.0
         self._zmp_velocity = (0.0, 0.0)
         self._steps = 0
+        self._walking_landings = 0
+        self._closing = False
+        self._standing_since_s = -math.inf
         self._last_plan: StepPlan | None = None
         self._sole_cache: dict[
             int, tuple[tuple[float, float, float], tuple[np.ndarray, np.ndarray, np.ndarray]]
@@ -574,14 +603,15 @@ class Gait:
             if weight_moved and elapsed >= self._double_support_s:
                 single = self._plan(*state, stance, both=False)
                 if single.status == "captured":
-                    self._phase = "standing"
+                    if not self._close_stance(time_s, swing, stance, heading):
+                        self._stand(time_s)
                 else:
                     self._lift_off(time_s, swing, single, stance, heading)
                 return
             both = self._plan(*state, stance, both=True)
             if elapsed >= self.config.double_support_max_s:
                 if both.status == "captured":
-                    self._phase = "standing"
+                    self._stand(time_s)
                 else:
                     self._lift_off(
                         time_s, swing, self._plan(*state, stance, both=False), stance, heading
@@ -612,7 +642,14 @@ class Gait:
             return
         if weight_moved or waited >= self.config.step_delay_s + self.config.double_support_max_s:
             self._unbalanced_since_s = math.nan
+            if time_s - self._standing_since_s > self.config.double_support_max_s:
+                self._walking_landings = 0  # a new walk, not a walk's brief pause
             self._lift_off(time_s, swing, self._plan(*state, stance, both=False), stance, heading)
+
+    def _stand(self, time_s: float) -> None:
+        """Both feet stay down from ``time_s`` until the CoM needs a step."""
+        self._phase = "standing"
+        self._standing_since_s = time_s
 
     def _plan(
         self,
@@ -632,8 +669,13 @@ class Gait:
     def _lift_off(
         self, time_s: float, swing: int, plan: StepPlan, stance: int, heading: float
     ) -> None:
-        feet = self._require_feet()
-        foot = feet[swing]
+        self._lift(time_s, swing, stance)
+        self._landing = self._landing_point(plan, self._require_feet()[stance], swing, heading)
+        self._landing_time_s = self._bounded_landing_time(time_s, plan)
+
+    def _lift(self, time_s: float, swing: int, stance: int) -> None:
+        """The foot ``swing`` leaves the ground: the swing phase starts at ``time_s``."""
+        foot = self._require_feet()[swing]
         foot.in_contact = False
         foot.velocity = np.zeros(3)
         self._phase = "swing"
@@ -642,8 +684,38 @@ class Gait:
         self._lift_time_s = time_s
         self._lift_position = foot.position.copy()
         self._lift_yaw = foot.yaw
-        self._landing = self._landing_point(plan, feet[stance], swing, heading)
-        self._landing_time_s = self._bounded_landing_time(time_s, plan)
+
+    def _close_stance(self, time_s: float, swing: int, stance: int, heading: float) -> bool:
+        """Start the closing step of a walk that stops; whether it did.
+
+        After ``closing_walk_steps`` walking landings in a row, a rear foot
+        at least ``closing_stagger_m`` behind the front one (along the front
+        foot's heading) lifts and is sent beside it (``stance_width_m`` to
+        its side, across the waist heading), landing ``step_min_s`` later
+        without waiting for a weight transfer (there is none). The plan
+        said the CoM is captured over the front sole, so the step only adds
+        support; should the CoM move on, the next tick's plan retargets the
+        swing like any other.
+        """
+        config = self.config
+        if config.closing_stagger_m <= 0.0 or self._walking_landings < config.closing_walk_steps:
+            return False
+        feet = self._require_feet()
+        front, rear = feet[stance], feet[swing]
+        behind = math.cos(front.yaw) * (front.position[0] - rear.position[0]) + math.sin(
+            front.yaw
+        ) * (front.position[1] - rear.position[1])
+        if behind < config.closing_stagger_m:
+            return False
+        side = 1.0 if swing == LEFT else -1.0
+        left = np.array([-math.sin(heading), math.cos(heading), 0.0])
+        landing = front.position + side * config.stance_width_m * left
+        landing[2] = config.ground_z
+        self._lift(time_s, swing, stance)
+        self._landing = self._clear_of_stance(landing, heading, front, swing)
+        self._landing_time_s = time_s + config.step_min_s
+        self._closing = True
+        return True
 
     def _advance_swing(
         self,
@@ -656,7 +728,7 @@ class Gait:
         feet = self._require_feet()
         swing, stance = self._swing, self._stance
         half_tick = 0.5 * (time_s - self._time_s)
-        transfer_rule = self._transfer_rule(com_velocity)
+        transfer_rule = self._transfer_rule(com_velocity) and not self._closing
         if transfer_rule:
             # land as the weight starts to leave the support foot, or at the latest bound
             elapsed = time_s - self._lift_time_s + _TIME_TOLERANCE_S
@@ -669,6 +741,7 @@ class Gait:
             due = time_s >= self._landing_time_s - half_tick
         plan = self._plan(com_position, com_velocity, zmp, heading, stance, both=False)
         if plan.status != "captured":
+            self._closing = False  # the CoM moves on: a step like any other
             self._landing = self._landing_point(plan, feet[stance], swing, heading)
             if not due:
                 landing_time = self._bounded_landing_time(time_s, plan)
@@ -692,6 +765,8 @@ class Gait:
             foot.yaw = wrap_angle(heading)
             foot.in_contact = True
             self._steps += 1
+            self._walking_landings = self._walking_landings + 1 if transfer_rule else 0
+            self._closing = False
             self._phase = "double_support"
             self._stance = swing
             self._swing = -1

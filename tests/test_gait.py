@@ -401,6 +401,8 @@ def test_for_body_scales_lengths_with_height():
     config = GaitConfig.for_body(1.5)
     assert config.sole_length_m == pytest.approx(0.25 * 1.5 / 1.75)
     assert config.transfer_line_reach_m == pytest.approx(0.125 * 1.5 / 1.75)
+    assert config.closing_stagger_m == pytest.approx(0.10 * 1.5 / 1.75)
+    assert config.closing_walk_steps == 3
     assert config.step_min_s == 0.3
     assert GaitConfig.for_body(1.5, step_max_s=0.7).step_max_s == 0.7
 
@@ -601,5 +603,89 @@ def test_walking_double_support_ends_when_the_zmp_settles_nearer_the_new_foot():
      ("sole_clearance_m", -0.01)],
 )
 def test_transfer_rule_settings_are_validated(field, value):
+    with pytest.raises(ValueError, match=field):
+        GaitConfig(**{field: value})
+
+
+def walk_then_stop(stop_x: float = 0.8):
+    """Steps of 0.3 m ahead while walking; captured once the stance foot is past ``stop_x``."""
+    forward = step_ahead(0.3, 0.45)
+
+    def rule(planner_input: PlannerInput) -> tuple[str, np.ndarray, float]:
+        if planner_input.support_centre[0] > stop_x:
+            return "captured", np.zeros(3), 0.0
+        return forward(planner_input)
+
+    return rule
+
+
+def landings(states):
+    return [(k, state.stance_foot, state.feet[state.stance_foot].position.copy())
+            for k, state in enumerate(states) if state.landed]
+
+
+def test_a_walk_that_stops_closes_its_stance_beside_the_front_foot():
+    config = GaitConfig(closing_walk_steps=3)
+    gait = Gait(config, FakePlanner(walk_then_stop()))
+    states = run(gait, 400, zmp="stance", velocity=WALKING)
+    steps = landings(states)
+    # three walking steps of 0.3 m (x = 0.3, 0.6, 0.9), then the rear foot closes beside
+    assert [round(float(p[0]), 6) for _, _, p in steps[:3]] == [0.3, 0.6, 0.9]
+    assert len(steps) == 4
+    closing_tick, closing_foot, closing_at = steps[3]
+    front = states[-1].feet[1 - closing_foot].position
+    assert closing_foot == RIGHT
+    assert np.allclose(closing_at, front + np.array([0.0, -config.stance_width_m, 0.0]))
+    lift = max(k for k in range(closing_tick) if states[k].phase != "swing") + 1
+    # lands at the shortest step without waiting for a weight transfer that never comes
+    assert (closing_tick - lift) * DT == pytest.approx(config.step_min_s, abs=DT)
+    assert states[-1].phase == "standing"
+    assert all(foot.in_contact for foot in states[-1].feet)
+
+
+@pytest.mark.parametrize(
+    "config",
+    [GaitConfig(closing_stagger_m=0.0), GaitConfig(closing_walk_steps=4),
+     GaitConfig(closing_stagger_m=0.35)],
+    ids=["off", "walk too short", "stance not staggered enough"],
+)
+def test_no_closing_step_when_off_after_a_short_walk_or_a_small_stagger(config):
+    gait = Gait(config, FakePlanner(walk_then_stop()))
+    states = run(gait, 400, zmp="stance", velocity=WALKING)
+    assert len(landings(states)) == 3
+    assert states[-1].phase == "standing"
+
+
+def test_a_pause_longer_than_a_double_support_starts_a_new_walk_count():
+    """Two steps, a standstill, one more step: three landings, but not one walk."""
+    config = GaitConfig(closing_walk_steps=3)
+    paused = {"until": math.inf}
+    forward = step_ahead(0.3, 0.45)
+    planner = FakePlanner(captured)
+
+    def rule(planner_input: PlannerInput) -> tuple[str, np.ndarray, float]:
+        x = planner_input.support_centre[0]
+        both = len(planner_input.support_polygon) > 4
+        if x > 0.8:
+            return "captured", np.zeros(3), 0.0
+        if x > 0.5 and planner.now < paused["until"]:
+            if both and not math.isfinite(paused["until"]):
+                paused["until"] = planner.now + 2.0  # stand 2 s over both feet
+            return "captured", np.zeros(3), 0.0
+        return forward(planner_input)
+
+    planner.rule = rule
+    gait = Gait(config, planner)
+    states = run(gait, 600, zmp="stance", velocity=WALKING)
+    assert any(state.phase == "standing" for state in states[150:300])
+    assert len(landings(states)) == 3  # the third landing counts as a walk's first
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("closing_stagger_m", -0.1), ("closing_stagger_m", math.nan), ("closing_walk_steps", 0),
+     ("closing_walk_steps", 2.5), ("closing_walk_steps", True)],
+)
+def test_closing_step_settings_are_validated(field, value):
     with pytest.raises(ValueError, match=field):
         GaitConfig(**{field: value})

@@ -31,7 +31,9 @@ import pytest
 
 import client.gait as gait_module
 from client.avatar import AvatarConfig
+from client.metrics import zmp_inside
 from client.reconstruct import reconstruct
+from client.reference import reference_zmp
 from client.sources import load_recording
 from solver.polygons import polygons_overlap, sole_polygon
 
@@ -106,3 +108,43 @@ def test_the_quick_clearance_test_changes_no_step(monkeypatch):
     full = reconstruct(frames, AvatarConfig(method="cps"))
     assert np.array_equal(feet(quick.states), feet(full.states))
     assert quick.metrics["steps"] == full.metrics["steps"] > 15
+
+
+def _stop(monkeypatch, closing_stagger_m: float | None):
+    """The synthetic straight walk, seed 0, its last 2.5 s: trace, reference ZMP, last feet."""
+    if closing_stagger_m is not None:
+        for_body = gait_module.GaitConfig.for_body
+        monkeypatch.setattr(
+            gait_module.GaitConfig, "for_body",
+            classmethod(lambda cls, height, **kw: for_body(
+                height, closing_stagger_m=closing_stagger_m, **kw
+            )),
+        )
+    frames = load_recording("synthetic:figure8?size=60&duration=20", seed=0).frames()
+    run = reconstruct(frames, AvatarConfig(method="cps"))
+    trace = run.trace
+    zmp = reference_zmp(trace.times, trace.waist_positions, trace.ground_z)
+    last = trace.times > trace.times[-1] - 2.5
+    uncovered = int((~zmp_inside(zmp[last], [p for p, keep in zip(trace.support_polygons, last)
+                                             if keep])).sum())
+    feet = trace.feet_positions[-1, :, :2]
+    yaw = float(trace.feet_yaw[-1, 0])
+    stagger = abs(float((feet[0] - feet[1]) @ np.array([math.cos(yaw), math.sin(yaw)])))
+    return run.metrics, uncovered, stagger
+
+
+def test_a_walk_that_stops_closes_its_stance(monkeypatch):
+    """The walker settles with its feet side by side; the avatar's last step joins them.
+
+    Without the closing step the avatar stood in its last stride (the rear
+    foot 0.26 m behind the front one) and the walker's CoM settled outside
+    that staggered stance: 19 ticks of the last 2.5 s uncovered.
+    """
+    closed, closed_uncovered, closed_stagger = _stop(monkeypatch, None)
+    assert closed_stagger < 0.05
+    assert closed_uncovered <= 2
+    assert 0.9 <= closed["step_count_ratio"] <= 1.1
+    open_, open_uncovered, open_stagger = _stop(monkeypatch, 0.0)
+    assert open_stagger > 0.2
+    assert open_uncovered >= closed_uncovered + 10
+    assert closed["contact_stability"] > open_["contact_stability"]
