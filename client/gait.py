@@ -170,7 +170,7 @@ class GaitConfig:
             walker settles with its feet side by side and its CoM between
             them, outside a staggered stance: on the synthetic straight
             walk, seeds 0-2, the last stance left 19 ticks uncovered with
-            ``cps`` (9-17 with the capture point), none with the closing
+            ``cps`` (9-17 with the capture point), 0-1 with the closing
             step.
         closing_walk_steps: Transfer-timed landings in a row (a walk) before
             a stance is closed; a spurious step or two while standing (the

@@ -125,8 +125,8 @@ def _stop(monkeypatch, closing_stagger_m: float | None):
     trace = run.trace
     zmp = reference_zmp(trace.times, trace.waist_positions, trace.ground_z)
     last = trace.times > trace.times[-1] - 2.5
-    uncovered = int((~zmp_inside(zmp[last], [p for p, keep in zip(trace.support_polygons, last)
-                                             if keep])).sum())
+    polygons = [trace.support_polygons[index] for index in np.flatnonzero(last)]
+    uncovered = int((~zmp_inside(zmp[last], polygons)).sum())
     feet = trace.feet_positions[-1, :, :2]
     yaw = float(trace.feet_yaw[-1, 0])
     stagger = abs(float((feet[0] - feet[1]) @ np.array([math.cos(yaw), math.sin(yaw)])))
