@@ -162,11 +162,12 @@ class GaitConfig:
             sideways until it clears it (``bandai1_dance_63s`` had 10-13 of
             71-79 landings on the other sole).
         closing_stagger_m: A walk that stops closes its stance: when a double
-            support ends with the CoM captured over the front sole and the
-            rear foot at least this far behind it (along the front foot's
-            heading), the rear foot steps beside the front one
-            (``stance_width_m`` apart) over ``step_min_s`` instead of the
-            avatar standing in its last stride, in m; 0 turns it off. A
+            support ends with the CoM captured over the new stance sole and
+            the other foot at least this far behind it (or ahead, walking
+            backwards; along the stance foot's heading), that foot steps
+            beside the stance foot (``stance_width_m`` apart) over
+            ``step_min_s`` instead of the avatar standing in its last
+            stride, in m; 0 turns it off. A
             walker settles with its feet side by side and its CoM between
             them, outside a staggered stance: on the synthetic straight
             walk, seeds 0-2, the last stance left 19 ticks uncovered with
@@ -688,9 +689,10 @@ class Gait:
     def _close_stance(self, time_s: float, swing: int, stance: int, heading: float) -> bool:
         """Start the closing step of a walk that stops; whether it did.
 
-        After ``closing_walk_steps`` walking landings in a row, a rear foot
-        at least ``closing_stagger_m`` behind the front one (along the front
-        foot's heading) lifts and is sent beside it (``stance_width_m`` to
+        After ``closing_walk_steps`` walking landings in a row, the other
+        foot, at least ``closing_stagger_m`` behind the stance foot (or ahead
+        of it, after a walk backwards; along the stance foot's heading),
+        lifts and is sent beside it (``stance_width_m`` to
         its side, across the waist heading), landing ``step_min_s`` later
         without waiting for a weight transfer (there is none). The plan
         said the CoM is captured over the front sole, so the step only adds
@@ -702,10 +704,10 @@ class Gait:
             return False
         feet = self._require_feet()
         front, rear = feet[stance], feet[swing]
-        behind = math.cos(front.yaw) * (front.position[0] - rear.position[0]) + math.sin(
+        stagger = math.cos(front.yaw) * (front.position[0] - rear.position[0]) + math.sin(
             front.yaw
         ) * (front.position[1] - rear.position[1])
-        if behind < config.closing_stagger_m:
+        if abs(stagger) < config.closing_stagger_m:
             return False
         side = 1.0 if swing == LEFT else -1.0
         left = np.array([-math.sin(heading), math.cos(heading), 0.0])

@@ -607,12 +607,16 @@ def test_transfer_rule_settings_are_validated(field, value):
         GaitConfig(**{field: value})
 
 
-def walk_then_stop(stop_x: float = 0.8):
-    """Steps of 0.3 m ahead while walking; captured once the stance foot is past ``stop_x``."""
-    forward = step_ahead(0.3, 0.45)
+def walk_then_stop(stop_x: float = 0.8, length: float = 0.3):
+    """Steps of ``length`` along x while walking; captured once the stance foot is past ``stop_x``.
+
+    A negative ``length`` walks backwards (the heading stays +x), stopping
+    once the stance foot is past ``-stop_x``.
+    """
+    forward = step_ahead(length, 0.45)
 
     def rule(planner_input: PlannerInput) -> tuple[str, np.ndarray, float]:
-        if planner_input.support_centre[0] > stop_x:
+        if math.copysign(1.0, length) * planner_input.support_centre[0] > stop_x:
             return "captured", np.zeros(3), 0.0
         return forward(planner_input)
 
@@ -641,6 +645,18 @@ def test_a_walk_that_stops_closes_its_stance_beside_the_front_foot():
     assert (closing_tick - lift) * DT == pytest.approx(config.step_min_s, abs=DT)
     assert states[-1].phase == "standing"
     assert all(foot.in_contact for foot in states[-1].feet)
+
+
+def test_a_walk_backwards_that_stops_closes_its_stance_too():
+    config = GaitConfig(closing_walk_steps=3)
+    gait = Gait(config, FakePlanner(walk_then_stop(length=-0.3)))
+    states = run(gait, 400, zmp="stance", velocity=-WALKING)
+    steps = landings(states)
+    assert [round(float(p[0]), 6) for _, _, p in steps[:3]] == [-0.3, -0.6, -0.9]
+    assert len(steps) == 4
+    _, closing_foot, closing_at = steps[3]
+    front = states[-1].feet[1 - closing_foot].position
+    assert np.allclose(closing_at, front + np.array([0.0, -config.stance_width_m, 0.0]))
 
 
 @pytest.mark.parametrize(
