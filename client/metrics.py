@@ -222,12 +222,15 @@ class TruthStep:
         start_time_s: First time of the foot-flat interval, in s.
         end_time_s: Last time of the foot-flat interval, in s.
         position: ``(2,)`` mean horizontal foot position (ankle and toe), in m.
+        lift_time_s: Last time of the same foot's previous foot-flat interval
+            (the foot leaves it for this step), in s; NaN when unknown.
     """
 
     foot: int
     start_time_s: float
     end_time_s: float
     position: np.ndarray
+    lift_time_s: float = math.nan
 
 
 def zmp_inside(zmp: np.ndarray, support_polygons: Sequence[np.ndarray]) -> np.ndarray:
@@ -340,6 +343,7 @@ def truth_footsteps(times: np.ndarray, truth: np.ndarray) -> list[TruthStep]:
         flat = (speeds.min(axis=0) < 0.25) & (speeds.max(axis=0) < 0.5)
         flat = _close_gaps(flat, rate, 0.06)
         previous: np.ndarray | None = None
+        previous_end_s = math.nan
         horizontal = np.mean([point[:, :2] for point in points], axis=0)
         for start, stop in runs(flat):
             if (stop - start) / rate < 0.08:
@@ -347,9 +351,13 @@ def truth_footsteps(times: np.ndarray, truth: np.ndarray) -> list[TruthStep]:
             position = horizontal[start:stop].mean(axis=0)
             if previous is not None and np.hypot(*(position - previous)) >= 0.10:
                 steps.append(
-                    TruthStep(foot, float(times[start]), float(times[stop - 1]), position)
+                    TruthStep(
+                        foot, float(times[start]), float(times[stop - 1]), position,
+                        previous_end_s,
+                    )
                 )
             previous = position
+            previous_end_s = float(times[stop - 1])
     return sorted(steps, key=lambda step: step.start_time_s)
 
 
@@ -357,7 +365,8 @@ def standing_mask(trace: Trace, truth_steps: Sequence[TruthStep] | None = None) 
     """Per tick, whether the operator stands (makes no step) around that tick.
 
     With recorded feet: no truth footstep's swing (from the foot's previous
-    foot-flat to the new one) within ``STANDING_WINDOW_S``. Without: the
+    foot-flat to the new one, and at least the second before the new one)
+    within ``STANDING_WINDOW_S``. Without: the
     reference-filtered waist moves slower than ``STANDING_SPEED_M_S`` for the
     whole window.
 
@@ -369,8 +378,12 @@ def standing_mask(trace: Trace, truth_steps: Sequence[TruthStep] | None = None) 
     if trace.has_truth:
         steps = truth_footsteps(times, trace.truth) if truth_steps is None else truth_steps
         for step in steps:
-            # the swing ends at the start of the foot-flat; it takes well under a second
-            begin = step.start_time_s - 1.0 - STANDING_WINDOW_S
+            # the swing ends at the start of the foot-flat and begins when the foot left
+            # its previous one; at least the second before counts (the foot-flat test
+            # may end a stance late or split one), longer where the foot stayed up longer
+            # (a dancer's circling foot, a hop): the operator stood on one foot, not still
+            lift = step.lift_time_s if math.isfinite(step.lift_time_s) else math.inf
+            begin = min(lift, step.start_time_s - 1.0) - STANDING_WINDOW_S
             end = step.start_time_s + STANDING_WINDOW_S
             standing[(times >= begin) & (times <= end)] = False
         return standing

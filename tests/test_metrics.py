@@ -268,3 +268,34 @@ def test_body_com_offsets_compare_the_segment_mass_com_with_the_tracked_waist():
     with pytest.raises(ValueError) as raised:
         Trace(**{**trace.__dict__, "body_com_positions": body[:5]})
     assert str(raised.value) == "body_com_positions: expected shape (100, 3), got (5, 3)"
+
+
+def test_a_foot_held_up_for_seconds_before_its_step_is_not_standing():
+    """The operator stands on one foot while the other is up: not standing still.
+
+    A dancer circles a foot in the air for 2.5 s before setting it down 0.3 m
+    away; the mask once took every swing to last at most a second, and
+    counted the first 1.5 s of that one as standing.
+    """
+    count = 700
+    truth = np.zeros((count, 4, 3))
+    truth[:, 0, 1], truth[:, 1, 1] = 0.08, -0.08
+    lift, land = 100, 350  # the right foot is up from 1.0 s to 3.5 s
+    for index in range(lift, land):
+        share = (index - lift + 1) / (land - lift)
+        turn = 4.0 * math.pi * share  # two circles of 0.15 m radius: 0.75 m/s
+        truth[index, 1, 0] = 0.3 * share + 0.15 * math.sin(turn)
+        truth[index, 1, 1] = -0.08 - 0.15 * (1.0 - math.cos(turn))
+        truth[index, 1, 2] = 0.1 * math.sin(math.pi * share)
+    truth[land:, 1, 0] = 0.3
+    truth[:, 2:4] = truth[:, 0:2] + np.array([0.15, 0.0, 0.0])
+    trace = make_trace(count, truth=truth)
+    steps = truth_footsteps(trace.times, truth)
+    assert len(steps) == 1
+    assert steps[0].lift_time_s == pytest.approx(lift * DT, abs=0.05)  # 50 ms smoothing
+    mask = standing_mask(trace)
+    up = (trace.times > lift * DT) & (trace.times < land * DT)
+    assert not mask[up].any()
+    # still before the lift (beyond the window) and after the landing's window
+    assert mask[trace.times < lift * DT - 0.6].all()
+    assert mask[trace.times > land * DT + 0.6].all()
