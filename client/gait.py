@@ -167,12 +167,11 @@ class GaitConfig:
             backwards; along the stance foot's heading), that foot steps
             beside the stance foot (``stance_width_m`` apart) over
             ``step_min_s`` instead of the avatar standing in its last
-            stride, in m; 0 turns it off. A
-            walker settles with its feet side by side and its CoM between
-            them, outside a staggered stance: on the synthetic straight
-            walk, seeds 0-2, the last stance left 19 ticks uncovered with
-            ``cps`` (9-17 with the capture point), 0-1 with the closing
-            step.
+            stride, in m; 0 turns it off. A walker settles with its feet
+            side by side and its CoM between them, outside a staggered
+            stance: on the synthetic straight walk, seeds 0-2, the last
+            stance left 19 ticks uncovered with ``cps`` (9-17 with the
+            capture point), 0-1 with the closing step.
         closing_walk_steps: Transfer-timed landings in a row (a walk) before
             a stance is closed; a spurious step or two while standing (the
             ``cmu02_06_bend_scoop`` clip) closes nothing.
@@ -692,29 +691,28 @@ class Gait:
         After ``closing_walk_steps`` walking landings in a row, the other
         foot, at least ``closing_stagger_m`` behind the stance foot (or ahead
         of it, after a walk backwards; along the stance foot's heading),
-        lifts and is sent beside it (``stance_width_m`` to
-        its side, across the waist heading), landing ``step_min_s`` later
-        without waiting for a weight transfer (there is none). The plan
-        said the CoM is captured over the front sole, so the step only adds
-        support; should the CoM move on, the next tick's plan retargets the
-        swing like any other.
+        lifts and is sent beside it (``stance_width_m`` to its side, across
+        the waist heading), landing ``step_min_s`` later without waiting for
+        a weight transfer (there is none). The plan said the CoM is captured
+        over the stance sole, so the step only adds support; should the CoM
+        move on, the next tick's plan retargets the swing like any other.
         """
         config = self.config
         if config.closing_stagger_m <= 0.0 or self._walking_landings < config.closing_walk_steps:
             return False
         feet = self._require_feet()
-        front, rear = feet[stance], feet[swing]
-        stagger = math.cos(front.yaw) * (front.position[0] - rear.position[0]) + math.sin(
-            front.yaw
-        ) * (front.position[1] - rear.position[1])
+        planted, other = feet[stance], feet[swing]
+        stagger = math.cos(planted.yaw) * (planted.position[0] - other.position[0]) + math.sin(
+            planted.yaw
+        ) * (planted.position[1] - other.position[1])
         if abs(stagger) < config.closing_stagger_m:
             return False
         side = 1.0 if swing == LEFT else -1.0
         left = np.array([-math.sin(heading), math.cos(heading), 0.0])
-        landing = front.position + side * config.stance_width_m * left
+        landing = planted.position + side * config.stance_width_m * left
         landing[2] = config.ground_z
         self._lift(time_s, swing, stance)
-        self._landing = self._clear_of_stance(landing, heading, front, swing)
+        self._landing = self._clear_of_stance(landing, heading, planted, swing)
         self._landing_time_s = time_s + config.step_min_s
         self._closing = True
         return True
