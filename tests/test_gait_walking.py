@@ -111,7 +111,7 @@ def test_the_quick_clearance_test_changes_no_step(monkeypatch):
 
 
 def _stop(monkeypatch, closing_stagger_m: float | None):
-    """The synthetic straight walk, seed 0, its last 2.5 s: trace, reference ZMP, last feet."""
+    """Straight walk, seed 0: metrics, uncovered ticks of the last 2.5 s, final stagger (m)."""
     if closing_stagger_m is not None:
         for_body = gait_module.GaitConfig.for_body
         monkeypatch.setattr(
