@@ -147,6 +147,67 @@ def test_spine_flexion_shrinks_the_chain_monotonically_and_aims_the_head():
     np.testing.assert_allclose(head, target, atol=1e-6)
 
 
+
+def _orthonormal(rows):
+    u, _, vt = np.linalg.svd(np.array(rows, dtype=float).reshape(3, 3))
+    return tuple((u @ vt).reshape(-1))
+
+
+def _arm_wrist(clavicle, shoulder, angles, upper_arm_length, forearm_length):
+    """Wrist of a left arm's shoulder and elbow angles (clavicle at rest), m."""
+    upper_arm = scalar.matmul(
+        clavicle,
+        scalar.joint_rotation(analytic._SHOULDER_AXES, analytic._SHOULDER_SIGNS, angles[:3]),
+    )
+    elbow = scalar.add(shoulder, scalar.apply(upper_arm, (0.0, upper_arm_length, 0.0)))
+    forearm = scalar.matmul(upper_arm, scalar.axis_rotation(2, -angles[3]))
+    return scalar.add(elbow, scalar.apply(forearm, (0.0, forearm_length, 0.0)))
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_a_wrist_at_the_shoulder_does_not_send_the_arm_away(monkeypatch, compiled):
+    # A hand washing the other shoulder (a 1.91 m body, mirrored right arm): the wrist
+    # 8 cm from the shoulder, closer than the elbow's 150 degrees let the arm fold
+    # (15.7 cm), so every swivel misses by 7.8 cm. The shoulder limits pass at each;
+    # one far swivel clipped them least but put the forearm out straight (elbow 0),
+    # 0.61 m from the target, and won while the elbow's clip did not count.
+    if compiled and not analytic.ANALYTIC_COMPILED:
+        pytest.skip("client.body._analytic is not built (no compiler)")
+    if not compiled:
+        monkeypatch.setattr(analytic, "arm_from_pole", analytic.arm_from_pole_python)
+    thorax_position = (0.0905, -0.1264, 1.3644)
+    thorax = _orthonormal(
+        (-0.4235, -0.9022, -0.0819, 0.8936, -0.4308, 0.1259, -0.1489, -0.0198, 0.9887)
+    )
+    clavicle_offset, clavicle_vector = (0.0, 0.0, 0.2662), (0.0, 0.1914, -0.0785)
+    upper_arm_length, forearm_length = 0.3097, 0.2956
+    wrist = (-0.0374, -0.1346, 1.5582)
+    hand = _orthonormal(
+        (-0.0895, 0.6636, -0.7427, -0.3742, -0.7135, -0.5923, -0.923, 0.2249, 0.3122)
+    )
+    lower = [-0.3491, -0.1745, -1.9199, -1.0472, -1.5708, 0.0, -0.3491, -1.2217, -0.6109]
+    upper = [0.4363, 0.6109, 1.9199, 2.3562, 1.5708, 2.618, 2.7925, 1.3963, 0.4363]
+    previous = [0.0, 0.0, 0.2726, 1.6549, -0.4767, 2.618, -0.3491, -0.1454, 0.0581]
+    angles, swivel = solve_arm(
+        thorax_position, thorax, clavicle_offset, clavicle_vector, upper_arm_length,
+        forearm_length, wrist, hand, lower, upper, -1.6, previous,
+    )
+    assert angles[:2] == [0.0, 0.0]  # within reach: the clavicle stays at rest
+    shoulder = scalar.add(
+        scalar.add(thorax_position, scalar.apply(thorax, clavicle_offset)),
+        scalar.apply(thorax, clavicle_vector),
+    )
+    folded = math.sqrt(
+        upper_arm_length**2 + forearm_length**2
+        + 2.0 * upper_arm_length * forearm_length * math.cos(upper[5])
+    )
+    unavoidable = folded - math.dist(shoulder, wrist)
+    reached = _arm_wrist(thorax, shoulder, angles[2:6], upper_arm_length, forearm_length)
+    assert angles[5] == pytest.approx(upper[5])  # folded as far as the elbow goes
+    assert math.dist(reached, wrist) < unavoidable + 0.01
+    assert swivel < 0.0  # last tick's side
+
+
 # -- the compiled twins (client/body/_analytic.c) --------------------------------------------
 
 needs_kernel = pytest.mark.skipif(

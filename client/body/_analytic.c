@@ -3,7 +3,7 @@
  * solve_leg: analytic.solve_leg (hip 3, knee 1, ankle 3 angles of a left leg
  * and its joint centres). arm_from_pole: analytic._arm_from_pole (shoulder 3,
  * elbow 1, forearm 1, wrist 2 angles for one elbow pole, and how far the
- * shoulder and wrist angles were clipped). The swivel search around
+ * shoulder, elbow and wrist angles were clipped). The swivel search around
  * arm_from_pole, the clavicle and the mirroring of right limbs stay in
  * Python: they run once per limb, the twins are what they call.
  *
@@ -504,7 +504,17 @@ static PyObject *arm_from_pole(PyObject *self, PyObject *args, PyObject *kwargs)
     double forearm_direction[3];
     sub(wrist, elbow, tmp);
     apply_transpose(upper_arm, tmp, forearm_direction);
-    double elbow_angle = clip(atan2(forearm_direction[0], forearm_direction[1]), lower[5], upper[5]);
+    double elbow_wanted = atan2(forearm_direction[0], forearm_direction[1]);
+    double elbow_angle = clip(elbow_wanted, lower[5], upper[5]);
+    /* the elbow's clip beyond the one the target's distance forces, as in Python */
+    double forearm_unit[3], normal[3];
+    sub(wrist, elbow, tmp);
+    scale(tmp, 1.0 / forearm_length, forearm_unit);
+    cross(arm_y, forearm_unit, normal);
+    double folded = atan2(norm(normal), dot(arm_y, forearm_unit));
+    double forced = fabs(folded - clip(folded, lower[5], upper[5]));
+    double elbow_gap = fabs(elbow_wanted - elbow_angle) - forced;
+    violation += elbow_gap > 0.0 ? elbow_gap : 0.0;
     double wrist_wanted[3] = {0.8, 0.0, 0.0};
     if (has_hand) {
         double turn[9], forearm[9];

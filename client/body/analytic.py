@@ -333,8 +333,9 @@ def arm_from_pole_python(
     """Shoulder, elbow, forearm and wrist angles for one elbow pole.
 
     Returns:
-        ``(violation, angles)``: how far shoulder and wrist angles had to be
-        clipped (rad, summed) and the 7 angles.
+        ``(violation, angles)``: how far shoulder, elbow and wrist angles had to
+        be clipped (rad, summed; the elbow's only beyond the clip the target's
+        distance forces) and the 7 angles.
     """
     elbow, wrist, axis_unit, bend = two_bone(
         shoulder, wrist_target, pole, upper_arm_length, forearm_length
@@ -358,9 +359,17 @@ def arm_from_pole_python(
         clavicle, scalar.joint_rotation(_SHOULDER_AXES, _SHOULDER_SIGNS, shoulder_angles)
     )
     forearm_direction = scalar.apply_transpose(upper_arm, scalar.sub(wrist, elbow))
-    elbow_angle = scalar.clip(
-        math.atan2(forearm_direction[0], forearm_direction[1]), lower[5], upper[5]
+    elbow_wanted = math.atan2(forearm_direction[0], forearm_direction[1])
+    elbow_angle = scalar.clip(elbow_wanted, lower[5], upper[5])
+    # The elbow's clip counts beyond what the target's distance alone forces (a wrist
+    # closer to the shoulder than the folded arm reaches): the rest comes from a clipped
+    # shoulder turning the forearm away, which can leave the wrist far off its target.
+    forearm_unit = scalar.scale(scalar.sub(wrist, elbow), 1.0 / forearm_length)
+    folded = math.atan2(
+        scalar.norm(scalar.cross(arm_y, forearm_unit)), scalar.dot(arm_y, forearm_unit)
     )
+    forced = abs(folded - scalar.clip(folded, lower[5], upper[5]))
+    violation += max(0.0, abs(elbow_wanted - elbow_angle) - forced)
     if hand_rotation is None:
         # No orientation given: a relaxed, half-supinated hand in line with the forearm.
         wrist_wanted = [0.8, 0.0, 0.0]
