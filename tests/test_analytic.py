@@ -153,17 +153,6 @@ def _orthonormal(rows):
     return tuple((u @ vt).reshape(-1))
 
 
-def _arm_wrist(clavicle, shoulder, angles, upper_arm_length, forearm_length):
-    """Wrist of a left arm's shoulder and elbow angles (clavicle at rest), m."""
-    upper_arm = scalar.matmul(
-        clavicle,
-        scalar.joint_rotation(analytic._SHOULDER_AXES, analytic._SHOULDER_SIGNS, angles[:3]),
-    )
-    elbow = scalar.add(shoulder, scalar.apply(upper_arm, (0.0, upper_arm_length, 0.0)))
-    forearm = scalar.matmul(upper_arm, scalar.axis_rotation(2, -angles[3]))
-    return scalar.add(elbow, scalar.apply(forearm, (0.0, forearm_length, 0.0)))
-
-
 @pytest.mark.parametrize("compiled", [False, True])
 def test_a_wrist_at_the_shoulder_does_not_send_the_arm_away(monkeypatch, compiled):
     # A hand washing the other shoulder (a 1.91 m body, mirrored right arm): the wrist
@@ -202,10 +191,79 @@ def test_a_wrist_at_the_shoulder_does_not_send_the_arm_away(monkeypatch, compile
         + 2.0 * upper_arm_length * forearm_length * math.cos(upper[5])
     )
     unavoidable = folded - math.dist(shoulder, wrist)
-    reached = _arm_wrist(thorax, shoulder, angles[2:6], upper_arm_length, forearm_length)
+    reached = analytic.arm_wrist(thorax, shoulder, angles[2:], upper_arm_length, forearm_length)
     assert angles[5] == pytest.approx(upper[5])  # folded as far as the elbow goes
     assert math.dist(reached, wrist) < unavoidable + 0.01
     assert swivel < 0.0  # last tick's side
+
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_with_no_swivel_inside_the_limits_the_wrist_lands_nearest_its_target(seed):
+    # Wrists at 3-20 cm from the shoulder (a hand at the chest or the other shoulder):
+    # the folded arm reaches no closer than 14 cm and the shoulder's limits block many
+    # swivels. Whatever the search settles on misses by no more than the best swivel
+    # it tried (tie tolerance aside); ranked by the limits' clip sums alone, 49 of the
+    # 149 arms searched here missed by more, up to 0.21 m more.
+    rng = np.random.default_rng(seed)
+    state = KINEMATICS.forward(MODEL.rest_pose())
+    thorax = INDEX["thorax"]
+    thorax_position = tuple(state.positions[thorax])
+    thorax_rotation = tuple(state.rotations[thorax].reshape(-1))
+    clavicle_offset = tuple(MODEL.joint_offsets[INDEX["left_clavicle"]])
+    clavicle_vector = tuple(MODEL.joint_offsets[INDEX["left_upper_arm"]])
+    upper_arm_length = float(MODEL.joint_offsets[INDEX["left_forearm"], 1])
+    forearm_length = float(MODEL.joint_offsets[INDEX["left_hand"], 1])
+    lower, upper = MODEL.lower[ARM].tolist(), MODEL.upper[ARM].tolist()
+    shoulder = scalar.add(
+        scalar.add(thorax_position, scalar.apply(thorax_rotation, clavicle_offset)),
+        scalar.apply(thorax_rotation, clavicle_vector),
+    )
+    searched = 0
+    for _ in range(60):
+        direction = rng.normal(size=3)
+        wrist = tuple(
+            np.asarray(shoulder) + rng.uniform(0.03, 0.2) * direction / np.linalg.norm(direction)
+        )
+        hand = _rotation(rng)
+        previous_swivel = float(rng.choice([-1.0, 1.0]))
+        angles, swivel = solve_arm(
+            thorax_position, thorax_rotation, clavicle_offset, clavicle_vector,
+            upper_arm_length, forearm_length, wrist, hand, lower, upper, previous_swivel,
+        )
+        reached = analytic.arm_wrist(
+            thorax_rotation, shoulder, angles[2:], upper_arm_length, forearm_length
+        )
+        got = math.dist(reached, wrist)
+        axis = scalar.unit(scalar.sub(wrist, shoulder))
+        twist = analytic.PREFERRED_SUPINATION_RAD
+        hint = scalar.apply(hand, (-math.cos(twist), 0.0, math.sin(twist)))
+        pole = scalar.add(
+            hint, scalar.scale(scalar.apply(thorax_rotation, (-0.35, 0.35, -1.0)), 0.2)
+        )
+        misses = []
+        fits = False
+        for step in (0.0, *analytic.ELBOW_SWIVEL_STEPS_RAD):
+            turned = scalar.apply(scalar.axis_angle_rotation(axis, step), pole) if step else pole
+            violation, tried = analytic.arm_from_pole(
+                thorax_rotation, shoulder, wrist, turned, upper_arm_length, forearm_length,
+                hand, lower, upper, None,
+            )
+            fits = fits or violation <= 1e-9
+            misses.append(
+                math.dist(
+                    analytic.arm_wrist(
+                        thorax_rotation, shoulder, tried, upper_arm_length, forearm_length
+                    ),
+                    wrist,
+                )
+            )
+        if fits:
+            continue  # a swivel inside the limits is kept, however far it folds
+        searched += 1
+        assert angles[:2] == [0.0, 0.0]
+        assert got <= min(misses) + analytic.SWIVEL_MISS_TIE_M + 1e-9, (got, misses, swivel)
+    assert searched >= 20  # the case is exercised
 
 
 # -- the compiled twins (client/body/_analytic.c) --------------------------------------------

@@ -45,6 +45,9 @@ ELBOW_SWIVEL_STEPS_RAD = (0.5, -0.5, 1.0, -1.0, 1.6, -1.6, 2.3, -2.3)
 the shoulder or the wrist past a limit, rad (the nearest fitting one is then refined)."""
 SWIVEL_BISECTIONS = 6
 """Bisection steps between the preferred swivel and the first one that fits the limits."""
+SWIVEL_MISS_TIE_M = 0.005
+"""Wrist misses closer than this count as a tie when no swivel fits the limits, m: the
+one tried first (last tick's side) or clipped least then stays."""
 
 CLAVICLE_REACH_BAND = 0.08
 """Fraction of arm reach over which the clavicle comes in as the wrist goes out of reach."""
@@ -293,29 +296,61 @@ def solve_arm(
             previous_angles,
         )
 
+    def miss(angles: list[float]) -> float:
+        """How far the clipped shoulder and elbow angles leave the wrist from its target, m."""
+        reached = arm_wrist(clavicle, shoulder, angles, upper_arm_length, forearm_length)
+        return scalar.norm(scalar.sub(reached, wrist_target))
+
     violation, angles = attempt(0.0)
     if violation <= 1e-9:
         return [*clavicle_angles, *angles], 0.0
     # The preferred swivel passes a limit: the least swivel that does not, searched on
     # last tick's side first (no flip between two equally good sides), then refined
-    # by bisection so the elbow moves continuously with the targets.
-    best = (violation, angles, 0.0)
+    # by bisection so the elbow moves continuously with the targets. Should none fit
+    # (a wrist the limits keep the hand from, such as one at the shoulder), the one
+    # leaving the wrist nearest its target: the clipped angles alone say little about
+    # where the hand ends up (one far swivel clipped least but put the hand 0.6 m off).
+    best = (violation, angles, 0.0, miss(angles))
     steps = sorted(ELBOW_SWIVEL_STEPS_RAD, key=lambda step: (step * previous_swivel < 0, abs(step)))
     for swivel in steps:
         violation, angles = attempt(swivel)
-        if violation < best[0] - 1e-9:
-            best = (violation, angles, swivel)
         if violation <= 1e-9:
+            best = (violation, angles, swivel, 0.0)
             inside, outside = swivel, 0.0
             for _ in range(SWIVEL_BISECTIONS):
                 middle = 0.5 * (inside + outside)
                 middle_violation, middle_angles = attempt(middle)
                 if middle_violation <= 1e-9:
-                    inside, best = middle, (middle_violation, middle_angles, middle)
+                    inside, best = middle, (middle_violation, middle_angles, middle, 0.0)
                 else:
                     outside = middle
             break
+        distance = miss(angles)
+        if distance < best[3] - SWIVEL_MISS_TIE_M or (
+            distance <= best[3] + SWIVEL_MISS_TIE_M and violation < best[0] - 1e-9
+        ):
+            best = (violation, angles, swivel, distance)
     return [*clavicle_angles, *best[1]], best[2]
+
+
+def arm_wrist(
+    clavicle: Matrix,
+    shoulder: Vector,
+    angles: list[float],
+    upper_arm_length: float,
+    forearm_length: float,
+) -> Vector:
+    """Wrist of a left arm from its shoulder and elbow angles (``arm_from_pole``'s first 4), m.
+
+    The forearm's supination and the wrist angles turn the hand about the wrist:
+    they do not move it.
+    """
+    upper_arm = scalar.matmul(
+        clavicle, scalar.joint_rotation(_SHOULDER_AXES, _SHOULDER_SIGNS, angles[:3])
+    )
+    elbow = scalar.add(shoulder, scalar.apply(upper_arm, (0.0, upper_arm_length, 0.0)))
+    forearm = scalar.matmul(upper_arm, scalar.axis_rotation(2, -angles[3]))
+    return scalar.add(elbow, scalar.apply(forearm, (0.0, forearm_length, 0.0)))
 
 
 def arm_from_pole_python(
