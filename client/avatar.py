@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import time
 import uuid
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -75,6 +75,10 @@ class AvatarConfig:
         method: Balance method, one of ``client.state.METHODS``.
         height_m: User height, in m (scales the body, soles and reach).
         mass_kg: User mass, in kg.
+        torso_length_m: Measured distance from the waist tracker to the head
+            tracker of the upright operator, in m, that the body's trunk and
+            neck are fitted to (``client.calibration.measure_body``); ``None``
+            keeps the anthropometric table's proportions for ``height_m``.
         colour: RGB in [0, 1] for the viewer; ``None`` for the body's default.
         rate_hz: Tick rate of the tracking frames, in Hz (the CoM filter's rate).
         ground_z: Height of the flat ground, in m.
@@ -109,6 +113,7 @@ class AvatarConfig:
     method: str = "cps"
     height_m: float = 1.75
     mass_kg: float = 70.0
+    torso_length_m: float | None = None
     colour: tuple[float, float, float] | None = None
     rate_hz: float = 100.0
     ground_z: float = 0.0
@@ -137,6 +142,12 @@ class AvatarConfig:
         if not 0.5 < self.height_m < 2.5:
             raise ValueError(
                 f"height_m: expected a human height in (0.5, 2.5) m, got {self.height_m}"
+            )
+        if self.torso_length_m is not None and not (
+            math.isfinite(self.torso_length_m) and self.torso_length_m > 0.0
+        ):
+            raise ValueError(
+                f"torso_length_m: expected a finite length > 0 m or None, got {self.torso_length_m}"
             )
         if self.colour is not None and (
             len(self.colour) != 3 or not all(0.0 <= c <= 1.0 for c in self.colour)
@@ -217,14 +228,13 @@ class Avatar:
         """Filters the avatar's whole-body CoM (legs on its soles) for a folding body."""
         self._whole_body_com: ComState | None = None
         self.heading_estimator = HeadingEstimator()
-        if self.config.colour is None:
-            body_config = BodyConfig(height_m=self.config.height_m, mass_kg=self.config.mass_kg)
-        else:
-            body_config = BodyConfig(
-                height_m=self.config.height_m,
-                mass_kg=self.config.mass_kg,
-                colour=self.config.colour,
-            )
+        body_config = BodyConfig(
+            height_m=self.config.height_m,
+            mass_kg=self.config.mass_kg,
+            torso_length_m=self.config.torso_length_m,
+        )
+        if self.config.colour is not None:
+            body_config = replace(body_config, colour=self.config.colour)
         self.body = Body(body_config)
         self._sequence = 0
         self._last_time_s = -math.inf

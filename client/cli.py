@@ -23,7 +23,7 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING
 
-from client.options import add_balance_arguments
+from client.options import AUTO_HEIGHT, add_balance_arguments, add_height_argument
 from client.state import METHODS
 from client.tracking import TrackingFrame
 from server import transport
@@ -57,7 +57,7 @@ def avatar_config(args: argparse.Namespace) -> AvatarConfig:
     return AvatarConfig(
         user=args.user,
         method=args.method,
-        height_m=args.height,
+        height_m=1.75 if args.height == AUTO_HEIGHT else args.height,
         mass_kg=args.mass,
         colour=args.colour,
         rate_hz=args.rate,
@@ -84,7 +84,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--method", choices=METHODS, default="cps", help="balance controller (SPEC §4)"
     )
-    parser.add_argument("--height", type=float, default=1.75, metavar="M", help="user height, m")
+    add_height_argument(
+        parser, "over the first --calibration-s of tracking, before the avatar starts"
+    )
+    parser.add_argument(
+        "--calibration-s",
+        type=float,
+        default=3.0,
+        metavar="S",
+        help="with --height auto: how long to measure the operator, who stands or walks "
+        "upright meanwhile, s (default 3)",
+    )
     parser.add_argument("--mass", type=float, default=70.0, metavar="KG", help="user mass, kg")
     parser.add_argument("--colour", type=_colour, metavar="R,G,B", help="avatar colour, [0, 1]")
     parser.add_argument("--rate", type=float, default=100.0, help="tick rate, Hz")
@@ -126,6 +136,30 @@ def _frames(open_frames: object, once: bool, period_s: float) -> Iterator[Tracki
         offset += last.time_s + period_s
 
 
+def _calibrate(
+    config: AvatarConfig, frames: Iterator[TrackingFrame], seconds: float
+) -> tuple[AvatarConfig, list[TrackingFrame]]:
+    """Measure the operator over the first ``seconds`` of ``frames``; the sized config and them.
+
+    Raises:
+        ValueError: too few upright samples (``client.calibration.measure_frames``).
+    """
+    from client.calibration import measure_frames
+
+    logger.info("measuring the operator's size over %g s: stand or walk upright", seconds)
+    measured: list[TrackingFrame] = []
+    for frame in frames:
+        measured.append(frame)
+        if frame.time_s - measured[0].time_s >= seconds:
+            break
+    measurement = measure_frames(measured, config.ground_z)
+    logger.info("operator's size: %s", measurement.describe())
+    sized = dataclasses.replace(
+        config, height_m=measurement.height_m, torso_length_m=measurement.torso_length_m
+    )
+    return sized, measured
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the avatar until stopped; 0 on a clean stop, 2 on bad options or source."""
     logging.basicConfig(
@@ -142,12 +176,25 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"--rate: expected 1..1000 Hz, got {args.rate}")
         if args.seconds is not None and not args.seconds > 0:
             raise ValueError(f"--seconds: expected > 0, got {args.seconds}")
+        if not 0.3 <= args.calibration_s <= 60.0:
+            raise ValueError(f"--calibration-s: expected 0.3..60 s, got {args.calibration_s}")
         address = transport.parse_server(args.server)
         config = avatar_config(args)
         source = open_source(args.source, rate_hz=args.rate, realtime=True, seed=args.seed)
     except ValueError as error:
         print(f"footfall client: {error}", file=sys.stderr)
         return 2
+    frames = _frames(source.frames, args.once, 1.0 / args.rate)
+    warmup: list[TrackingFrame] = []
+    if args.height == AUTO_HEIGHT:
+        try:
+            config, warmup = _calibrate(config, frames, args.calibration_s)
+        except (ValueError, KeyboardInterrupt) as error:
+            source.close()
+            if isinstance(error, KeyboardInterrupt):
+                return 0
+            print(f"footfall client: --height auto: {error}", file=sys.stderr)
+            return 2
     try:
         avatar = Avatar(config)
         publisher = Publisher(address, avatar.skeleton, args.curve, key_name=args.key)
@@ -176,7 +223,13 @@ def run(args: argparse.Namespace) -> int:
     ticks = 0
     skipped = 0
     try:
-        for frame in _frames(source.frames, args.once, 1.0 / args.rate):
+        for frame in warmup:
+            # the measured frames are past: they settle the filters and the gait, unpublished
+            try:
+                avatar.step(frame)
+            except ValueError:
+                skipped += 1
+        for frame in frames:
             if stop.is_set():
                 break
             try:

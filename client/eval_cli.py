@@ -17,20 +17,21 @@ import math
 import platform
 import sys
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from client.options import add_balance_arguments
+from client.options import AUTO_HEIGHT, add_balance_arguments, add_height_argument
 from client.reconstruct_cli import ProgressBar, json_ready
 from client.state import METHODS
 
 if TYPE_CHECKING:  # the avatar, the metrics and scipy are imported when a command runs
     from client.avatar import AvatarConfig
     from client.metrics import Trace
+    from client.tracking import TrackingFrame
 
 CLIP_SUFFIXES = (".csv", ".bvh", ".c3d")
 WALKING_STABILITY_TARGET = 0.95
@@ -156,7 +157,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="run the synthetic experiments with seeds 0..N-1 and report the spread of their "
         "contact stability (tables and plots show seed 0); default 1",
     )
-    parser.add_argument("--height", type=float, default=1.75, metavar="M", help="avatar height")
+    add_height_argument(parser, "per recording: every clip and every seed of a synthetic motion")
     add_balance_arguments(parser)
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -190,12 +191,34 @@ def seed_spread(values: list[float | None]) -> dict[str, object]:
     }
 
 
-def _avatar_config(args: argparse.Namespace, method: str) -> AvatarConfig:
+def body_size(height: float | str, frames: Sequence[TrackingFrame]) -> tuple[float, float | None]:
+    """``(height_m, torso_length_m)`` of the avatar for one recording.
+
+    Args:
+        height: ``--height``: a height in m, or ``auto`` to measure it from ``frames``
+            (``client.calibration.measure_frames``; the torso is then fitted too).
+        frames: The recording.
+
+    Raises:
+        ValueError: ``auto`` and the recording has too few upright samples.
+    """
+    if height != AUTO_HEIGHT:
+        return float(height), None
+    from client.calibration import measure_frames
+
+    measurement = measure_frames(frames)
+    return measurement.height_m, measurement.torso_length_m
+
+
+def _avatar_config(
+    args: argparse.Namespace, method: str, body: tuple[float, float | None]
+) -> AvatarConfig:
     from client.avatar import AvatarConfig
 
     return AvatarConfig(
         method=method,
-        height_m=args.height,
+        height_m=body[0],
+        torso_length_m=body[1],
         landing_rule=args.landing_rule,
         standing_com=args.standing_com,
     )
@@ -234,13 +257,14 @@ def run(args: argparse.Namespace) -> int:
             source = open_source(experiment.spec)
             frames = list(source.frames())
             source.close()
+            body = body_size(args.height, frames)
         except ValueError as error:
             return _fail(f"{experiment.name}: {error}")
         traces: dict[str, Trace] = {}
         runs: dict[str, dict[str, float | None]] = {}
         for method in args.methods:
             label = f"[{done + 1}/{total}] {experiment.name} {method}"
-            config = _avatar_config(args, method)
+            config = _avatar_config(args, method, body)
             result = reconstruct(frames, config, ProgressBar(label, enabled=not args.quiet))
             traces[method] = result.trace
             runs[method] = json_ready(result.metrics)
@@ -252,9 +276,13 @@ def run(args: argparse.Namespace) -> int:
                 seeded_source = open_source(experiment.spec, seed=seed)
                 seeded_frames = list(seeded_source.frames())
                 seeded_source.close()
+                try:
+                    seeded_body = body_size(args.height, seeded_frames)
+                except ValueError as error:
+                    return _fail(f"{experiment.name} seed {seed}: {error}")
                 for method in args.methods:
                     label = f"[{done + 1}/{total}] {experiment.name} {method} seed {seed}"
-                    config = _avatar_config(args, method)
+                    config = _avatar_config(args, method, seeded_body)
                     result = reconstruct(
                         seeded_frames, config, ProgressBar(label, enabled=not args.quiet)
                     )
@@ -272,6 +300,7 @@ def run(args: argparse.Namespace) -> int:
                 "spec": experiment.spec,
                 "kind": experiment.kind,
                 "paper": experiment.paper,
+                "body": {"height_m": body[0], "torso_length_m": body[1]},
                 "runs": runs,
                 **({"seeds": spread} if spread else {}),
             }
@@ -386,13 +415,17 @@ def report(
         "feet's timing. A target above the ceiling cannot be met by placing the feet "
         "elsewhere, only by stepping at other times.",
         "",
-        "| experiment | kind | paper | method | contact stability | ceiling | recorded ceiling | "
-        "steps | truth steps | ratio | spurious / 17 s | skating mm | infeasible | "
-        "landing err m | tick ms median |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "`height m` is the avatar's (`--height`; measured per recording with `auto`, "
+        "`client.calibration`).",
+        "",
+        "| experiment | kind | paper | height m | method | contact stability | ceiling | "
+        "recorded ceiling | steps | truth steps | ratio | spurious / 17 s | skating mm | "
+        "infeasible | landing err m | tick ms median |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for row in rows:
         runs = cast(dict[str, dict[str, float | None]], row["runs"])
+        body = cast(dict[str, float | None], row.get("body", {}))
         for method in methods:
             metrics = runs.get(method, {})
             lines.append(
@@ -402,6 +435,7 @@ def report(
                         str(row["name"]),
                         str(row["kind"]),
                         str(row["paper"]) or "–",
+                        _cell(body.get("height_m"), 2),
                         method,
                         _cell(metrics.get("contact_stability")),
                         _cell(metrics.get("contact_stability_ceiling")),

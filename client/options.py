@@ -36,3 +36,35 @@ def add_balance_arguments(parser: argparse.ArgumentParser) -> None:
         "avatar's upper body capturable over its soles (upper-body, default: a trunk bend "
         "over planted feet makes no step), or the waist alone (waist, the paper)",
     )
+
+
+AUTO_HEIGHT = "auto"
+"""``--height auto``: size the avatar from the tracked waist and head (``client.calibration``)."""
+
+
+def height_or_auto(text: str) -> float | str:
+    """``--height`` value: a height in m within (0.5, 2.5), or ``auto``."""
+    if text.strip().lower() == AUTO_HEIGHT:
+        return AUTO_HEIGHT
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0.5 < value < 2.5:
+        raise argparse.ArgumentTypeError(
+            f"expected a height in m within (0.5, 2.5), or {AUTO_HEIGHT!r}, got {text!r}"
+        )
+    return value
+
+
+def add_height_argument(parser: argparse.ArgumentParser, auto_help: str) -> None:
+    """``--height M|auto`` (reconstruct, eval and client); ``auto_help`` says when it measures."""
+    parser.add_argument(
+        "--height",
+        type=height_or_auto,
+        default=1.75,
+        metavar="M|auto",
+        help="user height in m (default 1.75; it scales the body, soles and reach), or auto: "
+        "measured from the tracked waist height and waist-to-head distance while upright, "
+        f"the trunk fitted to the latter ({auto_help})",
+    )

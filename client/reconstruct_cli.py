@@ -8,12 +8,14 @@ on request, a BVH of the body.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 
-from client.options import add_balance_arguments
+from client.options import AUTO_HEIGHT, add_balance_arguments, add_height_argument
 from client.state import METHODS
 
 REQUIRED_METRICS: tuple[str, ...] = (
@@ -48,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--metrics", metavar="METRICS.json", help="write the metrics here (also printed)"
     )
-    parser.add_argument("--height", type=float, default=1.75, metavar="M", help="user height, m")
+    add_height_argument(parser, "over the whole recording, before the run")
     parser.add_argument("--mass", type=float, default=70.0, metavar="KG", help="user mass, kg")
     parser.add_argument("--rate", type=float, default=100.0, metavar="HZ", help="tick rate, Hz")
     parser.add_argument("--user", default="operator", help="user name stored in the result")
@@ -63,7 +65,7 @@ def _fail(message: str) -> int:
     return 2
 
 
-def json_ready(metrics: dict[str, float]) -> dict[str, float | None]:
+def json_ready(metrics: Mapping[str, float | None]) -> dict[str, float | None]:
     """Metrics with NaN replaced by ``None`` (strict JSON has no NaN)."""
     return {
         key: (None if isinstance(value, float) and not math.isfinite(value) else value)
@@ -101,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
         config = AvatarConfig(
             user=args.user,
             method=args.method,
-            height_m=args.height,
+            height_m=1.75 if args.height == AUTO_HEIGHT else args.height,
             mass_kg=args.mass,
             rate_hz=args.rate,
             landing_rule=args.landing_rule,
@@ -127,12 +129,29 @@ def run(args: argparse.Namespace) -> int:
         return _fail(str(error))
     if not frames:
         return _fail(f"{args.input}: no tracking frames")
+    torso_length: float | None = None
+    if args.height == AUTO_HEIGHT:
+        from client.calibration import measure_frames
+
+        try:
+            measurement = measure_frames(frames, config.ground_z)
+            config = dataclasses.replace(
+                config,
+                height_m=measurement.height_m,
+                torso_length_m=measurement.torso_length_m,
+            )
+        except ValueError as error:
+            return _fail(f"--height auto: {error}")
+        torso_length = measurement.torso_length_m
+        print(f"footfall reconstruct: {measurement.describe()}", file=sys.stderr)
     try:
         result = reconstruct(frames, config, ProgressBar(out.stem, enabled=not args.quiet))
     except ValueError as error:
         return _fail(str(error))
     save_result(out, result.skeleton, result.states, result.metrics)
-    metrics = json_ready(result.metrics)
+    metrics = json_ready(
+        {**result.metrics, "height_m": config.height_m, "torso_length_m": torso_length}
+    )
     text = json.dumps(metrics, indent=2, sort_keys=True)
     if args.metrics:
         path = Path(args.metrics)

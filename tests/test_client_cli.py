@@ -64,6 +64,9 @@ def test_ctrl_c_stops_the_client_cleanly(processes):
         (("--source", "figure8", "--server", "host:x"), "expected an integer PORT"),
         (("--source", "figure8", "--rate", "0"), "--rate: expected 1..1000 Hz, got 0.0"),
         (("--source", "figure8", "--colour", "2,0,0"), "expected R,G,B with each in [0, 1]"),
+        (("--source", "figure8", "--height", "short"), "expected a height in m within (0.5, 2.5)"),
+        (("--source", "figure8", "--height", "auto", "--calibration-s", "0"),
+         "--calibration-s: expected 0.3..60 s, got 0.0"),
         (("--source", "figure8", "--curve", "/nonexistent"), "curve: expected the key file"),
     ],
 )
@@ -92,6 +95,32 @@ def test_once_stops_at_the_end_of_a_short_source(processes):
     assert client.wait(timeout=60) == 0
     ticks = re.search(r"stopped after (\d+) ticks", processes.log(client))
     assert ticks is not None and 50 <= int(ticks.group(1)) <= 51  # 0.5 s at 100 Hz
+
+
+def test_height_auto_measures_the_operator_before_the_avatar_starts(processes):
+    base = free_base_port()
+    client = processes.start(
+        "client",
+        "--server",
+        f"127.0.0.1:{base}",
+        "--source",
+        "synthetic:standing?duration=1.5&height=1.6",
+        "--height",
+        "auto",
+        "--calibration-s",
+        "0.5",
+        "--once",
+        name="measured",
+    )
+    assert client.wait(timeout=60) == 0
+    log = processes.log(client)
+    assert "measuring the operator's size over 0.5 s" in log
+    size = re.search(r"operator's size: height (\d\.\d+) m .* from 51 upright of 51 samples", log)
+    assert size is not None and 1.55 < float(size.group(1)) < 1.65
+    # the measured half second settles the avatar unpublished; the rest is published
+    ticks = re.search(r"stopped after (\d+) ticks", log)
+    assert ticks is not None and int(ticks.group(1)) == 151 - 51
+    assert log.index("operator's size") < log.index("publishing to")
 
 
 def test_balance_options_reach_the_avatar_config():

@@ -45,7 +45,7 @@ def test_eval_runs_experiments_and_clips_with_every_method(tmp_path, capsys):
     assert document["experiments"][2]["kind"] == "standing"
     assert document["experiments"][2]["paper"] == "5.2 motion-capture standing"
     text = (out / "report.md").read_text()
-    assert "| ideal-double-loop | walking | 5.1 ideal double loop | cps |" in text
+    assert "| ideal-double-loop | walking | 5.1 ideal double loop | 1.75 | cps |" in text
     assert "## Targets (cps)" in text
     for name in ("ideal-double-loop_zmp.png", "ideal-double-loop_stability.png",
                  "double-loop-height_com_height.png", "quiet_zmp.png", "contact_stability.png"):
@@ -53,9 +53,33 @@ def test_eval_runs_experiments_and_clips_with_every_method(tmp_path, capsys):
     assert "[1/9] ideal-double-loop cps [" in capsys.readouterr().err
 
 
+def test_eval_height_auto_measures_each_recording(tmp_path):
+    from client.calibration import standing_waist_fraction
+    from client.sources.synthetic import PELVIS_FRACTION
+
+    data = _quiet_clip(tmp_path)
+    out = tmp_path / "eval"
+    code = main(["eval", "--out", str(out), "--data", str(data), "--duration", "2",
+                 "--only", "synthetic-standing", "quiet", "--methods", "cps", "--height", "auto",
+                 "--no-plots", "--quiet"])
+    assert code == 0
+    document = json.loads((out / "results.json").read_text())
+    assert document["avatar"]["height_m"] == "auto"
+    text = (out / "report.md").read_text()
+    for experiment in document["experiments"]:
+        body = experiment["body"]
+        # both are the 1.75 m synthetic actor, whose pelvis is at PELVIS_FRACTION
+        expected = PELVIS_FRACTION * 1.75 / standing_waist_fraction()
+        assert body["height_m"] == pytest.approx(expected, rel=0.015)
+        assert body["torso_length_m"] > 0.6
+        assert f"| {experiment['name']} | {experiment['kind']} | " in text
+        assert f" | {body['height_m']:.2f} | cps |" in text
+
+
 @pytest.mark.parametrize(
     ("arguments", "message"),
     [
+        (["--height", "3"], "footfall eval: error: argument --height: expected a height in m"),
         (["--data", "nowhere"], "footfall eval: --data: no such folder nowhere"),
         (["--only", "moon-walk"], "footfall eval: --only: unknown experiment moon-walk"),
         (["--duration", "0.1"], "footfall eval: --duration: expected a length in [1, 600] s"),
@@ -63,8 +87,12 @@ def test_eval_runs_experiments_and_clips_with_every_method(tmp_path, capsys):
     ],
 )
 def test_bad_arguments_exit_2(tmp_path, capsys, arguments, message):
-    assert main(["eval", "--out", str(tmp_path / "o"), *arguments]) == 2
-    assert capsys.readouterr().err.startswith(message)
+    try:
+        code = main(["eval", "--out", str(tmp_path / "o"), *arguments])
+    except SystemExit as error:  # argparse's own errors
+        code = error.code
+    assert code == 2
+    assert message in capsys.readouterr().err
 
 
 def test_experiments_cover_the_paper():
@@ -108,7 +136,7 @@ def test_target_checks_and_report():
     text = report(rows, ["cps", "capture-point"])
     assert ("| a | stability >= 0.98 | **no** (ceiling 0.900 with this timing, 0.800 with the "
             "recorded feet's) |") in text
-    assert "| a | standing | – | cps | 0.970 | 0.900 | 0.800 |" in text
+    assert "| a | standing | – | – | cps | 0.970 | 0.900 | 0.800 |" in text  # no body: no height
     rows[0]["runs"]["cps"] = {**standing, "contact_stability_ceiling": 0.99}
     assert "| a | stability >= 0.98 | **no** |" in report(rows, ["cps", "capture-point"])
 

@@ -70,15 +70,54 @@ def test_reconstruct_a_csv_with_feet_reports_truth_and_writes_bvh(tmp_path, caps
         (["missing.csv", "--out", "x.npz"], "footfall reconstruct: missing.csv: no such file"),
         (["figure8", "--out", "x.txt"], "footfall reconstruct: --out: expected a .npz file name"),
         (["figure8", "--out", "x.npz", "--height", "9"],
-         "footfall reconstruct: height_m: expected a human height in (0.5, 2.5) m, got 9.0"),
+         "footfall reconstruct: error: argument --height: expected a height in m within "
+         "(0.5, 2.5), or 'auto', got '9'"),
     ],
 )
 def test_bad_input_exits_2_with_a_message(tmp_path, monkeypatch, capsys, arguments, message):
     monkeypatch.chdir(tmp_path)
-    assert main(["reconstruct", *arguments]) == 2
+    try:
+        code = main(["reconstruct", *arguments])
+    except SystemExit as error:  # argparse's own errors
+        code = error.code
+    assert code == 2
     error = capsys.readouterr().err
-    assert error.startswith(message)
+    assert message in error
     assert "Traceback" not in error
+
+
+def test_height_auto_sizes_the_avatar_from_the_recording(tmp_path, capsys):
+    from client.calibration import standing_waist_fraction
+    from client.sources.synthetic import PELVIS_FRACTION
+
+    out, metrics = tmp_path / "run.npz", tmp_path / "metrics.json"
+    assert main(["reconstruct", "synthetic:standing?height=1.6&duration=3", "--out", str(out),
+                 "--metrics", str(metrics), "--height", "auto", "--quiet"]) == 0
+    figures = json.loads(metrics.read_text())
+    expected = PELVIS_FRACTION * 1.6 / standing_waist_fraction()
+    assert figures["height_m"] == pytest.approx(expected, rel=0.015)
+    assert 0.55 < figures["torso_length_m"] < 0.7
+    assert load_result(out).skeleton.height_m == pytest.approx(figures["height_m"])
+    error = capsys.readouterr().err
+    assert f"footfall reconstruct: height {figures['height_m']:.3f} m (waist " in error
+    assert "from 301 upright of 301 samples" in error
+    # a recording that never stands upright (the head tracker below the waist) is refused
+    from client.sources import load_recording
+
+    recording = load_recording("synthetic:standing?duration=2")
+    positions = recording.positions.copy()
+    positions[:, 0, 2] = positions[:, 3, 2] - 0.1
+    write_tracking_csv(tmp_path / "upside.csv", recording.times, positions)
+    assert main(["reconstruct", str(tmp_path / "upside.csv"), "--out", str(out),
+                 "--height", "auto", "--quiet"]) == 2
+    assert capsys.readouterr().err.startswith(
+        "footfall reconstruct: --height auto: body size: 0 upright samples"
+    )
+    # without auto, the height given and no fitted torso
+    assert main(["reconstruct", "synthetic:standing?height=1.6&duration=1", "--out", str(out),
+                 "--metrics", str(metrics), "--height", "1.6", "--quiet"]) == 0
+    figures = json.loads(metrics.read_text())
+    assert figures["height_m"] == 1.6 and figures["torso_length_m"] is None
 
 
 def test_help_explains_the_command(capsys):
