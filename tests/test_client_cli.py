@@ -81,39 +81,27 @@ def test_bad_input_exits_2_with_a_message(capsys, arguments, message):
     assert message in capsys.readouterr().err
 
 
-def test_once_stops_at_the_end_of_a_short_source(processes):
-    base = free_base_port()
+def _run_once(processes, source, *options, name):
+    """A client over ``source`` with ``--once`` and no server; its log once it stopped (exit 0)."""
     client = processes.start(
-        "client",
-        "--server",
-        f"127.0.0.1:{base}",
-        "--source",
-        "synthetic:standing?duration=0.5",
-        "--once",
-        name="short",
+        "client", "--server", f"127.0.0.1:{free_base_port()}", "--source", source, "--once",
+        *options, name=name,
     )
     assert client.wait(timeout=60) == 0
-    ticks = re.search(r"stopped after (\d+) ticks", processes.log(client))
+    return processes.log(client)
+
+
+def test_once_stops_at_the_end_of_a_short_source(processes):
+    log = _run_once(processes, "synthetic:standing?duration=0.5", name="short")
+    ticks = re.search(r"stopped after (\d+) ticks", log)
     assert ticks is not None and 50 <= int(ticks.group(1)) <= 51  # 0.5 s at 100 Hz
 
 
 def test_height_auto_measures_the_operator_before_the_avatar_starts(processes):
-    base = free_base_port()
-    client = processes.start(
-        "client",
-        "--server",
-        f"127.0.0.1:{base}",
-        "--source",
-        "synthetic:standing?duration=1.5&height=1.6",
-        "--height",
-        "auto",
-        "--calibration-s",
-        "0.5",
-        "--once",
-        name="measured",
+    log = _run_once(
+        processes, "synthetic:standing?duration=1.5&height=1.6", "--height", "auto",
+        "--calibration-s", "0.5", name="measured",
     )
-    assert client.wait(timeout=60) == 0
-    log = processes.log(client)
     assert "measuring the operator's size over 0.5 s" in log
     size = re.search(r"operator's size: height (\d\.\d+) m .* from 51 upright of 51 samples", log)
     assert size is not None and 1.55 < float(size.group(1)) < 1.65
