@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import logging
+import math
 import signal
 import sys
 import threading
@@ -34,6 +35,8 @@ if TYPE_CHECKING:  # the avatar (numpy, the solver) is imported when the client 
 logger = logging.getLogger("footfall.client")
 
 PROGRESS_INTERVAL_S = 10.0
+CALIBRATION_PATIENCE = 10
+"""With ``--height auto``: how many ``--calibration-s`` to wait for an upright operator."""
 
 
 def _colour(text: str) -> tuple[float, float, float]:
@@ -141,23 +144,45 @@ def _calibrate(
 ) -> tuple[AvatarConfig, list[TrackingFrame]]:
     """Measure the operator over the first ``seconds`` of ``frames``; the sized config and them.
 
+    An operator not yet upright (seated, bent over the kit) is waited for, up
+    to ``CALIBRATION_PATIENCE`` times ``seconds``: the measurement is tried
+    again every ``seconds`` over everything seen so far. The frames returned
+    are the last ``seconds`` of them (the avatar settles on those).
+
     Raises:
-        ValueError: too few upright samples (``client.calibration.measure_frames``).
+        ValueError: still too few upright samples, or the source ended
+            (``client.calibration.measure_frames``).
     """
     from client.calibration import measure_frames
 
     logger.info("measuring the operator's size over %g s: stand or walk upright", seconds)
     measured: list[TrackingFrame] = []
+    next_try_s = math.inf
+    waiting = False
     for frame in frames:
         measured.append(frame)
-        if frame.time_s - measured[0].time_s >= seconds:
+        if len(measured) == 1:
+            next_try_s = frame.time_s + seconds
+        if frame.time_s < next_try_s:
+            continue
+        try:
+            measurement = measure_frames(measured, config.ground_z)
             break
-    measurement = measure_frames(measured, config.ground_z)
+        except ValueError as error:
+            if frame.time_s - measured[0].time_s >= CALIBRATION_PATIENCE * seconds:
+                raise
+            if not waiting:
+                logger.warning("still measuring: %s", error)
+                waiting = True
+            next_try_s = frame.time_s + seconds
+    else:
+        measurement = measure_frames(measured, config.ground_z)  # the source ended
     logger.info("operator's size: %s", measurement.describe())
     sized = dataclasses.replace(
         config, height_m=measurement.height_m, torso_length_m=measurement.torso_length_m
     )
-    return sized, measured
+    last = measured[-1].time_s
+    return sized, [frame for frame in measured if frame.time_s >= last - seconds]
 
 
 def run(args: argparse.Namespace) -> int:

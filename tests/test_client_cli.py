@@ -111,6 +111,47 @@ def test_height_auto_measures_the_operator_before_the_avatar_starts(processes):
     assert log.index("operator's size") < log.index("publishing to")
 
 
+def test_height_auto_waits_for_an_upright_operator(processes, tmp_path):
+    from client.sources import load_recording
+    from client.sources.csv import write_tracking_csv
+
+    recording = load_recording("synthetic:standing?duration=2&height=1.7")
+    positions = recording.positions.copy()
+    positions[:100, 0, 2] = positions[:100, 3, 2] - 0.1  # the first second bent over the kit
+    write_tracking_csv(tmp_path / "late.csv", recording.times, positions)
+    log = _run_once(
+        processes, str(tmp_path / "late.csv"), "--height", "auto", "--calibration-s", "0.5",
+        name="late",
+    )
+    assert "still measuring: body size: 0 upright samples" in log
+    size = re.search(r"operator's size: height (\d\.\d+) m .* from (\d+) upright", log)
+    assert size is not None and 1.65 < float(size.group(1)) < 1.75
+    assert int(size.group(2)) >= 30
+    # a source that ends within the calibration: measured on what it gave
+    log = _run_once(
+        processes, str(tmp_path / "late.csv"), "--height", "auto", "--calibration-s", "5",
+        name="short",
+    )
+    # (the upright second, less the ticks the source's repair held the head through its jump)
+    upright = re.search(r"from (\d+) upright of 201 samples", log)
+    assert upright is not None and 90 <= int(upright.group(1)) <= 101
+    assert re.search(r"stopped after 0 ticks", log)
+    # bent over for longer than 10 calibrations (3 s): refused, with the reason
+    recording = load_recording("synthetic:standing?duration=4&height=1.7")
+    positions = recording.positions.copy()
+    positions[:, 0, 2] = positions[:, 3, 2] - 0.1
+    write_tracking_csv(tmp_path / "bent.csv", recording.times, positions)
+    client = processes.start(
+        "client", "--server", f"127.0.0.1:{free_base_port()}", "--source",
+        str(tmp_path / "bent.csv"), "--once", "--height", "auto", "--calibration-s", "0.3",
+        name="bent",
+    )
+    assert client.wait(timeout=60) == 2
+    log = processes.log(client)
+    assert "footfall client: --height auto: body size: 0 upright samples" in log
+    assert log.count("still measuring") == 1  # said once, not every 0.3 s
+
+
 def test_balance_options_reach_the_avatar_config():
     import argparse
 
