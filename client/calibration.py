@@ -19,9 +19,10 @@ does not count):
 
 Frames and units: world frame, z up, metres. The waist tracker is taken as the
 mid-hip joint centre and the head tracker as the head joint (top of the neck),
-the conventions of ``client.body``; a marker set or a headset that sits higher
-makes the avatar that much taller (pelvis markers at the iliac spines add
-about 0.1 m of waist height, 0.19 m of body height).
+the conventions of ``client.body``. A waist tracker that sits higher makes the
+avatar taller (pelvis markers at the iliac spines add about 0.1 m of waist
+height, 0.19 m of body height); a headset above and before the head joint
+makes its trunk longer.
 
 Pure numpy in, dataclass out: no I/O.
 """
