@@ -116,9 +116,10 @@ def plot_experiment(out: Path, experiment: Experiment, traces: dict[str, Trace])
     plt.close(figure)
     written.append(path)
 
-    if experiment.height_variation and "cps" in traces:
-        trace = traces["cps"]
-        _, inside = series["cps"]
+    if experiment.height_variation:
+        shown = "cps" if "cps" in traces else methods[0]
+        trace = traces[shown]
+        _, inside = series[shown]
         figure, axis = plt.subplots(figsize=(11, 3.2))
         axis.plot(trace.times, trace.waist_positions[:, 2] - trace.ground_z, color="tab:red",
                   label="CoM (waist) height")
@@ -126,10 +127,10 @@ def plot_experiment(out: Path, experiment: Experiment, traces: dict[str, Trace])
         axis.set_xlabel("time (s)")
         twin = axis.twinx()
         twin.plot(trace.times, 100 * running_fraction(inside, trace.times), color="tab:blue",
-                  linewidth=0.8, label="cps contact stability, 1 s window")
+                  linewidth=0.8, label=f"{shown} contact stability, 1 s window")
         twin.set_ylabel("stable (%)")
         twin.set_ylim(-5, 105)
-        axis.set_title(f"{experiment.name}: CoM height and contact stability (cps)")
+        axis.set_title(f"{experiment.name}: CoM height and contact stability ({shown})")
         figure.legend(loc="lower left", fontsize=7)
         figure.tight_layout()
         path = out / f"{experiment.name}_com_height.png"

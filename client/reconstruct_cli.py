@@ -14,8 +14,12 @@ import math
 import sys
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from client.options import AUTO_HEIGHT, add_balance_arguments, add_height_argument
+
+if TYPE_CHECKING:  # numpy and the metrics are imported when the command runs
+    from client.metrics import Trace
 from client.state import METHODS
 
 REQUIRED_METRICS: tuple[str, ...] = (
@@ -55,6 +59,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rate", type=float, default=100.0, metavar="HZ", help="tick rate, Hz")
     parser.add_argument("--user", default="operator", help="user name stored in the result")
     parser.add_argument("--bvh", metavar="OUT.bvh", help="also write the body motion as BVH")
+    parser.add_argument(
+        "--plots",
+        metavar="DIR",
+        help="also draw the run as footfall eval does: ZMP against the contact area, "
+        "contact stability over time, and the CoM height where it varies (PNG files)",
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of synthetic motions")
     add_balance_arguments(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -89,6 +99,26 @@ class ProgressBar:
         bar = "#" * filled + "-" * (self.width - filled)
         end = "\n" if done >= total else ""
         print(f"\r{self.label} [{bar}] {done}/{total}", end=end, file=sys.stderr, flush=True)
+
+
+HEIGHT_VARIATION_M = 0.05
+"""Range of the waist height (5th to 95th percentile) above which a run gets a CoM height plot."""
+
+
+def plot_run(out: Path, name: str, spec: str, method: str, trace: Trace) -> list[Path]:
+    """Draw one run's figures into ``out`` (created), named after ``name``; the files."""
+    import numpy as np
+
+    from client.eval_cli import Experiment
+    from client.eval_plots import plot_experiment
+
+    heights = trace.waist_positions[:, 2]
+    heights = heights[np.isfinite(heights)]
+    spread = float(np.ptp(np.percentile(heights, [5, 95]))) if heights.size else 0.0
+    varies = spread > HEIGHT_VARIATION_M
+    experiment = Experiment(name, spec, spec, "walking", height_variation=varies)
+    out.mkdir(parents=True, exist_ok=True)
+    return plot_experiment(out, experiment, {method: trace})
 
 
 def run(args: argparse.Namespace) -> int:
@@ -159,5 +189,8 @@ def run(args: argparse.Namespace) -> int:
         path.write_text(text + "\n")
     if args.bvh:
         write_bvh(args.bvh, result.skeleton, result.poses, 1.0 / args.rate)
+    if args.plots:
+        for path in plot_run(Path(args.plots), out.stem, args.input, args.method, result.trace):
+            print(f"footfall reconstruct: wrote {path}", file=sys.stderr)
     print(text)
     return 0

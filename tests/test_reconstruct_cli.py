@@ -165,3 +165,18 @@ def test_reconstruct_standing_com_reaches_the_avatar(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["reconstruct", str(recording), "--out", str(tmp_path / "x.npz"),
               "--standing-com", "feet"])
+
+
+def test_plots_draw_the_run_as_eval_does(tmp_path, capsys):
+    plots = tmp_path / "plots"
+    assert main(["reconstruct", "synthetic:figure8-height?duration=6", "--method",
+                 "capture-point", "--out", str(tmp_path / "walk.npz"), "--plots", str(plots),
+                 "--quiet"]) == 0
+    names = {"walk_zmp.png", "walk_stability.png", "walk_com_height.png"}
+    assert {path.name for path in plots.iterdir()} == names
+    assert all((plots / name).stat().st_size > 1000 for name in names)
+    assert f"footfall reconstruct: wrote {plots / 'walk_zmp.png'}" in capsys.readouterr().err
+    # a run at a steady height has no CoM height figure
+    assert main(["reconstruct", "synthetic:standing?duration=2", "--out",
+                 str(tmp_path / "stand.npz"), "--plots", str(plots), "--quiet"]) == 0
+    assert {path.name for path in plots.glob("stand_*")} == {"stand_zmp.png", "stand_stability.png"}
