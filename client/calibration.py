@@ -15,7 +15,7 @@ does not count):
 * the **torso length**, waist tracker to head tracker, the same percentile of
   their distance, which the body fits its trunk and neck to
   (``BodyConfig.torso_length_m``), clamped to what the model accepts for that
-  height (``client.body.skeleton.TORSO_SCALE_RANGE``).
+  height (``client.body.skeleton.torso_length_range``).
 
 Frames and units: world frame, z up, metres. The waist tracker is taken as the
 mid-hip joint centre and the head tracker as the head joint (top of the neck),
@@ -95,19 +95,6 @@ def standing_waist_fraction() -> float:
     return float(build_model(height_m).rest_pose()[2]) / height_m
 
 
-@cache
-def _table_torso_fraction() -> float:
-    """Waist-to-head-joint distance of the unfitted standing body model over its height."""
-    from client.body.kinematics import Kinematics
-    from client.body.skeleton import SEGMENT_INDEX, build_model
-
-    height_m = 1.75
-    model = build_model(height_m)
-    positions = Kinematics(model).forward(model.rest_pose()).positions
-    torso = np.linalg.norm(positions[SEGMENT_INDEX["head"]] - positions[SEGMENT_INDEX["pelvis"]])
-    return float(torso) / height_m
-
-
 def upright_mask(waist: np.ndarray, head: np.ndarray) -> np.ndarray:
     """Per sample, whether both trackers are finite and the trunk is upright.
 
@@ -170,13 +157,11 @@ def measure_body(
         )
     distances = np.linalg.norm(head[upright] - waist[upright], axis=1)
     measured_torso = float(np.percentile(distances, UPRIGHT_PERCENTILE))
-    from client.body.skeleton import TORSO_SCALE_RANGE
+    from client.body.skeleton import torso_length_range
 
-    table_torso = _table_torso_fraction() * height
-    low, high = TORSO_SCALE_RANGE
+    shortest, longest = torso_length_range(height)
     # clamped a hair inside the range, so that rounding cannot fail build_model's check
-    shortest, longest = low * table_torso * (1 + 1e-9), high * table_torso * (1 - 1e-9)
-    torso = min(max(measured_torso, shortest), longest)
+    torso = min(max(measured_torso, shortest * (1 + 1e-9)), longest * (1 - 1e-9))
     return BodyMeasurement(
         height_m=height,
         torso_length_m=torso,

@@ -7,7 +7,7 @@ import pytest
 
 from client.avatar import Avatar, AvatarConfig
 from client.body.kinematics import Kinematics
-from client.body.skeleton import SEGMENT_INDEX, TORSO_SCALE_RANGE
+from client.body.skeleton import SEGMENT_INDEX, TORSO_SCALE_RANGE, torso_length_range
 from client.calibration import (
     MIN_UPRIGHT_SAMPLES,
     measure_body,
@@ -92,17 +92,15 @@ def test_a_torso_outside_the_models_range_is_clamped_into_it():
     assert measurement.torso_length_m > 0.25
     assert "outside the body's range" in measurement.describe()
     # the clamped length is one the body accepts, at the range's end
+    assert measurement.torso_length_m == pytest.approx(
+        torso_length_range(measurement.height_m)[0], rel=1e-6
+    )
     avatar = Avatar(
         AvatarConfig(height_m=measurement.height_m, torso_length_m=measurement.torso_length_m)
     )
     positions = Kinematics(avatar.body.model).forward(avatar.body.model.rest_pose()).positions
-    table = Avatar(AvatarConfig(height_m=measurement.height_m)).body.model
-    table_positions = Kinematics(table).forward(table.rest_pose()).positions
-    ratio = np.linalg.norm(positions[SEGMENT_INDEX["head"]] - positions[SEGMENT_INDEX["pelvis"]])
-    ratio /= np.linalg.norm(
-        table_positions[SEGMENT_INDEX["head"]] - table_positions[SEGMENT_INDEX["pelvis"]]
-    )
-    assert ratio == pytest.approx(TORSO_SCALE_RANGE[0], rel=1e-6)
+    torso = np.linalg.norm(positions[SEGMENT_INDEX["head"]] - positions[SEGMENT_INDEX["pelvis"]])
+    assert torso == pytest.approx(measurement.torso_length_m, abs=1e-9)
 
 
 @pytest.mark.parametrize(
@@ -144,6 +142,21 @@ def test_the_ground_height_is_taken_off_the_waist():
     raised = measure_body(waist + [0.0, 0.0, 0.3], head + [0.0, 0.0, 0.3], ground_z=0.3)
     assert raised.height_m == pytest.approx(on_floor.height_m, abs=1e-9)
     assert raised.waist_height_m == pytest.approx(on_floor.waist_height_m, abs=1e-9)
+
+
+def test_the_torso_range_is_the_one_build_model_accepts():
+    from client.body.skeleton import build_model
+
+    shortest, longest = torso_length_range(1.7)
+    assert longest / shortest == pytest.approx(TORSO_SCALE_RANGE[1] / TORSO_SCALE_RANGE[0])
+    table = Kinematics(build_model(1.7)).forward(build_model(1.7).rest_pose()).positions
+    table_torso = np.linalg.norm(table[SEGMENT_INDEX["head"]] - table[SEGMENT_INDEX["pelvis"]])
+    assert shortest == pytest.approx(TORSO_SCALE_RANGE[0] * table_torso, rel=1e-12)
+    for inside in (shortest * 1.000001, longest * 0.999999):
+        build_model(1.7, torso_length_m=inside)
+    for outside in (shortest * 0.9999, longest * 1.0001):
+        with pytest.raises(ValueError, match="^torso_length_m: expected"):
+            build_model(1.7, torso_length_m=outside)
 
 
 def test_avatar_config_refuses_a_bad_torso_length():

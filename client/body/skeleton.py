@@ -270,6 +270,22 @@ class BodyModel:
         return np.clip(q, self.lower, self.upper)
 
 
+def _table_torso_length(length: dict[str, float]) -> float:
+    """Mid-hip joint centre to head joint of the table's proportions (segment lengths), m."""
+    return length["trunk_cervicale"] + length["head_cervicale"] - length["head"]
+
+
+def torso_length_range(height_m: float, sex: str = "male") -> tuple[float, float]:
+    """Shortest and longest ``torso_length_m`` that ``build_model`` accepts for a body, m.
+
+    ``TORSO_SCALE_RANGE`` times the table's mid-hip to head-joint distance.
+    """
+    table = anthropometry.segment_parameters(height_m, 70.0, sex)  # lengths scale with height
+    torso = _table_torso_length({name: row.length_m for name, row in table.items()})
+    low, high = TORSO_SCALE_RANGE
+    return low * torso, high * torso
+
+
 def build_model(
     height_m: float = 1.75,
     mass_kg: float = 70.0,
@@ -299,7 +315,7 @@ def build_model(
     neck_length = length["head_cervicale"] - length["head"]
     torso_scale = 1.0
     if torso_length_m is not None:
-        table_torso = length["trunk_cervicale"] + neck_length
+        table_torso = _table_torso_length(length)
         torso_scale = float(torso_length_m) / table_torso
         low, high = TORSO_SCALE_RANGE
         if not math.isfinite(torso_scale) or not low <= torso_scale <= high:
