@@ -22,15 +22,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from client.body import Body, BodyConfig, BodyPose, BodyTargets
-from client.estimation import ComEstimator, HeadingEstimator
-from client.gait import ComState, Gait, GaitConfig, GaitState
-from client.options import LANDING_RULES, STANDING_COMS
-from client.state import FOOT_NAMES, METHODS, AvatarState, Skeleton, StepPlanState
-from client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND, TrackingFrame
-from solver.planner import Planner, PlannerConfig
-from solver.step_plan import PlannerInput, StepPlan
-from solver.zmp import measured_zmp
+from footfall.client.body import Body, BodyConfig, BodyPose, BodyTargets
+from footfall.client.estimation import ComEstimator, HeadingEstimator
+from footfall.client.gait import ComState, Gait, GaitConfig, GaitState
+from footfall.client.options import LANDING_RULES, STANDING_COMS
+from footfall.client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND, TrackingFrame
+from footfall.solver.planner import Planner, PlannerConfig
+from footfall.solver.step_plan import PlannerInput, StepPlan
+from footfall.solver.zmp import measured_zmp
+from footfall.state import FOOT_NAMES, METHODS, AvatarState, Skeleton, StepPlanState
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 LATERAL_INNER_M = 0.12
@@ -72,17 +72,17 @@ class AvatarConfig:
 
     Attributes:
         user: User name (unique in a scene).
-        method: Balance method, one of ``client.state.METHODS``.
+        method: Balance method, one of ``footfall.state.METHODS``.
         height_m: User height, in m (scales the body, soles and reach).
         mass_kg: User mass, in kg.
         torso_length_m: Measured distance from the waist tracker to the head
             tracker of the upright operator, in m, that the body's trunk and
-            neck are fitted to (``client.calibration.measure_body``); ``None``
+            neck are fitted to (``footfall.client.calibration.measure_body``); ``None``
             keeps the anthropometric table's proportions for ``height_m``.
         colour: RGB in [0, 1] for the viewer; ``None`` for the body's default.
         rate_hz: Tick rate of the tracking frames, in Hz (the CoM filter's rate).
         ground_z: Height of the flat ground, in m.
-        landing_rule: When a walking swing lands (``client.gait.LANDING_RULES``):
+        landing_rule: When a walking swing lands (``footfall.client.gait.LANDING_RULES``):
             ``"transfer"`` when the measured ZMP starts to move to the other
             foot, ``"plan"`` at the planner's t_c (SPEC §5).
         standing_com: What must be capturable over both soles for a standing

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from client.avatar import Avatar, AvatarConfig
-from client.state import METHODS
+from footfall.client.avatar import Avatar, AvatarConfig
+from footfall.state import METHODS
 
 WARM_UP_TICKS = 20
 """Ticks run before timing starts (imports, caches, first solves)."""
@@ -51,7 +51,7 @@ def measure(motion: str, ticks: int, method: str) -> dict[str, float]:
     Raises:
         ValueError: a bad motion spec or tick count.
     """
-    from client.sources import open_source
+    from footfall.client.sources import open_source
 
     if ticks < 1:
         raise ValueError(f"ticks: expected at least 1, got {ticks}")

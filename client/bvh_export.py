@@ -17,8 +17,8 @@ Declared conventions of the written file:
 
 Joint offsets are taken from the poses themselves (the child origin in the
 parent frame, constant in a rigid tree), so any pose source with segment
-positions and orientations works: ``client.body.BodyPose``,
-``client.state.AvatarState``, or arrays.
+positions and orientations works: ``footfall.client.body.BodyPose``,
+``footfall.state.AvatarState``, or arrays.
 """
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from client.body.rotations import euler_from_matrix, matrix_from_quaternion
-from client.state import Skeleton
+from footfall.client.body.rotations import euler_from_matrix, matrix_from_quaternion
+from footfall.state import Skeleton
 
 UNITS: dict[str, float] = {"cm": 100.0, "m": 1.0}
 """Declared length units and their scale from metres."""

@@ -10,16 +10,16 @@ does not count):
   percentile of those samples (a walk lowers the pelvis a few centimetres
   twice a step, a standing operator shifts weight): it is the leg length the
   gait scales its reach and soles by, so the height is the one of the body
-  model (``client.body.skeleton.build_model``) whose standing waist is there:
+  model (``footfall.client.body.skeleton.build_model``) whose standing waist is there:
   ``height_m = waist_height_m / standing_waist_fraction()``;
 * the **torso length**, waist tracker to head tracker, the same percentile of
   their distance, which the body fits its trunk and neck to
   (``BodyConfig.torso_length_m``), clamped to what the model accepts for that
-  height (``client.body.skeleton.torso_length_range``).
+  height (``footfall.client.body.skeleton.torso_length_range``).
 
 Frames and units: world frame, z up, metres. The waist tracker is taken as the
 mid-hip joint centre and the head tracker as the head joint (top of the neck),
-the conventions of ``client.body``. A waist tracker that sits higher makes the
+the conventions of ``footfall.client.body``. A waist tracker that sits higher makes the
 avatar taller (pelvis markers at the iliac spines add about 0.1 m of waist
 height, 0.19 m of body height); a headset above and before the head joint
 makes its trunk longer.
@@ -36,7 +36,7 @@ from functools import cache
 
 import numpy as np
 
-from client.tracking import HEAD, PELVIS, TrackingFrame
+from footfall.client.tracking import HEAD, PELVIS, TrackingFrame
 
 UPRIGHT_LEAN_RAD = math.radians(20.0)
 """Largest lean of the waist-to-head line from vertical for a sample to count as upright."""
@@ -89,7 +89,7 @@ class BodyMeasurement:
 @cache
 def standing_waist_fraction() -> float:
     """Height of the body model's standing waist (mid-hip joint centre) over its height."""
-    from client.body.skeleton import build_model
+    from footfall.client.body.skeleton import build_model
 
     height_m = 1.75
     return float(build_model(height_m).rest_pose()[2]) / height_m
@@ -157,7 +157,7 @@ def measure_body(
         )
     distances = np.linalg.norm(head[upright] - waist[upright], axis=1)
     measured_torso = float(np.percentile(distances, UPRIGHT_PERCENTILE))
-    from client.body.skeleton import torso_length_range
+    from footfall.client.body.skeleton import torso_length_range
 
     shortest, longest = torso_length_range(height)
     # clamped a hair inside the range, so that rounding cannot fail build_model's check

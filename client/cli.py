@@ -1,9 +1,9 @@
 """``footfall client``: one operator's avatar, computed here and published to a server.
 
-Reads a tracking source (``client.sources.open_source``: a file, a synthetic
+Reads a tracking source (``footfall.client.sources.open_source``: a file, a synthetic
 motion or a ``dtrack://`` listen address) at the tick rate, runs
-``client.avatar.Avatar`` on every frame and publishes every state with
-``client.publisher.Publisher``. The server may come and go: states are
+``footfall.client.avatar.Avatar`` on every frame and publishes every state with
+``footfall.client.publisher.Publisher``. The server may come and go: states are
 dropped while it is away, the avatar keeps going, and the publisher
 reconnects by itself. File and synthetic sources start again at their end
 unless ``--once``. Ctrl-C / SIGTERM stop it cleanly (exit 0).
@@ -24,13 +24,13 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING
 
-from client.options import AUTO_HEIGHT, add_balance_arguments, add_height_argument
-from client.state import METHODS
-from client.tracking import TrackingFrame
-from server import transport
+from footfall.client.options import AUTO_HEIGHT, add_balance_arguments, add_height_argument
+from footfall.client.tracking import TrackingFrame
+from footfall.server import transport
+from footfall.state import METHODS
 
 if TYPE_CHECKING:  # the avatar (numpy, the solver) is imported when the client runs
-    from client.avatar import AvatarConfig
+    from footfall.client.avatar import AvatarConfig
 
 logger = logging.getLogger("footfall.client")
 
@@ -55,7 +55,7 @@ def avatar_config(args: argparse.Namespace) -> AvatarConfig:
     Raises:
         ValueError: as ``AvatarConfig`` for values out of range.
     """
-    from client.avatar import AvatarConfig
+    from footfall.client.avatar import AvatarConfig
 
     return AvatarConfig(
         user=args.user,
@@ -151,9 +151,9 @@ def _calibrate(
 
     Raises:
         ValueError: still too few upright samples, or the source ended
-            (``client.calibration.measure_frames``).
+            (``footfall.client.calibration.measure_frames``).
     """
-    from client.calibration import measure_frames
+    from footfall.client.calibration import measure_frames
 
     logger.info("measuring the operator's size over %g s: stand or walk upright", seconds)
     measured: list[TrackingFrame] = []
@@ -192,9 +192,9 @@ def run(args: argparse.Namespace) -> int:
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
         stream=sys.stderr,
     )
-    from client.avatar import Avatar
-    from client.publisher import Publisher
-    from client.sources import open_source
+    from footfall.client.avatar import Avatar
+    from footfall.client.publisher import Publisher
+    from footfall.client.sources import open_source
 
     try:
         if not 1.0 <= args.rate <= 1000.0:

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND
+from footfall.client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,7 @@
 Pure numerics and state, no I/O. Every tick :meth:`Gait.update` takes the
 tracked CoM state, the measured ZMP and the waist heading, asks a planner
 (anything with ``plan(PlannerInput) -> StepPlan``, normally
-``solver.planner.Planner``) where and when to step, and moves the feet:
+``footfall.solver.planner.Planner``) where and when to step, and moves the feet:
 
 * **standing** — both soles in contact, the CoM capturable inside their hull:
   nothing moves (no stepping in place). A second CoM estimate may be given
@@ -53,7 +53,7 @@ with; a foot in contact never moves or turns (no skating).
 
 Frames and units: world frame, SI units (m, s, rad), z up. Foot positions are
 the centres of the soles on the ground; foot index 0 is the left foot and 1
-the right one (``client.state.FOOT_NAMES``).
+the right one (``footfall.state.FOOT_NAMES``).
 """
 
 from __future__ import annotations
@@ -64,16 +64,16 @@ from typing import Protocol
 
 import numpy as np
 
-from client.options import LANDING_RULES
-from client.state import FootState
-from solver.polygons import (
+from footfall.client.options import LANDING_RULES
+from footfall.solver.polygons import (
     contains_halfplanes,
     convex_hull,
     halfplanes,
     polygons_overlap,
     sole_polygon,
 )
-from solver.step_plan import PlannerInput, StepPlan
+from footfall.solver.step_plan import PlannerInput, StepPlan
+from footfall.state import FootState
 
 LEFT, RIGHT = 0, 1
 PHASES: tuple[str, ...] = ("standing", "swing", "double_support")
@@ -85,7 +85,7 @@ REFERENCE_HEIGHT_M = 1.75
 
 
 class StepPlanner(Protocol):
-    """What the gait needs from a planner (``solver.planner.Planner`` has it)."""
+    """What the gait needs from a planner (``footfall.solver.planner.Planner`` has it)."""
 
     def plan(self, planner_input: PlannerInput) -> StepPlan:
         """Plan the next step from one tick's state."""
@@ -965,7 +965,7 @@ def separated_on_stance_axes(
 ) -> bool:
     """Whether a sole at ``point`` (turned to ``yaw``) clears the stance sole by more than ``gap``.
 
-    The separating-axis test of ``solver.polygons.polygons_overlap``
+    The separating-axis test of ``footfall.solver.polygons.polygons_overlap``
     restricted to the stance sole's own two axes, in plain floats: along an
     axis at an angle δ to its own, a sole of ``length`` x ``width`` reaches
     L/2 |cos δ| + W/2 |sin δ| from its centre. ``True`` means the soles are

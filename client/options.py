@@ -1,7 +1,7 @@
 """The avatar's balance options and their command-line form, shared by every command.
 
 Kept free of numpy and the solver so that ``footfall client --help`` and the
-other commands' help stay fast: ``client.gait`` and ``client.avatar`` take
+other commands' help stay fast: ``footfall.client.gait`` and ``footfall.client.avatar`` take
 their choices from here.
 """
 
@@ -10,10 +10,10 @@ from __future__ import annotations
 import argparse
 
 LANDING_RULES: tuple[str, ...] = ("transfer", "plan")
-"""When a walking swing lands (``client.gait.GaitConfig.landing_rule``)."""
+"""When a walking swing lands (``footfall.client.gait.GaitConfig.landing_rule``)."""
 
 STANDING_COMS: tuple[str, ...] = ("upper-body", "waist")
-"""What may keep a standing avatar standing (``client.avatar.AvatarConfig.standing_com``)."""
+"""What may keep a standing avatar standing (``AvatarConfig.standing_com``)."""
 
 
 def add_balance_arguments(parser: argparse.ArgumentParser) -> None:
@@ -39,7 +39,7 @@ def add_balance_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 AUTO_HEIGHT = "auto"
-"""``--height auto``: size the avatar from the tracked waist and head (``client.calibration``)."""
+"""``--height auto``: size the avatar from the tracked operator (``client.calibration``)."""
 
 
 def height_or_auto(text: str) -> float | str:

@@ -1,7 +1,7 @@
 """``Publisher``: one client's avatar states to the master server, never blocking.
 
 A DEALER socket connected to the server's ingest endpoint
-(``server.transport``), with ``IMMEDIATE`` set: while the server is down no
+(``footfall.server.transport``), with ``IMMEDIATE`` set: while the server is down no
 message is queued and ``publish`` drops the state at once (counted in
 ``dropped``); ZeroMQ reconnects by itself every 0.1-1 s, and on every
 (re)connection the skeleton is sent again, as it is whenever the server asks
@@ -20,9 +20,9 @@ import zmq
 from google.protobuf.message import DecodeError
 from zmq.utils.monitor import recv_monitor_message
 
-from client.state import AvatarState, Skeleton
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import codec, transport
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import codec, transport
+from footfall.state import AvatarState, Skeleton
 
 logger = logging.getLogger(__name__)
 
@@ -37,7 +37,7 @@ class Publisher:
 
     Args:
         server: ``HOST[:PORT]`` of the server (base port), a
-            ``server.transport.ServerAddress``, or ``None`` for this machine.
+            ``footfall.server.transport.ServerAddress``, or ``None`` for this machine.
         skeleton: The avatar's skeleton (sent on join and on request).
         curve_dir: ``footfall keys`` folder with ``server.key`` and
             ``client.key_secret``; ``None`` for a server without CURVE.

@@ -1,6 +1,6 @@
 """Tracking samples as plain data: what every frame source yields (SPEC §9).
 
-A source (``client.sources``) yields ``TrackingFrame`` objects one by one; file
+A source (``footfall.client.sources``) yields ``TrackingFrame`` objects one by one; file
 sources can also give the whole ``TrackingRecording`` at once for offline
 evaluation. Parts are in fixed order so that arrays, not dicts, travel.
 

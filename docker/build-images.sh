@@ -24,7 +24,7 @@ if [ -z "$base_id" ]; then
   base_id="$BASE_IMAGE"   # not on the machine yet: docker build pulls it
 fi
 
-packages=(footfall solver client server viewer proto)
+packages=(footfall solver client server viewer proto evaluation)
 content_hash=$(
   {
     printf 'base %s\n' "$base_id"

@@ -30,17 +30,21 @@ class Command:
 
 
 COMMANDS: dict[str, Command] = {
-    "solve": Command("solver.cli", "solve capture problems from a JSON file"),
+    "solve": Command("footfall.solver.cli", "solve capture problems from a JSON file"),
     "reconstruct": Command(
-        "client.reconstruct_cli", "reconstruct legs and body from a tracking recording"
+        "footfall.evaluation.reconstruct_cli", "reconstruct legs and body from a tracking recording"
     ),
-    "eval": Command("client.eval_cli", "run the paper's experiments and every clip, with plots"),
-    "client": Command("client.cli", "run one operator's avatar and publish it to a server"),
-    "server": Command("server.cli", "run the master server that aggregates every avatar"),
-    "viewer": Command("viewer.cli", "show the scene of a server, a recording or a result"),
-    "probe": Command("server.probe_cli", "print what a running server sees"),
-    "keys": Command("server.keys_cli", "make CURVE certificates for server and clients"),
-    "replay": Command("server.replay_cli", "publish a scene recording again in real time"),
+    "eval": Command(
+        "footfall.evaluation.eval_cli", "run the paper's experiments and every clip, with plots"
+    ),
+    "client": Command(
+        "footfall.client.cli", "run one operator's avatar and publish it to a server"
+    ),
+    "server": Command("footfall.server.cli", "run the master server that aggregates every avatar"),
+    "viewer": Command("footfall.viewer.cli", "show the scene of a server, a recording or a result"),
+    "probe": Command("footfall.server.probe_cli", "print what a running server sees"),
+    "keys": Command("footfall.server.keys_cli", "make CURVE certificates for server and clients"),
+    "replay": Command("footfall.server.replay_cli", "publish a scene recording again in real time"),
     "demo": Command("footfall.demo", "server, three operators and a viewer on this machine"),
     "bench": Command("footfall.bench", "measure solver, planner, client, network or viewer speed"),
 }

@@ -71,7 +71,7 @@ double loop is 4 m x 2 m), so no two avatars walk through each other."""
 DEFAULT_OUT = Path("footfall-demo-out")
 DEFAULT_HEADLESS_SECONDS = 10.0
 DEFAULT_BASE_PORT = 5570
-"""The servers' default base port (server.transport.DEFAULT_PORT); the demo
+"""The servers' default base port (footfall.server.transport.DEFAULT_PORT); the demo
 moves to the next free one when another server already uses it."""
 
 

@@ -1,12 +1,12 @@
 """Regenerate the Python code of the ``footfall.v1`` protobuf package.
 
-Run from anywhere with ``python -m proto.generate`` (needs grpcio-tools, in the
+Run from anywhere with ``python -m footfall.proto.generate`` (needs grpcio-tools, in the
 ``test`` extra). The generated ``footfall_pb2.py`` / ``.pyi`` are committed;
 ``tests/test_proto.py`` checks that regenerating changes nothing.
 
 The ``.proto`` lives at ``proto/footfall/v1/footfall.proto`` and is compiled
 with ``-I proto``, so its protobuf name is ``footfall/v1/footfall.proto`` and
-the Python module is ``proto.footfall.v1.footfall_pb2``. It is one file with
+the Python module is ``footfall.proto.footfall.v1.footfall_pb2``. It is one file with
 no imports, so the generated code never imports a top-level ``footfall``
 module (which is the CLI package).
 """

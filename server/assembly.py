@@ -3,14 +3,14 @@
 A full scene (``SCENE_KIND_FULL``) is authoritative about who is live;
 updates (``SCENE_KIND_UPDATE``) bring newer states in between; skeletons
 arrive once (with a new avatar, or all of them on a keyframe) and are kept
-here. Shared by ``server.subscriber`` (live) and ``server.recording`` (files).
+here. Shared by ``footfall.server.subscriber`` (live) and ``footfall.server.recording`` (files).
 """
 
 from __future__ import annotations
 
-from client.state import AvatarState, SceneState, Skeleton
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import codec
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import codec
+from footfall.state import AvatarState, SceneState, Skeleton
 
 
 class SceneAssembler:

@@ -99,13 +99,13 @@ def _free_base_port() -> int:
 
 
 def _joints(segments: int) -> int:
-    """Joint angles of a body of ``segments`` segments (52 for the 21 of client.body)."""
+    """Joint angles of a body of ``segments`` segments (52 for the 21 of footfall.client.body)."""
     return round(52 * segments / 21)
 
 
 def _messages(user: str, segments: int) -> tuple[bytes, bytes]:
     """Encoded Skeleton ClientMessage and the AvatarState base of one client."""
-    from proto.footfall.v1 import footfall_pb2 as pb
+    from footfall.proto.footfall.v1 import footfall_pb2 as pb
 
     session = f"bench-{user}"
     rng = np.random.default_rng(abs(hash(user)) % 2**32)
@@ -193,7 +193,7 @@ def _generate(
     """
     import zmq
 
-    from server import wire
+    from footfall.server import wire
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     die_with_parent()  # a bench killed by SIGKILL must not leave its load behind
@@ -295,8 +295,8 @@ def measure_cost(clients: int, ticks: int, segments: int) -> dict[str, Any]:
     """
     import zmq
 
-    from server import wire
-    from server.service import MasterServer, ServerConfig
+    from footfall.server import wire
+    from footfall.server.service import MasterServer, ServerConfig
 
     context = zmq.Context()
     server = MasterServer(ServerConfig(port=_free_base_port()), context=context)
@@ -406,9 +406,9 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
             pipes.append(receiver)
         import zmq
 
-        from proto.footfall.v1 import footfall_pb2 as pb
-        from server import transport
-        from server.probe_cli import query
+        from footfall.proto.footfall.v1 import footfall_pb2 as pb
+        from footfall.server import transport
+        from footfall.server.probe_cli import query
 
         context = zmq.Context()
         viewer = context.socket(zmq.SUB)

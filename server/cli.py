@@ -11,7 +11,7 @@ from types import FrameType
 
 import zmq
 
-from server import transport
+from footfall.server import transport
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -55,7 +55,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Serve until interrupted; 0 on a clean stop, 2 on bad options, 1 if a port is busy."""
-    from server.service import MasterServer, ServerConfig
+    from footfall.server.service import MasterServer, ServerConfig
 
     logging.basicConfig(
         level=logging.WARNING if args.quiet else logging.INFO,

@@ -1,4 +1,4 @@
-"""Conversions between the plain data of ``client.state`` and ``footfall.v1``.
+"""Conversions between the plain data of ``footfall.state`` and ``footfall.v1``.
 
 ``AvatarState``, ``Skeleton`` and ``SceneState`` travel as the protobuf
 messages of ``proto/footfall/v1/footfall.proto``: arrays are flattened
@@ -8,7 +8,7 @@ back equal objects (float64 arrays are carried exactly).
 
 Decoding checks shapes and enum values and raises ``ValueError`` naming the
 field; finiteness and plausibility are the server's job
-(``server.validation``), so a viewer may decode what a trusted server sent
+(``footfall.server.validation``), so a viewer may decode what a trusted server sent
 without paying for those checks twice.
 """
 
@@ -18,14 +18,14 @@ from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from client.state import (
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.state import (
     AvatarState,
     FootState,
     SceneState,
     Skeleton,
     StepPlanState,
 )
-from proto.footfall.v1 import footfall_pb2 as pb
 
 SCHEMA = "footfall.v1"
 """Protobuf package of every message this module writes."""

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from server import transport
+from footfall.server import transport
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -20,8 +20,8 @@ import numpy as np
 import zmq
 from google.protobuf.message import DecodeError
 
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import transport
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import transport
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

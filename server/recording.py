@@ -17,10 +17,10 @@ from typing import BinaryIO
 
 from google.protobuf.message import DecodeError
 
-from client.state import SceneState, Skeleton
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import codec, wire
-from server.assembly import SceneAssembler
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import codec, wire
+from footfall.server.assembly import SceneAssembler
+from footfall.state import SceneState, Skeleton
 
 MAGIC = "footfall-scene-recording"
 SCHEMA_VERSION = 1

@@ -19,9 +19,9 @@ from types import FrameType
 
 import zmq
 
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import transport
-from server.recording import read_header, read_scene_messages
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import transport
+from footfall.server.recording import read_header, read_scene_messages
 
 logger = logging.getLogger("footfall.replay")
 

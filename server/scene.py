@@ -2,7 +2,7 @@
 
 Bookkeeping only (no sockets, no parsing): the server hands in validated
 messages as their encoded bytes plus the few fields it needs, and asks for
-encoded scenes back (``server.wire`` concatenation: states are never
+encoded scenes back (``footfall.server.wire`` concatenation: states are never
 decoded and re-encoded on the way through).
 
 Sessions: a user name belongs to one client session (``session_id``) at a
@@ -17,8 +17,8 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, field
 
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import wire
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import wire
 
 _SCENE_AVATARS = 3
 _SCENE_SKELETONS = 4

@@ -1,9 +1,9 @@
 """The master server process: sockets, the event loop, and what it counts.
 
-One thread, one ``zmq.Poller`` over three sockets (``server.transport``):
+One thread, one ``zmq.Poller`` over three sockets (``footfall.server.transport``):
 ingest (ROUTER), scene (XPUB) and control (ROUTER). Each wake-up drains the
-ingest socket, checks every message (``server.validation``), files accepted
-ones into the ``server.scene.Scene`` and forwards them at once to viewers as
+ingest socket, checks every message (``footfall.server.validation``), files accepted
+ones into the ``footfall.server.scene.Scene`` and forwards them at once to viewers as
 one ``update`` batch; every ``1 / scene_rate_hz`` it expires silent avatars
 and publishes the full scene (``scene`` topic), with every skeleton when a
 viewer has just subscribed and once per ``keyframe_interval_s``.
@@ -28,11 +28,11 @@ import zmq
 from google.protobuf.message import DecodeError
 from zmq.auth.thread import ThreadAuthenticator
 
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import transport
-from server.recording import SceneRecorder
-from server.scene import Avatar, Scene, update_scene
-from server.validation import (
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import transport
+from footfall.server.recording import SceneRecorder
+from footfall.server.scene import Avatar, Scene, update_scene
+from footfall.server.validation import (
     DEFAULT_LIMITS,
     Limits,
     RejectionLog,
@@ -72,7 +72,7 @@ class ServerConfig:
         batch_interval_s: Least time between two ingest wake-ups, in s: under
             load, states that arrive meanwhile are handled and forwarded as one
             batch (fewer wake-ups and sends; adds at most this to latency).
-        limits: Plausibility bounds of ``server.validation``.
+        limits: Plausibility bounds of ``footfall.server.validation``.
     """
 
     bind_host: str = transport.DEFAULT_HOST

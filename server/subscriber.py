@@ -1,8 +1,8 @@
 """``SceneSubscriber``: a viewer's live view of a server's scene.
 
-Connects a SUB socket to the server's scene endpoint (``server.transport``),
+Connects a SUB socket to the server's scene endpoint (``footfall.server.transport``),
 merges full scenes and (optionally) update batches with
-``server.assembly.SceneAssembler`` and hands out the latest complete
+``footfall.server.assembly.SceneAssembler`` and hands out the latest complete
 ``SceneState``, skeletons included. Never blocks longer than asked; a slow
 caller just skips intermediate scenes (bounded receive queue).
 
@@ -25,10 +25,10 @@ from pathlib import Path
 import zmq
 from google.protobuf.message import DecodeError
 
-from client.state import SceneState
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import transport
-from server.assembly import SceneAssembler
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import transport
+from footfall.server.assembly import SceneAssembler
+from footfall.state import SceneState
 
 logger = logging.getLogger(__name__)
 

@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from proto.footfall.v1 import footfall_pb2 as pb
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
 
 REASONS: tuple[str, ...] = (
     "oversized",  # frame larger than the cap

@@ -1,4 +1,4 @@
-/* Compiled twin of solver.planner._alpha_table_rows (SPEC §4 step 2).
+/* Compiled twin of footfall.solver.planner._alpha_table_rows (SPEC §4 step 2).
  *
  * For each of R regions given by rows (u_k, v_k, w_k), k < m, of
  * (u_k - α v_k) ω_i >= w_k (the ω rows already appended), the feasible α on
@@ -154,13 +154,13 @@ static PyMethodDef methods[] = {
     {"alpha_table", py_alpha_table, METH_VARARGS,
      "alpha_table(regions, m, u, v, w, lower_out, upper_out): the feasible alpha on each "
      "elementary interval of each region (float64 buffers u, v, w (regions, m); lower_out, "
-     "upper_out (regions, m + 1)); the twin of solver.planner._alpha_table_rows."},
+     "upper_out (regions, m + 1)); the twin of footfall.solver.planner._alpha_table_rows."},
     {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT, "_alpha_table",
-    "Compiled feasible-alpha table of the step planner (twin of solver.planner._alpha_table_rows).",
+    "Compiled feasible-alpha table of the step planner (twin of footfall.solver.planner._alpha_table_rows).",
     -1, methods,
 };
 

@@ -1,4 +1,4 @@
-/* Compiled twin of solver.planner.VerticalRange.__call__ (SPEC §4 step 1).
+/* Compiled twin of footfall.solver.planner.VerticalRange.__call__ (SPEC §4 step 1).
  *
  * The feasible ω_i of the capture problem's vertical part for one state
  * (z̄, ż̄, z̄_f): with φ_1 = δ_0 g / z̄_f and the state-free profiles
@@ -169,14 +169,14 @@ static PyMethodDef methods[] = {
      "vertical_range(samples, columns, delta, rest, g, z_bar, zd_bar, z_f) -> (low, high): the "
      "feasible omega_i range of the vertical capture problem (float64 buffers delta "
      "(columns + 1,), rest (2 * samples, columns)); the twin of "
-     "solver.planner.VerticalRange.__call__."},
+     "footfall.solver.planner.VerticalRange.__call__."},
     {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT, "_vertical_range",
     "Compiled vertical omega range of the step planner (twin of "
-    "solver.planner.VerticalRange.__call__).",
+    "footfall.solver.planner.VerticalRange.__call__).",
     -1, methods,
 };
 

@@ -3,10 +3,10 @@
 - ``capture-point``: the classical capture point of the linear inverted
   pendulum, α = 1, ω = sqrt(g/z̄_f), r_f = c + ċ/ω, stepped with a fixed period.
 - ``cps-fixed``: the capture problem with one constant α (no timing search);
-  the planner (``solver.planner``) runs the same R search and solve as for
+  the planner (``footfall.solver.planner``) runs the same R search and solve as for
   ``cps`` with the single candidate that ``fixed_alpha_candidate`` returns.
 
-Pure numpy on half-plane forms (see ``solver.polygons``); world frame, m, s.
+Pure numpy on half-plane forms (see ``footfall.solver.polygons``); world frame, m, s.
 """
 
 from __future__ import annotations
@@ -15,9 +15,9 @@ import math
 
 import numpy as np
 
-from solver.polygons import contains_halfplanes, project_inside_halfplanes
-from solver.step_plan import StepPlan
-from solver.zmp import capture_point
+from footfall.solver.polygons import contains_halfplanes, project_inside_halfplanes
+from footfall.solver.step_plan import StepPlan
+from footfall.solver.zmp import capture_point
 
 METHODS: tuple[str, ...] = ("cps", "cps-fixed", "capture-point")
 """Method names the planner accepts: α-optimized CPS and the two baselines."""
@@ -96,7 +96,7 @@ def plan_capture_point(
         region_offsets: ``(R, m)`` reachable-area offsets, shrunk by the margin.
         fallback_halfplanes: ``((m, 2) normals, (m,) offsets)`` of the
             fallback area in the world frame, shrunk by the margin
-            (``solver.planner`` passes its ``crossover_area``), or ``None``.
+            (``footfall.solver.planner`` passes its ``crossover_area``), or ``None``.
 
     Returns:
         The ``StepPlan``.

@@ -28,8 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from solver.backends import BACKENDS, fast, get_backend
-from solver.capture_problem import SCALAR_PARAMETERS, BatchSolver, CaptureProblem, solve
+from footfall.solver.backends import BACKENDS, fast, get_backend
+from footfall.solver.capture_problem import SCALAR_PARAMETERS, BatchSolver, CaptureProblem, solve
 
 BATCH_SIZES: tuple[int, ...] = (1, 16, 64, 256)
 

@@ -10,7 +10,7 @@ Unknowns φ_1 … φ_n of the time-free parametrization (φ_0 = 0)::
 
 The boundedness equality ``b = 0`` is enforced exactly (not as a penalty), and
 every solution a backend returns is checked here against all constraints
-before it is called ``optimal``. Backends live in ``solver.backends``: ``fast``
+before it is called ``optimal``. Backends live in ``footfall.solver.backends``: ``fast``
 (the default, a compiled active-set SQP with a pure numpy twin ``numpy``) and
 ``casadi`` (IPOPT, the reference).
 
@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from solver.backends import BACKENDS
+from footfall.solver.backends import BACKENDS
 
 __all__ = [
     "BACKENDS",
@@ -404,7 +404,7 @@ def derive_numpy(
 
 
 def _backend(name: str) -> Any:
-    from solver.backends import get_backend
+    from footfall.solver.backends import get_backend
 
     return get_backend(name)
 
@@ -533,7 +533,7 @@ def _finish(
     a problem is optimal only where the backend converged AND the constraint
     check passes (``accept``: compiled when the kernel is built, else numpy).
     """
-    from solver.backends import fast
+    from footfall.solver.backends import fast
 
     raw_phi, iterations, converged = raw
     derived = fast.derive(raw_phi, delta, table)

@@ -22,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from solver.backends import BACKENDS, get_backend
-from solver.capture_problem import SCALAR_PARAMETERS, CaptureProblem, solve_batch
+from footfall.solver.backends import BACKENDS, get_backend
+from footfall.solver.capture_problem import SCALAR_PARAMETERS, CaptureProblem, solve_batch
 
 
 class InputError(Exception):

@@ -1,7 +1,7 @@
 """The inverted capture problem (SPEC §4): where and when the swing foot steps.
 
 Each tick the planner takes the tracked CoM state and the current support
-(``solver.step_plan.PlannerInput``) and answers a ``StepPlan``:
+(``footfall.solver.step_plan.PlannerInput``) and answers a ``StepPlan``:
 
 0. r_i = the measured ZMP projected into the support polygon shrunk by
    ``support_margin_m``; the ``captured`` test runs steps 1, 2 and the capture
@@ -24,7 +24,7 @@ Each tick the planner takes the tracked CoM state and the current support
 4. The α search: one batched capture-problem solve (``BatchSolver``, built
    once) for the candidate α of the captured test and of R_k; r_f from
    (FINAL), the exit fraction μ of r_i -> r_f from the support, the switch time
-   t_c (``solver.timing.SwitchTimer``); the α with t_c nearest
+   t_c (``footfall.solver.timing.SwitchTimer``); the α with t_c nearest
    ``target_period_s`` wins.
 5. When R_K admits nothing: a ``fallback`` step to the capture point
    projected onto R_K (flagged: not guaranteed balanced).
@@ -46,13 +46,13 @@ from types import ModuleType
 
 import numpy as np
 
-from solver.baselines import (
+from footfall.solver.baselines import (
     METHODS,
     fixed_alpha_candidate,
     plan_capture_point,
 )
-from solver.capture_problem import BatchSolution, BatchSolver
-from solver.polygons import (
+from footfall.solver.capture_problem import BatchSolution, BatchSolver
+from footfall.solver.polygons import (
     convex_hull,
     exit_fraction_halfplanes,
     halfplanes,
@@ -60,13 +60,13 @@ from solver.polygons import (
     project_inside_halfplanes,
     shrunk_vertices,
 )
-from solver.step_plan import PlannerInput, StepPlan
-from solver.timing import SwitchTimer, partition_from_delta, uniform_partition
-from solver.zmp import capture_point, final_zmp
+from footfall.solver.step_plan import PlannerInput, StepPlan
+from footfall.solver.timing import SwitchTimer, partition_from_delta, uniform_partition
+from footfall.solver.zmp import capture_point, final_zmp
 
 _kernel: ModuleType | None
 try:
-    from solver import _alpha_table as _kernel
+    from footfall.solver import _alpha_table as _kernel
 except ImportError:  # pragma: no cover - only without a compiler
     _kernel = None
 
@@ -75,7 +75,7 @@ ALPHA_TABLE_COMPILED = _kernel is not None
 
 _vertical_kernel: ModuleType | None
 try:
-    from solver import _vertical_range as _vertical_kernel
+    from footfall.solver import _vertical_range as _vertical_kernel
 except ImportError:  # pragma: no cover - only without a compiler
     _vertical_kernel = None
 
@@ -665,12 +665,12 @@ class PlannerConfig:
             plan's ZMP weight falls as e^(-t/τ) with τ = (1-α)/(α ω): the
             SPEC's α search may then pick a slow transfer (α = 0.5: τ ≈ 0.3 s)
             to stretch t_c toward ``target_period_s``. The avatar raises it
-            when a gait, not t_c, times the landing (``client.avatar``).
+            when a gait, not t_c, times the landing (``footfall.client.avatar``).
         alpha_max: Largest α candidate, in (alpha_min, 1).
         alpha_candidates: Candidate α per tick for the step search.
         capture_candidates: Candidate α per tick for the captured test.
         fallback_duration_s: Duration given to a fallback step, in s.
-        backend: Capture-problem backend (``solver.capture_problem``).
+        backend: Capture-problem backend (``footfall.solver.capture_problem``).
         regions: Optional custom reachable areas (left swing foot, heading
             frame, around the support centre), each a tuple of ``(x, y)``
             counter-clockwise vertices, nested; ``None`` for the SPEC §5

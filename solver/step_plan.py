@@ -1,7 +1,7 @@
 """What the step planner takes and returns each tick (SPEC §4), as plain data.
 
-The planner (``solver.planner``) turns a ``PlannerInput`` into a ``StepPlan``;
-the gait (``client.gait``) builds the input from the tracked CoM and the feet,
+The planner (``footfall.solver.planner``) turns a ``PlannerInput`` into a ``StepPlan``;
+the gait (``footfall.client.gait``) builds the input from the tracked CoM and the feet,
 and moves the swing foot to the plan's landing point. Both sides depend on
 this module only, so either can be tested with the other replaced.
 

@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from client.state import AvatarState, FootState, Skeleton, StepPlanState
+from footfall.state import AvatarState, FootState, Skeleton, StepPlanState
 
 SEGMENTS: tuple[str, ...] = (
     "pelvis",

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from client.body import Body, BodyTargets
-from client.body.kinematics import KinematicState
-from client.body.rotations import quaternion_from_matrix, yaw_of
-from client.body.skeleton import SEGMENT_INDEX, BodyModel
-from client.state import FootState
+from footfall.client.body import Body, BodyTargets
+from footfall.client.body.kinematics import KinematicState
+from footfall.client.body.rotations import quaternion_from_matrix, yaw_of
+from footfall.client.body.skeleton import SEGMENT_INDEX, BodyModel
+from footfall.state import FootState
 
 NAN3 = np.full(3, np.nan)
 NAN4 = np.full(4, np.nan)

@@ -11,7 +11,7 @@ from hypothesis import assume
 from hypothesis import strategies as st
 from scipy.optimize import lsq_linear
 
-from solver.capture_problem import CaptureProblem, boundedness_residual
+from footfall.solver.capture_problem import CaptureProblem, boundedness_residual
 
 CPS_FILES = ("original.json", "resampled.json", "random_feasible_sample.json")
 

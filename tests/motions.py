@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from client.tracking import TrackingFrame
+from footfall.client.tracking import TrackingFrame
 
 
 def trunk_bend(seconds: float = 6.0, rate_hz: float = 100.0) -> list[TrackingFrame]:

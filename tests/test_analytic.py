@@ -3,10 +3,10 @@ import math
 import numpy as np
 import pytest
 
-from client.body import analytic, scalar
-from client.body.analytic import SpineSolver, solve_arm, solve_leg, two_bone
-from client.body.kinematics import Kinematics
-from client.body.skeleton import SEGMENT_INDEX, build_model
+from footfall.client.body import analytic, scalar
+from footfall.client.body.analytic import SpineSolver, solve_arm, solve_leg, two_bone
+from footfall.client.body.kinematics import Kinematics
+from footfall.client.body.skeleton import SEGMENT_INDEX, build_model
 
 MODEL = build_model(1.75, 70.0)
 KINEMATICS = Kinematics(MODEL)
@@ -161,7 +161,7 @@ def test_a_wrist_at_the_shoulder_does_not_send_the_arm_away(monkeypatch, compile
     # one far swivel clipped them least but put the forearm out straight (elbow 0),
     # 0.61 m from the target, and won while the elbow's clip did not count.
     if compiled and not analytic.ANALYTIC_COMPILED:
-        pytest.skip("client.body._analytic is not built (no compiler)")
+        pytest.skip("footfall.client.body._analytic is not built (no compiler)")
     if not compiled:
         monkeypatch.setattr(analytic, "arm_from_pole", analytic.arm_from_pole_python)
     thorax_position = (0.0905, -0.1264, 1.3644)
@@ -269,7 +269,7 @@ def test_with_no_swivel_inside_the_limits_the_wrist_lands_nearest_its_target(see
 # -- the compiled twins (client/body/_analytic.c) --------------------------------------------
 
 needs_kernel = pytest.mark.skipif(
-    not analytic.ANALYTIC_COMPILED, reason="client.body._analytic is not built (no compiler)"
+    not analytic.ANALYTIC_COMPILED, reason="client/body/_analytic.c is not built (no compiler)"
 )
 
 
@@ -350,9 +350,9 @@ def test_the_compiled_leg_names_a_bad_argument(position, value, message):
 
 @needs_kernel
 def test_a_walking_body_is_the_same_with_either_twin(monkeypatch):
-    from client.avatar import Avatar, AvatarConfig
-    from client.body import body
-    from client.sources import load_recording
+    from footfall.client.avatar import Avatar, AvatarConfig
+    from footfall.client.body import body
+    from footfall.client.sources import load_recording
 
     frames = list(load_recording("synthetic:figure8?duration=2").frames())
 

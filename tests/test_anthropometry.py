@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from client.body import anthropometry
-from client.body.anthropometry import DE_LEVA_1996, segment_parameters
+from footfall.client.body import anthropometry
+from footfall.client.body.anthropometry import DE_LEVA_1996, segment_parameters
 
 # The segments one body is made of in the skeleton (trunk as its three parts).
 BODY_ROWS = {

@@ -1,9 +1,9 @@
 from avatar_factory import make_skeleton, make_state
 
-from client.state import SceneState
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import codec
-from server.assembly import SceneAssembler
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import codec
+from footfall.server.assembly import SceneAssembler
+from footfall.state import SceneState
 
 
 def full(sequence, users, skeleton_users=(), removed=()):

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from motions import trunk_bend
 
-from client.avatar import Avatar, AvatarConfig
-from client.body import kinematics as kinematics_module
-from client.body import rotations as rotations_module
-from client.sources import open_source
-from client.state import METHODS, AvatarState
-from client.tracking import PELVIS, TrackingFrame
+from footfall.client.avatar import Avatar, AvatarConfig
+from footfall.client.body import kinematics as kinematics_module
+from footfall.client.body import rotations as rotations_module
+from footfall.client.sources import open_source
+from footfall.client.tracking import PELVIS, TrackingFrame
+from footfall.state import METHODS, AvatarState
 
 
 def frames(spec: str) -> list[TrackingFrame]:
@@ -145,9 +145,9 @@ def test_a_trunk_bend_over_planted_feet_makes_no_step():
 
 
 def test_the_live_inside_test_matches_the_array_expression():
-    # client.avatar._inside (plain floats, every tick) against the array form it replaced
-    from client.avatar import _inside
-    from solver.polygons import convex_hull
+    # footfall.client.avatar._inside (plain floats, every tick) against the array form it replaced
+    from footfall.client.avatar import _inside
+    from footfall.solver.polygons import convex_hull
 
     rng = np.random.default_rng(11)
     for _ in range(300):
@@ -191,8 +191,8 @@ def test_the_avatar_moves_the_same_on_the_numpy_kinematics(monkeypatch, walk, me
 
 
 def test_the_step_alpha_floor_follows_the_landing_rule():
-    from client.avatar import TRANSFER_STEP_ALPHA_MIN
-    from solver.planner import PlannerConfig
+    from footfall.client.avatar import TRANSFER_STEP_ALPHA_MIN
+    from footfall.solver.planner import PlannerConfig
 
     transfer = Avatar(AvatarConfig(landing_rule="transfer"))
     assert transfer.planner_config.step_alpha_min == TRANSFER_STEP_ALPHA_MIN == 0.85
@@ -243,8 +243,8 @@ def test_a_recorded_scoop_over_planted_feet_takes_few_steps(shared_data):
     legs on the soles, does. Without it the avatar took 10 steps (8-12 over
     body heights 1.65-1.85 m); with it 2 (2-3).
     """
-    from client.reconstruct import reconstruct
-    from client.sources import load_recording
+    from footfall.client.sources import load_recording
+    from footfall.evaluation.reconstruct import reconstruct
 
     clip = shared_data / "mocap" / "cmu02_06_bend_scoop_iclone.csv"
     recording = load_recording(str(clip))

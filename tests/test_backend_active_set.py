@@ -3,8 +3,8 @@ import pytest
 from capture_cases import feasible_problems, load_cps
 from hypothesis import HealthCheck, given, settings
 
-from solver.backends import active_set, fast
-from solver.capture_problem import SCALAR_PARAMETERS, CaptureProblem, derive_numpy, solve
+from footfall.solver.backends import active_set, fast
+from footfall.solver.capture_problem import SCALAR_PARAMETERS, CaptureProblem, derive_numpy, solve
 
 
 def table_of(problem):
@@ -116,7 +116,7 @@ def test_eqp_solves_the_kkt_system():
 
 
 def test_kernel_rejects_mis_sized_buffers():
-    from solver.backends import _active_set
+    from footfall.solver.backends import _active_set
 
     delta = np.full((2, 3), 1.0 / 3.0)
     table = np.zeros((2, 8))

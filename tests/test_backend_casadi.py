@@ -1,8 +1,8 @@
 import numpy as np
 from capture_cases import P01_PARAMS, expected_status, load_cps
 
-from solver.backends import casadi_ipopt
-from solver.capture_problem import CaptureProblem, solve
+from footfall.solver.backends import casadi_ipopt
+from footfall.solver.capture_problem import CaptureProblem, solve
 
 
 def test_ipopt_reference_matches_cps_on_a_subset(shared_data):

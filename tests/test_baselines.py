@@ -5,16 +5,16 @@ import math
 import numpy as np
 import pytest
 
-from solver.baselines import (
+from footfall.solver.baselines import (
     METHODS,
     fixed_alpha_candidate,
     plan_capture_point,
     smallest_region_containing,
 )
-from solver.planner import Planner, PlannerConfig, RegionFamily, default_regions
-from solver.polygons import halfplanes, sole_polygon
-from solver.step_plan import PlannerInput
-from solver.zmp import final_zmp
+from footfall.solver.planner import Planner, PlannerConfig, RegionFamily, default_regions
+from footfall.solver.polygons import halfplanes, sole_polygon
+from footfall.solver.step_plan import PlannerInput
+from footfall.solver.zmp import final_zmp
 
 G = 9.81
 FOOT = np.array([0.0, -0.1, 0.0])

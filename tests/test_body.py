@@ -11,12 +11,12 @@ from body_poses import (
     targets_from_state,
 )
 
-from client.body import Body, BodyConfig, BodyPose, BodyTargets
-from client.body import kinematics as kinematics_module
-from client.body import rotations as rotations_module
-from client.body.body import TARGET_NAMES
-from client.body.skeleton import SEGMENT_INDEX
-from client.state import FootState, Skeleton
+from footfall.client.body import Body, BodyConfig, BodyPose, BodyTargets
+from footfall.client.body import kinematics as kinematics_module
+from footfall.client.body import rotations as rotations_module
+from footfall.client.body.body import TARGET_NAMES
+from footfall.client.body.skeleton import SEGMENT_INDEX
+from footfall.state import FootState, Skeleton
 
 INDEX = SEGMENT_INDEX
 
@@ -342,7 +342,7 @@ def test_solve_rejects_what_is_not_targets(body):
 
 @pytest.mark.parametrize("left_foot", [(0.3, -0.12), (0.25, -0.09), (0.2, -0.05), (-0.25, -0.1)])
 def test_a_leg_crossing_in_front_of_the_other_does_not_go_through_it(body, left_foot):
-    from client.body import scalar
+    from footfall.client.body import scalar
 
     body.reset()
     # The left sole lands across the right one (the right foot is at y = -0.09).

@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 from body_poses import feet_under_hips, random_upper_body_q, targets_from_state
 
-from client.body import Body
-from client.bvh_export import JOINT_CHANNELS, ROOT_CHANNELS, WORLD_TO_BVH, write_bvh
+from footfall.client.body import Body
+from footfall.client.bvh_export import JOINT_CHANNELS, ROOT_CHANNELS, WORLD_TO_BVH, write_bvh
 
 
 @pytest.fixture(scope="module")

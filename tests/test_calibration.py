@@ -1,23 +1,23 @@
-"""``client.calibration``: the operator's size from the tracked waist and head."""
+"""``footfall.client.calibration``: the operator's size from the tracked waist and head."""
 
 import math
 
 import numpy as np
 import pytest
 
-from client.avatar import Avatar, AvatarConfig
-from client.body.kinematics import Kinematics
-from client.body.skeleton import SEGMENT_INDEX, TORSO_SCALE_RANGE, torso_length_range
-from client.calibration import (
+from footfall.client.avatar import Avatar, AvatarConfig
+from footfall.client.body.kinematics import Kinematics
+from footfall.client.body.skeleton import SEGMENT_INDEX, TORSO_SCALE_RANGE, torso_length_range
+from footfall.client.calibration import (
     MIN_UPRIGHT_SAMPLES,
     measure_body,
     measure_frames,
     standing_waist_fraction,
     upright_mask,
 )
-from client.sources import open_source
-from client.sources.synthetic import HEAD_FRACTION, PELVIS_FRACTION
-from client.tracking import HEAD, PELVIS
+from footfall.client.sources import open_source
+from footfall.client.sources.synthetic import HEAD_FRACTION, PELVIS_FRACTION
+from footfall.client.tracking import HEAD, PELVIS
 
 
 def _tracks(spec):
@@ -145,7 +145,7 @@ def test_the_ground_height_is_taken_off_the_waist():
 
 
 def test_the_torso_range_is_the_one_build_model_accepts():
-    from client.body.skeleton import build_model
+    from footfall.client.body.skeleton import build_model
 
     shortest, longest = torso_length_range(1.7)
     assert longest / shortest == pytest.approx(TORSO_SCALE_RANGE[1] / TORSO_SCALE_RANGE[0])

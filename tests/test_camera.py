@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from viewer.camera import (
+from footfall.viewer.camera import (
     MAX_DISTANCE_M,
     MIN_DISTANCE_M,
     Camera,

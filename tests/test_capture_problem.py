@@ -13,8 +13,8 @@ from capture_cases import (
 )
 from hypothesis import HealthCheck, given, settings
 
-import solver.capture_problem as capture_problem
-from solver.capture_problem import (
+import footfall.solver.capture_problem as capture_problem
+from footfall.solver.capture_problem import (
     BACKENDS,
     SCALAR_PARAMETERS,
     BatchSolver,

@@ -1,4 +1,4 @@
-"""The contact-stability ceiling of a step timing (client.ceiling)."""
+"""The contact-stability ceiling of a step timing (footfall.evaluation.ceiling)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from client.ceiling import contact_stability_ceiling, sole_coverage_ceiling, stances
-from client.reference import contact_stability
-from solver.polygons import convex_hull
+from footfall.evaluation.ceiling import contact_stability_ceiling, sole_coverage_ceiling, stances
+from footfall.evaluation.reference import contact_stability
+from footfall.solver.polygons import convex_hull
 
 LENGTH, WIDTH = 0.25, 0.10
 
@@ -142,7 +142,7 @@ def test_bad_input_is_refused(arguments, message):
 
 @pytest.mark.parametrize("seed", range(4))
 def test_blocks_count_like_one_table(monkeypatch, seed):
-    import client.ceiling as ceiling
+    import footfall.evaluation.ceiling as ceiling
 
     rng = np.random.default_rng(seed)
     points = rng.normal(size=(60, 2)) * 0.4

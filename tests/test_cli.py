@@ -46,7 +46,8 @@ def test_help_of_the_avatar_commands_does_not_load_the_avatar(command):
         f"    main([{command!r}, '--help'])\n"
         "except SystemExit:\n"
         "    pass\n"
-        "heavy = [m for m in ('client.avatar', 'solver.planner', 'scipy') if m in sys.modules]\n"
+        "heavy = [m for m in ('footfall.client.avatar', 'footfall.solver.planner', 'scipy')\n"
+        "         if m in sys.modules]\n"
         "print('loaded:' + ','.join(heavy))\n"
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

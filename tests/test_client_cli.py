@@ -6,8 +6,8 @@ import signal
 import pytest
 from network_helpers import Processes, free_base_port, wait_for
 
-from server import transport
-from server.probe_cli import query
+from footfall.server import transport
+from footfall.server.probe_cli import query
 
 SOURCE = "synthetic:figure8?duration=600"
 
@@ -112,8 +112,8 @@ def test_height_auto_measures_the_operator_before_the_avatar_starts(processes):
 
 
 def test_height_auto_waits_for_an_upright_operator(processes, tmp_path):
-    from client.sources import load_recording
-    from client.sources.csv import write_tracking_csv
+    from footfall.client.sources import load_recording
+    from footfall.client.sources.csv import write_tracking_csv
 
     recording = load_recording("synthetic:standing?duration=2&height=1.7")
     positions = recording.positions.copy()
@@ -155,7 +155,7 @@ def test_height_auto_waits_for_an_upright_operator(processes, tmp_path):
 def test_balance_options_reach_the_avatar_config():
     import argparse
 
-    from client.cli import add_arguments, avatar_config
+    from footfall.client.cli import add_arguments, avatar_config
 
     parser = argparse.ArgumentParser()
     add_arguments(parser)

@@ -6,9 +6,9 @@ from avatar_factory import make_skeleton, make_state
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from client.state import FOOT_NAMES, METHODS, PLAN_STATUSES, SceneState
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import codec
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import codec
+from footfall.state import FOOT_NAMES, METHODS, PLAN_STATUSES, SceneState
 
 
 def assert_states_equal(a, b):

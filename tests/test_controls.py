@@ -3,9 +3,9 @@ import math
 import numpy as np
 import pytest
 
-from viewer.camera import Camera, CameraDirector
-from viewer.controls import KEYS, OVERLAY_KEYS, SEEK_S, ViewerControls
-from viewer.synthetic import synthetic_scene
+from footfall.viewer.camera import Camera, CameraDirector
+from footfall.viewer.controls import KEYS, OVERLAY_KEYS, SEEK_S, ViewerControls
+from footfall.viewer.synthetic import synthetic_scene
 
 
 def test_overlay_keys_toggle_their_overlay_twice_back():

@@ -6,9 +6,9 @@ import signal
 import pytest
 from network_helpers import Processes, free_base_port, wait_for
 
-from server import transport
-from server.probe_cli import query
-from server.subscriber import SceneSubscriber
+from footfall.server import transport
+from footfall.server.probe_cli import query
+from footfall.server.subscriber import SceneSubscriber
 
 SOURCE = "synthetic:standing?duration=600"
 

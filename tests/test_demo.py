@@ -67,8 +67,8 @@ def test_three_operators_with_distinct_users_motions_and_colours():
 
 
 def test_operator_sources_are_synthetic_motions_that_stay_apart():
-    sources = pytest.importorskip("client.sources")
-    from client.tracking import PELVIS
+    sources = pytest.importorskip("footfall.client.sources")
+    from footfall.client.tracking import PELVIS
 
     waists = []
     for operator in OPERATORS:

@@ -339,8 +339,8 @@ def is_healthy(stack: Stack, service: str) -> bool:
 
 def user_colours_of_the_live_scene(stack: Stack) -> dict[str, tuple[float, float, float]]:
     """The colour the viewer gives each user, from the live scene's skeletons."""
-    from server.subscriber import SceneSubscriber
-    from viewer.geometry import user_colours
+    from footfall.server.subscriber import SceneSubscriber
+    from footfall.viewer.geometry import user_colours
 
     with SceneSubscriber(f"127.0.0.1:{stack.base_port}") as subscriber:
 

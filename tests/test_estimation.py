@@ -1,13 +1,17 @@
-"""Causal CoM and heading estimation (client.estimation): lag, accuracy, robustness."""
+"""Causal CoM and heading estimation (footfall.client.estimation): lag, accuracy, robustness."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from client.estimation import ComEstimator, HeadingEstimator, heading_from_quaternion
-from client.sources.rotations import quaternion_from_axis_angle, quaternion_multiply, yaw_quaternion
-from client.sources.synthetic import SyntheticOptions, generate
+from footfall.client.estimation import ComEstimator, HeadingEstimator, heading_from_quaternion
+from footfall.client.sources.rotations import (
+    quaternion_from_axis_angle,
+    quaternion_multiply,
+    yaw_quaternion,
+)
+from footfall.client.sources.synthetic import SyntheticOptions, generate
 
 RATE = 100.0
 

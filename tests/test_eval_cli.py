@@ -5,17 +5,17 @@ import json
 import numpy as np
 import pytest
 
-from client.eval_cli import (
+from footfall.cli import main
+from footfall.client.sources import load_recording
+from footfall.client.sources.csv import write_tracking_csv
+from footfall.evaluation.eval_cli import (
     clip_experiments,
     report,
     seed_spread,
     synthetic_experiments,
     target_checks,
 )
-from client.eval_plots import running_fraction
-from client.sources import load_recording
-from client.sources.csv import write_tracking_csv
-from footfall.cli import main
+from footfall.evaluation.eval_plots import running_fraction
 
 
 def _quiet_clip(tmp_path):
@@ -54,8 +54,8 @@ def test_eval_runs_experiments_and_clips_with_every_method(tmp_path, capsys):
 
 
 def test_eval_height_auto_measures_each_recording(tmp_path):
-    from client.calibration import standing_waist_fraction
-    from client.sources.synthetic import PELVIS_FRACTION
+    from footfall.client.calibration import standing_waist_fraction
+    from footfall.client.sources.synthetic import PELVIS_FRACTION
 
     data = _quiet_clip(tmp_path)
     out = tmp_path / "eval"
@@ -164,8 +164,8 @@ def test_eval_seeds_reports_the_spread_of_synthetic_runs(tmp_path, capsys):
     assert len(values) == 3
     assert values[0] == loop["runs"]["cps"]["contact_stability"]
     # each seed is its own run of the same pipeline (checked against a direct run)
-    from client.avatar import AvatarConfig
-    from client.reconstruct import reconstruct
+    from footfall.client.avatar import AvatarConfig
+    from footfall.evaluation.reconstruct import reconstruct
 
     frames = load_recording("synthetic:figure8?duration=3", seed=2).frames()
     assert values[2] == pytest.approx(
@@ -189,8 +189,8 @@ def test_eval_runs_the_papers_configuration_on_request(tmp_path, capsys):
     assert document["avatar"] == {"height_m": 1.75, "landing_rule": "plan",
                                   "standing_com": "waist"}
     run = document["experiments"][0]["runs"]["cps"]
-    from client.avatar import AvatarConfig
-    from client.reconstruct import reconstruct
+    from footfall.client.avatar import AvatarConfig
+    from footfall.evaluation.reconstruct import reconstruct
 
     frames = load_recording("synthetic:figure8?duration=8").frames()
     paper = reconstruct(frames, AvatarConfig(landing_rule="plan", standing_com="waist"))

@@ -8,15 +8,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from client.gait import LEFT, RIGHT, ComState, Gait, GaitConfig, hermite, wrap_angle
-from solver.polygons import contains, sole_polygon
-from solver.step_plan import PlannerInput, StepPlan
+from footfall.client.gait import LEFT, RIGHT, ComState, Gait, GaitConfig, hermite, wrap_angle
+from footfall.solver.polygons import contains, sole_polygon
+from footfall.solver.step_plan import PlannerInput, StepPlan
 
 DT = 0.01
 
 
 class FakePlanner:
-    """Test double of solver.planner.Planner: answers from a rule, records inputs."""
+    """Test double of footfall.solver.planner.Planner: answers from a rule, records inputs."""
 
     def __init__(self, rule: Callable[[PlannerInput], tuple[str, np.ndarray, float]]) -> None:
         self.rule = rule

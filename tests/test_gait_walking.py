@@ -29,13 +29,13 @@ import math
 import numpy as np
 import pytest
 
-import client.gait as gait_module
-from client.avatar import AvatarConfig
-from client.metrics import zmp_inside
-from client.reconstruct import reconstruct
-from client.reference import reference_zmp
-from client.sources import load_recording
-from solver.polygons import polygons_overlap, sole_polygon
+import footfall.client.gait as gait_module
+from footfall.client.avatar import AvatarConfig
+from footfall.client.sources import load_recording
+from footfall.evaluation.metrics import zmp_inside
+from footfall.evaluation.reconstruct import reconstruct
+from footfall.evaluation.reference import reference_zmp
+from footfall.solver.polygons import polygons_overlap, sole_polygon
 
 SPEC = "synthetic:figure8"
 

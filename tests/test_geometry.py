@@ -5,8 +5,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from client.state import SceneState
-from viewer.geometry import (
+from footfall.state import SceneState
+from footfall.viewer.geometry import (
     INSTANCE_FLOATS,
     PALETTE,
     box_mesh,
@@ -18,7 +18,7 @@ from viewer.geometry import (
     segment_instances,
     user_colours,
 )
-from viewer.synthetic import stick_figure_skeleton, synthetic_scene
+from footfall.viewer.synthetic import stick_figure_skeleton, synthetic_scene
 
 
 def matrix(q):

@@ -7,9 +7,9 @@ import pytest
 from network_helpers import free_base_port
 from PIL import Image
 
-from server.recording import SceneRecorder
-from viewer.camera import Camera
-from viewer.headless import (
+from footfall.server.recording import SceneRecorder
+from footfall.viewer.camera import Camera
+from footfall.viewer.headless import (
     FrameWriter,
     HeadlessOptions,
     OffscreenTarget,
@@ -17,10 +17,10 @@ from viewer.headless import (
     save_png,
     standalone_context,
 )
-from viewer.overlays import HUD_WARNING
-from viewer.renderer import Renderer
-from viewer.sources import LiveSource, open_file
-from viewer.synthetic import synthetic_scene
+from footfall.viewer.overlays import HUD_WARNING
+from footfall.viewer.renderer import Renderer
+from footfall.viewer.sources import LiveSource, open_file
+from footfall.viewer.synthetic import synthetic_scene
 
 SIZE = (160, 96)
 
@@ -145,7 +145,7 @@ def test_a_recording_plays_to_its_end_with_the_snapshot_as_last_frame(recording,
 def test_a_failure_before_the_first_frame_releases_the_gl_context(
     recording, tmp_path, monkeypatch
 ):
-    import viewer.headless as headless
+    import footfall.viewer.headless as headless
 
     contexts = []
 

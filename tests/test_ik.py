@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from client.body.ik import DlsSettings, DlsSolver, OrientationTask, PositionTask
-from client.body.kinematics import Kinematics
-from client.body.skeleton import SEGMENT_INDEX, build_model
+from footfall.client.body.ik import DlsSettings, DlsSolver, OrientationTask, PositionTask
+from footfall.client.body.kinematics import Kinematics
+from footfall.client.body.skeleton import SEGMENT_INDEX, build_model
 
 MODEL = build_model(1.75, 70.0)
 KINEMATICS = Kinematics(MODEL)

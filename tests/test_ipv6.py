@@ -16,10 +16,10 @@ import pytest
 from avatar_factory import make_skeleton, make_state
 from network_helpers import Processes, free_base_port, wait_for
 
-from client.publisher import Publisher
-from server import transport
-from server.probe_cli import query
-from server.subscriber import SceneSubscriber
+from footfall.client.publisher import Publisher
+from footfall.server import transport
+from footfall.server.probe_cli import query
+from footfall.server.subscriber import SceneSubscriber
 
 
 def _ipv6_loopback() -> bool:

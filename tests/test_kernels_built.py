@@ -23,11 +23,11 @@ CAN_BUILD = (shutil.which("cc") or shutil.which("gcc")) is not None and (
 @pytest.mark.parametrize(
     ("module", "flag"),
     [
-        ("solver.backends.fast", "COMPILED"),
-        ("solver.planner", "ALPHA_TABLE_COMPILED"),
-        ("solver.planner", "VERTICAL_RANGE_COMPILED"),
-        ("client.body.kinematics", "KINEMATICS_COMPILED"),
-        ("client.body.analytic", "ANALYTIC_COMPILED"),
+        ("footfall.solver.backends.fast", "COMPILED"),
+        ("footfall.solver.planner", "ALPHA_TABLE_COMPILED"),
+        ("footfall.solver.planner", "VERTICAL_RANGE_COMPILED"),
+        ("footfall.client.body.kinematics", "KINEMATICS_COMPILED"),
+        ("footfall.client.body.analytic", "ANALYTIC_COMPILED"),
     ],
 )
 def test_the_compiled_kernel_is_built(module: str, flag: str) -> None:

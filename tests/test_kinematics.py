@@ -3,10 +3,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from client.body import kinematics as kinematics_module
-from client.body.kinematics import KINEMATICS_COMPILED, Kinematics, forward_kinematics
-from client.body.rotations import axis_rotation
-from client.body.skeleton import SEGMENT_INDEX, build_model
+from footfall.client.body import kinematics as kinematics_module
+from footfall.client.body.kinematics import KINEMATICS_COMPILED, Kinematics, forward_kinematics
+from footfall.client.body.rotations import axis_rotation
+from footfall.client.body.skeleton import SEGMENT_INDEX, build_model
 
 MODEL = build_model(1.75, 70.0)
 KINEMATICS = Kinematics(MODEL)
@@ -108,7 +108,7 @@ def test_mirrored_angles_give_a_mirror_image_body():
 @settings(max_examples=10, derandomize=True, deadline=None)
 @given(st.integers(0, 2**31 - 1))
 def test_joint_axes_give_the_finite_difference_jacobian(seed):
-    from client.body.ik import DlsSolver
+    from footfall.client.body.ik import DlsSolver
 
     rng = np.random.default_rng(seed)
     q = random_q(rng, 0.8)
@@ -301,7 +301,7 @@ def _bad_dofs():
     ],
 )
 def test_compiled_forward_rejects_bad_buffers(changes, message):
-    from client.body import _kinematics
+    from footfall.client.body import _kinematics
 
     with pytest.raises(ValueError) as error:
         _kinematics.forward(*_kernel_arguments(**changes))

@@ -6,7 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from client.metrics import (
+from footfall.client.tracking import FrameFlag
+from footfall.evaluation.metrics import (
     Trace,
     compute_metrics,
     foot_penetration,
@@ -18,8 +19,7 @@ from client.metrics import (
     truth_footsteps,
     zmp_inside,
 )
-from client.tracking import FrameFlag
-from solver.polygons import convex_hull, sole_polygon
+from footfall.solver.polygons import convex_hull, sole_polygon
 
 DT = 0.01
 
@@ -245,7 +245,7 @@ WALKING_CLIPS = (
 
 @pytest.mark.parametrize("clip", WALKING_CLIPS)
 def test_truth_footsteps_reproduce_the_readme_counts(shared_data, clip):
-    from client.sources.csv import read_tracking_csv
+    from footfall.client.sources.csv import read_tracking_csv
 
     path = shared_data / "mocap" / f"{clip}.csv"
     if not path.is_file():

@@ -3,9 +3,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from client.state import FootState, SceneState, StepPlanState
-from viewer.geometry import segment_instances, user_colours
-from viewer.overlays import (
+from footfall.state import FootState, SceneState, StepPlanState
+from footfall.viewer.geometry import segment_instances, user_colours
+from footfall.viewer.overlays import (
     GROUND_FLOATS,
     INSIDE_FILL,
     OUTSIDE_FILL,
@@ -22,7 +22,7 @@ from viewer.overlays import (
     rectangle_corners,
     ribbons,
 )
-from viewer.synthetic import synthetic_scene
+from footfall.viewer.synthetic import synthetic_scene
 
 SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
 

@@ -10,9 +10,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
-import solver.planner as planner_module
-from solver.capture_problem import solve_batch
-from solver.planner import (
+import footfall.solver.planner as planner_module
+from footfall.client.planner_bench import synthetic_walk
+from footfall.solver.capture_problem import solve_batch
+from footfall.solver.planner import (
     ALPHA_TABLE_COMPILED,
     VERTICAL_RANGE_COMPILED,
     PlanDetails,
@@ -29,10 +30,9 @@ from solver.planner import (
     spread_candidates,
     vertical_omega_range,
 )
-from solver.planner_bench import synthetic_walk
-from solver.polygons import convex_hull, halfplanes, segment_exit_fraction, sole_polygon
-from solver.step_plan import PlannerInput
-from solver.timing import node_times, phi_at, uniform_partition
+from footfall.solver.polygons import convex_hull, halfplanes, segment_exit_fraction, sole_polygon
+from footfall.solver.step_plan import PlannerInput
+from footfall.solver.timing import node_times, phi_at, uniform_partition
 
 G = 9.81
 PROPERTY = settings(max_examples=25, derandomize=True, deadline=None)
@@ -179,7 +179,7 @@ def test_compiled_alpha_table_gives_the_numpy_answers_to_the_last_bit() -> None:
 
 
 def _assert_plans_the_same_without(monkeypatch, kernel: str, states: list[PlannerInput]) -> None:
-    """A planner built with ``solver.planner.<kernel>`` = None plans ``states`` like PLANNER."""
+    """A planner with ``footfall.solver.planner.<kernel>`` = None plans ``states`` like PLANNER."""
     compiled = [PLANNER.plan(state) for state in states]
     monkeypatch.setattr(planner_module, kernel, None)
     planner = Planner(CONFIG)
@@ -345,7 +345,7 @@ def test_for_body_scales_lengths_with_height() -> None:
 def simulate(details: PlanDetails, state: PlannerInput, horizon: float = 4.0) -> np.ndarray:
     """RK4 of c̈ = λ(t)(c - r(t)) + g with the planned λ(t) and r(t); returns (c, ċ) at horizon.
 
-    s(t) inside segment j (written out here independently of solver.timing):
+    s(t) inside segment j (written out here independently of footfall.solver.timing):
     √λ s + sqrt(φ(s)) = (√λ s_(j+1) + sqrt(φ_(j+1))) e^(-√λ (t - t_(j+1))).
     """
     plan, phi, grid = details.plan, details.phi, details.grid

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from footfall.cli import main
-from solver.planner_bench import synthetic_walk
-from solver.polygons import contains
+from footfall.client.planner_bench import synthetic_walk
+from footfall.solver.polygons import contains
 
 
 def test_synthetic_walk_is_a_plausible_single_support_walk() -> None:

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from solver.polygons import (
+from footfall.solver.polygons import (
     contains,
     convex_hull,
     exit_fraction_halfplanes,
@@ -258,7 +258,7 @@ def test_sole_polygon_rejects_bad_sizes() -> None:
 def test_plain_float_polygon_paths_equal_the_array_paths():
     # the planner's small polygons take plain-float twins of two helpers;
     # same operations in the same order: the same answers, bit for bit
-    from solver.polygons import (
+    from footfall.solver.polygons import (
         PLAIN_FLOAT_MAX_EDGES,
         _nearest_on_boundary_numpy,
         _nearest_on_boundary_plain,

@@ -10,10 +10,10 @@ import pytest
 from avatar_factory import make_skeleton, make_state
 from network_helpers import Processes, free_base_port, wait_for
 
-from client.publisher import Publisher
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import codec, probe_cli, transport
-from server.probe_cli import query
+from footfall.client.publisher import Publisher
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import codec, probe_cli, transport
+from footfall.server.probe_cli import query
 
 
 @pytest.fixture

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from proto.footfall.v1 import footfall_pb2 as pb
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
 
 PROTO_DIR = Path(__file__).resolve().parents[1] / "proto"
 
@@ -17,7 +17,7 @@ def _version_free(text: str) -> str:
 
 @pytest.mark.skipif(importlib.util.find_spec("grpc_tools") is None, reason="needs grpcio-tools")
 def test_regenerating_changes_nothing(tmp_path):
-    from proto import generate
+    from footfall.proto import generate
 
     (tmp_path / "footfall" / "v1").mkdir(parents=True)
     written = generate.generate(tmp_path)
@@ -28,7 +28,7 @@ def test_regenerating_changes_nothing(tmp_path):
         if len({match.group(1) if match else None for match in versions}) > 1:
             pytest.skip("another protoc version: the descriptor test below still compares")
         assert _version_free(fresh) == _version_free(stored), (
-            f"{committed} is stale: run python -m proto.generate"
+            f"{committed} is stale: run python -m footfall.proto.generate"
         )
 
 

@@ -7,9 +7,9 @@ import zmq
 from avatar_factory import make_skeleton, make_state
 from network_helpers import free_base_port, wait_for
 
-from client.publisher import Publisher
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import transport
+from footfall.client.publisher import Publisher
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import transport
 
 
 def _bound_router(context: zmq.Context) -> tuple[int, zmq.Socket]:

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from motions import trunk_bend
 
-from client.reconstruct_cli import REQUIRED_METRICS
-from client.result import load_result
-from client.sources.csv import write_tracking_csv
 from footfall.cli import main
+from footfall.client.sources.csv import write_tracking_csv
+from footfall.evaluation.reconstruct_cli import REQUIRED_METRICS
+from footfall.evaluation.result import load_result
 
 
 def test_reconstruct_a_synthetic_motion_in_a_subprocess(tmp_path):
@@ -40,7 +40,7 @@ def test_reconstruct_a_synthetic_motion_in_a_subprocess(tmp_path):
 def test_reconstruct_a_csv_with_feet_reports_truth_and_writes_bvh(tmp_path, capsys):
     import importlib.util
 
-    from client.sources import load_recording
+    from footfall.client.sources import load_recording
 
     recording = load_recording("synthetic:standing?duration=2")
     truth = recording.truth.copy()
@@ -51,7 +51,7 @@ def test_reconstruct_a_csv_with_feet_reports_truth_and_writes_bvh(tmp_path, caps
     path = tmp_path / "clip.csv"
     write_tracking_csv(path, recording.times, recording.positions, recording.orientations, truth)
     out, metrics, bvh = tmp_path / "clip.npz", tmp_path / "m.json", tmp_path / "clip.bvh"
-    with_bvh = importlib.util.find_spec("client.bvh_export") is not None
+    with_bvh = importlib.util.find_spec("footfall.client.bvh_export") is not None
     extra = ["--bvh", str(bvh)] if with_bvh else []
     code = main(["reconstruct", str(path), "--method", "capture-point", "--out", str(out),
                  "--metrics", str(metrics), "--quiet", *extra])
@@ -87,8 +87,8 @@ def test_bad_input_exits_2_with_a_message(tmp_path, monkeypatch, capsys, argumen
 
 
 def test_height_auto_sizes_the_avatar_from_the_recording(tmp_path, capsys):
-    from client.calibration import standing_waist_fraction
-    from client.sources.synthetic import PELVIS_FRACTION
+    from footfall.client.calibration import standing_waist_fraction
+    from footfall.client.sources.synthetic import PELVIS_FRACTION
 
     out, metrics = tmp_path / "run.npz", tmp_path / "metrics.json"
     assert main(["reconstruct", "synthetic:standing?height=1.6&duration=3", "--out", str(out),
@@ -102,7 +102,7 @@ def test_height_auto_sizes_the_avatar_from_the_recording(tmp_path, capsys):
     assert f"footfall reconstruct: height {figures['height_m']:.3f} m (waist " in error
     assert "from 301 upright of 301 samples" in error
     # a recording that never stands upright (the head tracker below the waist) is refused
-    from client.sources import load_recording
+    from footfall.client.sources import load_recording
 
     recording = load_recording("synthetic:standing?duration=2")
     positions = recording.positions.copy()

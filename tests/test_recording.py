@@ -7,11 +7,11 @@ import zmq
 from avatar_factory import make_skeleton, make_state
 from network_helpers import Processes, free_base_port, wait_for
 
-from client.state import SceneState
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import transport, wire
-from server.assembly import SceneAssembler
-from server.recording import SceneRecorder, read_header, read_scene_messages, read_scenes
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import transport, wire
+from footfall.server.assembly import SceneAssembler
+from footfall.server.recording import SceneRecorder, read_header, read_scene_messages, read_scenes
+from footfall.state import SceneState
 
 
 @pytest.fixture

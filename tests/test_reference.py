@@ -1,11 +1,15 @@
-"""SPEC §7 reference estimator and contact stability (client.reference)."""
+"""SPEC §7 reference estimator and contact stability (footfall.evaluation.reference)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from client.reference import contact_stability, reference_com_acceleration, reference_zmp
+from footfall.evaluation.reference import (
+    contact_stability,
+    reference_com_acceleration,
+    reference_zmp,
+)
 
 SQUARE = np.array([[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]])
 

@@ -6,13 +6,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from client.state import SceneState, Skeleton
-from viewer.camera import Camera, framing, project_to_pixels
-from viewer.geometry import scene_points, segment_instances
-from viewer.headless import OffscreenTarget, standalone_context
-from viewer.overlays import OverlayToggles, ViewerStatus, label_anchors
-from viewer.renderer import Renderer, RendererConfig, separate_labels
-from viewer.synthetic import stick_figure_skeleton, synthetic_scene, walking_avatars
+from footfall.state import SceneState, Skeleton
+from footfall.viewer.camera import Camera, framing, project_to_pixels
+from footfall.viewer.geometry import scene_points, segment_instances
+from footfall.viewer.headless import OffscreenTarget, standalone_context
+from footfall.viewer.overlays import OverlayToggles, ViewerStatus, label_anchors
+from footfall.viewer.renderer import Renderer, RendererConfig, separate_labels
+from footfall.viewer.synthetic import stick_figure_skeleton, synthetic_scene, walking_avatars
 
 WIDTH, HEIGHT = 320, 180
 ASPECT = WIDTH / HEIGHT

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from client.result import ReconstructionResult, load_result, result_scenes, save_result
-from client.state import AvatarState, FootState, Skeleton, StepPlanState
+from footfall.evaluation.result import ReconstructionResult, load_result, result_scenes, save_result
+from footfall.state import AvatarState, FootState, Skeleton, StepPlanState
 
 
 def skeleton(segments: int = 3, joints: int = 5) -> Skeleton:

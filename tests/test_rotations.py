@@ -3,9 +3,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from client.body import rotations as rotations_module
-from client.body.kinematics import KINEMATICS_COMPILED
-from client.body.rotations import (
+from footfall.client.body import rotations as rotations_module
+from footfall.client.body.kinematics import KINEMATICS_COMPILED
+from footfall.client.body.rotations import (
     _quaternion_shepperd,
     _quaternions_about_heading_numpy,
     _shepperd_one,
@@ -215,7 +215,7 @@ def test_quaternions_about_heading_reject_other_shapes(shape):
     ],
 )
 def test_compiled_quaternions_reject_bad_buffers(rotation, out, message):
-    from client.body import _kinematics
+    from footfall.client.body import _kinematics
 
     with pytest.raises(ValueError) as error:
         _kinematics.quaternions_about_heading(rotation, 0.0, out)

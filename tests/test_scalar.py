@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from client.body import scalar
-from client.body.rotations import axis_rotation, euler_from_matrix, matrix_from_quaternion
+from footfall.client.body import scalar
+from footfall.client.body.rotations import axis_rotation, euler_from_matrix, matrix_from_quaternion
 
 
 def as_array(matrix):

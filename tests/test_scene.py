@@ -1,9 +1,9 @@
 import pytest
 from avatar_factory import make_skeleton, make_state
 
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import codec
-from server.scene import Scene, update_scene
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import codec
+from footfall.server.scene import Scene, update_scene
 
 
 def encoded_state(user="a", sequence=0, session="s-a"):

@@ -67,7 +67,7 @@ def test_bench_network_refuses_bad_options():
     ],
 )
 def test_bench_network_refuses_endless_or_nan_durations(arguments, message, capsys):
-    from server import bench
+    from footfall.server import bench
 
     parser = argparse.ArgumentParser()
     bench.add_arguments(parser)
@@ -76,7 +76,7 @@ def test_bench_network_refuses_endless_or_nan_durations(arguments, message, caps
 
 
 def test_cost_only_pushes_every_state_through_the_real_ingest_path():
-    from server.bench import measure_cost
+    from footfall.server.bench import measure_cost
 
     result = measure_cost(clients=3, ticks=20, segments=21)
     assert result["states"] == 60 and result["rejected"] == {}
@@ -158,9 +158,9 @@ def test_load_generator_sends_real_states_per_client_connection_at_the_rate():
     import zmq
     from network_helpers import free_base_port
 
-    from proto.footfall.v1 import footfall_pb2 as pb
-    from server.bench import _generate
-    from server.validation import as_view, check_state
+    from footfall.proto.footfall.v1 import footfall_pb2 as pb
+    from footfall.server.bench import _generate
+    from footfall.server.validation import as_view, check_state
 
     port = free_base_port()
     users, rate_hz, seconds = ["bench-a", "bench-b", "bench-c"], 50.0, 1.0
@@ -230,7 +230,7 @@ def test_load_generator_sends_real_states_per_client_connection_at_the_rate():
 def test_the_arrays_have_room_for_every_sequence_a_client_can_send(rate_hz, seconds):
     # the generators and the bench viewer size their per-client arrays with one
     # function, so a sequence the one can send always has a slot in the other
-    from server.bench import _capacity
+    from footfall.server.bench import _capacity
 
     start_at = 1_700_000_000.123
     stop_at = start_at + seconds

@@ -8,11 +8,11 @@ import pytest
 import zmq
 from network_helpers import Processes, free_base_port, wait_for
 
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import transport
-from server.probe_cli import query
-from server.recording import read_scenes
-from server.subscriber import SceneSubscriber
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import transport
+from footfall.server.probe_cli import query
+from footfall.server.recording import read_scenes
+from footfall.server.subscriber import SceneSubscriber
 
 SOURCE = "synthetic:standing?duration=600"
 STARTUP_S = 60.0  # bound on a loaded 2-core machine, not a timing claim

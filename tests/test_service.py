@@ -10,12 +10,12 @@ import zmq
 from avatar_factory import make_skeleton, make_state
 from network_helpers import free_base_port, wait_for
 
-from client.publisher import Publisher
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import codec, transport
-from server.probe_cli import query
-from server.service import MasterServer, ServerConfig
-from server.subscriber import SceneSubscriber
+from footfall.client.publisher import Publisher
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import codec, transport
+from footfall.server.probe_cli import query
+from footfall.server.service import MasterServer, ServerConfig
+from footfall.server.subscriber import SceneSubscriber
 
 
 @pytest.fixture
@@ -140,7 +140,7 @@ def test_unpacked_doubles_smuggled_beside_the_packed_ones_never_reach_viewers(se
     import itertools
     import struct
 
-    from server import wire
+    from footfall.server import wire
 
     hostile = raw_client(context, server)
     hostile.send(client_message(skeleton=make_skeleton(), user="sly", session="s-sly"))
@@ -280,7 +280,7 @@ def test_config_is_validated():
 
 
 def test_ingest_latency_is_taken_at_each_message_not_once_per_batch(context, monkeypatch):
-    import server.service as service
+    import footfall.server.service as service
 
     base = free_base_port()
     master = MasterServer(ServerConfig(port=base))

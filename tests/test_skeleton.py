@@ -1,16 +1,16 @@
 import numpy as np
 import pytest
 
-from client.body import anthropometry
-from client.body.kinematics import forward_kinematics
-from client.body.skeleton import (
+from footfall.client.body import anthropometry
+from footfall.client.body.kinematics import forward_kinematics
+from footfall.client.body.skeleton import (
     MIRROR,
     SEGMENT_INDEX,
     SEGMENT_NAMES,
     build_model,
     to_skeleton,
 )
-from client.state import Skeleton
+from footfall.state import Skeleton
 
 
 @pytest.fixture(scope="module")

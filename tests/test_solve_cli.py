@@ -7,8 +7,8 @@ import pytest
 from capture_cases import P01_PARAMS
 
 from footfall.cli import main
-from solver import cli
-from solver.capture_problem import CaptureProblem
+from footfall.solver import cli
+from footfall.solver.capture_problem import CaptureProblem
 
 PARAMS = P01_PARAMS
 KEYS = {"id", "status", "phi", "lambda", "omega_i", "cost", "boundedness_residual", "iterations"}

@@ -1,4 +1,4 @@
-"""open_source / load_recording dispatch (client.sources)."""
+"""open_source / load_recording dispatch (footfall.client.sources)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from client.sources import SYNTHETIC_MOTIONS, FrameSource, load_recording, open_source
-from client.sources.csv import write_tracking_csv
+from footfall.client.sources import SYNTHETIC_MOTIONS, FrameSource, load_recording, open_source
+from footfall.client.sources.csv import write_tracking_csv
 
 
 def test_synthetic_names_and_prefixed_specs() -> None:

@@ -1,12 +1,12 @@
-"""RecordingSource and build_recording (client.sources.base)."""
+"""RecordingSource and build_recording (footfall.client.sources.base)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from client.sources.base import RecordingSource, build_recording
-from client.tracking import FrameFlag, TrackingRecording
+from footfall.client.sources.base import RecordingSource, build_recording
+from footfall.client.tracking import FrameFlag, TrackingRecording
 
 
 def _raw(count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -1,4 +1,4 @@
-"""BVH input (client.sources.bvh): parsing, forward kinematics checked by hand, mapping."""
+"""BVH input (footfall.client.sources.bvh): parsing, forward kinematics checked by hand, mapping."""
 
 from __future__ import annotations
 
@@ -7,16 +7,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from client.sources import load_recording, open_source
-from client.sources.bvh import (
+from footfall.client.sources import load_recording, open_source
+from footfall.client.sources.bvh import (
     axis_matrix,
     forward_kinematics,
     parse_bvh,
     read_bvh_tracking,
     rig_family,
 )
-from client.sources.rotations import matrix_from_quaternion
-from client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND
+from footfall.client.sources.rotations import matrix_from_quaternion
+from footfall.client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND
 
 # A tiny CMU-style rig in centimetres, Y up, facing +Z, left = +X.
 HIERARCHY = """HIERARCHY

@@ -1,4 +1,4 @@
-"""C3D marker input (client.sources.c3d), on files the test writes with ezc3d."""
+"""C3D marker input (footfall.client.sources.c3d), on files the test writes with ezc3d."""
 
 from __future__ import annotations
 
@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from client.sources import load_recording, open_source
-from client.sources.c3d import read_c3d_markers, read_c3d_tracking, write_c3d_markers
-from client.sources.rotations import yaw_from_quaternion
-from client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND, FrameFlag
+from footfall.client.sources import load_recording, open_source
+from footfall.client.sources.c3d import read_c3d_markers, read_c3d_tracking, write_c3d_markers
+from footfall.client.sources.rotations import yaw_from_quaternion
+from footfall.client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND, FrameFlag
 
 # Plug-in Gait markers: body-frame offsets (x forward, y left, z up) from a segment origin, in m.
 PELVIS_MARKERS = {

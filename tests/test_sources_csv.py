@@ -1,4 +1,4 @@
-"""Tracking CSV files (client.sources.csv) and their loading through open_source."""
+"""Tracking CSV files (footfall.client.sources.csv) and their loading through open_source."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from client.sources import load_recording, open_source
-from client.sources.csv import read_tracking_csv, write_tracking_csv
-from client.tracking import PELVIS, TRACKED_PARTS, FrameFlag
+from footfall.client.sources import load_recording, open_source
+from footfall.client.sources.csv import read_tracking_csv, write_tracking_csv
+from footfall.client.tracking import PELVIS, TRACKED_PARTS, FrameFlag
 
 
 def _samples(count: int, rate: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

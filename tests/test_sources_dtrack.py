@@ -1,4 +1,4 @@
-"""Live DTrack2 ASCII over UDP (client.sources.dtrack), with real sockets on 127.0.0.1."""
+"""Live DTrack2 ASCII over UDP (footfall.client.sources.dtrack), with real sockets on 127.0.0.1."""
 
 from __future__ import annotations
 
@@ -9,10 +9,15 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from client.sources import load_recording, open_source
-from client.sources.dtrack import DTrackSource, format_datagram, parse_datagram, send_recording
-from client.sources.repair import RepairConfig
-from client.tracking import HEAD, LEFT_HAND, PELVIS, FrameFlag
+from footfall.client.sources import load_recording, open_source
+from footfall.client.sources.dtrack import (
+    DTrackSource,
+    format_datagram,
+    parse_datagram,
+    send_recording,
+)
+from footfall.client.sources.repair import RepairConfig
+from footfall.client.tracking import HEAD, LEFT_HAND, PELVIS, FrameFlag
 
 EYE = np.eye(3)
 TURN = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # 90° about z

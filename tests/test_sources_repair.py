@@ -1,4 +1,4 @@
-"""Repair rules and resampling shared by every source (client.sources.repair)."""
+"""Repair rules and resampling shared by every source (footfall.client.sources.repair)."""
 
 from __future__ import annotations
 
@@ -7,14 +7,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from client.sources.repair import (
+from footfall.client.sources.repair import (
     RepairConfig,
     SampleRepairer,
     flag_counts,
     repair_samples,
     resample,
 )
-from client.tracking import PELVIS, FrameFlag
+from footfall.client.tracking import PELVIS, FrameFlag
 
 RATE = 100.0
 

@@ -1,4 +1,4 @@
-"""Quaternion helpers (client.sources.rotations)."""
+"""Quaternion helpers (footfall.client.sources.rotations)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from client.sources.rotations import (
+from footfall.client.sources.rotations import (
     make_continuous,
     matrix_from_quaternion,
     quaternion_from_axis_angle,

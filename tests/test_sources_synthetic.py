@@ -1,4 +1,4 @@
-"""Synthetic motions (client.sources.synthetic, client.sources.ipm_walk).
+"""Synthetic motions (footfall.client.sources.synthetic, footfall.client.sources.ipm_walk).
 
 Determinism, human-like kinematics, and the dynamic consistency of the
 ``ipm`` walks: the SPEC §1 measured ZMP of the generated pelvis dwells on the
@@ -12,12 +12,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from client.metrics import truth_footsteps
-from client.reference import contact_stability, reference_zmp
-from client.sources import load_recording
-from client.sources.ipm_walk import FootstepPlan, ipm_walk, zmp_knots
-from client.sources.rotations import matrix_from_quaternion, yaw_from_quaternion
-from client.sources.synthetic import (
+from footfall.client.sources import load_recording
+from footfall.client.sources.ipm_walk import FootstepPlan, ipm_walk, zmp_knots
+from footfall.client.sources.rotations import matrix_from_quaternion, yaw_from_quaternion
+from footfall.client.sources.synthetic import (
     DEFAULTS,
     SYNTHETIC_MOTIONS,
     SyntheticOptions,
@@ -26,8 +24,10 @@ from client.sources.synthetic import (
     plan_walk,
     walk_height,
 )
-from client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND
-from solver.polygons import contains, convex_hull
+from footfall.client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND
+from footfall.evaluation.metrics import truth_footsteps
+from footfall.evaluation.reference import contact_stability, reference_zmp
+from footfall.solver.polygons import contains, convex_hull
 
 WALKS = ("figure8", "figure8-height")
 KINEMATIC = SyntheticOptions(duration_s=30.0, model="kinematic")

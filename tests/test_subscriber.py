@@ -6,9 +6,9 @@ import zmq
 from avatar_factory import make_skeleton, make_state
 from network_helpers import free_base_port, wait_for
 
-from client.state import SceneState
-from server import codec, transport
-from server.subscriber import SceneSubscriber
+from footfall.server import codec, transport
+from footfall.server.subscriber import SceneSubscriber
+from footfall.state import SceneState
 
 
 def scene(sequence, users):

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from viewer.text import WHITE_PATCH_PX, TextAtlas
+from footfall.viewer.text import WHITE_PATCH_PX, TextAtlas
 
 
 def test_strings_are_rasterized_once_and_cached():

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
-from solver.timing import (
+from footfall.solver.timing import (
     index_at_time,
     node_times,
     partition_from_delta,

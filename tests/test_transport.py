@@ -1,6 +1,6 @@
 import pytest
 
-from server import transport
+from footfall.server import transport
 
 
 def test_make_keys_then_load_them(tmp_path):

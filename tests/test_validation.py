@@ -4,10 +4,10 @@ import math
 import pytest
 from avatar_factory import make_skeleton, make_state
 
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import codec
-from server.validation import REASONS, RejectionLog, Verdict, as_view, check_skeleton
-from server.validation import check_state as check_view
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import codec
+from footfall.server.validation import REASONS, RejectionLog, Verdict, as_view, check_skeleton
+from footfall.server.validation import check_state as check_view
 
 
 def check_state(message, *args):
@@ -168,7 +168,7 @@ def test_parsed_garbage_is_not_a_client_message_kind():
 
 
 def test_numbers_of_a_batch_are_judged_per_state_across_layouts():
-    from server.validation import check_numbers, check_state_structure
+    from footfall.server.validation import check_numbers, check_state_structure
 
     good = state_message()
     nan = state_message()
@@ -200,7 +200,7 @@ def test_numbers_of_a_batch_are_judged_per_state_across_layouts():
 
 def _numbers_case(name):
     """One state with one thing wrong with its numbers (or nothing), as StateNumbers."""
-    from server.validation import check_state_structure
+    from footfall.server.validation import check_state_structure
 
     message = state_message()
     if name == "nan position":
@@ -253,7 +253,7 @@ def test_a_batch_gets_the_verdicts_its_states_get_one_by_one():
     # only when something failed: every mix must give the one-by-one verdicts
     import random
 
-    from server.validation import check_numbers
+    from footfall.server.validation import check_numbers
 
     items = {name: _numbers_case(name) for name in NUMBERS_CASES}
     alone = {name: check_numbers([item])[0] for name, item in items.items()}
@@ -271,7 +271,7 @@ def test_a_batch_gets_the_verdicts_its_states_get_one_by_one():
 
 
 def test_an_all_good_batch_of_mixed_layouts_passes_whole():
-    from server.validation import check_numbers
+    from footfall.server.validation import check_numbers
 
     names = ["good", "no joints", "bigger polygon", "at the bounds", "good"]
     assert check_numbers([_numbers_case(name) for name in names]) == [None] * 5

@@ -9,11 +9,11 @@ import pytest
 from network_helpers import Processes, free_base_port, wait_for
 from PIL import Image
 
-from client.result import save_result
 from footfall.cli import main
-from server.recording import SceneRecorder
-from viewer.overlays import HUD_WARNING
-from viewer.synthetic import synthetic_scene
+from footfall.evaluation.result import save_result
+from footfall.server.recording import SceneRecorder
+from footfall.viewer.overlays import HUD_WARNING
+from footfall.viewer.synthetic import synthetic_scene
 
 SMALL = ["--width", "320", "--height", "180", "--samples", "0"]
 
@@ -221,7 +221,7 @@ def test_live_viewer_survives_joins_leaves_and_a_server_that_goes_and_comes_back
 def test_curve_flag_matches_the_other_commands_and_keeps_its_old_spelling():
     import argparse
 
-    from viewer import cli as viewer_cli
+    from footfall.viewer import cli as viewer_cli
 
     parser = argparse.ArgumentParser()
     viewer_cli.add_arguments(parser)

@@ -3,10 +3,10 @@ from dataclasses import replace
 import pytest
 from network_helpers import Processes, free_base_port, wait_for
 
-from client.result import save_result
-from server.recording import SceneRecorder
-from viewer.sources import FileSource, LiveSource, open_file
-from viewer.synthetic import synthetic_scene
+from footfall.evaluation.result import save_result
+from footfall.server.recording import SceneRecorder
+from footfall.viewer.sources import FileSource, LiveSource, open_file
+from footfall.viewer.synthetic import synthetic_scene
 
 
 def scenes(times):

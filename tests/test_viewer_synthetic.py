@@ -1,7 +1,12 @@
 import numpy as np
 import pytest
 
-from viewer.synthetic import SEGMENT_COUNT, grid_centres, stick_figure_skeleton, synthetic_scene
+from footfall.viewer.synthetic import (
+    SEGMENT_COUNT,
+    grid_centres,
+    stick_figure_skeleton,
+    synthetic_scene,
+)
 
 
 def test_skeleton_is_consistent():

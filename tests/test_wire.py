@@ -4,8 +4,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from proto.footfall.v1 import footfall_pb2 as pb
-from server import wire
+from footfall.proto.footfall.v1 import footfall_pb2 as pb
+from footfall.server import wire
 
 
 @settings(max_examples=100, derandomize=True)

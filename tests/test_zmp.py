@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
-from solver.timing import partition_from_delta, phi_at, uniform_partition
-from solver.zmp import (
+from footfall.solver.timing import partition_from_delta, phi_at, uniform_partition
+from footfall.solver.zmp import (
     capture_point,
     final_zmp,
     measured_zmp,

@@ -1,6 +1,6 @@
 """``footfall bench viewer``: offscreen frame rate at 1280x720 with all overlays.
 
-Renders a synthetic scene of N walking stick figures (``viewer.synthetic``,
+Renders a synthetic scene of N walking stick figures (``footfall.viewer.synthetic``,
 19 segments each) through the real renderer into an offscreen EGL
 framebuffer, every overlay on (grid, support polygons, footprints, plan,
 ZMP, CoM, names, HUD), a new scene every frame (so every buffer is rewritten
@@ -59,11 +59,11 @@ def run(args: argparse.Namespace) -> int:
         return _fail(f"--seconds: expected 0 < seconds <= 3600, got {args.seconds}")
     if args.width < 16 or args.height < 16:
         return _fail(f"--width/--height: expected >= 16, got {args.width}x{args.height}")
-    from viewer.camera import Camera, framing
-    from viewer.headless import HeadlessError, OffscreenTarget, standalone_context
-    from viewer.overlays import OverlayToggles, ViewerStatus
-    from viewer.renderer import Renderer, RendererConfig
-    from viewer.synthetic import synthetic_scene
+    from footfall.viewer.camera import Camera, framing
+    from footfall.viewer.headless import HeadlessError, OffscreenTarget, standalone_context
+    from footfall.viewer.overlays import OverlayToggles, ViewerStatus
+    from footfall.viewer.renderer import Renderer, RendererConfig
+    from footfall.viewer.synthetic import synthetic_scene
 
     period = 60
     print(f"making {period} scenes of {args.avatars} avatars ...", file=sys.stderr)

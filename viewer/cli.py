@@ -1,8 +1,8 @@
 """``footfall viewer``: show the scene of a server, a scene recording or a result.
 
-Without output options it opens an interactive window (``viewer.window``,
+Without output options it opens an interactive window (``footfall.viewer.window``,
 which needs a display); ``--headless``, ``--out``, ``--video`` or
-``--snapshot`` render offscreen through EGL instead (``viewer.headless``),
+``--snapshot`` render offscreen through EGL instead (``footfall.viewer.headless``),
 which works without any display (Mesa llvmpipe).
 """
 
@@ -13,7 +13,7 @@ import os
 import sys
 from pathlib import Path
 
-from viewer.overlays import OverlayToggles
+from footfall.viewer.overlays import OverlayToggles
 
 OVERLAYS = tuple(OverlayToggles.__dataclass_fields__)
 
@@ -141,7 +141,7 @@ def has_display() -> bool:
 
 def run(args: argparse.Namespace) -> int:
     """Open the window or render headless; 2 for bad arguments or files."""
-    from viewer.renderer import RendererConfig
+    from footfall.viewer.renderer import RendererConfig
 
     if args.file is not None and args.server is not None:
         return _fail("give either FILE or --server, not both")
@@ -180,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
             "no display for a window (DISPLAY is not set); render offscreen with "
             "--snapshot FILE.png, --video OUT.mp4 or --out DIR"
         )
-    from viewer.sources import LiveSource, open_file
+    from footfall.viewer.sources import LiveSource, open_file
 
     try:
         source = (
@@ -192,7 +192,7 @@ def run(args: argparse.Namespace) -> int:
         return _fail(str(error))
     try:
         if headless:
-            from viewer.headless import HeadlessError, HeadlessOptions, run_headless
+            from footfall.viewer.headless import HeadlessError, HeadlessOptions, run_headless
 
             try:
                 options = HeadlessOptions(
@@ -217,7 +217,7 @@ def run(args: argparse.Namespace) -> int:
                 return run_headless(source, options, config)
             except HeadlessError as error:
                 return _fail(str(error))
-        from viewer.window import WindowOptions, run_window
+        from footfall.viewer.window import WindowOptions, run_window
 
         return run_window(
             source,

@@ -1,6 +1,6 @@
 """What the viewer window's mouse and keys do, as plain state (no window, no GL).
 
-``viewer.window`` translates pyglet events into calls here: ``key`` with a
+``footfall.viewer.window`` translates pyglet events into calls here: ``key`` with a
 key name, ``drag`` with the held button, ``scroll`` with wheel steps; each
 frame it asks ``camera_for`` for the camera. Keeping this apart from the
 window lets it be tested without a display.
@@ -18,10 +18,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from client.state import SceneState
-from viewer.camera import Camera, CameraDirector
-from viewer.geometry import scene_points
-from viewer.overlays import OverlayToggles
+from footfall.state import SceneState
+from footfall.viewer.camera import Camera, CameraDirector
+from footfall.viewer.geometry import scene_points
+from footfall.viewer.overlays import OverlayToggles
 
 ORBIT_RAD_PER_PX = 0.008
 """Camera turn per dragged pixel, rad."""

@@ -7,7 +7,7 @@ two end points.
 
 Frames and units: world frame, SI units (m), z up. Quaternions are unit,
 scalar first ``(w, x, y, z)``, active rotation from the segment frame to the
-world frame (as in ``client.state``).
+world frame (as in ``footfall.state``).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from client.state import SceneState, Skeleton
+from footfall.state import SceneState, Skeleton
 
 INSTANCE_FLOATS = 13
 """Floats per segment instance: start (3), end (3), radius (1), colour (3), side (3)."""
@@ -201,7 +201,7 @@ def segment_instances(
     """Segment instances of all avatars of a scene, in one vectorized pass.
 
     Segment ``k`` runs from its origin ``p_k`` to ``p_k + R_k @ distal_offsets[k]``
-    (``client.state.Skeleton``). Segments with non-finite numbers are dropped;
+    (``footfall.state.Skeleton``). Segments with non-finite numbers are dropped;
     an avatar whose arrays do not match its skeleton's segment count is skipped.
 
     Args:

@@ -24,12 +24,12 @@ import moderngl
 import numpy as np
 from PIL import Image
 
-from client.state import SceneState
-from viewer.camera import CameraDirector
-from viewer.geometry import scene_points
-from viewer.overlays import OverlayToggles, ViewerStatus
-from viewer.renderer import Renderer, RendererConfig
-from viewer.sources import FileSource, LiveSource
+from footfall.state import SceneState
+from footfall.viewer.camera import CameraDirector
+from footfall.viewer.geometry import scene_points
+from footfall.viewer.overlays import OverlayToggles, ViewerStatus
+from footfall.viewer.renderer import Renderer, RendererConfig
+from footfall.viewer.sources import FileSource, LiveSource
 
 
 class HeadlessError(RuntimeError):

@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from client.state import SceneState
-from viewer.geometry import SegmentInstances
+from footfall.state import SceneState
+from footfall.viewer.geometry import SegmentInstances
 
 GROUND_FLOATS = 7
 """Floats per ground vertex: position (3), RGBA (4)."""

@@ -8,10 +8,10 @@ issues a handful of draws:
    low-poly capsule or a box stretched between the segment's end points);
 3. every ground marking of every avatar in one triangle batch (alpha blended);
 4. every label and HUD line in one instanced draw of textured quads, the
-   strings cached in a ``viewer.text.TextAtlas``.
+   strings cached in a ``footfall.viewer.text.TextAtlas``.
 
 The renderer draws into whatever framebuffer it is given (an offscreen one in
-``viewer.headless``, the window's screen in ``viewer.window``); it never
+``footfall.viewer.headless``, the window's screen in ``footfall.viewer.window``); it never
 creates a context itself.
 """
 
@@ -24,9 +24,9 @@ from typing import cast
 import moderngl
 import numpy as np
 
-from client.state import SceneState
-from viewer.camera import Camera, project_to_pixels
-from viewer.geometry import (
+from footfall.state import SceneState
+from footfall.viewer.camera import Camera, project_to_pixels
+from footfall.viewer.geometry import (
     INSTANCE_FLOATS,
     SegmentInstances,
     SkeletonCache,
@@ -35,7 +35,7 @@ from viewer.geometry import (
     segment_instances,
     user_colours,
 )
-from viewer.overlays import (
+from footfall.viewer.overlays import (
     GROUND_FLOATS,
     FootprintHistory,
     OverlayToggles,
@@ -44,7 +44,7 @@ from viewer.overlays import (
     hud_lines,
     label_anchors,
 )
-from viewer.text import TextAtlas
+from footfall.viewer.text import TextAtlas
 
 MESHES = ("capsule", "box")
 TEXT_FLOATS = 12

@@ -2,13 +2,13 @@
 
 Two kinds of source, one small interface each:
 
-- ``LiveSource`` wraps ``server.subscriber.SceneSubscriber``: ``poll`` gives
+- ``LiveSource`` wraps ``footfall.server.subscriber.SceneSubscriber``: ``poll`` gives
   the newest scene when one arrived, ``connected`` says whether the server is
   there (ZeroMQ reconnects by itself when it comes back).
 - ``FileSource`` plays a file along its own clock: a scene recording
-  (``footfall server --record``, read by ``server.recording.read_scenes``) or
+  (``footfall server --record``, read by ``footfall.server.recording.read_scenes``) or
   a ``footfall reconstruct`` result (``.npz``, read by
-  ``client.result.result_scenes`` and played on its tracking clock).
+  ``footfall.evaluation.result.result_scenes`` and played on its tracking clock).
   ``scene_at(t)`` is the last scene at or before ``t`` seconds after the first
   one; the file is read lazily, scene by scene, and read again from the start
   for a rewind.
@@ -23,7 +23,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import replace
 from pathlib import Path
 
-from client.state import SceneState
+from footfall.state import SceneState
 
 RESULT_SUFFIX = ".npz"
 
@@ -40,7 +40,9 @@ class LiveSource:
     live = True
 
     def __init__(self, server: str | None = None, curve_dir: Path | None = None):
-        from server.subscriber import SceneSubscriber  # imported here: ZeroMQ only when live
+        from footfall.server.subscriber import (
+            SceneSubscriber,  # imported here: ZeroMQ only when live
+        )
 
         self._subscriber = SceneSubscriber(server, curve_dir)
         self.name = self._subscriber.address
@@ -132,7 +134,7 @@ def open_file(path: Path) -> FileSource:
     if not path.is_file():
         raise ValueError(f"{path}: no such file")
     if path.suffix.lower() == RESULT_SUFFIX:
-        from client.result import result_scenes
+        from footfall.evaluation.result import result_scenes
 
         def open_result() -> Iterator[SceneState]:
             # A reconstruct runs faster than real time: its send times are the
@@ -142,7 +144,7 @@ def open_file(path: Path) -> FileSource:
                 yield replace(scene, server_time_s=min(times)) if times else scene
 
         return FileSource(path.name, open_result)
-    from server.recording import read_header, read_scenes
+    from footfall.server.recording import read_header, read_scenes
 
     read_header(path)  # a clear ValueError for a file that is not a recording
 

@@ -18,8 +18,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from client.state import AvatarState, FootState, SceneState, Skeleton, StepPlanState
-from viewer.geometry import PALETTE, quaternion_from_axis_angle, quaternion_multiply, rotate_vectors
+from footfall.state import AvatarState, FootState, SceneState, Skeleton, StepPlanState
+from footfall.viewer.geometry import (
+    PALETTE,
+    quaternion_from_axis_angle,
+    quaternion_multiply,
+    rotate_vectors,
+)
 
 
 @dataclass(frozen=True)
@@ -251,7 +256,7 @@ def synthetic_scene(avatars: int, time_s: float = 0.0, sequence: int = 0) -> Sce
     """A scene of ``avatars`` figures walking on a grid of circles.
 
     Users are ``user00``, ``user01``, ...; heights vary from 1.55 m to 1.95 m;
-    colours come from ``viewer.geometry.PALETTE``.
+    colours come from ``footfall.viewer.geometry.PALETTE``.
 
     Args:
         avatars: Number of avatars (>= 0).

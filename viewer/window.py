@@ -3,9 +3,9 @@
 Imported only for a window: headless rendering never loads it (nor pyglet).
 The loop is ours: each iteration polls the source (a live server without
 blocking; a file is played on the wall clock and loops), asks
-``viewer.controls.ViewerControls`` for the camera and renders through the
-same ``viewer.renderer.Renderer`` as headless mode into the window's
-framebuffer. Mouse and keys are described in ``viewer.controls``.
+``footfall.viewer.controls.ViewerControls`` for the camera and renders through the
+same ``footfall.viewer.renderer.Renderer`` as headless mode into the window's
+framebuffer. Mouse and keys are described in ``footfall.viewer.controls``.
 """
 
 from __future__ import annotations
@@ -18,12 +18,12 @@ from typing import Any
 
 import moderngl_window
 
-from client.state import SceneState
-from viewer.controls import KEYS, ViewerControls
-from viewer.headless import OffscreenTarget, save_png
-from viewer.overlays import OverlayToggles, ViewerStatus
-from viewer.renderer import Renderer, RendererConfig
-from viewer.sources import FileSource, LiveSource
+from footfall.state import SceneState
+from footfall.viewer.controls import KEYS, ViewerControls
+from footfall.viewer.headless import OffscreenTarget, save_png
+from footfall.viewer.overlays import OverlayToggles, ViewerStatus
+from footfall.viewer.renderer import Renderer, RendererConfig
+from footfall.viewer.sources import FileSource, LiveSource
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,6 @@ Public API: ``BodyConfig``, ``Body`` (``.skeleton``, ``.solve(BodyTargets) ->
 BodyPose``), ``BodyTargets``, ``BodyPose``.
 """
 
-from client.body.body import Body, BodyConfig, BodyPose, BodyTargets
+from footfall.client.body.body import Body, BodyConfig, BodyPose, BodyTargets
 
 __all__ = ["Body", "BodyConfig", "BodyPose", "BodyTargets"]

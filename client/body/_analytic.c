@@ -541,11 +541,11 @@ static PyMethodDef methods[] = {
     {"solve_leg", (PyCFunction)(void (*)(void))solve_leg, METH_VARARGS | METH_KEYWORDS,
      "solve_leg(pelvis_position, pelvis_rotation, hip_offset, thigh_length, shank_length, "
      "sole_centre_local, sole_target, foot_rotation, lower, upper, swivel=0.0) -> "
-     "(angles, (hip, knee, ankle)): compiled client.body.analytic.solve_leg_python."},
+     "(angles, (hip, knee, ankle)): compiled footfall.client.body.analytic.solve_leg_python."},
     {"arm_from_pole", (PyCFunction)(void (*)(void))arm_from_pole, METH_VARARGS | METH_KEYWORDS,
      "arm_from_pole(clavicle, shoulder, wrist_target, pole, upper_arm_length, forearm_length, "
      "hand_rotation, lower, upper, previous_angles=None) -> (violation, angles): compiled "
-     "client.body.analytic.arm_from_pole_python."},
+     "footfall.client.body.analytic.arm_from_pole_python."},
     {NULL, NULL, 0, NULL},
 };
 

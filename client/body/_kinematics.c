@@ -1,6 +1,6 @@
 /* Compiled twins of two body-IK functions that numpy spends in small-array overhead.
  *
- * forward: client.body.kinematics.Kinematics._forward_numpy. Segment k turns
+ * forward: footfall.client.body.kinematics.Kinematics._forward_numpy. Segment k turns
  * by the elementary rotations of its three slots (about axis slot_axis[k, m]
  * by slot_sign[k, m] * q[slot_dof[k, m]] rad, an empty slot has dof -1):
  * first = R_0, first_two = R_0 R_1, local = R_0 R_1 R_2; the world rotation is
@@ -9,7 +9,7 @@
  * are visited in index order, so every parent comes before its children
  * (parents[k] < k, which the model's builder guarantees and this file checks).
  *
- * quaternions_about_heading: client.body.rotations._quaternions_about_heading_numpy.
+ * quaternions_about_heading: footfall.client.body.rotations._quaternions_about_heading_numpy.
  * q_z(yaw) * q(R_z(-yaw) R) for each rotation R, q(.) from the trace where
  * w >= 0.3, by Shepperd's method (the numpy _shepperd_one) elsewhere,
  * normalized, then w >= 0.
@@ -347,18 +347,18 @@ static PyMethodDef methods[] = {
      "of a model with S segments (int64 parents (S,), slot_dof (S, 3), slot_axis (S, 3); float64 "
      "slot_sign (S, 3), joint_offsets (S, 3) m), written into float64 rotations_out (S, 3, 3), "
      "positions_out (S, 3) m, first_out (S, 3, 3), first_two_out (S, 3, 3); the twin of "
-     "client.body.kinematics.Kinematics._forward_numpy."},
+     "footfall.client.body.kinematics.Kinematics._forward_numpy."},
     {"quaternions_about_heading", py_quaternions_about_heading, METH_VARARGS,
      "quaternions_about_heading(rotation, yaw, out): unit quaternions (w, x, y, z), w >= 0, of "
      "float64 rotations (S, 3, 3) computed relative to the heading yaw (rad), written into "
-     "float64 out (S, 4); the twin of client.body.rotations._quaternions_about_heading_numpy."},
+     "float64 out (S, 4); the twin of footfall.client.body.rotations._quaternions_about_heading_numpy."},
     {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT, "_kinematics",
     "Compiled forward kinematics and heading-relative quaternions of the body (twins of "
-    "client.body.kinematics and client.body.rotations).",
+    "footfall.client.body.kinematics and footfall.client.body.rotations).",
     -1, methods,
 };
 

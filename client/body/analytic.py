@@ -2,9 +2,9 @@
 
 Limbs are solved on the *left* side: a right limb is the mirror image
 (``M p``, ``M R M`` with ``M = diag(1, -1, 1)``) of a left one, which the joint
-conventions of ``client.body.skeleton`` make exact (a positive angle is the
+conventions of ``footfall.client.body.skeleton`` make exact (a positive angle is the
 same anatomical motion on both sides). World frame, m, rad; rotations are
-segment-to-world matrices as 9-tuples (``client.body.scalar``: one limb's
+segment-to-world matrices as 9-tuples (``footfall.client.body.scalar``: one limb's
 algebra is a few hundred flops, cheaper in plain floats than in numpy calls).
 Results are joint angles clipped to the limits; the caller recomputes the
 reached poses by forward kinematics, so a clipped angle shows as an error and
@@ -25,12 +25,12 @@ import math
 from collections.abc import Callable
 from types import ModuleType
 
-from client.body import scalar
-from client.body.scalar import Matrix, Vector
+from footfall.client.body import scalar
+from footfall.client.body.scalar import Matrix, Vector
 
 _kernel: ModuleType | None
 try:
-    from client.body import _analytic as _kernel
+    from footfall.client.body import _analytic as _kernel
 except ImportError:  # pragma: no cover - only without a compiler
     _kernel = None
 

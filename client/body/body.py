@@ -3,12 +3,12 @@
 ``Body.solve`` puts the pelvis on the tracked waist, the soles flat on the
 gait's feet (sole centre and yaw), the head joint and the wrists on the
 trackers, with closed forms for the legs, spine and arms
-(``client.body.analytic``). Priorities: stance feet and the trackers first; a
+(``footfall.client.body.analytic``). Priorities: stance feet and the trackers first; a
 stance foot out of the legs' reach lowers the pelvis by at most
 ``MAX_PELVIS_DROP_FRACTION`` of the leg, the rest shows as a foot error. Where
 the closed forms leave a head or hand target more than ``BodyConfig.tolerance_m``
 away although it is within its chain's reach, a damped least-squares refinement
-with joint limits (``client.body.ik``) works on trunk and arms, warm-started
+with joint limits (``footfall.client.body.ik``) works on trunk and arms, warm-started
 from the last refined tick and kept only if it helps without moving the head.
 Errors that remain (a target out of reach, a joint at its limit) are measured
 on the final pose by forward kinematics and reported in ``BodyPose.errors``,
@@ -24,15 +24,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from client.body import scalar
-from client.body.analytic import SpineSolver, solve_arm, solve_leg
-from client.body.ik import DlsSettings, DlsSolver, OrientationTask, PositionTask
-from client.body.kinematics import Kinematics, KinematicState
-from client.body.rotations import (
+from footfall.client.body import scalar
+from footfall.client.body.analytic import SpineSolver, solve_arm, solve_leg
+from footfall.client.body.ik import DlsSettings, DlsSolver, OrientationTask, PositionTask
+from footfall.client.body.kinematics import Kinematics, KinematicState
+from footfall.client.body.rotations import (
     quaternions_about_heading,
 )
-from client.body.skeleton import MIRROR, SEGMENT_INDEX, BodyModel, build_model, to_skeleton
-from client.state import FootState, Skeleton
+from footfall.client.body.skeleton import MIRROR, SEGMENT_INDEX, BodyModel, build_model, to_skeleton
+from footfall.state import FootState, Skeleton
 
 TARGET_NAMES: tuple[str, ...] = (
     "waist",
@@ -94,7 +94,7 @@ class BodyConfig:
             ``"dls"`` (damped least squares alone, warm-started from the last tick).
         torso_length_m: Measured mid-hip (waist tracker) to head joint distance of
             the upright operator, m, to fit the trunk and neck to (see
-            ``client.body.skeleton.build_model``); None keeps the table's proportions.
+            ``footfall.client.body.skeleton.build_model``); None keeps the table's proportions.
         head_target_local: Where the head target is in the head frame (x forward,
             y left, z up from the head joint at the top of the neck), m: zero for a
             head joint (the BVH sources), e.g. about (0.08, 0, 0.10) for a headset

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from client.body.kinematics import Kinematics, KinematicState
-from client.body.rotations import rotation_vector
+from footfall.client.body.kinematics import Kinematics, KinematicState
+from footfall.client.body.rotations import rotation_vector
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@ World frame, SI units, z up. ``q`` is the ``(J,)`` coordinate vector of the
 model (root translation in m, angles in rad). ``Kinematics.forward`` runs the
 compiled twin ``client/body/_kinematics.c`` when it is built
 (``KINEMATICS_COMPILED`` tells; the same C module computes
-``client.body.rotations.quaternions_about_heading``), else
+``footfall.client.body.rotations.quaternions_about_heading``), else
 ``Kinematics._forward_numpy``: all segments at once, level by level down the
 tree, a few dozen numpy operations whatever the number of segments. The two
 agree to rounding (1e-12, tests/test_kinematics.py); the compiled one skips
@@ -18,11 +18,11 @@ from types import ModuleType
 
 import numpy as np
 
-from client.body.skeleton import BodyModel
+from footfall.client.body.skeleton import BodyModel
 
 _kernel: ModuleType | None
 try:
-    from client.body import _kinematics as _kernel
+    from footfall.client.body import _kinematics as _kernel
 except ImportError:  # pragma: no cover - only without a compiler
     _kernel = None
 

@@ -2,9 +2,9 @@
 
 Numpy, vectorized over leading dimensions; ``quaternions_about_heading`` (once
 a tick for every segment) runs the compiled twin in ``client/body/_kinematics.c``
-when it is built (``client.body.kinematics.KINEMATICS_COMPILED`` tells), else
+when it is built (``footfall.client.body.kinematics.KINEMATICS_COMPILED`` tells), else
 ``_quaternions_about_heading_numpy``, with the same answers to the last bit.
-Conventions as in ``client.state``: rotation matrices are active (segment
+Conventions as in ``footfall.state``: rotation matrices are active (segment
 frame to world frame, columns are the segment axes in the world), quaternions
 are unit, scalar first ``(w, x, y, z)``, Hamilton convention. Axes are
 numbered ``0 = x, 1 = y, 2 = z``.
@@ -19,7 +19,7 @@ import numpy as np
 
 _kernel: ModuleType | None
 try:
-    from client.body import _kinematics as _kernel
+    from footfall.client.body import _kinematics as _kernel
 except ImportError:  # pragma: no cover - only without a compiler
     _kernel = None
 
@@ -279,7 +279,7 @@ def quaternions_about_heading(rotation: np.ndarray, yaw: float) -> np.ndarray:
     relative to the heading the rotations of a body are small, where the trace
     formula is exact and cheap (facing backward no longer sends every segment
     through Shepperd's method). Result with w >= 0. Compiled when
-    ``client.body.kinematics.KINEMATICS_COMPILED``.
+    ``footfall.client.body.kinematics.KINEMATICS_COMPILED``.
 
     Args:
         rotation: ``(S, 3, 3)`` segment-to-world rotation matrices.

@@ -4,7 +4,7 @@ For the closed-form IK of one limb at a time, where a numpy call on a
 3-vector costs more than the arithmetic it does, these work on tuples:
 vectors are ``(x, y, z)``, matrices are 9-tuples in row-major order
 ``(m00, m01, m02, m10, ..., m22)``. Same conventions as
-``client.body.rotations`` (active rotations, axes 0 = x, 1 = y, 2 = z).
+``footfall.client.body.rotations`` (active rotations, axes 0 = x, 1 = y, 2 = z).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 Rest pose: an upright T-pose facing +x with the palms down, every segment frame
 parallel to the world frame (x forward, y left, z up), so that the tracked
-frames of ``client.tracking`` (pelvis, head, hands) are the segment frames
+frames of ``footfall.client.tracking`` (pelvis, head, hands) are the segment frames
 themselves. A segment's origin is its proximal joint; ``joint_offsets[k]`` is
 the position of that joint in the parent's frame.
 
@@ -13,7 +13,7 @@ positive angle is the same anatomical motion on both sides and the limits are
 shared. The root (pelvis) has three translations and three rotations (z, y, x:
 yaw, pitch, roll). 52 degrees of freedom in all.
 
-Segment lengths and masses come from ``client.body.anthropometry`` (de Leva
+Segment lengths and masses come from ``footfall.client.body.anthropometry`` (de Leva
 1996). Joint ranges are round figures inside the usual clinical ranges of
 motion (American Academy of Orthopaedic Surgeons tables), narrowed where the
 avatar should not go (e.g. no knee hyperextension).
@@ -26,8 +26,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from client.body import anthropometry
-from client.state import Skeleton
+from footfall.client.body import anthropometry
+from footfall.state import Skeleton
 
 X, Y, Z = 0, 1, 2
 DEG = np.pi / 180.0
@@ -545,7 +545,7 @@ def build_model(
 
 
 def to_skeleton(model: BodyModel, colour: tuple[float, float, float]) -> Skeleton:
-    """The plain-data ``client.state.Skeleton`` of a model (what the network sends)."""
+    """The plain-data ``footfall.state.Skeleton`` of a model (what the network sends)."""
     return Skeleton(
         segment_names=model.segment_names,
         parents=tuple(int(p) for p in model.parents),

@@ -1,19 +1,19 @@
 """Tracking sources: files, synthetic motions and a live tracker, one interface.
 
 ``open_source(spec)`` gives a ``FrameSource`` whose ``frames()`` are at the
-client tick rate, repaired and flagged (``client.sources.repair``):
+client tick rate, repaired and flagged (``footfall.client.sources.repair``):
 
 =============================================  ===============================
 spec                                           source
 =============================================  ===============================
 ``walk.csv``                                   tracking CSV (SPEC §9),
-                                               ``client.sources.csv``
-``walk.bvh`` / ``walk.bvh?scale=0.0254&up=y``  BVH, ``client.sources.bvh``
-``walk.c3d`` / ``walk.c3d?scale=0.001``        C3D markers, ``client.sources.c3d``
+                                               ``footfall.client.sources.csv``
+``walk.bvh`` / ``walk.bvh?scale=0.0254&up=y``  BVH, ``footfall.client.sources.bvh``
+``walk.c3d`` / ``walk.c3d?scale=0.001``        C3D markers, ``footfall.client.sources.c3d``
 ``figure8``, ``standing``, ``figure8-height``,  synthetic motion,
-``squat``, ``synthetic:figure8?speed=1.2``     ``client.sources.synthetic``
+``squat``, ``synthetic:figure8?speed=1.2``     ``footfall.client.sources.synthetic``
 ``dtrack://0.0.0.0:5000``                      live ART DTrack2 ASCII over UDP,
-                                               ``client.sources.dtrack``
+                                               ``footfall.client.sources.dtrack``
 =============================================  ===============================
 
 ``body_map`` maps the tracked parts (``head``, ``left_hand``, ``right_hand``,
@@ -27,10 +27,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from urllib.parse import parse_qsl
 
-from client.sources.base import FrameSource, RecordingSource, build_recording
-from client.sources.repair import RepairConfig
-from client.sources.synthetic import SYNTHETIC_MOTIONS, generate, parse_options
-from client.tracking import TrackingRecording
+from footfall.client.sources.base import FrameSource, RecordingSource, build_recording
+from footfall.client.sources.repair import RepairConfig
+from footfall.client.sources.synthetic import SYNTHETIC_MOTIONS, generate, parse_options
+from footfall.client.tracking import TrackingRecording
 
 __all__ = [
     "FrameSource",
@@ -100,7 +100,7 @@ def open_source(
         raise ValueError(f"rate_hz: expected a number in [1, 10000], got {rate_hz!r}")
     repair = repair or RepairConfig()
     if spec.startswith("dtrack://"):
-        from client.sources.dtrack import DTrackSource
+        from footfall.client.sources.dtrack import DTrackSource
 
         return DTrackSource.from_spec(spec, rate_hz=rate_hz, body_map=body_map, repair=repair)
     name, _, query = spec.partition("?")
@@ -134,15 +134,15 @@ def open_source(
         _no_body_map(body_map, "csv")
         if options_map:
             raise ValueError(f"spec: csv sources take no options, got {options_map!r}")
-        from client.sources.csv import read_tracking_csv
+        from footfall.client.sources.csv import read_tracking_csv
 
         raw = read_tracking_csv(path)
     elif suffix == ".bvh":
-        from client.sources.bvh import read_bvh_tracking
+        from footfall.client.sources.bvh import read_bvh_tracking
 
         raw = read_bvh_tracking(path, body_map=body_map, options=options_map)
     else:
-        from client.sources.c3d import read_c3d_tracking
+        from footfall.client.sources.c3d import read_c3d_tracking
 
         raw = read_c3d_tracking(path, body_map=body_map, options=options_map)
     recording, stats = build_recording(

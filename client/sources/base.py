@@ -1,9 +1,9 @@
 """The frame-source interface and the source that replays a whole recording.
 
 A ``FrameSource`` yields ``TrackingFrame`` objects at the client tick rate,
-already repaired (``client.sources.repair``). File and synthetic sources hold
+already repaired (``footfall.client.sources.repair``). File and synthetic sources hold
 the whole resampled recording (``RecordingSource``); the live DTrack source
-(``client.sources.dtrack``) reads a socket. Both count what they repaired in
+(``footfall.client.sources.dtrack``) reads a socket. Both count what they repaired in
 ``.stats`` (``frames``, ``bad_frames`` and one counter per ``FrameFlag``
 kind: ``missing``, ``jump``, ``time``, ``stalled``, ``lost``; file sources
 also ``dropped_samples``).
@@ -18,14 +18,14 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from client.sources.repair import (
+from footfall.client.sources.repair import (
     N_PARTS,
     RepairConfig,
     flag_counts,
     repair_samples,
     resample,
 )
-from client.tracking import PELVIS, TRUTH_PARTS, TrackingFrame, TrackingRecording
+from footfall.client.tracking import PELVIS, TRUTH_PARTS, TrackingFrame, TrackingRecording
 
 
 @dataclass(frozen=True)

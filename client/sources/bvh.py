@@ -32,7 +32,7 @@ joint name or a list of candidates.
 Orientations: ``O = R0 · R_world(joint) · C``, where R0 is the axis change
 above and ``C`` is the rest-pose correction of the part: a signed axis
 permutation telling which local axes of the joint are the segment's forward,
-left and up (``client.tracking``: x forward, y left, z up; hands in the
+left and up (``footfall.client.tracking``: x forward, y left, z up; hands in the
 palms-down T-pose frame). ``AXIS_MAPS`` holds them per rig family, written
 ``"+z+x+y"`` = forward +z, left +x, up +y (the BVH convention of a T-pose
 facing +Z). Override with the option ``axes_<part>=+z+x+y``.
@@ -50,9 +50,9 @@ from pathlib import Path
 
 import numpy as np
 
-from client.sources.base import RawSamples
-from client.sources.rotations import make_continuous, quaternion_from_matrix
-from client.tracking import TRACKED_PARTS, TRUTH_PARTS
+from footfall.client.sources.base import RawSamples
+from footfall.client.sources.rotations import make_continuous, quaternion_from_matrix
+from footfall.client.tracking import TRACKED_PARTS, TRUTH_PARTS
 
 ALL_PARTS = TRACKED_PARTS + TRUTH_PARTS
 

@@ -35,9 +35,9 @@ from pathlib import Path
 
 import numpy as np
 
-from client.sources.base import RawSamples
-from client.sources.rotations import make_continuous, quaternion_from_matrix
-from client.tracking import TRACKED_PARTS, TRUTH_PARTS
+from footfall.client.sources.base import RawSamples
+from footfall.client.sources.rotations import make_continuous, quaternion_from_matrix
+from footfall.client.tracking import TRACKED_PARTS, TRUTH_PARTS
 
 ALL_PARTS = TRACKED_PARTS + TRUTH_PARTS
 

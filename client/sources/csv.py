@@ -14,7 +14,7 @@ unknown columns ignored):
   ``TrackingFrame.truth`` and never an input.
 
 An empty cell or ``nan`` means "not tracked in this sample"; the shared
-repair rules (``client.sources.repair``) then hold or extrapolate the part.
+repair rules (``footfall.client.sources.repair``) then hold or extrapolate the part.
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from client.sources.base import RawSamples
-from client.tracking import TRACKED_PARTS, TRUTH_PARTS
+from footfall.client.sources.base import RawSamples
+from footfall.client.tracking import TRACKED_PARTS, TRUTH_PARTS
 
 AXES = ("x", "y", "z")
 QUATERNION_AXES = ("qw", "qx", "qy", "qz")

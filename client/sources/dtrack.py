@@ -21,7 +21,7 @@ Configuration: ``body_map`` (or the spec's query) maps parts to body ids,
 default ``DEFAULT_BODIES`` (waist 0, head 1, left hand 2, right hand 3).
 The room frame is Z up (DTrack2's default room calibration); ``up=y`` maps
 a Y-up room (``(x, y, z) -> (x, -z, y)``). Each body's own axes should be
-calibrated as the part frames of ``client.tracking`` (x forward, y left,
+calibrated as the part frames of ``footfall.client.tracking`` (x forward, y left,
 z up when the operator stands upright; hands in the palms-down T-pose).
 
 Timing: ``frames()`` ticks at ``rate_hz`` on the wall clock (it always
@@ -52,9 +52,9 @@ from urllib.parse import parse_qsl, urlsplit
 
 import numpy as np
 
-from client.sources.repair import FLAG_NAMES, RepairConfig, SampleRepairer, flag_counts
-from client.sources.rotations import matrix_from_quaternion, quaternion_from_matrix
-from client.tracking import (
+from footfall.client.sources.repair import FLAG_NAMES, RepairConfig, SampleRepairer, flag_counts
+from footfall.client.sources.rotations import matrix_from_quaternion, quaternion_from_matrix
+from footfall.client.tracking import (
     PELVIS,
     TRACKED_PARTS,
     TRUTH_PARTS,

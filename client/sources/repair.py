@@ -32,8 +32,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from client.sources.rotations import make_continuous, slerp
-from client.tracking import TRACKED_PARTS, FrameFlag
+from footfall.client.sources.rotations import make_continuous, slerp
+from footfall.client.tracking import TRACKED_PARTS, FrameFlag
 
 FLAG_NAMES: dict[int, str] = {
     FrameFlag.MISSING: "missing",

@@ -1,7 +1,7 @@
 """Unit-quaternion helpers shared by the sources (pure numpy, vectorized).
 
 Quaternions are scalar first ``(w, x, y, z)``, Hamilton convention, active
-rotation from a part frame to the world frame (``client.tracking``). Every
+rotation from a part frame to the world frame (``footfall.client.tracking``). Every
 function broadcasts over leading axes.
 """
 

@@ -3,7 +3,7 @@
 Four motions (``SYNTHETIC_MOTIONS``), each a smooth model (closed form, or
 for the walks by default an inverted pendulum solved over the whole motion) of a
 walking or working human of height ``H`` (default 1.75 m), giving head, hand
-and pelvis positions AND orientations (``client.tracking`` conventions: world
+and pelvis positions AND orientations (``footfall.client.tracking`` conventions: world
 z up; part frames x forward, y left, z up for an upright actor; hands in the
 palms-down T-pose frame). Randomness (phases, small cadence and amplitude
 variations, optional tracking noise) comes only from ``seed``.
@@ -20,7 +20,7 @@ wrists hanging at 0.485 H.
   at 1.3 m/s). Two models (option ``model``):
 
   - ``ipm`` (default): what an inverted pendulum (SPEC §1) can actually do,
-    see ``client.sources.ipm_walk``. Footprints alternate ±0.09 (H / 1.75)
+    see ``footfall.client.sources.ipm_walk``. Footprints alternate ±0.09 (H / 1.75)
     ``sway`` m beside the path (first stance foot seeded); 1 s standing on
     both feet with the CoM at rest between them, a 0.6 s weight shift, as
     many steps as fit (the first two and last two shorter; the last closes
@@ -83,7 +83,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from client.sources.ipm_walk import (
+from footfall.client.sources.ipm_walk import (
     MIN_SOLVE_RATE_HZ,
     FootstepPlan,
     GaitParameters,
@@ -92,7 +92,7 @@ from client.sources.ipm_walk import (
     plan_footsteps,
     truth_feet,
 )
-from client.sources.rotations import (
+from footfall.client.sources.rotations import (
     matrix_from_quaternion,
     quaternion_from_axis_angle,
     quaternion_from_matrix,
@@ -100,7 +100,14 @@ from client.sources.rotations import (
     slerp,
     yaw_quaternion,
 )
-from client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND, TRUTH_PARTS, TrackingRecording
+from footfall.client.tracking import (
+    HEAD,
+    LEFT_HAND,
+    PELVIS,
+    RIGHT_HAND,
+    TRUTH_PARTS,
+    TrackingRecording,
+)
 
 PELVIS_FRACTION = 0.53
 HEAD_FRACTION = 0.935
@@ -661,7 +668,7 @@ def generate(
 
     Returns:
         The recording; ``truth`` holds the feet of the ``ipm`` walks (ankle
-        and toe points, see ``client.sources.ipm_walk.truth_feet``) and is
+        and toe points, see ``footfall.client.sources.ipm_walk.truth_feet``) and is
         NaN for the other motions (their feet do not need to move, or have
         no model).
 

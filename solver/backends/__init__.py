@@ -6,8 +6,8 @@ A backend module defines::
     def solve_raw(prepared, delta (B, n), table (B, 8)) -> (phi (B, n+1),
                   iterations (B,), converged (B,))
 
-``table`` columns are ``solver.capture_problem.SCALAR_PARAMETERS``. Backends
-only compute; ``solver.capture_problem`` validates the input and checks every
+``table`` columns are ``footfall.solver.capture_problem.SCALAR_PARAMETERS``. Backends
+only compute; ``footfall.solver.capture_problem`` validates the input and checks every
 answer against the constraints before calling it optimal.
 
 Names:
@@ -23,9 +23,9 @@ import importlib
 from types import ModuleType
 
 BACKENDS: dict[str, str] = {
-    "fast": "solver.backends.fast",
-    "numpy": "solver.backends.active_set",
-    "casadi": "solver.backends.casadi_ipopt",
+    "fast": "footfall.solver.backends.fast",
+    "numpy": "footfall.solver.backends.active_set",
+    "casadi": "footfall.solver.backends.casadi_ipopt",
 }
 
 

@@ -1147,13 +1147,13 @@ static PyMethodDef methods[] = {
     {"derive", py_derive, METH_VARARGS,
      "derive(size, n, delta, table, phi, residual_out, violation_out, lambda_out, cost_out, "
      "omega_out): b(phi), the relative linear-constraint violation, lambda, cost and omega_i of "
-     "each problem (the check of solver.capture_problem, compiled)."},
+     "each problem (the check of footfall.solver.capture_problem, compiled)."},
     {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef module = {
     PyModuleDef_HEAD_INIT, "_active_set",
-    "Compiled active-set SQP of the capture problem (twin of solver.backends.active_set).", -1,
+    "Compiled active-set SQP of the capture problem (twin of footfall.solver.backends.active_set).", -1,
     methods,
 };
 

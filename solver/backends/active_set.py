@@ -33,7 +33,7 @@ again. The KKT system in the kernel: with x = B x̃, B = diag(1/a) L⁻¹, the
 Newton matrix becomes pentadiagonal (see ``newton_banded`` in the C file).
 
 Status: ``converged`` only when phase 2 met the KKT conditions; the caller
-(``solver.capture_problem``) still checks the constraints before calling it
+(``footfall.solver.capture_problem``) still checks the constraints before calling it
 optimal.
 """
 

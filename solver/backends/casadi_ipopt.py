@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from solver.backends.active_set import _initial_point, _Problem
+from footfall.solver.backends.active_set import _initial_point, _Problem
 
 IPOPT_OPTIONS: dict[str, Any] = {
     "ipopt.print_level": 0,

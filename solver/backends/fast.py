@@ -1,8 +1,8 @@
 """Backend ``fast``: the compiled active-set SQP, else its numpy twin.
 
-The C extension ``solver.backends._active_set`` is built by ``pip install -e .``
+The C extension ``footfall.solver.backends._active_set`` is built by ``pip install -e .``
 (setup.py); without it (no compiler) this backend falls back to
-``solver.backends.active_set`` with the same answers, only slower.
+``footfall.solver.backends.active_set`` with the same answers, only slower.
 """
 
 from __future__ import annotations
@@ -11,11 +11,11 @@ from types import ModuleType
 
 import numpy as np
 
-from solver.backends import active_set
+from footfall.solver.backends import active_set
 
 _kernel: ModuleType | None
 try:
-    from solver.backends import _active_set as _kernel
+    from footfall.solver.backends import _active_set as _kernel
 except ImportError:  # pragma: no cover - only without a compiler
     _kernel = None
 
@@ -53,7 +53,7 @@ def solve_raw(
 def derive(
     phi: np.ndarray, delta: np.ndarray, table: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
-    """Compiled ``solver.capture_problem.derive_numpy``; None without the kernel."""
+    """Compiled ``footfall.solver.capture_problem.derive_numpy``; None without the kernel."""
     if _kernel is None:
         return None
     size, n = delta.shape

@@ -18,115 +18,30 @@ import platform
 import sys
 import time
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from client.options import AUTO_HEIGHT, add_balance_arguments, add_height_argument
-from client.reconstruct_cli import ProgressBar, json_ready
-from client.state import METHODS
+from footfall.client.options import AUTO_HEIGHT, add_balance_arguments, add_height_argument
+from footfall.evaluation.experiments import (
+    Experiment,
+    clip_experiments,
+    synthetic_experiments,
+)
+from footfall.evaluation.reporting import ProgressBar, json_ready
+from footfall.state import METHODS
 
 if TYPE_CHECKING:  # the avatar, the metrics and scipy are imported when a command runs
-    from client.avatar import AvatarConfig
-    from client.metrics import Trace
-    from client.tracking import TrackingFrame
+    from footfall.client.avatar import AvatarConfig
+    from footfall.client.tracking import TrackingFrame
+    from footfall.evaluation.metrics import Trace
 
-CLIP_SUFFIXES = (".csv", ".bvh", ".c3d")
 WALKING_STABILITY_TARGET = 0.95
 STANDING_STABILITY_TARGET = 0.98
 SPURIOUS_STEPS_TARGET_PER_17S = 1.0
 SKATING_TARGET_M = 0.005
 STEP_RATIO_RANGE = (0.8, 1.25)
-
-
-@dataclass(frozen=True)
-class Experiment:
-    """One input run with every method.
-
-    Attributes:
-        name: Short name (file names of the plots).
-        title: What it is, for the report.
-        spec: Source spec for ``client.sources.open_source``.
-        kind: ``"walking"`` or ``"standing"`` (which targets apply).
-        paper: Which of the paper's experiments it stands for, or ``""``.
-        height_variation: Whether the CoM height varies (CoM height plot).
-    """
-
-    name: str
-    title: str
-    spec: str
-    kind: str
-    paper: str = ""
-    height_variation: bool = False
-
-
-def synthetic_experiments(duration_s: float | None = None) -> list[Experiment]:
-    """The experiments on the project's own synthetic motions."""
-    suffix = "" if duration_s is None else f"?duration={duration_s:g}"
-    return [
-        Experiment(
-            "ideal-double-loop", "ideal double loop (synthetic figure-eight, 1 m/s)",
-            f"synthetic:figure8{suffix}", "walking", paper="5.1 ideal double loop",
-        ),
-        Experiment(
-            "double-loop-height", "double loop with CoM height variation of 0.25 m (synthetic)",
-            f"synthetic:figure8-height{suffix}", "walking", paper="5.3 height variation",
-            height_variation=True,
-        ),
-        Experiment(
-            "straight-walk", "straight walk at 1 m/s (synthetic figure-eight 60 m long, 20 s)",
-            "synthetic:figure8?size=60&duration=" + (f"{duration_s:g}" if duration_s else "20"),
-            "walking",
-        ),
-        Experiment(
-            "synthetic-standing", "standing at a bench, hand work and reaches (synthetic)",
-            f"synthetic:standing{suffix}", "standing",
-        ),
-        Experiment(
-            "synthetic-squat", "squats and pick-ups, 0.40 m deep (synthetic)",
-            f"synthetic:squat{suffix}", "standing", height_variation=True,
-        ),
-    ]
-
-
-def _clip_kind(path: Path) -> tuple[str, str]:
-    """(kind, paper experiment) of a clip from its JSON sidecar, else from its name."""
-    sidecar = path.with_suffix(".json")
-    label = ""
-    steps = None
-    if sidecar.is_file():
-        try:
-            info = json.loads(sidecar.read_text())
-            label = str(info.get("kind", ""))
-            steps = info.get("steps_total")
-        except (OSError, ValueError):
-            label = ""
-    text = f"{label} {path.stem}".lower()
-    standing = (label.startswith("b") and not steps) or (steps == 0) or "stand" in path.stem
-    kind = "standing" if standing else "walking"
-    paper = ""
-    if "figure-eight" in text or "figure8" in text:
-        paper = "5.1 motion-capture double loop"
-    elif kind == "standing":
-        paper = "5.2 motion-capture standing"
-    return kind, paper
-
-
-def clip_experiments(data: Path) -> list[Experiment]:
-    """Every tracking clip under ``data`` (searched recursively), in name order."""
-    clips = sorted(
-        path for path in data.rglob("*") if path.suffix.lower() in CLIP_SUFFIXES and path.is_file()
-    )
-    experiments = []
-    for path in clips:
-        kind, paper = _clip_kind(path)
-        experiments.append(
-            Experiment(path.stem, f"clip {path.name}", str(path), kind, paper=paper,
-                       height_variation=False)
-        )
-    return experiments
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -196,7 +111,7 @@ def body_size(height: float | str, frames: Sequence[TrackingFrame]) -> tuple[flo
 
     Args:
         height: ``--height``: a height in m, or ``auto`` to measure it from ``frames``
-            (``client.calibration.measure_frames``; the torso is then fitted too).
+            (``footfall.client.calibration.measure_frames``; the torso is then fitted too).
         frames: The recording.
 
     Raises:
@@ -204,7 +119,7 @@ def body_size(height: float | str, frames: Sequence[TrackingFrame]) -> tuple[flo
     """
     if height != AUTO_HEIGHT:
         return float(height), None
-    from client.calibration import measure_frames
+    from footfall.client.calibration import measure_frames
 
     measurement = measure_frames(frames)
     return measurement.height_m, measurement.torso_length_m
@@ -213,7 +128,7 @@ def body_size(height: float | str, frames: Sequence[TrackingFrame]) -> tuple[flo
 def _avatar_config(
     args: argparse.Namespace, method: str, body: tuple[float, float | None]
 ) -> AvatarConfig:
-    from client.avatar import AvatarConfig
+    from footfall.client.avatar import AvatarConfig
 
     return AvatarConfig(
         method=method,
@@ -226,8 +141,8 @@ def _avatar_config(
 
 def run(args: argparse.Namespace) -> int:
     """Run ``footfall eval``; returns the exit code (2 on bad input)."""
-    from client.reconstruct import reconstruct
-    from client.sources import open_source
+    from footfall.client.sources import open_source
+    from footfall.evaluation.reconstruct import reconstruct
 
     out = Path(args.out)
     experiments = synthetic_experiments(args.duration)
@@ -290,7 +205,7 @@ def run(args: argparse.Namespace) -> int:
                     done += 1
             spread = {method: seed_spread(values[method]) for method in args.methods}
         if not args.no_plots:
-            from client.eval_plots import plot_experiment
+            from footfall.evaluation.eval_plots import plot_experiment
 
             plot_experiment(out, experiment, traces)
         results.append(
@@ -330,7 +245,7 @@ def run(args: argparse.Namespace) -> int:
                standing_com=args.standing_com)
     )
     if not args.no_plots and results:
-        from client.eval_plots import plot_summary
+        from footfall.evaluation.eval_plots import plot_summary
 
         plot_summary(out, results, args.methods)
     if not args.quiet:
@@ -411,12 +326,13 @@ def report(
         "",
         "`ceiling` is the most any placement of the soles could score with the run's own step "
         "timing (every double-support tick counted as covered, each stance's sole free in "
-        "position and yaw; `client.ceiling`); `recorded ceiling` the same for the recorded "
+        "position and yaw; `footfall.evaluation.ceiling`); `recorded ceiling` the same for the "
+        "recorded "
         "feet's timing. A target above the ceiling cannot be met by placing the feet "
         "elsewhere, only by stepping at other times.",
         "",
         "`height m` is the avatar's (`--height`; measured per recording with `auto`, "
-        "`client.calibration`).",
+        "`footfall.client.calibration`).",
         "",
         "| experiment | kind | paper | height m | method | contact stability | ceiling | "
         "recorded ceiling | steps | truth steps | ratio | spurious / 17 s | skating mm | "
@@ -500,12 +416,3 @@ def report(
                 verdict = "**no**"
             lines.append(f"| {row['name']} | cps beats the baselines | {verdict} |")
     return "\n".join(lines) + "\n"
-
-
-def stability_series(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
-    """Reference ZMP ``(T, 2)`` and per-tick inside flags ``(T,)`` of a run."""
-    from client.metrics import zmp_inside
-    from client.reference import reference_zmp
-
-    zmp = reference_zmp(trace.times, trace.waist_positions, trace.ground_z)
-    return zmp, zmp_inside(zmp, trace.support_polygons)

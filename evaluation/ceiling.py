@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from client.reference import valid_mask
+from footfall.evaluation.reference import valid_mask
 
 YAW_STEP_RAD = math.radians(3.0)
 """Spacing of the sole yaws searched, rad (rectangles repeat every pi)."""
@@ -165,7 +165,7 @@ def contact_stability_ceiling(
         sole_length_m: Sole length, m.
         sole_width_m: Sole width, m.
         valid: ``(T,)`` which ticks count, as in
-            ``client.reference.contact_stability`` (all when ``None``).
+            ``footfall.evaluation.reference.contact_stability`` (all when ``None``).
 
     Returns:
         A fraction in [0, 1] of the valid ticks (NaN when none is valid):

@@ -1,9 +1,9 @@
 """Run an avatar over a whole recording, offline, and measure it.
 
 The loop behind ``footfall reconstruct``, ``footfall eval`` and ``footfall
-bench client``: every frame goes through :class:`client.avatar.Avatar` in
+bench client``: every frame goes through :class:`footfall.client.avatar.Avatar` in
 order (the avatar stays causal), each tick is timed, and the run's metrics
-are computed with ``client.metrics`` (contact stability by the fixed
+are computed with ``footfall.evaluation.metrics`` (contact stability by the fixed
 reference estimator).
 """
 
@@ -15,11 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from client.avatar import Avatar, AvatarConfig, TickTiming
-from client.body import BodyPose
-from client.metrics import Trace, compute_metrics
-from client.state import AvatarState, Skeleton
-from client.tracking import TrackingFrame
+from footfall.client.avatar import Avatar, AvatarConfig, TickTiming
+from footfall.client.body import BodyPose
+from footfall.client.tracking import TrackingFrame
+from footfall.evaluation.metrics import Trace, compute_metrics
+from footfall.state import AvatarState, Skeleton
 
 Progress = Callable[[int, int], None]
 """Called as ``progress(done, total)`` while a run goes on."""
@@ -36,7 +36,7 @@ class Reconstruction:
         poses: One body pose per frame.
         timings: Stage durations of every tick.
         trace: The per-tick arrays the metrics come from.
-        metrics: ``client.metrics.compute_metrics`` of the run.
+        metrics: ``footfall.evaluation.metrics.compute_metrics`` of the run.
     """
 
     config: AvatarConfig

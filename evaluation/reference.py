@@ -14,9 +14,9 @@ filter but this fixed, offline estimator of the CoM acceleration:
    neighbours);
 4. interpolated back to the input times.
 
-The ZMP then follows from SPEC §1 (``solver.zmp.measured_zmp``), and the
+The ZMP then follows from SPEC §1 (``footfall.solver.zmp.measured_zmp``), and the
 contact stability is the fraction of ticks whose ZMP is strictly inside the
-support polygon of the feet in contact (``solver.polygons.contains``).
+support polygon of the feet in contact (``footfall.solver.polygons.contains``).
 """
 
 from __future__ import annotations
@@ -26,8 +26,8 @@ from collections.abc import Sequence
 import numpy as np
 import scipy.signal
 
-from solver.polygons import GEOMETRY_TOLERANCE, contains
-from solver.zmp import measured_zmp
+from footfall.solver.polygons import GEOMETRY_TOLERANCE, contains
+from footfall.solver.zmp import measured_zmp
 
 REFERENCE_RATE_HZ = 100.0
 """Rate the waist is resampled to before filtering, in Hz."""

@@ -2,11 +2,11 @@
 
 ``footfall reconstruct`` writes it, ``footfall viewer`` and ``footfall eval``
 read it back. The file holds plain arrays only (no pickles): per-tick fields
-of ``client.state.AvatarState`` stacked over time, the ``Skeleton`` fields,
+of ``footfall.state.AvatarState`` stacked over time, the ``Skeleton`` fields,
 and the metrics as a JSON string. Support polygons, which vary in vertex
 count, are padded with NaN to the largest count and stored with their counts.
 
-Frames and units as in ``client.state``: world frame, SI units, z up,
+Frames and units as in ``footfall.state``: world frame, SI units, z up,
 quaternions ``(w, x, y, z)``.
 """
 
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from client.state import AvatarState, FootState, SceneState, Skeleton, StepPlanState
+from footfall.state import AvatarState, FootState, SceneState, Skeleton, StepPlanState
 
 FORMAT_VERSION = 1
 
@@ -33,7 +33,7 @@ class ReconstructionResult:
     Attributes:
         skeleton: The avatar's skeleton.
         states: One avatar state per tick, in order.
-        metrics: The run's metrics (``client.metrics.compute_metrics``), may be empty.
+        metrics: The run's metrics (``footfall.evaluation.metrics.compute_metrics``), may be empty.
     """
 
     skeleton: Skeleton

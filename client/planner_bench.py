@@ -26,11 +26,11 @@ from pathlib import Path
 
 import numpy as np
 
-from solver.baselines import METHODS
-from solver.planner import Planner, PlannerConfig
-from solver.polygons import sole_polygon
-from solver.step_plan import PlannerInput
-from solver.zmp import measured_zmp
+from footfall.solver.baselines import METHODS
+from footfall.solver.planner import Planner, PlannerConfig
+from footfall.solver.polygons import sole_polygon
+from footfall.solver.step_plan import PlannerInput
+from footfall.solver.zmp import measured_zmp
 
 RATE_HZ = 100.0
 SPEED_M_S = 1.1
@@ -112,9 +112,9 @@ def recorded_walk(path: Path) -> list[PlannerInput]:
     """
     from scipy.signal import butter, filtfilt
 
-    from client.estimation import heading_from_quaternion
-    from client.sources import load_recording
-    from client.tracking import PELVIS, TRUTH_PARTS
+    from footfall.client.estimation import heading_from_quaternion
+    from footfall.client.sources import load_recording
+    from footfall.client.tracking import PELVIS, TRUTH_PARTS
 
     recording = load_recording(str(path), rate_hz=RATE_HZ)
     feet = recording.truth[:, [TRUTH_PARTS.index("left_foot"), TRUTH_PARTS.index("right_foot")]]

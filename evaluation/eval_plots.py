@@ -18,14 +18,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from client.metrics import Trace
-
-if TYPE_CHECKING:
-    from client.eval_cli import Experiment
+from footfall.evaluation.experiments import Experiment
+from footfall.evaluation.metrics import Trace, stability_series
 
 COLOURS = {"cps": "tab:blue", "cps-fixed": "tab:orange", "capture-point": "tab:green"}
 
@@ -59,8 +56,6 @@ def running_fraction(inside: np.ndarray, times: np.ndarray, window_s: float = 1.
 
 def plot_experiment(out: Path, experiment: Experiment, traces: dict[str, Trace]) -> list[Path]:
     """Write the figures of one experiment; returns the files written."""
-    from client.eval_cli import stability_series
-
     plt = _pyplot()
     methods = list(traces)
     series = {method: stability_series(trace) for method, trace in traces.items()}
@@ -143,7 +138,7 @@ def plot_experiment(out: Path, experiment: Experiment, traces: dict[str, Trace])
 def plot_summary(out: Path, results: Sequence[dict[str, object]], methods: Sequence[str]) -> Path:
     """Grouped bars of contact stability per experiment and method, each with its ceiling.
 
-    The ceiling (``client.ceiling``) marks the most any placement of the soles
+    The ceiling (``footfall.evaluation.ceiling``) marks the most any placement of the soles
     could score with that run's step timing.
     """
     plt = _pyplot()
@@ -178,3 +173,18 @@ def plot_summary(out: Path, results: Sequence[dict[str, object]], methods: Seque
     figure.savefig(path, dpi=90)
     plt.close(figure)
     return path
+
+
+HEIGHT_VARIATION_M = 0.05
+"""Range of the waist height (5th to 95th percentile) above which a run gets a CoM height plot."""
+
+
+def plot_run(out: Path, name: str, spec: str, method: str, trace: Trace) -> list[Path]:
+    """Draw one run's figures into ``out`` (created), named after ``name``; the files."""
+    heights = trace.waist_positions[:, 2]
+    heights = heights[np.isfinite(heights)]
+    spread = float(np.ptp(np.percentile(heights, [5, 95]))) if heights.size else 0.0
+    varies = spread > HEIGHT_VARIATION_M
+    experiment = Experiment(name, spec, spec, "walking", height_variation=varies)
+    out.mkdir(parents=True, exist_ok=True)
+    return plot_experiment(out, experiment, {method: trace})

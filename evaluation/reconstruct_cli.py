@@ -1,7 +1,7 @@
 """``footfall reconstruct``: legs (and body) for a whole tracking recording, with metrics.
 
 Runs the avatar causally over every frame of a file or synthetic source,
-writes the result (``client.result`` ``.npz``), the metrics as JSON and,
+writes the result (``footfall.evaluation.result`` ``.npz``), the metrics as JSON and,
 on request, a BVH of the body.
 """
 
@@ -10,17 +10,16 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import math
 import sys
-from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from client.options import AUTO_HEIGHT, add_balance_arguments, add_height_argument
+from footfall.client.options import AUTO_HEIGHT, add_balance_arguments, add_height_argument
+from footfall.evaluation.reporting import ProgressBar, json_ready
 
 if TYPE_CHECKING:  # numpy and the metrics are imported when the command runs
-    from client.metrics import Trace
-from client.state import METHODS
+    pass
+from footfall.state import METHODS
 
 REQUIRED_METRICS: tuple[str, ...] = (
     "frames",
@@ -75,59 +74,13 @@ def _fail(message: str) -> int:
     return 2
 
 
-def json_ready(metrics: Mapping[str, float | None]) -> dict[str, float | None]:
-    """Metrics with NaN replaced by ``None`` (strict JSON has no NaN)."""
-    return {
-        key: (None if isinstance(value, float) and not math.isfinite(value) else value)
-        for key, value in metrics.items()
-    }
-
-
-class ProgressBar:
-    """A one-line text progress bar on stderr."""
-
-    def __init__(self, label: str, enabled: bool = True, width: int = 30) -> None:
-        self.label = label
-        self.enabled = enabled
-        self.width = width
-
-    def __call__(self, done: int, total: int) -> None:
-        """Redraw the bar at ``done`` out of ``total``."""
-        if not self.enabled or total <= 0:
-            return
-        filled = int(self.width * done / total)
-        bar = "#" * filled + "-" * (self.width - filled)
-        end = "\n" if done >= total else ""
-        print(f"\r{self.label} [{bar}] {done}/{total}", end=end, file=sys.stderr, flush=True)
-
-
-HEIGHT_VARIATION_M = 0.05
-"""Range of the waist height (5th to 95th percentile) above which a run gets a CoM height plot."""
-
-
-def plot_run(out: Path, name: str, spec: str, method: str, trace: Trace) -> list[Path]:
-    """Draw one run's figures into ``out`` (created), named after ``name``; the files."""
-    import numpy as np
-
-    from client.eval_cli import Experiment
-    from client.eval_plots import plot_experiment
-
-    heights = trace.waist_positions[:, 2]
-    heights = heights[np.isfinite(heights)]
-    spread = float(np.ptp(np.percentile(heights, [5, 95]))) if heights.size else 0.0
-    varies = spread > HEIGHT_VARIATION_M
-    experiment = Experiment(name, spec, spec, "walking", height_variation=varies)
-    out.mkdir(parents=True, exist_ok=True)
-    return plot_experiment(out, experiment, {method: trace})
-
-
 def run(args: argparse.Namespace) -> int:
     """Run ``footfall reconstruct``; returns the exit code (2 on bad input)."""
     # the avatar (solver, body) is imported here: ``footfall reconstruct --help`` stays fast
-    from client.avatar import AvatarConfig
-    from client.reconstruct import reconstruct
-    from client.result import save_result
-    from client.sources import open_source
+    from footfall.client.avatar import AvatarConfig
+    from footfall.client.sources import open_source
+    from footfall.evaluation.reconstruct import reconstruct
+    from footfall.evaluation.result import save_result
 
     try:
         config = AvatarConfig(
@@ -146,9 +99,9 @@ def run(args: argparse.Namespace) -> int:
         return _fail(f"--out: expected a .npz file name, got {args.out!r}")
     if args.bvh:
         try:
-            from client.bvh_export import write_bvh
+            from footfall.client.bvh_export import write_bvh
         except ModuleNotFoundError:
-            return _fail("--bvh: this build has no client.bvh_export")
+            return _fail("--bvh: this build has no footfall.client.bvh_export")
     try:
         source = open_source(args.input, rate_hz=args.rate, seed=args.seed)
         try:
@@ -161,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
         return _fail(f"{args.input}: no tracking frames")
     torso_length: float | None = None
     if args.height == AUTO_HEIGHT:
-        from client.calibration import measure_frames
+        from footfall.client.calibration import measure_frames
 
         try:
             measurement = measure_frames(frames, config.ground_z)
@@ -190,6 +143,8 @@ def run(args: argparse.Namespace) -> int:
     if args.bvh:
         write_bvh(args.bvh, result.skeleton, result.poses, 1.0 / args.rate)
     if args.plots:
+        from footfall.evaluation.eval_plots import plot_run
+
         for path in plot_run(Path(args.plots), out.stem, args.input, args.method, result.trace):
             print(f"footfall reconstruct: wrote {path}", file=sys.stderr)
     print(text)

@@ -70,7 +70,7 @@ class FootState:
 
 @dataclass(frozen=True)
 class StepPlanState:
-    """The current step plan as shown and sent (see ``solver.planner``).
+    """The current step plan as shown and sent (see ``footfall.solver.planner``).
 
     Attributes:
         status: One of ``PLAN_STATUSES``.

@@ -1,11 +1,11 @@
 """Metrics of a reconstructed run (SPEC §7): balance, steps, feet, and truth comparison.
 
 Pure numpy on a :class:`Trace` (the per-tick arrays of one run). Contact
-stability uses the fixed reference estimator of ``client.reference`` (the
+stability uses the fixed reference estimator of ``footfall.evaluation.reference`` (the
 yardstick shared by every method), never the controller's own filter.
 
 Frames and units: world frame, SI units (m, s), z up. Foot index 0 is the left
-foot and 1 the right one; truth feet follow ``client.tracking.TRUTH_PARTS``
+foot and 1 the right one; truth feet follow ``footfall.client.tracking.TRUTH_PARTS``
 (left ankle, right ankle, left toe, right toe).
 """
 
@@ -17,11 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from client.ceiling import contact_stability_ceiling, runs
-from client.reference import contact_stability, reference_zmp
-from client.state import AvatarState
-from client.tracking import FrameFlag, TrackingFrame
-from solver.polygons import contains_halfplanes, halfplanes
+from footfall.client.tracking import FrameFlag, TrackingFrame
+from footfall.evaluation.ceiling import contact_stability_ceiling, runs
+from footfall.evaluation.reference import contact_stability, reference_zmp
+from footfall.solver.polygons import contains_halfplanes, halfplanes
+from footfall.state import AvatarState
 
 STANDING_SPEED_M_S = 0.15
 """Waist speed below which an operator without recorded feet counts as standing, m/s."""
@@ -49,7 +49,7 @@ class Trace:
         feet_contact: ``(T, 2)`` contact flags.
         support_polygons: One ``(K, 2)`` polygon per tick (hull of the soles in
             contact; an empty array when none).
-        plan_statuses: ``(T,)`` plan status per tick (``client.state.PLAN_STATUSES``).
+        plan_statuses: ``(T,)`` plan status per tick (``footfall.state.PLAN_STATUSES``).
         flags: ``(T,)`` ``FrameFlag`` bits of the tracking frame of each tick.
         truth: ``(T, 4, 3)`` truth feet (``TRUTH_PARTS``), NaN where absent.
         tick_s: ``(T,)`` measured duration of each tick, in s (NaN if unmeasured).
@@ -433,7 +433,7 @@ def compute_metrics(trace: Trace) -> dict[str, float]:
         A flat dict (JSON-ready; NaN where a figure does not apply) with
         ``frames``, ``duration_s``, ``contact_stability``,
         ``contact_stability_ceiling`` (the most any placement of the soles could
-        reach with this run's step timing, ``client.ceiling``), ``steps``,
+        reach with this run's step timing, ``footfall.evaluation.ceiling``), ``steps``,
         ``step_period_mean_s``, ``step_duration_mean_s``, ``step_length_mean_m``,
         ``standing_s``, ``spurious_steps``, ``spurious_steps_per_17s``,
         ``infeasible_fraction``, ``foot_skating_m``, ``foot_penetration_m``,
@@ -588,7 +588,7 @@ def truth_contact_stability(
         Fraction of ticks with the ZMP strictly inside the hull of the
         recorded soles in contact.
     """
-    from solver.polygons import convex_hull
+    from footfall.solver.polygons import convex_hull
 
     times, truth = trace.times, trace.truth
     if flats is None:
@@ -607,3 +607,11 @@ def truth_contact_stability(
             corners += [ankle + side, ankle - side, toe + side, toe - side]
         polygons.append(convex_hull(np.array(corners)) if corners else np.zeros((0, 2)))
     return float(contact_stability(zmp, polygons, None))
+
+
+def stability_series(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
+    """Reference ZMP ``(T, 2)`` and per-tick inside flags ``(T,)`` of a run."""
+    from footfall.evaluation.reference import reference_zmp
+
+    zmp = reference_zmp(trace.times, trace.waist_positions, trace.ground_z)
+    return zmp, zmp_inside(zmp, trace.support_polygons)

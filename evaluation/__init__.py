@@ -1,0 +1,1 @@
+"""Offline evaluation: reconstruct a recording, score it, compare methods (SPEC §7)."""
