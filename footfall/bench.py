@@ -12,11 +12,14 @@ import importlib
 from footfall.cli import HelpFormatter
 
 TARGETS: dict[str, tuple[str, str]] = {
-    "solver": ("solver.bench", "capture-problem solves: single, batched, per backend"),
-    "planner": ("solver.planner_bench", "per-tick step planning on a walking sequence"),
-    "client": ("client.bench", "the whole client tick, with the IK share"),
-    "network": ("server.bench", "end-to-end latency and loss of N clients through the server"),
-    "viewer": ("viewer.bench", "offscreen rendering frame rate at 1280x720"),
+    "solver": ("footfall.solver.bench", "capture-problem solves: single, batched, per backend"),
+    "planner": ("footfall.client.planner_bench", "per-tick step planning on a walking sequence"),
+    "client": ("footfall.client.bench", "the whole client tick, with the IK share"),
+    "network": (
+        "footfall.server.bench", "end-to-end latency and loss of N clients through the server"
+    ),
+    "viewer": ("footfall.viewer.bench", "offscreen rendering frame rate at 1280x720"),
+    "all": ("footfall.bench_all", "every target above in one run, with the machine it ran on"),
 }
 
 
