@@ -17,10 +17,9 @@ on simulated sinusoids in ``tests/test_estimation.py``): the position has
 none (< 2 ms); the velocity lags 2 ms at 1 Hz and 6 ms at 2 Hz (the step
 frequency of walking); the acceleration lags 49 ms at 1–2 Hz. A
 constant-velocity or constant-acceleration motion is followed without
-steady-state error (type-3 filter). ``jerk_density`` trades lag for noise
-(c̈ lag at 1–2 Hz / c̈ noise per mm of white tracking noise, 100 Hz):
-10 → 60 ms / 0.33 m/s²; 30 (default) → 49 ms / 0.53; 100 → 39 ms / 0.87;
-300 → 32 ms / 1.36.
+steady-state error (type-3 filter). ``jerk_density`` trades lag for noise:
+larger is faster and noisier (tabled in docs/experiments.md,
+``ComEstimator(jerk_density=30)``).
 
 Heading (rad, about world z, 0 = +x): from the pelvis quaternion when there
 is one (``heading_from_quaternion``), else from positions

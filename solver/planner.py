@@ -207,8 +207,8 @@ def _alpha_table_rows(
 
     Rows with u = v = 0 and w <= 0 hold for every (α, ω_i): they may pad a
     stack of regions with different edge counts. Runs the compiled twin
-    (same operations, same answers to the last bit; 21 µs a call against
-    245 µs on the planner's 17 x 8 rows) when it is built, else
+    (same operations, same answers to the last bit, an order of magnitude
+    faster on the planner's 17 x 8 rows) when it is built, else
     ``_alpha_table_numpy``.
     """
     if _kernel is None or full_u.ndim != 2 or not 1 <= full_u.shape[1] <= _KERNEL_MAX_ROWS:
@@ -619,11 +619,8 @@ class PlannerConfig:
             the edge of the smallest area that admits it, so the growth from
             one level to the next is how far a step may overshoot the
             shortest one that captures: 16 levels grow the forward reach by
-            0.055 m each (SPEC §5 suggests ~8: 0.117 m). Measured with
-            ``cps`` on the synthetic walks, seeds 0-5: double loop 0.668 ->
-            0.710, with height variation 0.681 -> 0.718, straight walk
-            0.928 -> 0.979 (its seed 4 0.70 -> 0.95) for 8 -> 16; with 12,
-            24, 32 or 64 levels 0.66-0.70, 0.69-0.71 and 0.980-0.984.
+            0.055 m each (SPEC §5 suggests ~8: 0.117 m). The sweep:
+            docs/experiments.md, ``PlannerConfig.levels``.
         reach_min_m: Half-length and width of R_0, in m.
         forward_reach_ratio: Forward/backward reach of the largest area, in leg
             lengths.
@@ -642,16 +639,9 @@ class PlannerConfig:
             the stance foot). Only while the CoM itself is across the support
             foot's centre and moves at least ``crossover_speed_mps``: a slow
             walker whose capture point stays near the support foot keeps its
-            step width (crossing whenever the capture point did took
-            ``bandai2_walk_elderly`` from 0.15 m wide steps, the recorded
-            0.148, to 0.03), and a dancer shifting on the spot does not cross
-            (``mct_dance1`` 18-25 steps over five body heights, 23-30 with
-            crossovers at any speed). ``None`` keeps fallbacks inside R_K.
-            Measured with
-            ``cps`` through the avatar, seeds 0-5: double loop 0.825 -> 0.933,
-            with height variation 0.816 -> 0.923, with the gait's landing on
-            the ZMP's line of travel (``GaitConfig.transfer_line_reach_m``);
-            0.15-0.35 m alike.
+            step width, and a dancer shifting on the spot does not cross.
+            ``None`` keeps fallbacks inside R_K. Measurements:
+            docs/experiments.md, ``PlannerConfig.crossover_m``.
         crossover_speed_mps: Horizontal CoM speed from which a fallback may
             cross over (``crossover_m``), in m/s: a crossover is a walking
             turn's step.
@@ -829,7 +819,7 @@ def _vector(name: str, value: object, size: int) -> np.ndarray:
     if array.shape != (size,):
         raise ValueError(f"planner_input.{name}: expected shape ({size},), got {array.shape}")
     values = array.tolist()
-    if not all(map(math.isfinite, values)):  # plain floats: 5x faster than np.isfinite here
+    if not all(map(math.isfinite, values)):  # plain floats: cheaper than np.isfinite here
         raise ValueError(f"planner_input.{name}: expected finite values, got {values}")
     return array
 

@@ -77,7 +77,7 @@ def _measured_zmp_one(
     """``measured_zmp`` of one sample in plain floats (the client's every tick).
 
     The same operations in the same order as the vectorized path, so the same
-    IEEE results (a test holds them equal); about 10x faster for one sample.
+    IEEE results (a test holds them equal), without numpy's per-call overhead.
     """
     x, y, z = position.tolist()
     acceleration_x, acceleration_y, acceleration_z = acceleration.tolist()

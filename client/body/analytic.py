@@ -13,8 +13,7 @@ is never hidden.
 ``solve_leg`` and the arm's per-pole solve run as compiled twins
 (``client/body/_analytic.c``) when they are built (``ANALYTIC_COMPILED``
 tells): the same operations in the same order, equal to the last bit
-(tests/test_analytic.py). Timed alone on random limbs: a leg 2.5 against
-109 us (up to three passes), an arm's pole 1.4 against 37 us.
+(tests/test_analytic.py), without the interpreter's cost per operation.
 ``solve_leg_python`` and ``arm_from_pole_python`` are the Python ones.
 """
 

@@ -8,7 +8,7 @@ compiled twin ``client/body/_kinematics.c`` when it is built
 ``Kinematics._forward_numpy``: all segments at once, level by level down the
 tree, a few dozen numpy operations whatever the number of segments. The two
 agree to rounding (1e-12, tests/test_kinematics.py); the compiled one skips
-numpy's small-array overhead (timed alone: ~9 against ~85 us a call).
+numpy's small-array overhead, most of the numpy twin's time.
 """
 
 from __future__ import annotations

@@ -277,8 +277,8 @@ def quaternions_about_heading(rotation: np.ndarray, yaw: float) -> np.ndarray:
 
     The same as ``quaternion_from_matrix``, computed as ``q_z(yaw) * q(R_z(-yaw) R)``:
     relative to the heading the rotations of a body are small, where the trace
-    formula is exact and cheap (facing backward no longer sends every segment
-    through Shepperd's method). Result with w >= 0. Compiled when
+    formula is exact and cheap (a body facing backward does not send every
+    segment through Shepperd's method). Result with w >= 0. Compiled when
     ``footfall.client.body.kinematics.KINEMATICS_COMPILED``.
 
     Args:

@@ -33,7 +33,7 @@ wrists hanging at 0.485 H.
     the planned one. Ground-truth feet (``truth``: ankle and toe points)
     stand on the footprints and swing between them, so the mocap README's
     footstep rule finds one truth step per swing.
-  - ``kinematic``: the former closed-form model, the CoM moved along the
+  - ``kinematic``: the closed-form model, the CoM moved along the
     path at constant speed after 1 s of standing and a 1.5 s smooth start,
     with a 1.5 s smooth stop and 1 s of standing at the end (its ZMP follows
     the CoM at walking speed, so no footstep sequence can hold it: kept for
