@@ -24,10 +24,11 @@ import numpy as np
 
 from footfall.client.body import Body, BodyConfig, BodyPose, BodyTargets
 from footfall.client.estimation import ComEstimator, HeadingEstimator
-from footfall.client.gait import ComState, Gait, GaitConfig, GaitState
+from footfall.client.gait import ComState, Gait, GaitConfig, GaitState, StepPlanner
 from footfall.client.options import LANDING_RULES, STANDING_COMS
 from footfall.client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND, TrackingFrame
 from footfall.solver.planner import Planner, PlannerConfig
+from footfall.solver.procedural import ProceduralConfig, ProceduralPlanner
 from footfall.solver.step_plan import PlannerInput, StepPlan
 from footfall.solver.zmp import measured_zmp
 from footfall.state import FOOT_NAMES, METHODS, AvatarState, Skeleton, StepPlanState
@@ -41,10 +42,7 @@ pendulum sways about 0.07 m to each side of the CoM path (the CoM sways ~2 cm,
 and its lateral acceleration adds the rest, r = c - c̈/λ), and the planner puts
 r_f on the inner edge of the smallest area, so soles set 0.04 m apart leave it
 outside for most of the single support. 0.12 m between sole centres is a human
-step width. Measured on the synthetic straight walk (figure8?size=100, 30 s):
-contact stability 0.62 (0.04) -> 0.89 (0.10) -> 0.98 (0.12) -> 0.88 (0.14); on the
-tight synthetic double loop (turn radii down to 0.3-0.5 m at 1 m/s, where the
-pendulum asks for crossing steps that the areas forbid) 0.39 / 0.50 / 0.41 / 0.45."""
+step width. The sweep that chose it: docs/experiments.md, ``LATERAL_INNER_M``."""
 TRANSFER_STEP_ALPHA_MIN = 0.85
 """Smallest α of a step plan while the gait lands on the ZMP's transfer (``PlannerConfig``).
 
@@ -55,14 +53,9 @@ smallest admitted α, whose r_f overshoots the capture point by (1/α - 1)
 (CP - r_i). The plan's ZMP then moves to r_f with time constant
 τ = (1-α)/(α ω); for it to arrive (3 τ, 95 %) within the gait's double support
 T_ds ≈ 0.15 s (``GaitConfig.double_support_fraction`` of a 0.75 s step) at
-ω ≈ 3.3 /s, α ≥ 1 / (1 + ω T_ds / 3) ≈ 0.86. On the synthetic double loop
-(seeds 0-2) the 5 of 84 feasible landings planned with α < 0.85 overshot the
-walker's feet by 0.06-0.16 m and held 21 % of the uncovered ticks. Seeds 0-5,
-cps, double loop / with height variation / straight walk: 0.933 / 0.923 /
-0.975 with 0.5, 0.941 / 0.926 / 0.987 with 0.7, 0.947 / 0.933 / 0.987 with
-0.8, 0.947 / 0.933 / 0.984 with 0.85, 0.947 / 0.932 / 0.984 with 0.9,
-0.948 / 0.931 / 0.982 with 0.95. With the ``plan`` landing rule t_c times
-the step and the full range stays (0.85 there: straight walk 0.968 -> 0.492)."""
+ω ≈ 3.3 /s, α ≥ 1 / (1 + ω T_ds / 3) ≈ 0.86. With the ``plan`` landing rule
+t_c times the step and the full range stays. Measurements: docs/experiments.md,
+``PlannerConfig.step_alpha_min``."""
 _MIN_TIME_STEP_S = 1e-6
 
 
@@ -95,18 +88,14 @@ class AvatarConfig:
             alone (the paper). Steps themselves are always planned from the
             waist. The legs are left out because they stand on the avatar's
             own feet: before the first step of a walk they hold the
-            whole-body CoM back and delay the step (synthetic straight walk,
-            seed 0: contact stability 0.93 with the whole-body CoM, 0.986
-            with the upper body's or the waist alone). Only while the body
+            whole-body CoM back and delay the step. Only while the body
             folds at the hips (the waist and the upper-body CoM moving
             horizontally in opposite directions: a bend or a scoop sends
             the pelvis back as the trunk goes forward, a walk start or a
             lean moves them together) does the whole-body CoM, legs on the
-            avatar's soles, also keep it standing: ``cmu02_06_bend_scoop``
-            took 8-12 steps for the operator's 1 at body heights
-            1.65-1.85 m without it, 2-3 with it; the synthetic walks and
-            every other clip of the shared data are unchanged but
-            ``bandai1_dance_63s`` (0.317 -> 0.323).
+            avatar's soles, also keep it standing: there neither the waist
+            nor the upper body alone stays over the feet (measurements:
+            docs/experiments.md, ``AvatarConfig.standing_com``).
     """
 
     user: str = "operator"
@@ -170,7 +159,7 @@ class TickTiming:
 class _TimedPlanner:
     """Wraps the planner to measure the share of the gait's time spent planning."""
 
-    def __init__(self, planner: Planner) -> None:
+    def __init__(self, planner: StepPlanner) -> None:
         self.planner = planner
         self.elapsed_s = 0.0
 
@@ -201,13 +190,17 @@ class Avatar:
     def __init__(self, config: AvatarConfig | None = None) -> None:
         self.config = config or AvatarConfig()
         self.session_id = uuid.uuid4().hex
+        procedural = self.config.method == "procedural"
+        # the procedural baseline keeps the soles of the planner's configuration, and its
+        # swings land at their planned time: VR toolkits know no weight transfer
+        landing_rule = "plan" if procedural else self.config.landing_rule
         self.planner_config = PlannerConfig.for_body(
             self.config.height_m,
-            method=self.config.method,
+            method="capture-point" if procedural else self.config.method,
             lateral_inner_m=LATERAL_INNER_M * self.config.height_m / 1.75,
             **(
                 {"step_alpha_min": TRANSFER_STEP_ALPHA_MIN}
-                if self.config.landing_rule == "transfer"
+                if landing_rule == "transfer"
                 else {}
             ),
         )
@@ -216,9 +209,19 @@ class Avatar:
             sole_length_m=self.planner_config.sole_length_m,
             sole_width_m=self.planner_config.sole_width_m,
             ground_z=self.config.ground_z,
-            landing_rule=self.config.landing_rule,
+            landing_rule=landing_rule,
+            retime_swing=not procedural,
         )
-        self._planner = _TimedPlanner(Planner(self.planner_config))
+        planner: StepPlanner = (
+            ProceduralPlanner(
+                ProceduralConfig.for_body(
+                    self.config.height_m, foot_offset_m=0.5 * self.gait_config.stance_width_m
+                )
+            )
+            if procedural
+            else Planner(self.planner_config)
+        )
+        self._planner = _TimedPlanner(planner)
         self.gait = Gait(self.gait_config, self._planner)
         self.estimator = ComEstimator(rate_hz=self.config.rate_hz)
         self.body_com_estimator = ComEstimator(rate_hz=self.config.rate_hz)
@@ -420,8 +423,8 @@ class Avatar:
 def _inside(polygon: np.ndarray, point: np.ndarray) -> bool:
     """Whether ``point`` (2,) is strictly left of every edge of the CCW ``polygon`` (K, 2).
 
-    Plain floats: one polygon of at most eight vertices per tick, where the
-    array expression cost 60 us and this costs a tenth of it.
+    Plain floats: one polygon of at most eight vertices per tick, where numpy's
+    per-call overhead exceeds the arithmetic.
     """
     x, y = point.tolist()
     vertices = polygon.tolist()

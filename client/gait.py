@@ -125,18 +125,11 @@ class GaitConfig:
             most ``step_max_s``), ``"plan"`` at the planner's t_c.
         transfer_speed_mps: ZMP speed above which the weight is moving from
             one foot to the other, in m/s. The landing also reads the
-            transfer's direction then (``transfer_line_reach_m``): just
-            above the stance roll (0.15 m/s median, 0.63-0.74 m/s 99th
-            percentile 0.1-0.3 s into a swing on the synthetic double loop)
-            the roll still bends the ZMP's velocity away from the walker's
-            new foot. Measured with ``cps``, seeds 0-5, double loop / with
-            height variation / straight walk: 0.947 / 0.933 / 0.984 with
-            0.5, 0.960 / 0.956 / 0.983 with 0.6, 0.960 / 0.957 / 0.982 with
-            0.75, 0.958 / 0.957 / 0.977 with 0.9, 0.954 / 0.955 / 0.974
-            with 1.0 (the landing comes later); without the transfer line
-            0.5 gave 0.788 / 0.803 and 0.75 0.737 / 0.766 on the loops. The
-            threshold that ends a double support (the ZMP settled) is the
-            same; moving it alone changed nothing there.
+            transfer's direction then (``transfer_line_reach_m``), so the
+            threshold sits well above the stance roll, which still bends the
+            ZMP's velocity away from the walker's new foot; much higher and
+            the landing comes late. The threshold that ends a double support
+            (the ZMP settled) is the same. Sweep: docs/experiments.md.
         zmp_speed_time_constant_s: Time constant of the low-pass on the ZMP
             speed, in s.
         hover_height_m: With the ``"transfer"`` rule, height above the ground
@@ -151,16 +144,13 @@ class GaitConfig:
             heading for the operator's new foot) when that line passes
             within this distance of the planned point, in m; 0 turns it off.
             The default is half a sole length: farther, the causal ZMP's
-            direction is taken for noise and the plan stands. Measured with
-            ``cps``, seeds 0-5: double loop 0.709 -> 0.825, with height
-            variation 0.733 -> 0.816, straight walk 0.980 -> 0.975; with the
-            planner's crossover fallback (``PlannerConfig.crossover_m``)
-            0.933 and 0.923.
+            direction is taken for noise and the plan stands
+            (docs/experiments.md).
         sole_clearance_m: Least gap kept between a landing sole and the
             stance sole, in m: a landing point (planned, or moved onto the
             ZMP's line) whose sole would overlap the stance sole moves
-            sideways until it clears it (``bandai1_dance_63s`` had 10-13 of
-            71-79 landings on the other sole).
+            sideways until it clears it: a plan may otherwise set one sole
+            on the other.
         closing_stagger_m: A walk that stops closes its stance: when a double
             support ends with the CoM captured over the new stance sole and
             the other foot at least this far behind it (or ahead, walking
@@ -169,12 +159,14 @@ class GaitConfig:
             ``step_min_s`` instead of the avatar standing in its last
             stride, in m; 0 turns it off. A walker settles with its feet
             side by side and its CoM between them, outside a staggered
-            stance: on the synthetic straight walk, seeds 0-2, the last
-            stance left 19 ticks uncovered with ``cps`` (9-17 with the
-            capture point), 0-1 with the closing step.
+            stance.
+        retime_swing: Whether each tick's plan may move a swing's landing time
+            (inside the bounds fixed at lift-off); ``False`` keeps the time
+            planned at lift-off and only moves the landing point, as VR
+            toolkits' fixed-duration steps do (the ``procedural`` baseline).
         closing_walk_steps: Transfer-timed landings in a row (a walk) before
-            a stance is closed; a spurious step or two while standing (the
-            ``cmu02_06_bend_scoop`` clip) closes nothing.
+            a stance is closed, so that a spurious step or two while
+            standing closes nothing (and does not chain into more).
     """
 
     sole_length_m: float = 0.25
@@ -199,6 +191,7 @@ class GaitConfig:
     sole_clearance_m: float = 0.01
     closing_stagger_m: float = 0.10
     closing_walk_steps: int = 3
+    retime_swing: bool = True
 
     def __post_init__(self) -> None:
         positive = (
@@ -743,7 +736,7 @@ class Gait:
         if plan.status != "captured":
             self._closing = False  # the CoM moves on: a step like any other
             self._landing = self._landing_point(plan, feet[stance], swing, heading)
-            if not due:
+            if not due and self.config.retime_swing:
                 landing_time = self._bounded_landing_time(time_s, plan)
                 if plan.status == "fallback":
                     # a fallback's duration is a guess, not a timing: it only hastens
@@ -893,6 +886,7 @@ class Gait:
             support_centre=feet[stance].position.copy(),
             heading=float(heading),
             swing_side=1 if stance == RIGHT else -1,
+            support_yaw=float(feet[stance].yaw),
         )
 
     def _sole(self, index: int) -> np.ndarray:
@@ -971,7 +965,7 @@ def separated_on_stance_axes(
     L/2 |cos δ| + W/2 |sin δ| from its centre. ``True`` means the soles are
     apart (the full test would say so too); ``False`` leaves the answer to it
     (the other sole's axes may still separate them). Every swing tick asks
-    this of its landing point, where the polygon test cost ~60 us.
+    this of its landing point, where the polygon test costs far more.
 
     Args:
         point: ``(>=2,)`` centre of the landing sole, horizontal world frame, in m.
@@ -1016,6 +1010,6 @@ def _vector(name: str, value: np.ndarray, size: int) -> np.ndarray:
     if array.shape != (size,):
         raise ValueError(f"{name}: expected shape ({size},), got {array.shape}")
     values = array.tolist()
-    if not all(map(math.isfinite, values)):  # plain floats: 5x faster than np.isfinite here
+    if not all(map(math.isfinite, values)):  # plain floats: cheaper than np.isfinite here
         raise ValueError(f"{name}: expected finite values, got {values}")
     return array

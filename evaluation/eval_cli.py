@@ -1,12 +1,13 @@
-"""``footfall eval``: the paper's experiments (Section 5) and every clip, all three methods.
+"""``footfall eval``: the paper's experiments (Section 5) and every clip, every method.
 
 Experiments (SPEC §7): the ideal double loop (synthetic figure-eight), the
 motion-capture double loop, motion-capture standing balance, and the double
 loop with CoM height variations up to 0.25 m; plus synthetic standing and
 squats, plus every tracking clip found in the data folder. Each runs with
-``cps``, ``cps-fixed`` and ``capture-point``. Writes ``results.json``,
-``report.md`` (tables and targets) and plots in the manner of the paper's
-Figures 9-16 into the output folder.
+``cps``, ``cps-fixed``, ``capture-point`` and ``procedural``. Writes
+``results.json``, ``report.md`` (tables, likeness to the recorded feet and
+targets) and plots in the manner of the paper's Figures 9-16, plus footstep
+plots against the recorded feet, into the output folder.
 """
 
 from __future__ import annotations
@@ -29,6 +30,12 @@ from footfall.evaluation.experiments import (
     clip_experiments,
     synthetic_experiments,
 )
+from footfall.evaluation.likeness_report import (
+    FIGURES,
+    method_means,
+    per_run_table,
+    with_recorded_feet,
+)
 from footfall.evaluation.reporting import ProgressBar, json_ready
 from footfall.state import METHODS
 
@@ -48,8 +55,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments of ``footfall eval``."""
     parser.description = (
         "Run the paper's experiments (ideal and motion-capture double loop, standing "
-        "balance, height variation) and every clip of the data folder with the three "
-        "methods; write results.json, report.md and plots like the paper's Figures 9-16."
+        "balance, height variation) and every clip of the data folder with every "
+        "method; write results.json, report.md and plots like the paper's Figures 9-16."
     )
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
     parser.add_argument(
@@ -76,6 +83,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_balance_arguments(parser)
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--markdown", action="store_true",
+        help="also print the likeness to the recorded feet as Markdown on stdout: one row per "
+        "clip (cps / the best other method) and the means per method (the README's table)",
+    )
 
 
 def _fail(message: str) -> int:
@@ -205,9 +217,10 @@ def run(args: argparse.Namespace) -> int:
                     done += 1
             spread = {method: seed_spread(values[method]) for method in args.methods}
         if not args.no_plots:
-            from footfall.evaluation.eval_plots import plot_experiment
+            from footfall.evaluation.eval_plots import plot_experiment, plot_footsteps
 
             plot_experiment(out, experiment, traces)
+            plot_footsteps(out, experiment, traces)
         results.append(
             {
                 "name": experiment.name,
@@ -245,9 +258,14 @@ def run(args: argparse.Namespace) -> int:
                standing_com=args.standing_com)
     )
     if not args.no_plots and results:
-        from footfall.evaluation.eval_plots import plot_summary
+        from footfall.evaluation.eval_plots import plot_likeness_summary, plot_summary
 
         plot_summary(out, results, args.methods)
+        plot_likeness_summary(out, results, args.methods)
+    if args.markdown:
+        from footfall.evaluation.likeness_report import short_table
+
+        print(short_table(results, args.methods), end="")
     if not args.quiet:
         print(f"wrote {out / 'results.json'}, {out / 'report.md'} and plots", file=sys.stderr)
     return 0
@@ -391,6 +409,32 @@ def report(
                     )
                     + " |"
                 )
+    if with_recorded_feet(rows):
+        lines += [
+            "",
+            "## Likeness to the recorded feet",
+            "",
+            "Phase agreement: the share of time each avatar foot is down exactly when the "
+            "recorded foot is flat (both feet). Touchdown error: mean |Δt| of the matched steps "
+            "(same foot, landing within 0.4 s); signed: positive when the avatar lands late. "
+            "Ankle error: avatar ankle to recorded ankle, mean over frames. Cadence ratio: the "
+            "avatar's steps per second over the recorded ones while walking. Own balance: the "
+            "ZMP of the avatar's whole-body CoM inside its own support.",
+            "",
+            per_run_table(rows, methods).rstrip("\n"),
+            "",
+            "Means over the walking clips with recorded feet:",
+            "",
+            "| method | " + " | ".join(f.label for f in FIGURES) + " |",
+            "|---|" + "---|" * len(FIGURES),
+        ]
+        means = method_means(rows, methods)
+        for method in methods:
+            lines.append(
+                f"| {method} | "
+                + " | ".join(_cell(means[method][f.key], f.digits) for f in FIGURES)
+                + " |"
+            )
     lines += ["", "## Targets (cps)", "", "| experiment | target | met |", "|---|---|---|"]
     for row in rows:
         runs = cast(dict[str, dict[str, float | None]], row["runs"])

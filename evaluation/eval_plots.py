@@ -8,9 +8,12 @@ Per experiment:
 * ``<name>_stability.png`` (Figures 11, 12, 14): contact stability over time
   (1 s running fraction and cumulative fraction), one row per method;
 * ``<name>_com_height.png`` (Figure 16), for height variations: the CoM height
-  with the cps contact stability over time.
+  with the cps contact stability over time;
+* ``<name>_footsteps.png``, for runs with recorded feet: every method's
+  landings against the recorded footsteps, from above and as a gait diagram.
 
-And ``contact_stability.png``: contact stability of every experiment and method.
+And ``contact_stability.png``: contact stability of every experiment and method;
+``likeness.png``: the likeness figures per method over the clips with recorded feet.
 Matplotlib with the non-interactive Agg backend; files only.
 """
 
@@ -24,7 +27,10 @@ import numpy as np
 from footfall.evaluation.experiments import Experiment
 from footfall.evaluation.metrics import Trace, stability_series
 
-COLOURS = {"cps": "tab:blue", "cps-fixed": "tab:orange", "capture-point": "tab:green"}
+COLOURS = {
+    "cps": "tab:blue", "cps-fixed": "tab:orange", "capture-point": "tab:green",
+    "procedural": "tab:purple",
+}
 
 
 def _pyplot():  # type: ignore[no-untyped-def]
@@ -188,3 +194,133 @@ def plot_run(out: Path, name: str, spec: str, method: str, trace: Trace) -> list
     experiment = Experiment(name, spec, spec, "walking", height_variation=varies)
     out.mkdir(parents=True, exist_ok=True)
     return plot_experiment(out, experiment, {method: trace})
+
+
+def _along_path(times: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Cumulative horizontal distance travelled along ``path`` ``(T, 2)``, in m (NaN-safe)."""
+    steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    steps[~np.isfinite(steps)] = 0.0
+    return np.concatenate(([0.0], np.cumsum(steps)))
+
+
+def plot_footsteps(out: Path, experiment: Experiment, traces: dict[str, Trace]) -> list[Path]:
+    """Footsteps of every method against the recorded ones, for a run with recorded feet.
+
+    ``<name>_footsteps.png``: left, the top view (landings of each method, the
+    recorded footsteps in black, the waist path in grey); right, a gait
+    diagram: each landing's position along the walk (the distance the waist
+    has travelled at the waist point nearest the landing) against its time,
+    left feet as circles, right feet as crosses. Nothing is written (and an
+    empty list returned) when the run has no recorded feet.
+    """
+    from footfall.evaluation.metrics import step_events, truth_footsteps
+
+    methods = [method for method, trace in traces.items() if trace.has_truth]
+    if not methods:
+        return []
+    plt = _pyplot()
+    reference = traces[methods[0]]
+    waist = reference.waist_positions[:, :2]
+    along = _along_path(reference.times, waist)
+    recorded = truth_footsteps(reference.times, reference.truth)
+
+    def position_along(point: np.ndarray) -> float:
+        nearest = int(np.nanargmin(np.linalg.norm(waist - point[:2], axis=1)))
+        return float(along[nearest])
+
+    figure, (top, gait) = plt.subplots(1, 2, figsize=(14, 5.5))
+    top.plot(waist[:, 0], waist[:, 1], color="0.75", linewidth=1.0, label="waist")
+    for foot, marker in ((0, "o"), (1, "x")):
+        steps = [step for step in recorded if step.foot == foot]
+        if steps:
+            points = np.array([step.position for step in steps])
+            label = "recorded" if foot == 0 else None
+            top.scatter(points[:, 0], points[:, 1], marker=marker, color="k", s=36,
+                        label=label, zorder=4)
+            gait.scatter([step.start_time_s for step in steps],
+                         [position_along(step.position) for step in steps],
+                         marker=marker, color="k", s=36, label=label, zorder=4)
+    for method in methods:
+        events = step_events(traces[method])
+        colour = COLOURS.get(method, "k")
+        for foot, marker in ((0, "o"), (1, "x")):
+            chosen = [event for event in events if event.foot == foot]
+            if not chosen:
+                continue
+            points = np.array([event.land_position[:2] for event in chosen])
+            label = method if foot == 0 else None
+            top.scatter(points[:, 0], points[:, 1], marker=marker, color=colour, s=18,
+                        alpha=0.8, label=label)
+            gait.scatter([event.land_time_s for event in chosen],
+                         [position_along(point) for point in points], marker=marker,
+                         color=colour, s=18, alpha=0.8, label=label)
+    top.set_xlabel("x (m)")
+    top.set_ylabel("y (m, not to the scale of x)")
+    top.set_title(f"{experiment.name}: footsteps from above (o left, x right)")
+    if top.get_legend_handles_labels()[0]:
+        top.legend(fontsize=7, loc="best")
+    gait.set_xlabel("landing time (s)")
+    gait.set_ylabel("position along the walk (m)")
+    gait.set_title("gait diagram: where along the walk each foot lands, and when")
+    if gait.get_legend_handles_labels()[0]:
+        gait.legend(fontsize=7, loc="upper left")
+    figure.tight_layout()
+    path = out / f"{experiment.name}_footsteps.png"
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
+    return [path]
+
+
+def plot_likeness_summary(
+    out: Path, results: Sequence[dict[str, object]], methods: Sequence[str]
+) -> Path | None:
+    """``likeness.png``: each likeness figure per method, one dot per clip with recorded feet.
+
+    One panel per figure of ``footfall.evaluation.likeness_report.FIGURES``; the
+    bar is the mean over the walking clips, the dots the clips themselves.
+    Returns ``None`` (nothing written) when no clip has recorded feet.
+    """
+    from footfall.evaluation.likeness_report import FIGURES, method_means, with_recorded_feet
+
+    rows = with_recorded_feet(results)
+    if not rows:
+        return None
+    plt = _pyplot()
+    means = method_means(rows, methods)
+    columns = 5
+    panels = len(FIGURES)
+    figure, axes = plt.subplots(
+        (panels + columns - 1) // columns, columns, figsize=(16, 6.5), squeeze=False
+    )
+    for index, figure_spec in enumerate(FIGURES):
+        axis = axes[index // columns][index % columns]
+        for position, method in enumerate(methods):
+            colour = COLOURS.get(method, "k")
+            axis.bar(position, means[method][figure_spec.key], color=colour, alpha=0.45)
+            values = []
+            for row in rows:
+                runs = row["runs"]
+                metrics = runs.get(method, {}) if isinstance(runs, dict) else {}
+                value = metrics.get(figure_spec.key) if isinstance(metrics, dict) else None
+                if isinstance(value, (int, float)) and np.isfinite(value):
+                    values.append(float(value))
+            jitter = np.linspace(-0.2, 0.2, len(values))
+            axis.scatter(position + jitter, values, color=colour, s=10, zorder=3)
+        axis.set_xticks(range(len(methods)))
+        axis.set_xticklabels(methods, rotation=30, ha="right", fontsize=7)
+        better = {"high": "higher is better", "low": "nearer 0 is better",
+                  "one": "nearer 1 is better"}[figure_spec.better]
+        axis.set_title(f"{figure_spec.label}\n({better})", fontsize=9)
+        if figure_spec.better == "one":
+            axis.axhline(1.0, color="k", linewidth=0.6, linestyle="--")
+        if figure_spec.key == "timing_error_signed_mean_s":
+            axis.axhline(0.0, color="k", linewidth=0.6)
+    for index in range(panels, axes.size):
+        axes[index // columns][index % columns].axis("off")
+    figure.suptitle("Likeness to the recorded feet: bars the mean over walking clips, "
+                    "dots every clip with recorded feet")
+    figure.tight_layout()
+    path = out / "likeness.png"
+    figure.savefig(path, dpi=90)
+    plt.close(figure)
+    return path

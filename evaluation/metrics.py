@@ -17,8 +17,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from footfall.client.body.skeleton import SEGMENT_INDEX
 from footfall.client.tracking import FrameFlag, TrackingFrame
 from footfall.evaluation.ceiling import contact_stability_ceiling, runs
+from footfall.evaluation.likeness import (
+    WALKING_GAP_S,
+    cadence,
+    foot_position_error,
+    phase_agreement,
+    touchdown_errors,
+    whole_body_balance,
+)
 from footfall.evaluation.reference import contact_stability, reference_zmp
 from footfall.solver.polygons import contains_halfplanes, halfplanes
 from footfall.state import AvatarState
@@ -29,12 +38,12 @@ STANDING_WINDOW_S = 0.5
 """Half-width of the window the operator must stay still in to count as standing, in s."""
 STANDING_SECONDS = 17.0
 """Length of the paper's standing experiment: spurious steps are reported per 17 s."""
-STEP_MATCH_WINDOW_S = 0.5
-"""Largest landing-time difference for an avatar step to match a truth step, in s."""
+STEP_MATCH_WINDOW_S = 0.4
+"""Largest landing-time difference for an avatar step to match a truth step, in s (SPEC §7)."""
+ANKLE_SEGMENTS: tuple[int, int] = (SEGMENT_INDEX["left_foot"], SEGMENT_INDEX["right_foot"])
+"""Segments whose origins are the avatar's ankles (the foot segments start at the ankle)."""
 MIN_STANDING_S = 3.0
 """Least standing time for a spurious-step rate to be reported, in s (else NaN)."""
-WALKING_GAP_S = 1.5
-"""Longest interval between two landings that still counts as one walking bout, in s."""
 
 
 @dataclass(frozen=True)
@@ -60,6 +69,9 @@ class Trace:
             (``AvatarState.com_body``), world frame, in m; ``None`` when unknown.
         sole_length_m: Length of the avatar's soles, in m.
         sole_width_m: Width of the avatar's soles, in m.
+        ankle_positions: ``(T, 2, 3)`` the avatar's ankle joints (origins of
+            its foot segments), left then right, world frame, in m; ``None``
+            when the run has no body.
     """
 
     times: np.ndarray
@@ -77,6 +89,7 @@ class Trace:
     body_com_positions: np.ndarray | None = None
     sole_length_m: float = 0.25
     sole_width_m: float = 0.10
+    ankle_positions: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         count = len(self.times)
@@ -109,6 +122,11 @@ class Trace:
             raise ValueError(
                 f"body_com_positions: expected shape {(count, 3)}, "
                 f"got {np.shape(self.body_com_positions)}"
+            )
+        if self.ankle_positions is not None and np.shape(self.ankle_positions) != (count, 2, 3):
+            raise ValueError(
+                f"ankle_positions: expected shape {(count, 2, 3)}, "
+                f"got {np.shape(self.ankle_positions)}"
             )
         if len(self.support_polygons) != count:
             raise ValueError(
@@ -151,6 +169,12 @@ class Trace:
             )
         count = len(states)
         nan = np.full(count, np.nan)
+        ankles = None
+        if count and all(len(state.segment_positions) > ANKLE_SEGMENTS[1] for state in states):
+            ankles = np.array(
+                [np.asarray(state.segment_positions)[list(ANKLE_SEGMENTS)] for state in states],
+                dtype=float,
+            )
         return cls(
             times=np.array([state.tracking_time_s for state in states], dtype=float),
             waist_positions=np.array([state.com_tracked for state in states], dtype=float)
@@ -179,6 +203,7 @@ class Trace:
             else None,
             sole_length_m=sole_length_m,
             sole_width_m=sole_width_m,
+            ankle_positions=ankles,
         )
 
 
@@ -438,11 +463,20 @@ def compute_metrics(trace: Trace) -> dict[str, float]:
         ``standing_s``, ``spurious_steps``, ``spurious_steps_per_17s``,
         ``infeasible_fraction``, ``foot_skating_m``, ``foot_penetration_m``,
         ``bad_frames``, ``tick_ms_median``, ``tick_ms_p99``,
-        ``upper_body_error_max_m``; and with recorded feet ``truth_steps``,
-        ``step_count_ratio``, ``matched_steps``, ``landing_error_mean_m``,
-        ``timing_error_mean_s``, ``truth_contact_stability`` and
-        ``truth_contact_stability_ceiling`` (the same ceiling for the recorded
-        feet's timing, with the 0.25 x 0.10 m soles of ``truth_contact_stability``).
+        ``upper_body_error_max_m``, ``upper_body_error_median_m``,
+        ``upper_body_error_p95_m``, ``whole_body_balance`` (the ZMP of the
+        avatar's whole-body CoM inside its own support,
+        ``footfall.evaluation.likeness``); and with recorded feet
+        ``truth_steps``, ``step_count_ratio``, ``matched_steps``,
+        ``matched_fraction`` (share of recorded steps matched),
+        ``landing_error_mean_m``, ``timing_error_mean_s``,
+        ``timing_error_signed_mean_s`` (positive: the avatar lands late),
+        ``phase_agreement``, ``cadence_ratio`` (avatar over recorded steps per
+        second while walking), ``foot_position_error_mean_m`` (avatar ankle to
+        recorded ankle, when the run has a body), ``truth_contact_stability``
+        and ``truth_contact_stability_ceiling`` (the same ceiling for the
+        recorded feet's timing, with the 0.25 x 0.10 m soles of
+        ``truth_contact_stability``).
     """
     times = trace.times
     zmp = reference_zmp(times, trace.waist_positions, trace.ground_z)
@@ -486,11 +520,27 @@ def compute_metrics(trace: Trace) -> dict[str, float]:
         "tick_ms_median": float(np.median(tick_ms)) if tick_ms.size else math.nan,
         "tick_ms_p99": float(np.percentile(tick_ms, 99)) if tick_ms.size else math.nan,
         "upper_body_error_max_m": float(np.max(body_errors)) if body_errors.size else math.nan,
+        "upper_body_error_median_m": float(np.median(body_errors))
+        if body_errors.size
+        else math.nan,
+        "upper_body_error_p95_m": float(np.percentile(body_errors, 95))
+        if body_errors.size
+        else math.nan,
+        "whole_body_balance": whole_body_balance(
+            times, trace.body_com_positions, trace.support_polygons, trace.ground_z
+        )
+        if trace.body_com_positions is not None
+        else math.nan,
     }
     metrics.update(body_com_offsets(trace))
     if trace.has_truth:
         flats = truth_foot_flat(trace)
         pairs = match_steps(events, truth_steps)
+        timing_abs, timing_signed = touchdown_errors(
+            [event.land_time_s for event, _ in pairs], [step.start_time_s for _, step in pairs]
+        )
+        both_recorded = bool(np.isfinite(trace.truth[:, :2]).all())
+        truth_cadence = cadence([step.start_time_s for step in truth_steps])
         metrics.update(
             {
                 "truth_steps": float(len(truth_steps)),
@@ -499,9 +549,20 @@ def compute_metrics(trace: Trace) -> dict[str, float]:
                 "landing_error_mean_m": _finite_mean(
                     [float(np.hypot(*(e.land_position[:2] - t.position))) for e, t in pairs]
                 ),
-                "timing_error_mean_s": _finite_mean(
-                    [abs(e.land_time_s - t.start_time_s) for e, t in pairs]
-                ),
+                "timing_error_mean_s": timing_abs,
+                "timing_error_signed_mean_s": timing_signed,
+                "matched_fraction": len(pairs) / len(truth_steps) if truth_steps else math.nan,
+                "phase_agreement": phase_agreement(trace.feet_contact, flats)
+                if both_recorded
+                else math.nan,
+                "cadence_ratio": cadence(landings.tolist()) / truth_cadence
+                if math.isfinite(truth_cadence)
+                else math.nan,
+                "foot_position_error_mean_m": foot_position_error(
+                    trace.ankle_positions, trace.truth[:, :2]
+                )
+                if trace.ankle_positions is not None
+                else math.nan,
                 "truth_contact_stability": truth_contact_stability(trace, zmp, flats=flats),
                 "truth_contact_stability_ceiling": contact_stability_ceiling(
                     zmp, flats, 0.25, 0.10, valid

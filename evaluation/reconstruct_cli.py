@@ -12,13 +12,9 @@ import dataclasses
 import json
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from footfall.client.options import AUTO_HEIGHT, add_balance_arguments, add_height_argument
 from footfall.evaluation.reporting import ProgressBar, json_ready
-
-if TYPE_CHECKING:  # numpy and the metrics are imported when the command runs
-    pass
 from footfall.state import METHODS
 
 REQUIRED_METRICS: tuple[str, ...] = (
@@ -32,9 +28,26 @@ REQUIRED_METRICS: tuple[str, ...] = (
     "bad_frames",
     "tick_ms_median",
     "tick_ms_p99",
+    "upper_body_error_max_m",
+    "upper_body_error_median_m",
+    "upper_body_error_p95_m",
+    "whole_body_balance",
 )
-"""Keys every METRICS.json has (plus ``truth_steps`` and ``landing_error_mean_m``
-when the input has recorded feet)."""
+"""Keys every METRICS.json has."""
+LIKENESS_METRICS: tuple[str, ...] = (
+    "truth_steps",
+    "truth_contact_stability",
+    "matched_steps",
+    "matched_fraction",
+    "phase_agreement",
+    "timing_error_mean_s",
+    "timing_error_signed_mean_s",
+    "landing_error_mean_m",
+    "foot_position_error_mean_m",
+    "cadence_ratio",
+    "step_count_ratio",
+)
+"""Keys a METRICS.json has besides when the input has recorded feet (SPEC §7)."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

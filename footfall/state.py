@@ -18,7 +18,7 @@ import numpy as np
 
 FOOT_NAMES: tuple[str, str] = ("left", "right")
 PLAN_STATUSES: tuple[str, ...] = ("feasible", "fallback", "captured", "none")
-METHODS: tuple[str, ...] = ("cps", "cps-fixed", "capture-point")
+METHODS: tuple[str, ...] = ("cps", "cps-fixed", "capture-point", "procedural")
 
 
 @dataclass(frozen=True)

@@ -34,6 +34,7 @@ METHOD_TO_PROTO: dict[str, int] = {
     "cps": pb.METHOD_CPS,
     "cps-fixed": pb.METHOD_CPS_FIXED,
     "capture-point": pb.METHOD_CAPTURE_POINT,
+    "procedural": pb.METHOD_PROCEDURAL,
 }
 METHOD_FROM_PROTO: dict[int, str] = {value: key for key, value in METHOD_TO_PROTO.items()}
 

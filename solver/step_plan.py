@@ -11,6 +11,7 @@ world x and y components.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,6 +37,9 @@ class PlannerInput:
             R_k are defined in this heading frame around ``support_centre``.
         swing_side: ``+1`` when the swing foot is the left one (it steps to the
             left of the stance foot), ``-1`` when it is the right one.
+        support_yaw: Yaw of the stance foot about world z, in rad; NaN when
+            not known (the capture problem does not use it; the ``procedural``
+            baseline steps when the heading turns away from it).
     """
 
     com_position: np.ndarray
@@ -45,6 +49,7 @@ class PlannerInput:
     support_centre: np.ndarray
     heading: float
     swing_side: int
+    support_yaw: float = math.nan
 
 
 @dataclass(frozen=True)

@@ -109,7 +109,8 @@ def test_untracked_waist_is_held_and_time_going_back_is_repaired(walk):
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [
-        ({"method": "walk"}, "method: expected one of cps, cps-fixed, capture-point, got 'walk'"),
+        ({"method": "walk"},
+         "method: expected one of cps, cps-fixed, capture-point, procedural, got 'walk'"),
         ({"height_m": 3.0}, "height_m: expected a human height in (0.5, 2.5) m, got 3.0"),
         ({"mass_kg": -1.0}, "mass_kg: expected a finite value > 0, got -1.0"),
         ({"user": ""}, "user: expected a non-empty name, got ''"),

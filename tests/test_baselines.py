@@ -35,7 +35,7 @@ def state(velocity: tuple[float, float, float], com: tuple[float, float, float] 
 
 
 def test_method_names() -> None:
-    assert METHODS == ("cps", "cps-fixed", "capture-point")
+    assert METHODS == ("cps", "cps-fixed", "capture-point")  # the planner's; see procedural
 
 
 def test_smallest_region_and_fixed_alpha_lookups() -> None:

@@ -141,7 +141,7 @@ def test_decoding_refuses_mismatched_segment_arrays():
 def test_decoding_refuses_unknown_enum_values():
     message = codec.state_to_proto(make_state())
     message.method = 42  # type: ignore[assignment]
-    expected = r"^method: expected one of \[1, 2, 3\], got enum value 42$"
+    expected = r"^method: expected one of \[1, 2, 3, 4\], got enum value 42$"
     with pytest.raises(ValueError, match=expected):
         codec.state_from_proto(message)
 

@@ -39,7 +39,7 @@ def test_eval_runs_experiments_and_clips_with_every_method(tmp_path, capsys):
     names = [experiment["name"] for experiment in document["experiments"]]
     assert names == ["ideal-double-loop", "double-loop-height", "quiet"]
     for experiment in document["experiments"]:
-        assert set(experiment["runs"]) == {"cps", "cps-fixed", "capture-point"}
+        assert set(experiment["runs"]) == {"cps", "cps-fixed", "capture-point", "procedural"}
         for metrics in experiment["runs"].values():
             assert 0.0 <= metrics["contact_stability"] <= 1.0
     assert document["experiments"][2]["kind"] == "standing"
@@ -50,7 +50,7 @@ def test_eval_runs_experiments_and_clips_with_every_method(tmp_path, capsys):
     for name in ("ideal-double-loop_zmp.png", "ideal-double-loop_stability.png",
                  "double-loop-height_com_height.png", "quiet_zmp.png", "contact_stability.png"):
         assert (out / name).stat().st_size > 1000
-    assert "[1/9] ideal-double-loop cps [" in capsys.readouterr().err
+    assert "[1/12] ideal-double-loop cps [" in capsys.readouterr().err
 
 
 def test_eval_height_auto_measures_each_recording(tmp_path):
@@ -210,3 +210,35 @@ def test_seed_spread_skips_undefined_values():
     assert figures["mean"] == pytest.approx(0.6)
     assert figures["min"] == 0.5 and figures["max"] == 0.7
     assert seed_spread([None])["mean"] is None
+
+
+def test_eval_scores_likeness_to_recorded_feet_for_every_method(tmp_path, capsys):
+    """A walking clip with recorded feet: every likeness figure, per method, in every output."""
+    data = tmp_path / "data"
+    data.mkdir()
+    recording = load_recording("synthetic:figure8?duration=6")
+    write_tracking_csv(data / "walk.csv", recording.times, recording.positions,
+                       recording.orientations, recording.truth)
+    out = tmp_path / "eval"
+    code = main(["eval", "--out", str(out), "--data", str(data), "--only", "walk",
+                 "--quiet", "--markdown"])
+    assert code == 0
+    (walk,) = json.loads((out / "results.json").read_text())["experiments"]
+    likeness = ("phase_agreement", "timing_error_mean_s", "timing_error_signed_mean_s",
+                "landing_error_mean_m", "foot_position_error_mean_m", "cadence_ratio",
+                "matched_fraction", "whole_body_balance", "truth_contact_stability")
+    for method, metrics in walk["runs"].items():
+        for key in likeness:
+            assert isinstance(metrics[key], float), (method, key)
+        assert 0.0 <= metrics["phase_agreement"] <= 1.0
+    report_text = (out / "report.md").read_text()
+    assert "## Likeness to the recorded feet" in report_text
+    assert "| walk | procedural |" in report_text
+    printed = capsys.readouterr().out
+    assert printed.startswith("| clip | kind | phase agreement |")
+    assert "| walk | walking |" in printed
+    assert "Mean over the 1 walking clips with recorded feet:" in printed
+    for method in ("cps", "cps-fixed", "capture-point", "procedural"):
+        assert f"| {method} |" in printed
+    for name in ("walk_footsteps.png", "likeness.png"):
+        assert (out / name).stat().st_size > 1000

@@ -215,7 +215,7 @@ def test_hud_lines_say_avatars_fps_age_stability_and_disconnection():
         colours,
     )
     assert lines[0][0] == "avatars 3   fps 60   scene age 12 ms   tcp://x:1"
-    assert lines[1][0].startswith("user00  stability ")
+    assert lines[1][0].startswith("user00  cps  stability ")  # the method tells baselines apart
     assert len(lines) == 4
     gone = hud_lines(scene, ViewerStatus(connected=False, scene_age_s=1e12), colours)
     assert gone[0][0] == "avatars 3   fps --   scene age --"

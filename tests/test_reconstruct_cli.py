@@ -10,7 +10,7 @@ from motions import trunk_bend
 
 from footfall.cli import main
 from footfall.client.sources.csv import write_tracking_csv
-from footfall.evaluation.reconstruct_cli import REQUIRED_METRICS
+from footfall.evaluation.reconstruct_cli import LIKENESS_METRICS, REQUIRED_METRICS
 from footfall.evaluation.result import load_result
 
 
@@ -23,7 +23,7 @@ def test_reconstruct_a_synthetic_motion_in_a_subprocess(tmp_path):
     )
     assert completed.returncode == 0, completed.stderr
     figures = json.loads(metrics.read_text())
-    for key in (*REQUIRED_METRICS, "upper_body_error_max_m"):
+    for key in (*REQUIRED_METRICS, *LIKENESS_METRICS):  # the synthetic walk has its feet
         assert key in figures
     assert figures["frames"] == 401
     assert figures["duration_s"] == pytest.approx(4.0)
@@ -125,7 +125,7 @@ def test_help_explains_the_command(capsys):
         main(["reconstruct", "--help"])
     assert exit_info.value.code == 0
     text = capsys.readouterr().out
-    assert "--method {cps,cps-fixed,capture-point}" in text
+    assert "--method {cps,cps-fixed,capture-point,procedural}" in text
     assert "--bvh" in text and "--metrics" in text
 
 

@@ -648,7 +648,8 @@ def hud_lines(
         avatar = scene.avatars[user]
         stability = avatar.metrics.get("contact_stability")
         steps = avatar.metrics.get("steps")
-        text = f"{user}  stability {'--' if stability is None else f'{stability:.2f}'}"
+        shown = "--" if stability is None else f"{stability:.2f}"
+        text = f"{user}  {avatar.method}  stability {shown}"
         if steps is not None:
             text += f"  steps {steps:.0f}"
         text += f"  {avatar.plan.status}"

@@ -13,6 +13,7 @@ class Method(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     METHOD_CPS: _ClassVar[Method]
     METHOD_CPS_FIXED: _ClassVar[Method]
     METHOD_CAPTURE_POINT: _ClassVar[Method]
+    METHOD_PROCEDURAL: _ClassVar[Method]
 
 class PlanStatus(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
     __slots__ = ()
@@ -37,6 +38,7 @@ METHOD_UNSPECIFIED: Method
 METHOD_CPS: Method
 METHOD_CPS_FIXED: Method
 METHOD_CAPTURE_POINT: Method
+METHOD_PROCEDURAL: Method
 PLAN_STATUS_UNSPECIFIED: PlanStatus
 PLAN_STATUS_FEASIBLE: PlanStatus
 PLAN_STATUS_FALLBACK: PlanStatus
