@@ -76,8 +76,10 @@ class AvatarConfig:
         rate_hz: Tick rate of the tracking frames, in Hz (the CoM filter's rate).
         ground_z: Height of the flat ground, in m.
         landing_rule: When a walking swing lands (``footfall.client.gait.LANDING_RULES``):
-            ``"transfer"`` when the measured ZMP starts to move to the other
-            foot, ``"plan"`` at the planner's t_c (SPEC §5).
+            ``"rhythm"`` at the operator's heel strike read from the waist's
+            bob where the ZMP cannot tell, ``"transfer"`` when the measured
+            ZMP starts to move to the other foot, ``"plan"`` at the planner's
+            t_c (SPEC §5).
         standing_com: What must be capturable over both soles for a standing
             avatar to stay standing (one of ``STANDING_COMS``):
             ``"upper-body"`` either the tracked waist or the CoM of the
@@ -106,7 +108,7 @@ class AvatarConfig:
     colour: tuple[float, float, float] | None = None
     rate_hz: float = 100.0
     ground_z: float = 0.0
-    landing_rule: str = "transfer"
+    landing_rule: str = "rhythm"
     standing_com: str = "upper-body"
 
     def __post_init__(self) -> None:
@@ -200,7 +202,7 @@ class Avatar:
             lateral_inner_m=LATERAL_INNER_M * self.config.height_m / 1.75,
             **(
                 {"step_alpha_min": TRANSFER_STEP_ALPHA_MIN}
-                if landing_rule == "transfer"
+                if landing_rule in ("transfer", "rhythm")  # a gait, not t_c, times the landing
                 else {}
             ),
         )

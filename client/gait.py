@@ -65,6 +65,7 @@ from typing import Protocol
 import numpy as np
 
 from footfall.client.options import LANDING_RULES
+from footfall.client.rhythm import Rhythm, RhythmConfig
 from footfall.solver.polygons import (
     contains_halfplanes,
     convex_hull,
@@ -122,7 +123,12 @@ class GaitConfig:
         landing_rule: When a swing lands: ``"transfer"`` when the measured ZMP
             starts moving off the support foot faster than
             ``transfer_speed_mps`` (at least ``step_min_s`` after lift-off, at
-            most ``step_max_s``), ``"plan"`` at the planner's t_c.
+            most ``step_max_s``), ``"plan"`` at the planner's t_c,
+            ``"rhythm"`` at the operator's next heel strike predicted from the
+            waist's bob (``footfall.client.rhythm``; the next lift-off then
+            follows a double support of ``double_support_fraction`` of the
+            step without waiting for the ZMP), as ``"transfer"`` until a
+            walking rhythm shows.
         transfer_speed_mps: ZMP speed above which the weight is moving from
             one foot to the other, in m/s. The landing also reads the
             transfer's direction then (``transfer_line_reach_m``), so the
@@ -160,6 +166,11 @@ class GaitConfig:
             stride, in m; 0 turns it off. A walker settles with its feet
             side by side and its CoM between them, outside a staggered
             stance.
+        rhythm: How the ``"rhythm"`` landing rule reads the operator's heel
+            strikes from the waist height (``footfall.client.rhythm``).
+        sway_speed_mps: With the ``"rhythm"`` rule, the sideways CoM speed (waist
+            heading frame) above which the sway picks the foot to lift,
+            against the alternation when they disagree, in m/s.
         retime_swing: Whether each tick's plan may move a swing's landing time
             (inside the bounds fixed at lift-off); ``False`` keeps the time
             planned at lift-off and only moves the landing point, as VR
@@ -192,6 +203,8 @@ class GaitConfig:
     closing_stagger_m: float = 0.10
     closing_walk_steps: int = 3
     retime_swing: bool = True
+    rhythm: RhythmConfig = field(default_factory=RhythmConfig)
+    sway_speed_mps: float = 0.05
 
     def __post_init__(self) -> None:
         positive = (
@@ -274,6 +287,14 @@ class GaitConfig:
                 "closing_stagger_m",
             )
         }
+        rhythm = base.rhythm
+        values["rhythm"] = RhythmConfig(  # type: ignore[assignment]
+            time_constant_s=rhythm.time_constant_s,
+            min_dip_m=rhythm.min_dip_m * scale,
+            min_period_s=rhythm.min_period_s,
+            max_period_s=rhythm.max_period_s,
+            intervals=rhythm.intervals,
+        )
         values.update(overrides)
         return cls(**values)  # type: ignore[arg-type]
 
@@ -392,11 +413,18 @@ class Gait:
     def __init__(self, config: GaitConfig, planner: StepPlanner) -> None:
         self.config = config
         self.planner = planner
+        self.rhythm = Rhythm(config.rhythm)
+        """The operator's step period and heel strikes, read from the waist height."""
         self.reset()
 
     def reset(self) -> None:
         """Forget the feet: the next update places them under the CoM again."""
         self._feet: list[_Foot] | None = None
+        self.rhythm.reset()
+        self._rhythm_active = False
+        self._zmp_quiet: bool | None = None
+        """Whether the last swing's ZMP was quiet when it might first land (None: no swing yet)."""
+        self._zmp_checked = False
         self._phase = "standing"
         self._time_s = math.nan
         self._stance = LEFT
@@ -482,6 +510,9 @@ class Gait:
                 f"time_s: expected a time after the previous tick ({self._time_s} s), got {time_s}"
             )
         self._measure_zmp_speed(time_s, zmp)
+        if self.config.landing_rule == "rhythm":
+            self.rhythm.update(time_s, float(com_position[2]))
+        self._rhythm_active = self._rhythm_rule(time_s, com_velocity)
         landed = False
         if self._feet is None:
             self._feet = self._initial_feet(com_position, heading)
@@ -513,10 +544,21 @@ class Gait:
         self._zmp_previous = zmp.copy()
 
     def _transfer_rule(self, com_velocity: np.ndarray) -> bool:
-        """Whether the ``"transfer"`` rule times this tick: configured, and walking."""
+        """Whether the ``"transfer"`` rule times this tick: configured, and walking.
+
+        Under ``"rhythm"`` it times the ticks without a walking rhythm.
+        """
         return (
-            self.config.landing_rule == "transfer"
+            self.config.landing_rule in ("transfer", "rhythm")
             and math.hypot(com_velocity[0], com_velocity[1]) >= self.config.walking_speed_mps
+        )
+
+    def _rhythm_rule(self, time_s: float, com_velocity: np.ndarray) -> bool:
+        """Whether the ``"rhythm"`` rule times this tick: configured, walking, a rhythm shows."""
+        return (
+            self.config.landing_rule == "rhythm"
+            and math.hypot(com_velocity[0], com_velocity[1]) >= self.config.walking_speed_mps
+            and self.rhythm.walking(time_s)
         )
 
     def _onto_transfer_line(self, landing: np.ndarray, zmp: np.ndarray) -> np.ndarray:
@@ -539,6 +581,19 @@ class Gait:
         if math.hypot(x - landing[0], y - landing[1]) > reach:
             return landing
         return np.array([x, y, landing[2]])
+
+    def _swing_by_sway(self, swing: int, com_velocity: np.ndarray, heading: float) -> int:
+        """The foot to lift next by the trunk's sway, ``swing`` when the sway is unclear.
+
+        After a heel strike the CoM sways toward the new stance foot (sideways
+        in the waist heading frame), so the foot on the other side lifts. Where
+        the alternation disagrees, the avatar's stance was the wrong foot:
+        following the sway puts its feet back in step with the operator's.
+        """
+        lateral = -math.sin(heading) * com_velocity[0] + math.cos(heading) * com_velocity[1]
+        if abs(lateral) < self.config.sway_speed_mps:
+            return swing
+        return RIGHT if lateral > 0.0 else LEFT
 
     def _transferring(self) -> bool:
         """Whether the measured ZMP is crossing from one foot to the other."""
@@ -571,6 +626,8 @@ class Gait:
             swing = int(np.argmax(distances))
         else:
             swing = 1 - self._stance
+            if self._rhythm_active and self._zmp_quiet is False:  # the trunk times the steps
+                swing = self._swing_by_sway(swing, com_velocity, heading)
         stance = 1 - swing
         self._stance = stance
         state = (com_position, com_velocity, zmp, heading)
@@ -578,6 +635,8 @@ class Gait:
         weight_moved = bool(
             contains_halfplanes(normals, offsets, zmp, margin=self.config.weight_margin_m)
         )
+        if self._phase == "double_support" and self._rhythm_rule(time_s, com_velocity):
+            weight_moved = True  # the operator's rhythm, not the ZMP, times the lift-off
         if (
             self._phase == "double_support"
             and not weight_moved
@@ -675,6 +734,7 @@ class Gait:
         self._swing = swing
         self._stance = stance
         self._lift_time_s = time_s
+        self._zmp_checked = False
         self._lift_position = foot.position.copy()
         self._lift_yaw = foot.yaw
 
@@ -721,8 +781,23 @@ class Gait:
         feet = self._require_feet()
         swing, stance = self._swing, self._stance
         half_tick = 0.5 * (time_s - self._time_s)
-        transfer_rule = self._transfer_rule(com_velocity) and not self._closing
-        if transfer_rule:
+        rhythm_rule = self._rhythm_rule(time_s, com_velocity) and not self._closing
+        transfer_rule = (
+            not rhythm_rule and self._transfer_rule(com_velocity) and not self._closing
+        )
+        earliest = self._lift_time_s + self.config.step_min_s
+        if rhythm_rule and not self._zmp_checked and time_s >= earliest - _TIME_TOLERANCE_S:
+            # a ZMP already crossing feet when the swing may first land carries no event
+            self._zmp_quiet, self._zmp_checked = not self._transferring(), True
+        if rhythm_rule and self._zmp_quiet:
+            # the ZMP rolled quietly over the stance sole: its transfer is the contact switch
+            rhythm_rule, transfer_rule = False, True
+        if rhythm_rule:
+            # land at the operator's next heel strike, inside the bounds fixed at lift-off
+            contact = self.rhythm.next_contact(earliest)
+            self._landing_time_s = min(contact, self._lift_time_s + self.config.step_max_s)
+            due = time_s >= self._landing_time_s - half_tick
+        elif transfer_rule:
             # land as the weight starts to leave the support foot, or at the latest bound
             elapsed = time_s - self._lift_time_s + _TIME_TOLERANCE_S
             latest = self._lift_time_s + self.config.step_max_s
@@ -736,7 +811,7 @@ class Gait:
         if plan.status != "captured":
             self._closing = False  # the CoM moves on: a step like any other
             self._landing = self._landing_point(plan, feet[stance], swing, heading)
-            if not due and self.config.retime_swing:
+            if not due and self.config.retime_swing and not rhythm_rule:
                 landing_time = self._bounded_landing_time(time_s, plan)
                 if plan.status == "fallback":
                     # a fallback's duration is a guess, not a timing: it only hastens
@@ -758,7 +833,8 @@ class Gait:
             foot.yaw = wrap_angle(heading)
             foot.in_contact = True
             self._steps += 1
-            self._walking_landings = self._walking_landings + 1 if transfer_rule else 0
+            walking = transfer_rule or rhythm_rule
+            self._walking_landings = self._walking_landings + 1 if walking else 0
             self._closing = False
             self._phase = "double_support"
             self._stance = swing
@@ -887,6 +963,10 @@ class Gait:
             heading=float(heading),
             swing_side=1 if stance == RIGHT else -1,
             support_yaw=float(feet[stance].yaw),
+            # a steady gait's landing only where the trunk, not the ZMP, times the steps
+            step_period_s=self.rhythm.period_s
+            if self._rhythm_active and self._zmp_quiet is False
+            else math.nan,
         )
 
     def _sole(self, index: int) -> np.ndarray:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-LANDING_RULES: tuple[str, ...] = ("transfer", "plan")
+LANDING_RULES: tuple[str, ...] = ("transfer", "plan", "rhythm")
 """When a walking swing lands (``footfall.client.gait.GaitConfig.landing_rule``)."""
 
 STANDING_COMS: tuple[str, ...] = ("upper-body", "waist")
@@ -24,9 +24,11 @@ def add_balance_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--landing-rule",
         choices=LANDING_RULES,
-        default="transfer",
-        help="when a walking swing lands: when the measured ZMP starts moving to the other "
-        "foot (transfer, default) or at the planner's contact-switch time t_c (plan, SPEC §5)",
+        default="rhythm",
+        help="when a walking swing lands: at the operator's next heel strike read from the "
+        "waist's bob, where the ZMP cannot tell (rhythm, default; as transfer until a walking "
+        "rhythm shows), when the measured ZMP starts moving to the other foot (transfer), or "
+        "at the planner's contact-switch time t_c (plan, SPEC §5)",
     )
     parser.add_argument(
         "--standing-com",

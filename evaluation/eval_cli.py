@@ -318,7 +318,7 @@ def _beyond_ceiling(kind: object, metrics: dict[str, float | None]) -> str:
 def report(
     results: Iterable[dict[str, object]],
     methods: list[str],
-    landing_rule: str = "transfer",
+    landing_rule: str = "rhythm",
     standing_com: str = "upper-body",
 ) -> str:
     """The markdown report: one table of every run, then the cps targets.

@@ -62,7 +62,7 @@ from footfall.solver.polygons import (
 )
 from footfall.solver.step_plan import PlannerInput, StepPlan
 from footfall.solver.timing import SwitchTimer, partition_from_delta, uniform_partition
-from footfall.solver.zmp import capture_point, final_zmp
+from footfall.solver.zmp import capture_point, final_zmp, steady_gait_offset
 
 _kernel: ModuleType | None
 try:
@@ -645,6 +645,10 @@ class PlannerConfig:
         crossover_speed_mps: Horizontal CoM speed from which a fallback may
             cross over (``crossover_m``), in m/s: a crossover is a walking
             turn's step.
+        walking_offset_speed_mps: Horizontal CoM speed from which a step of
+            ``cps`` or ``cps-fixed`` lands where a steady gait would, short of
+            the capture landing, when the input carries the operator's step
+            period (``PlannerInput.step_period_s``), in m/s.
         alpha_min: Smallest α candidate, in (0, 1). Below 0.5 the ZMP weight
             f = (s ω/ω_i)^(α/(1-α)) decays slower than the pendulum's own
             e^(-ω t), and a plan takes far longer than the 4 s the forward
@@ -686,6 +690,7 @@ class PlannerConfig:
     region_margin_m: float = 0.002
     crossover_m: float | None = 0.15
     crossover_speed_mps: float = 0.6
+    walking_offset_speed_mps: float = 0.3
     alpha_min: float = 0.5
     step_alpha_min: float = 0.5
     alpha_max: float = 0.98
@@ -844,6 +849,7 @@ class _Tick:
     support_centre: np.ndarray
     heading: float
     swing_side: int
+    landing_offset: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -988,6 +994,12 @@ class Planner:
             omega_low, omega_high = self._vertical(z_bar, float(velocity[2]), z_f)
             omega_low = max(omega_low, self.omega_min) + OMEGA_RANGE_SHRINK
             omega_high = min(omega_high, self.omega_max) - OMEGA_RANGE_SHRINK
+        offset = self._walking_offset(
+            velocity, z_f, float(heading), side, float(planner_input.step_period_s)
+        )
+        if offset[0] or offset[1]:
+            # the capture landing r_f may lie ``offset`` beyond an area: F (r_f + o) <= p
+            region_offsets = region_offsets - region_normals @ offset
         return _Tick(
             com_position=position,
             com_velocity=velocity,
@@ -1005,6 +1017,31 @@ class Planner:
             support_centre=centre[:2],
             heading=float(heading),
             swing_side=side,
+            landing_offset=offset,
+        )
+
+    def _walking_offset(
+        self, velocity: np.ndarray, z_f: float, heading: float, side: int, period_s: float
+    ) -> np.ndarray:
+        """``(2,)`` shift from the capture landing to the steady-walking landing, in m.
+
+        A walker in a steady gait does not capture the CoM at each step
+        (``footfall.solver.zmp.steady_gait_offset``, with the operator's step
+        period from the gait and the areas' inner edge as the step width).
+        Zero for the capture-point baseline, without a step period, or for a
+        walker slower than ``walking_offset_speed_mps``.
+        """
+        speed = math.hypot(float(velocity[0]), float(velocity[1]))
+        if (
+            self.config.method == "capture-point"
+            or not math.isfinite(period_s)
+            or period_s <= 0.0
+            or speed < self.config.walking_offset_speed_mps
+        ):
+            return np.zeros(2)
+        return steady_gait_offset(
+            velocity[:2], math.sqrt(self.config.g / z_f), period_s,
+            self.config.lateral_inner_m, heading, side,
         )
 
     def _fallback_halfplanes(
@@ -1185,8 +1222,8 @@ class Planner:
             return self._details(plan, tick, phi[k], step_alphas, times, intervals)
         k = int(np.argmin(gap))
         plan = self._make_plan(
-            "feasible", targets[k], float(times[k]), float(step_alphas[k]), float(omega_i[k]),
-            level, tick,
+            "feasible", targets[k] + tick.landing_offset, float(times[k]),
+            float(step_alphas[k]), float(omega_i[k]), level, tick,
         )
         return self._details(plan, tick, phi[k], step_alphas, times, intervals)
 
@@ -1209,7 +1246,7 @@ class Planner:
     def _fallback(self, tick: _Tick) -> StepPlan:
         """Step toward the capture point as far as the fallback area allows."""
         omega = math.sqrt(self.config.g / tick.z_f)
-        target = capture_point(tick.com_position, tick.com_velocity, omega)
+        target = capture_point(tick.com_position, tick.com_velocity, omega) + tick.landing_offset
         normals, offsets = self._fallback_halfplanes(tick)
         projected = project_inside_halfplanes(
             normals, offsets - self.config.region_margin_m, target

@@ -40,6 +40,8 @@ class PlannerInput:
         support_yaw: Yaw of the stance foot about world z, in rad; NaN when
             not known (the capture problem does not use it; the ``procedural``
             baseline steps when the heading turns away from it).
+        step_period_s: The operator's step period read from the trunk, in s;
+            NaN when no walking rhythm shows (the planner then captures).
     """
 
     com_position: np.ndarray
@@ -50,6 +52,7 @@ class PlannerInput:
     heading: float
     swing_side: int
     support_yaw: float = math.nan
+    step_period_s: float = math.nan
 
 
 @dataclass(frozen=True)

@@ -186,3 +186,46 @@ def zmp_along_plan(
     weight = zmp_shape(s_omega, omega_i, alpha)[..., None]
     final = np.asarray(zmp_final, dtype=float)
     return np.asarray(final + (np.asarray(zmp_initial, dtype=float) - final) * weight)
+
+
+def steady_gait_offset(
+    velocity_xy: np.ndarray,
+    omega: float,
+    period_s: float,
+    step_width_m: float,
+    heading: float,
+    swing_side: int,
+) -> np.ndarray:
+    """Where a steady walker's foot lands relative to the DCM at touchdown, ``(2,)`` in m.
+
+    Linear IPM with the ZMP on the stance foot for a whole step period T and
+    the DCM ξ = c + ċ/ω: over a step ξ - p grows by e = exp(ω T). A periodic
+    gait of step length L = |v| T and alternating step width w keeps
+    ξ - p = L/(e - 1) forward and w/(e + 1) toward the next foot at every
+    touchdown, so the landing foot sits L/(e - 1) behind ξ along the walk and
+    w/(e + 1) outward of it (docs/method.md derives it). Capturing (landing
+    on ξ) is the limit of a walker about to stop.
+
+    Args:
+        velocity_xy: ``(2,)`` horizontal CoM velocity, in m/s (its direction is the walk's).
+        omega: ω = sqrt(g / z̄), in 1/s, > 0.
+        period_s: Step period T, in s, > 0.
+        step_width_m: Lateral distance between the feet w, in m.
+        heading: Waist heading (yaw), in rad: the lateral axis is its left.
+        swing_side: ``+1`` when the landing foot is the left one, ``-1`` the right one.
+
+    Returns:
+        The landing's offset from ξ; zeros when the walker does not move.
+    """
+    speed = math.hypot(float(velocity_xy[0]), float(velocity_xy[1]))
+    if speed == 0.0:
+        return np.zeros(2)
+    growth = math.exp(omega * period_s)
+    forward = np.array([velocity_xy[0], velocity_xy[1]], dtype=float) / speed
+    left = np.array([-math.sin(heading), math.cos(heading)])
+    offset: np.ndarray = (
+        -speed * period_s / (growth - 1.0) * forward
+        + swing_side * step_width_m / (growth + 1.0) * left
+    )
+    return offset
+

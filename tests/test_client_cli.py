@@ -160,7 +160,7 @@ def test_balance_options_reach_the_avatar_config():
     parser = argparse.ArgumentParser()
     add_arguments(parser)
     default = avatar_config(parser.parse_args(["--source", "figure8"]))
-    assert (default.landing_rule, default.standing_com) == ("transfer", "upper-body")
+    assert (default.landing_rule, default.standing_com) == ("rhythm", "upper-body")
     paper = avatar_config(parser.parse_args(
         ["--source", "figure8", "--user", "ada", "--landing-rule", "plan",
          "--standing-com", "waist", "--height", "1.6"]))

@@ -121,7 +121,8 @@ def _stop(monkeypatch, closing_stagger_m: float | None):
             )),
         )
     frames = load_recording("synthetic:figure8?size=60&duration=20", seed=0).frames()
-    run = reconstruct(frames, AvatarConfig(method="cps"))
+    # the staggered last stance the closing step mends is the transfer rule's
+    run = reconstruct(frames, AvatarConfig(method="cps", landing_rule="transfer"))
     trace = run.trace
     zmp = reference_zmp(trace.times, trace.waist_positions, trace.ground_z)
     last = trace.times > trace.times[-1] - 2.5

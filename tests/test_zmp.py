@@ -133,3 +133,36 @@ def test_zmp_along_plan_runs_from_initial_to_final() -> None:
     assert np.all(np.diff(weights) > 0.0)
     # α = 1: the ZMP jumps to r_f at once
     assert zmp_shape(np.array([2.999, 3.0]), 3.0, 1.0).tolist() == [0.0, 1.0]
+
+
+@pytest.mark.parametrize("speed", [0.6, 1.0, 1.5])
+@pytest.mark.parametrize("period", [0.45, 0.55, 0.7])
+def test_feet_placed_by_the_steady_gait_offset_walk_a_periodic_gait(speed, period):
+    """Linear IPM, ZMP on the stance foot for T: each landing keeps ξ - p the same."""
+    from footfall.solver.zmp import steady_gait_offset
+
+    omega, width = math.sqrt(9.81 / 0.9), 0.12
+    growth = math.exp(omega * period)
+    foot = np.array([0.0, -width / 2])  # right foot down at t = 0
+    xi = foot + np.array([speed * period / (growth - 1.0), width / (growth + 1.0)])
+    feet, offsets = [foot], []
+    for step in range(12):
+        xi = foot + (xi - foot) * growth  # the DCM diverges from the stance foot over T
+        side = 1 if step % 2 == 0 else -1  # left, right, ...
+        foot = xi + steady_gait_offset(np.array([speed, 0.0]), omega, period, width, 0.0, side)
+        feet.append(foot)
+        offsets.append(xi - foot)
+    feet_array = np.array(feet)
+    assert np.diff(feet_array[:, 0]) == pytest.approx(np.full(12, speed * period))
+    assert np.abs(np.diff(feet_array[:, 1])) == pytest.approx(np.full(12, width))
+    forward = [offset[0] for offset in offsets]
+    assert forward == pytest.approx([speed * period / (growth - 1.0)] * 12)
+
+
+def test_the_steady_gait_offset_is_behind_and_outward_and_zero_at_rest():
+    from footfall.solver.zmp import steady_gait_offset
+
+    offset = steady_gait_offset(np.array([0.0, 1.2]), 3.3, 0.55, 0.12, math.pi / 2, 1)
+    assert offset[1] < -0.1  # behind the DCM along +y
+    assert offset[0] < 0.0  # heading +y: the left foot lands outward, toward -x
+    assert steady_gait_offset(np.zeros(2), 3.3, 0.55, 0.12, 0.0, 1) == pytest.approx([0, 0])

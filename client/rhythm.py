@@ -1,0 +1,162 @@
+"""The operator's stepping rhythm, read causally from the tracked waist height.
+
+Walking bobs the trunk once per step (Zijlstra & Hof 2003): in the inverted
+pendulum model the CoM vaults over each stance leg, highest at mid-stance and
+lowest where the weight passes from one leg to the other, at the heel strike
+of the new stance leg. The lowest point of each bob therefore marks a heel
+strike, and the intervals between them are the operator's step period T. The
+height is low-passed twice (first order, time constant τ) before the low is
+sought; that delays a bob of the walking band by 2τ, which is taken off.
+
+``Rhythm.update`` takes one waist height per tick and keeps the latest heel
+strike and the step period (median of the last intervals); ``next_contact``
+predicts the first heel strike after a given time. Pure numerics, no I/O.
+
+Frames and units: world z up, SI units (m, s).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class RhythmConfig:
+    """How the rhythm is read from the waist height.
+
+    Attributes:
+        time_constant_s: Time constant of each of the two first-order low-passes
+            on the height (noise and marker jitter out, the ~2 Hz bob in), in s.
+        min_dip_m: Least drop and rise of the filtered height around a low
+            point for it to count as a step (a quarter of the inverted
+            pendulum's bob l - sqrt(l² - (L/2)²) ≈ L²/(8 l) for a 0.3 m step of
+            a 0.9 m leg), in m.
+        min_period_s: Shortest step period accepted, in s.
+        max_period_s: Longest step period accepted (slower is no walking rhythm), in s.
+        intervals: How many of the last step intervals the period is the median of.
+    """
+
+    time_constant_s: float = 0.03
+    min_dip_m: float = 0.003
+    min_period_s: float = 0.3
+    max_period_s: float = 1.2
+    intervals: int = 4
+
+    def __post_init__(self) -> None:
+        for name in ("time_constant_s", "min_dip_m", "min_period_s", "max_period_s"):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value <= 0.0:
+                raise ValueError(f"{name}: expected a finite value > 0, got {value}")
+        if self.max_period_s <= self.min_period_s:
+            raise ValueError(
+                f"max_period_s: expected > min_period_s ({self.min_period_s}), "
+                f"got {self.max_period_s}"
+            )
+        if isinstance(self.intervals, bool) or not isinstance(self.intervals, int) or (
+            self.intervals < 1
+        ):
+            raise ValueError(f"intervals: expected an integer >= 1, got {self.intervals!r}")
+
+
+class Rhythm:
+    """Causal step-period and heel-strike estimate from the waist height.
+
+    Args:
+        config: Filter and acceptance settings.
+    """
+
+    def __init__(self, config: RhythmConfig | None = None) -> None:
+        self.config = config if config is not None else RhythmConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every step seen."""
+        self._time_s = math.nan
+        self._first = math.nan
+        self._second = math.nan
+        self._falling = False  # seeking a low (True) or a high (False)
+        self._low_time_s = math.nan
+        self._low_m = math.inf
+        self._high_m = -math.inf
+        self._lows: deque[float] = deque(maxlen=self.config.intervals + 1)
+        self._last_low_s = math.nan
+
+    @property
+    def period_s(self) -> float:
+        """The operator's step period, in s (NaN until two steps were seen)."""
+        lows = list(self._lows)
+        intervals = sorted(b - a for a, b in zip(lows, lows[1:], strict=False))
+        if not intervals:
+            return math.nan
+        middle = len(intervals) // 2
+        if len(intervals) % 2:
+            return intervals[middle]
+        return 0.5 * (intervals[middle - 1] + intervals[middle])
+
+    @property
+    def last_contact_s(self) -> float:
+        """Time of the latest heel strike read from the height, in s (NaN before one)."""
+        if not math.isfinite(self._last_low_s) or not math.isfinite(self.period_s):
+            return math.nan
+        return self._last_low_s - 2.0 * self.config.time_constant_s  # the filters' lag
+
+    def walking(self, time_s: float) -> bool:
+        """Whether a rhythm holds at ``time_s``: a period, and a step within 1.5 periods."""
+        period = self.period_s
+        return math.isfinite(period) and time_s - self._last_low_s <= 1.5 * period
+
+    def next_contact(self, after_s: float) -> float:
+        """The first predicted heel strike at or after ``after_s``, in s (NaN without rhythm)."""
+        period, last = self.period_s, self.last_contact_s
+        if not (math.isfinite(period) and math.isfinite(last)):
+            return math.nan
+        if after_s <= last:
+            return last
+        return last + period * math.ceil((after_s - last) / period - 1e-9)
+
+    def update(self, time_s: float, height_m: float) -> None:
+        """Take the waist height of one tick (times strictly increasing; NaN heights skipped).
+
+        The twice low-passed height alternates between seeking a high and
+        seeking a low, with ``min_dip_m`` of hysteresis: a low counts once the
+        height has risen that much above it, after having fallen that much to it.
+        """
+        if not math.isfinite(height_m) or not math.isfinite(time_s):
+            return
+        if not math.isfinite(self._time_s):
+            self._time_s, self._first, self._second = time_s, height_m, height_m
+            self._high_m = height_m
+            return
+        dt = time_s - self._time_s
+        if dt <= 0.0:
+            return
+        keep = math.exp(-dt / self.config.time_constant_s)
+        self._first = keep * self._first + (1.0 - keep) * height_m
+        self._second = keep * self._second + (1.0 - keep) * self._first
+        self._time_s = time_s
+        height, dip = self._second, self.config.min_dip_m
+        if self._falling:
+            if height < self._low_m:
+                self._low_m, self._low_time_s = height, time_s
+            elif height >= self._low_m + dip:
+                self._accept_low()
+                self._falling, self._high_m = False, height
+        else:
+            if height > self._high_m:
+                self._high_m = height
+            elif height <= self._high_m - dip:
+                self._falling, self._low_m, self._low_time_s = True, height, time_s
+
+    def _accept_low(self) -> None:
+        """Record the low point just passed as a contact switch, if the period is plausible."""
+        low = self._low_time_s
+        if math.isfinite(self._last_low_s):
+            interval = low - self._last_low_s
+            if interval > self.config.max_period_s:
+                self._lows.clear()  # a pause: the rhythm starts again
+            elif interval < self.config.min_period_s:
+                return  # a wobble within one step
+        self._lows.append(low)
+        self._last_low_s = low

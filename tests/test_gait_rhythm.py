@@ -1,0 +1,99 @@
+"""The ``rhythm`` landing rule: steps timed by the trunk's bob, feet chosen by its sway."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from test_gait import FakePlanner, step_ahead
+
+from footfall.client.gait import LEFT, RIGHT, Gait, GaitConfig
+
+DT = 0.01
+PERIOD = 0.55  # s per step
+SPEED = 1.2  # m/s
+
+
+def walker(ticks: int, noisy_zmp: bool, sway_sign: float = 1.0, seed: int = 0):
+    """Tracked-waist states of a walker: bobbing, swaying, with a ZMP noisy or quiet.
+
+    The waist is lowest at t = 0.3 + k * PERIOD (the heel strikes); it sways
+    toward the left foot (+y) after the strikes k = 0, 2, 4, ... when
+    ``sway_sign`` is +1.
+    """
+    rng = np.random.default_rng(seed)
+    for tick in range(ticks):
+        t = tick * DT
+        phase = 2.0 * math.pi * (t - 0.3) / PERIOD
+        z = 0.95 - 0.02 * math.cos(phase)
+        lateral_velocity = sway_sign * 0.12 * math.sin(phase / 2.0)
+        com = np.array([SPEED * t, 0.0, z])
+        velocity = np.array([SPEED, lateral_velocity, 0.0])
+        if noisy_zmp:  # a trunk's ZMP: never still
+            zmp = com[:2] + rng.normal(0.0, 0.3, 2)
+        else:  # a pendulum's ZMP: still on the stance foot, crossing at each heel strike
+            strikes = max(math.floor((t - 0.3) / PERIOD) + 1, 0)
+            zmp = np.array([SPEED * (0.3 + PERIOD * strikes), 0.0])
+        yield t, com, velocity, zmp
+
+
+def landings(gait: Gait, ticks: int, **kwargs) -> list[tuple[float, int]]:
+    landed = []
+    for t, com, velocity, zmp in walker(ticks, **kwargs):
+        state = gait.update(t, com, velocity, zmp, 0.0)
+        if state.landed:
+            landed.append((t, state.stance_foot))
+    return landed
+
+
+def gait(rule: str = "rhythm") -> Gait:
+    planner = FakePlanner(step_ahead(length=0.6, duration=0.3))
+    return Gait(GaitConfig(landing_rule=rule), planner)
+
+
+def test_a_noisy_trunk_zmp_lands_the_feet_on_the_bobs_heel_strikes():
+    landed = landings(gait(), 500, noisy_zmp=True)
+    strikes = 0.3 + PERIOD * np.arange(20)
+    later = [t for t, _ in landed if t > 1.5]  # once the rhythm shows
+    assert len(later) >= 4
+    for t in later:
+        assert np.min(np.abs(strikes - t)) <= 0.03
+    gaps = np.diff(later)
+    assert gaps == pytest.approx(np.full(len(gaps), PERIOD), abs=0.03)
+
+
+def test_the_transfer_rule_cannot_time_a_noisy_zmp():
+    strikes = 0.3 + PERIOD * np.arange(20)
+    transfer = [t for t, _ in landings(gait("transfer"), 500, noisy_zmp=True) if t > 1.5]
+    assert max(np.min(np.abs(strikes - t)) for t in transfer) > 0.05
+
+
+def test_a_quiet_zmp_keeps_the_transfer_timing():
+    assert landings(gait("rhythm"), 400, noisy_zmp=False) == landings(
+        gait("transfer"), 400, noisy_zmp=False
+    )
+
+
+@pytest.mark.parametrize("sway_sign", [1.0, -1.0])
+def test_the_sway_puts_the_landing_foot_on_the_operators_side(sway_sign):
+    landed = landings(gait(), 500, noisy_zmp=True, sway_sign=sway_sign)
+    later = [(t, foot) for t, foot in landed if t > 2.0]
+    assert len(later) >= 3
+    for t, foot in later:
+        k = round((t - 0.3) / PERIOD)
+        # after strike k the waist sways toward the left (+y) when sway_sign * (-1)^k > 0
+        toward_left = sway_sign * (1 if k % 2 == 0 else -1) > 0
+        assert foot == (LEFT if toward_left else RIGHT), (t, foot)
+
+
+def test_the_planner_gets_the_step_period_only_while_the_trunk_times_the_steps():
+    noisy = gait()
+    for t, com, velocity, zmp in walker(500, noisy_zmp=True):
+        noisy.update(t, com, velocity, zmp, 0.0)
+    periods = [i.step_period_s for i in noisy.planner.inputs if math.isfinite(i.step_period_s)]
+    assert periods and np.median(periods) == pytest.approx(PERIOD, abs=0.03)
+    quiet = gait()
+    for t, com, velocity, zmp in walker(500, noisy_zmp=False):
+        quiet.update(t, com, velocity, zmp, 0.0)
+    assert all(math.isnan(i.step_period_s) for i in quiet.planner.inputs)

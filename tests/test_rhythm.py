@@ -1,0 +1,94 @@
+"""The operator's step rhythm read from the waist's bob."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from footfall.client.rhythm import Rhythm, RhythmConfig
+
+RATE = 100.0
+
+
+def bob(period_s: float, seconds: float, amplitude_m: float = 0.02, noise_m: float = 0.0,
+        seed: int = 0, phase_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """A walking waist height: lowest at ``phase_s + k * period_s``."""
+    times = np.arange(0.0, seconds, 1.0 / RATE)
+    heights = 0.9 - amplitude_m * np.cos(2.0 * math.pi * (times - phase_s) / period_s)
+    heights += np.random.default_rng(seed).normal(0.0, noise_m, times.shape)
+    return times, heights
+
+
+def fed(times: np.ndarray, heights: np.ndarray, config: RhythmConfig | None = None) -> Rhythm:
+    rhythm = Rhythm(config)
+    for time_s, height in zip(times, heights, strict=True):
+        rhythm.update(float(time_s), float(height))
+    return rhythm
+
+
+@pytest.mark.parametrize("period", [0.45, 0.55, 0.7])
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_period_and_the_heel_strikes_of_a_bobbing_waist(period, seed):
+    times, heights = bob(period, 6.0, noise_m=0.001, seed=seed, phase_s=0.13)
+    rhythm = fed(times, heights)
+    assert rhythm.period_s == pytest.approx(period, abs=0.03)
+    # the heel strike is the waist's low point, the filters' lag taken off
+    lows = 0.13 + period * np.arange(20)
+    assert np.min(np.abs(lows - rhythm.last_contact_s)) < 0.03
+    assert rhythm.walking(float(times[-1]))
+
+
+def test_next_contact_is_the_first_predicted_strike_after_a_time():
+    times, heights = bob(0.5, 4.0)
+    rhythm = fed(times, heights)
+    last, period = rhythm.last_contact_s, rhythm.period_s
+    assert rhythm.next_contact(last - 0.1) == last
+    assert rhythm.next_contact(last + 0.01) == pytest.approx(last + period)
+    assert rhythm.next_contact(last + period + 0.01) == pytest.approx(last + 2 * period)
+
+
+def test_standing_sway_shows_no_rhythm():
+    times, heights = bob(0.5, 6.0, amplitude_m=0.001, noise_m=0.0005)
+    rhythm = fed(times, heights)
+    assert math.isnan(rhythm.period_s)
+    assert math.isnan(rhythm.next_contact(3.0))
+    assert not rhythm.walking(6.0)
+
+
+def test_a_pause_ends_the_rhythm_and_a_new_walk_starts_it_again():
+    walk_times, walk_heights = bob(0.5, 3.0)
+    rhythm = fed(walk_times, walk_heights)
+    assert rhythm.walking(3.0)
+    still = np.arange(3.0, 6.0, 1.0 / RATE)
+    for time_s in still:
+        rhythm.update(float(time_s), 0.88)
+    assert not rhythm.walking(6.0)
+    again_times, again_heights = bob(0.6, 3.0, phase_s=0.0)
+    for time_s, height in zip(again_times + 6.0, again_heights, strict=True):
+        rhythm.update(float(time_s), float(height))
+    assert rhythm.period_s == pytest.approx(0.6, abs=0.03)
+
+
+def test_untracked_heights_are_skipped_and_reset_forgets():
+    times, heights = bob(0.5, 4.0)
+    heights[::7] = np.nan
+    rhythm = fed(times, heights)
+    assert rhythm.period_s == pytest.approx(0.5, abs=0.03)
+    rhythm.reset()
+    assert math.isnan(rhythm.period_s) and math.isnan(rhythm.last_contact_s)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"min_dip_m": 0.0}, "min_dip_m: expected a finite value > 0, got 0.0"),
+        ({"max_period_s": 0.2}, "max_period_s: expected > min_period_s (0.3), got 0.2"),
+        ({"intervals": 0}, "intervals: expected an integer >= 1, got 0"),
+    ],
+)
+def test_config_validation(kwargs, message):
+    with pytest.raises(ValueError) as error:
+        RhythmConfig(**kwargs)
+    assert str(error.value) == message
