@@ -422,6 +422,7 @@ class Gait:
         self._feet: list[_Foot] | None = None
         self.rhythm.reset()
         self._rhythm_active = False
+        self._now_s = math.nan
         self._zmp_quiet: bool | None = None
         """Whether the last swing's ZMP was quiet when it might first land (None: no swing yet)."""
         self._zmp_checked = False
@@ -513,6 +514,7 @@ class Gait:
         if self.config.landing_rule == "rhythm":
             self.rhythm.update(time_s, float(com_position[2]))
         self._rhythm_active = self._rhythm_rule(time_s, com_velocity)
+        self._now_s = time_s
         landed = False
         if self._feet is None:
             self._feet = self._initial_feet(com_position, heading)
@@ -954,6 +956,10 @@ class Gait:
     ) -> PlannerInput:
         feet = self._require_feet()
         polygon = self._hull((0, 1)) if both else self._sole(stance)
+        trunk_timed = self._rhythm_active and self._zmp_quiet is False
+        ahead = math.nan
+        if trunk_timed and self._phase == "swing" and math.isfinite(self._landing_time_s):
+            ahead = max(self._landing_time_s - self._now_s, 0.0)
         return PlannerInput(
             com_position=com_position,
             com_velocity=com_velocity,
@@ -963,10 +969,10 @@ class Gait:
             heading=float(heading),
             swing_side=1 if stance == RIGHT else -1,
             support_yaw=float(feet[stance].yaw),
-            # a steady gait's landing only where the trunk, not the ZMP, times the steps
-            step_period_s=self.rhythm.period_s
-            if self._rhythm_active and self._zmp_quiet is False
-            else math.nan,
+            # a steady gait's landing, planned for its touchdown, only where the trunk
+            # (not the ZMP) times the steps
+            step_period_s=self.rhythm.period_s if trunk_timed else math.nan,
+            time_to_contact_s=ahead,
         )
 
     def _sole(self, index: int) -> np.ndarray:

@@ -62,7 +62,12 @@ from footfall.solver.polygons import (
 )
 from footfall.solver.step_plan import PlannerInput, StepPlan
 from footfall.solver.timing import SwitchTimer, partition_from_delta, uniform_partition
-from footfall.solver.zmp import capture_point, final_zmp, steady_gait_offset
+from footfall.solver.zmp import (
+    capture_point,
+    final_zmp,
+    pendulum_ahead,
+    steady_gait_offset,
+)
 
 _kernel: ModuleType | None
 try:
@@ -994,6 +999,15 @@ class Planner:
             omega_low, omega_high = self._vertical(z_bar, float(velocity[2]), z_f)
             omega_low = max(omega_low, self.omega_min) + OMEGA_RANGE_SHRINK
             omega_high = min(omega_high, self.omega_max) - OMEGA_RANGE_SHRINK
+        ahead = float(planner_input.time_to_contact_s)
+        if ahead > 0.0 and math.isfinite(ahead) and self.config.method != "capture-point":
+            # plan the step for the touchdown: the pendulum's state when the foot lands
+            omega = math.sqrt(self.config.g / z_f)
+            position_xy, velocity_xy = pendulum_ahead(
+                position[:2], velocity[:2], initial, omega, ahead
+            )
+            position = np.array([position_xy[0], position_xy[1], position[2]])
+            velocity = np.array([velocity_xy[0], velocity_xy[1], velocity[2]])
         offset = self._walking_offset(
             velocity, z_f, float(heading), side, float(planner_input.step_period_s)
         )

@@ -42,6 +42,9 @@ class PlannerInput:
             baseline steps when the heading turns away from it).
         step_period_s: The operator's step period read from the trunk, in s;
             NaN when no walking rhythm shows (the planner then captures).
+        time_to_contact_s: Time from now to the swing's landing when the
+            operator's rhythm fixes it, in s; NaN otherwise. ``cps`` then plans
+            from the state the pendulum reaches by then (the ZMP held at r_i).
     """
 
     com_position: np.ndarray
@@ -53,6 +56,7 @@ class PlannerInput:
     swing_side: int
     support_yaw: float = math.nan
     step_period_s: float = math.nan
+    time_to_contact_s: float = math.nan
 
 
 @dataclass(frozen=True)

@@ -229,3 +229,29 @@ def steady_gait_offset(
     )
     return offset
 
+
+def pendulum_ahead(
+    com_xy: np.ndarray, velocity_xy: np.ndarray, zmp_xy: np.ndarray, omega: float, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Horizontal CoM state ``dt`` ahead on the linear IPM with the ZMP held at ``zmp_xy``.
+
+    c̈ = ω² (c − r): c(dt) − r = (c − r) cosh(ω dt) + ċ/ω sinh(ω dt) and
+    ċ(dt) = (c − r) ω sinh(ω dt) + ċ cosh(ω dt). The DCM ξ = c + ċ/ω then
+    moves as r + (ξ − r) exp(ω dt).
+
+    Args:
+        com_xy: ``(2,)`` CoM, in m.
+        velocity_xy: ``(2,)`` CoM velocity, in m/s.
+        zmp_xy: ``(2,)`` the ZMP held over ``dt``, in m.
+        omega: ω = sqrt(g / z̄), in 1/s.
+        dt: Time ahead, in s (>= 0).
+
+    Returns:
+        ``(position, velocity)``, ``(2,)`` each, in m and m/s.
+    """
+    relative = np.asarray(com_xy, dtype=float) - zmp_xy
+    velocity = np.asarray(velocity_xy, dtype=float)
+    cosh, sinh = math.cosh(omega * dt), math.sinh(omega * dt)
+    position = zmp_xy + relative * cosh + velocity * (sinh / omega)
+    return position, relative * (omega * sinh) + velocity * cosh
+

@@ -749,3 +749,49 @@ def test_step_alpha_min_floors_the_steps_and_leaves_the_captured_test() -> None:
 def test_step_alpha_min_outside_the_range_is_refused(value: float) -> None:
     with pytest.raises(ValueError, match=r"^step_alpha_min: expected a value in \[alpha_min"):
         PlannerConfig(step_alpha_min=value)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_time_to_contact_plans_from_the_pendulums_state_at_touchdown(seed):
+    """``time_to_contact_s`` plans as the same input with the state the pendulum reaches."""
+    from dataclasses import replace
+
+    from footfall.solver.zmp import pendulum_ahead
+
+    state = walking_state(seed)
+    ahead = replace(state, time_to_contact_s=0.2)
+    plain = PLANNER.plan(ahead)
+    r_i = plain.zmp_initial
+    z_f = min(max(state.com_position[2] - state.support_centre[2], CONFIG.h_min), CONFIG.h_max)
+    position, velocity = pendulum_ahead(
+        state.com_position[:2], state.com_velocity[:2], r_i, math.sqrt(G / z_f), 0.2
+    )
+    predicted = replace(
+        state,
+        com_position=np.array([*position, state.com_position[2]]),
+        com_velocity=np.array([*velocity, state.com_velocity[2]]),
+    )
+    expected = PLANNER.plan(predicted)
+    assert plain.status == expected.status
+    assert plain.landing == pytest.approx(expected.landing)
+    baseline = Planner(PlannerConfig(method="capture-point"))
+    assert baseline.plan(ahead).landing == pytest.approx(baseline.plan(state).landing)
+
+
+def test_a_step_period_lands_feasible_steps_inside_the_areas():
+    """With the steady-gait offset the landing r_f + o, not r_f, lies in the chosen area."""
+    from dataclasses import replace
+
+    feasible = 0
+    for seed in range(12):
+        state = replace(walking_state(seed), step_period_s=0.55)
+        plan = PLANNER.plan(state)
+        if plan.status != "feasible":
+            continue
+        feasible += 1
+        normals, offsets = PLANNER.regions.in_world(
+            state.support_centre[:2], state.heading, state.swing_side
+        )
+        level = plan.region_index
+        assert np.all(normals[level] @ plan.landing[:2] <= offsets[level] + 1e-9), seed
+    assert feasible >= 6

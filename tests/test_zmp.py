@@ -166,3 +166,27 @@ def test_the_steady_gait_offset_is_behind_and_outward_and_zero_at_rest():
     assert offset[1] < -0.1  # behind the DCM along +y
     assert offset[0] < 0.0  # heading +y: the left foot lands outward, toward -x
     assert steady_gait_offset(np.zeros(2), 3.3, 0.55, 0.12, 0.0, 1) == pytest.approx([0, 0])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_pendulum_ahead_integrates_the_linear_pendulum(seed):
+    from scipy.integrate import solve_ivp
+
+    from footfall.solver.zmp import pendulum_ahead
+
+    rng = np.random.default_rng(seed)
+    com, velocity, zmp = rng.normal(0, 0.1, 2), rng.normal(0, 1.0, 2), rng.normal(0, 0.1, 2)
+    omega, dt = 3.3, 0.35
+
+    def dynamics(_, state):
+        return np.concatenate([state[2:], omega**2 * (state[:2] - zmp)])
+
+    solution = solve_ivp(dynamics, (0.0, dt), np.concatenate([com, velocity]),
+                         rtol=1e-10, atol=1e-12)
+    position, speed = pendulum_ahead(com, velocity, zmp, omega, dt)
+    assert position == pytest.approx(solution.y[:2, -1], abs=1e-7)
+    assert speed == pytest.approx(solution.y[2:, -1], abs=1e-7)
+    xi, xi_ahead = com + velocity / omega, position + speed / omega
+    assert xi_ahead - zmp == pytest.approx((xi - zmp) * math.exp(omega * dt))
+    still = pendulum_ahead(com, velocity, zmp, omega, 0.0)
+    assert still[0] == pytest.approx(com) and still[1] == pytest.approx(velocity)
