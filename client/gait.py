@@ -679,7 +679,10 @@ class Gait:
             )
             if body.status == "captured":
                 both = body
-            elif whole_body_com is not None and _folding(com_velocity, body_com.velocity):
+            elif whole_body_com is not None and (
+                _folding(com_velocity, body_com.velocity)
+                or _folded(com_position, body_com.position, whole_body_com.position)
+            ):
                 whole = self._plan(
                     whole_body_com.position, whole_body_com.velocity, whole_body_com.zmp,
                     heading, stance, both=True,
@@ -1073,6 +1076,19 @@ def separated_on_stance_axes(
     along_reach = half_length + half_length * cos_turn + half_width * sin_turn
     lateral_reach = half_width + half_length * sin_turn + half_width * cos_turn
     return abs(along) > along_reach + gap or abs(lateral) > lateral_reach + gap
+
+
+def _folded(waist: np.ndarray, body: np.ndarray, whole_body: np.ndarray) -> bool:
+    """Whether the body is folded at the hips: waist and upper body on opposite sides.
+
+    Horizontally, the waist and the upper body's CoM lie on opposite sides of
+    the whole body's CoM (the pelvis back, the trunk forward, as in a deep bend
+    or a scoop held still); a lean or a walk start has them on the same side.
+    """
+    return float(
+        (waist[0] - whole_body[0]) * (body[0] - whole_body[0])
+        + (waist[1] - whole_body[1]) * (body[1] - whole_body[1])
+    ) < 0.0
 
 
 def _folding(waist_velocity: np.ndarray, body_velocity: np.ndarray) -> bool:

@@ -705,3 +705,28 @@ def test_a_pause_longer_than_a_double_support_starts_a_new_walk_count():
 def test_closing_step_settings_are_validated(field, value):
     with pytest.raises(ValueError, match=field):
         GaitConfig(**{field: value})
+
+
+def test_a_bend_held_still_keeps_the_body_standing():
+    """Folded by position, not motion: the waist behind, the upper body ahead, both still.
+
+    ``cmu02_06_bend_scoop_iclone`` stepped at 1.2 s, holding a scoop with the
+    pelvis 0.18 m behind its heels: no velocity said it was folding.
+    """
+    def off_the_soles_steps(planner_input: PlannerInput) -> tuple[str, np.ndarray, float]:
+        """Not captured for a CoM more than 0.1 m before or behind the soles' centre."""
+        if abs(planner_input.com_position[0]) > 0.1:
+            return step_ahead()(planner_input)
+        return captured(planner_input)
+
+    behind = np.array([-0.3, 0.0, 0.6])
+    upper = ComState(np.array([0.2, 0.0, 0.7]), np.zeros(3), np.zeros(2))
+    whole = ComState(np.array([0.0, 0.0, 0.6]), np.zeros(3), np.zeros(2))
+    gait = standing_gait(GaitConfig(), off_the_soles_steps)
+    for tick in range(100):
+        state = gait.update(tick * DT, behind, np.zeros(3), ON_RIGHT, 0.0, upper, whole)
+        assert state.phase == "standing" and state.steps == 0
+    # a lean held still, waist and upper body on the same side, still steps
+    leaning = ComState(np.array([-0.4, 0.0, 0.7]), np.zeros(3), np.zeros(2))
+    gait = standing_gait(GaitConfig(), off_the_soles_steps)
+    assert gait.update(0.0, behind, np.zeros(3), ON_RIGHT, 0.0, leaning, whole).phase == "swing"
