@@ -295,6 +295,8 @@ def plot_likeness_summary(
     for index, figure_spec in enumerate(FIGURES):
         axis = axes[index // columns][index % columns]
         for position, method in enumerate(methods):
+            if not figure_spec.applies_to(method):
+                continue
             colour = COLOURS.get(method, "k")
             axis.bar(position, means[method][figure_spec.key], color=colour, alpha=0.45)
             values = []
