@@ -29,14 +29,18 @@ tracked CoM state, the measured ZMP and the waist heading, asks a planner
   ``[lift-off + step_min_s, lift-off + step_max_s]``, fixed at lift-off, so
   that a foot always lands. It lands exactly on the latest planned point.
   *When* it lands follows ``landing_rule``: ``"plan"`` lands at the plan's
-  t_c (SPEC §5); ``"transfer"`` (the default) lands when the measured ZMP
-  starts its transfer off the support foot (its speed exceeds
-  ``transfer_speed_mps``: it rolls at ~0.15 m/s over a stance sole and
-  crosses to the next foot at several m/s), which locks the avatar's steps
-  to the operator's own rhythm. A sole that reaches its landing point
-  before that waits ``hover_height_m`` above it. The rule applies while the
-  CoM moves at ``walking_speed_mps`` or faster; slower (standing, shifting
-  weight) the plan's t_c holds;
+  t_c (SPEC §5); ``"transfer"`` (this class's default) lands when the
+  measured ZMP starts its transfer off the support foot (its speed exceeds
+  ``transfer_speed_mps``: a pendulum's ZMP rolls at ~0.15 m/s over a stance
+  sole and crosses to the next foot at several m/s). A sole that reaches its
+  landing point before that waits ``hover_height_m`` above it. ``"rhythm"``
+  (the avatar's default) lands at the operator's heel strike read from the
+  waist's bob (``footfall.client.rhythm``) wherever the ZMP is already
+  crossing feet when the swing may first land (a trunk's ZMP, never quiet),
+  and lets the trunk's sway pick the next foot; elsewhere it is
+  ``"transfer"``. These rules apply while the CoM moves at
+  ``walking_speed_mps`` or faster; slower (standing, shifting weight) the
+  plan's t_c holds;
 * **double support** — after each landing both soles bear weight while the
   ZMP travels from the old stance foot to the new one (the hull of both soles
   covers it). The next step lifts the other foot (alternation) once the
