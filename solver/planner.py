@@ -41,7 +41,7 @@ and degenerate or non-convex polygons raise ``ValueError`` at the boundary.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import ModuleType
 
 import numpy as np
@@ -631,6 +631,12 @@ class PlannerConfig:
             lengths.
         lateral_inner_m: Inner lateral edge of every area, from the support
             centre toward the swing side, in m.
+        walking_lateral_inner_m: The inner edge while a step lands where a
+            steady gait would (the input carries the operator's step period,
+            ``walking_offset_speed_mps``), in m; ``None`` keeps
+            ``lateral_inner_m``. A person's feet land 0.06-0.20 m apart, so a
+            wide edge set for the pendulum's ZMP sway (the avatar's 0.12 m)
+            would clip their steps.
         lateral_reach_m: Outer lateral edge of the largest area, in m.
         support_margin_m: Margin kept from the support polygon's edges, for r_i
             and for r_f in the captured test, in m.
@@ -696,6 +702,7 @@ class PlannerConfig:
     crossover_m: float | None = 0.15
     crossover_speed_mps: float = 0.6
     walking_offset_speed_mps: float = 0.3
+    walking_lateral_inner_m: float | None = None
     alpha_min: float = 0.5
     step_alpha_min: float = 0.5
     alpha_max: float = 0.98
@@ -751,6 +758,16 @@ class PlannerConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or isinstance(value, bool) or value < low:
                 raise ValueError(f"{name}: expected an integer >= {low}, got {value!r}")
+        walking = self.walking_lateral_inner_m
+        if walking is not None and not (math.isfinite(walking) and walking >= 0.0):
+            raise ValueError(
+                f"walking_lateral_inner_m: expected a finite value >= 0 or None, got {walking}"
+            )
+        if walking is not None and walking + self.reach_min_m > self.lateral_reach_m:
+            raise ValueError(
+                "lateral_reach_m: expected at least walking_lateral_inner_m + reach_min_m = "
+                f"{walking + self.reach_min_m}, got {self.lateral_reach_m}"
+            )
         if self.regions is None and self.lateral_inner_m + self.reach_min_m > self.lateral_reach_m:
             raise ValueError(
                 "lateral_reach_m: expected at least lateral_inner_m + reach_min_m = "
@@ -785,6 +802,8 @@ class PlannerConfig:
         values: dict[str, object] = {name: getattr(reference, name) * scale for name in lengths}
         crossover = reference.crossover_m
         values["crossover_m"] = None if crossover is None else crossover * scale
+        walking = reference.walking_lateral_inner_m
+        values["walking_lateral_inner_m"] = None if walking is None else walking * scale
         values["method"] = method
         unknown = sorted(set(overrides) - set(cls.__dataclass_fields__))
         if unknown:
@@ -855,6 +874,7 @@ class _Tick:
     heading: float
     swing_side: int
     landing_offset: np.ndarray
+    walking: bool
 
 
 @dataclass(frozen=True)
@@ -899,6 +919,15 @@ class Planner:
             (vertices[-1] if crossover is None else crossover_area(vertices[-1], crossover),)
         )
         """Where a fallback step may land while the CoM is across the support foot."""
+        self.walking_regions, self.walking_fallback_area = self.regions, self.fallback_area
+        """The same for a steady-gait landing (``walking_lateral_inner_m``)."""
+        inner = self.config.walking_lateral_inner_m
+        if inner is not None and self.config.regions is None:
+            walking = default_regions(replace(self.config, lateral_inner_m=inner))
+            self.walking_regions = RegionFamily.from_vertices(walking)
+            self.walking_fallback_area = RegionFamily.from_vertices(
+                (walking[-1] if crossover is None else crossover_area(walking[-1], crossover),)
+            )
         self.delta = uniform_partition(self.config.n)
         self.grid = partition_from_delta(self.delta)
         self.grid.setflags(write=False)  # shared by every PlanDetails
@@ -990,7 +1019,6 @@ class Planner:
             initial = project_inside_halfplanes(support_normals, support_offsets, zmp, 0.0)
         if initial is None:  # unreachable for a valid polygon; the centroid is inside
             initial = np.mean(np.asarray(planner_input.support_polygon, dtype=float), axis=0)
-        region_normals, region_offsets = self.regions.in_world(centre[:2], float(heading), side)
         ground_z = float(centre[2])
         z_bar = float(position[2] - ground_z)
         z_f = min(max(z_bar, self.config.h_min), self.config.h_max)
@@ -1011,7 +1039,10 @@ class Planner:
         offset = self._walking_offset(
             velocity, z_f, float(heading), side, float(planner_input.step_period_s)
         )
-        if offset[0] or offset[1]:
+        walking = bool(offset[0] or offset[1])
+        regions = self.walking_regions if walking else self.regions
+        region_normals, region_offsets = regions.in_world(centre[:2], float(heading), side)
+        if walking:
             # the capture landing r_f may lie ``offset`` beyond an area: F (r_f + o) <= p
             region_offsets = region_offsets - region_normals @ offset
         return _Tick(
@@ -1032,6 +1063,7 @@ class Planner:
             heading=float(heading),
             swing_side=side,
             landing_offset=offset,
+            walking=walking,
         )
 
     def _walking_offset(
@@ -1078,13 +1110,17 @@ class Planner:
                 + cosine * (tick.com_position[1] - tick.support_centre[1])
             )
             if across < 0.0:
-                normals, offsets = self.fallback_area.in_world(
+                area = self.walking_fallback_area if tick.walking else self.fallback_area
+                normals, offsets = area.in_world(
                     tick.support_centre, tick.heading, tick.swing_side
                 )
                 return normals[0], offsets[0] - margin
         last = self.regions.levels - 1
-        offsets = tick.region_offsets[last] + self.config.region_margin_m  # unshrunk
-        return tick.region_normals[last], offsets - margin
+        normals = tick.region_normals[last]
+        # unshrunk, and without the steady-gait shift: the fallback lands ξ + o itself in R_K
+        offsets = tick.region_offsets[last] + self.config.region_margin_m
+        offsets = offsets + normals @ tick.landing_offset
+        return normals, offsets - margin
 
     def _support(self, polygon: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Half-planes and margin-shrunk vertices of the support polygon, validated.

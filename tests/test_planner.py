@@ -795,3 +795,36 @@ def test_a_step_period_lands_feasible_steps_inside_the_areas():
         level = plan.region_index
         assert np.all(normals[level] @ plan.landing[:2] <= offsets[level] + 1e-9), seed
     assert feasible >= 6
+
+
+def test_a_fallback_with_a_step_period_lands_inside_the_largest_area():
+    """The fallback's ξ + o is projected into R_K itself, not into R_K shifted by o."""
+    from dataclasses import replace
+
+    planner = Planner(PlannerConfig(crossover_m=None))
+    fallbacks = 0
+    for seed in range(40):
+        state = replace(walking_state(seed), step_period_s=0.55)
+        plan = planner.plan(state)
+        if plan.status != "fallback":
+            continue
+        fallbacks += 1
+        normals, offsets = planner.regions.in_world(
+            state.support_centre[:2], state.heading, state.swing_side
+        )
+        assert np.all(normals[-1] @ plan.landing[:2] <= offsets[-1] + 1e-9), seed
+    assert fallbacks >= 3
+
+
+def test_a_steady_gait_landing_uses_the_walking_inner_edge():
+    """``walking_lateral_inner_m`` areas hold only the plans that carry a step period."""
+    from dataclasses import replace
+
+    config = PlannerConfig(lateral_inner_m=0.12, walking_lateral_inner_m=0.04)
+    planner = Planner(config)
+    capture = planner.regions.in_world(np.zeros(2), 0.0, 1)[1]
+    walking = planner.walking_regions.in_world(np.zeros(2), 0.0, 1)[1]
+    assert not np.allclose(capture, walking)
+    with pytest.raises(ValueError, match="^walking_lateral_inner_m: expected a finite value"):
+        replace(config, walking_lateral_inner_m=-0.1)
+    assert PlannerConfig.for_body(2.1, walking_lateral_inner_m=0.05).walking_lateral_inner_m == 0.05
