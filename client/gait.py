@@ -430,6 +430,9 @@ class Gait:
         self._zmp_quiet: bool | None = None
         """Whether the last swing's ZMP was quiet when it might first land (None: no swing yet)."""
         self._zmp_checked = False
+        self._repeated_foot = False
+        """Whether the last lift-off was the foot that had just landed (a re-sync)."""
+        self._landed_foot = -1
         self._phase = "standing"
         self._time_s = math.nan
         self._stance = LEFT
@@ -632,7 +635,9 @@ class Gait:
             swing = int(np.argmax(distances))
         else:
             swing = 1 - self._stance
-            if self._rhythm_active and self._zmp_quiet is False:  # the trunk times the steps
+            # the trunk times the steps; one re-sync at a time: a second same-foot
+            # step in a row is no phase error but a sway biased by a turn
+            if self._rhythm_active and self._zmp_quiet is False and not self._repeated_foot:
                 swing = self._swing_by_sway(swing, com_velocity, heading)
         stance = 1 - swing
         self._stance = stance
@@ -739,6 +744,7 @@ class Gait:
         foot = self._require_feet()[swing]
         foot.in_contact = False
         foot.velocity = np.zeros(3)
+        self._repeated_foot = self._phase == "double_support" and swing == self._landed_foot
         self._phase = "swing"
         self._swing = swing
         self._stance = stance
@@ -847,6 +853,7 @@ class Gait:
             self._closing = False
             self._phase = "double_support"
             self._stance = swing
+            self._landed_foot = swing
             self._swing = -1
             self._double_support_start_s = time_s
             fraction = self.config.double_support_fraction

@@ -15,7 +15,8 @@ PERIOD = 0.55  # s per step
 SPEED = 1.2  # m/s
 
 
-def walker(ticks: int, noisy_zmp: bool, sway_sign: float = 1.0, seed: int = 0):
+def walker(ticks: int, noisy_zmp: bool, sway_sign: float = 1.0, seed: int = 0,
+           sway_bias: float = 0.0):
     """Tracked-waist states of a walker: bobbing, swaying, with a ZMP noisy or quiet.
 
     The waist is lowest at t = 0.3 + k * PERIOD (the heel strikes); it sways
@@ -27,7 +28,7 @@ def walker(ticks: int, noisy_zmp: bool, sway_sign: float = 1.0, seed: int = 0):
         t = tick * DT
         phase = 2.0 * math.pi * (t - 0.3) / PERIOD
         z = 0.95 - 0.02 * math.cos(phase)
-        lateral_velocity = sway_sign * 0.12 * math.sin(phase / 2.0)
+        lateral_velocity = sway_sign * 0.12 * math.sin(phase / 2.0) + sway_bias
         com = np.array([SPEED * t, 0.0, z])
         velocity = np.array([SPEED, lateral_velocity, 0.0])
         if noisy_zmp:  # a trunk's ZMP: never still
@@ -97,3 +98,16 @@ def test_the_planner_gets_the_step_period_only_while_the_trunk_times_the_steps()
     for t, com, velocity, zmp in walker(500, noisy_zmp=False):
         quiet.update(t, com, velocity, zmp, 0.0)
     assert all(math.isnan(i.step_period_s) for i in quiet.planner.inputs)
+
+
+def test_a_sway_biased_by_a_turn_cannot_keep_lifting_one_foot():
+    """In a tight turn the sideways velocity keeps one sign; at most one re-sync in a row.
+
+    ``pymo_figure8_walk`` stepped its left foot ten times running in a loop,
+    the right foot planted, until the waist was 3.4 m ahead of the feet.
+    """
+    landed = [foot for t, foot in landings(gait(), 800, noisy_zmp=True, sway_bias=0.3)
+              if t > 1.5]
+    assert len(landed) >= 8
+    assert not any(a == b == c for a, b, c in zip(landed, landed[1:], landed[2:], strict=False))
+    assert min(landed.count(LEFT), landed.count(RIGHT)) >= len(landed) // 3
