@@ -646,7 +646,7 @@ class Gait:
         weight_moved = bool(
             contains_halfplanes(normals, offsets, zmp, margin=self.config.weight_margin_m)
         )
-        if self._phase == "double_support" and self._rhythm_rule(time_s, com_velocity):
+        if self._phase == "double_support" and self._rhythm_active and self._zmp_quiet is False:
             weight_moved = True  # the operator's rhythm, not the ZMP, times the lift-off
         if (
             self._phase == "double_support"
@@ -796,7 +796,7 @@ class Gait:
         feet = self._require_feet()
         swing, stance = self._swing, self._stance
         half_tick = 0.5 * (time_s - self._time_s)
-        rhythm_rule = self._rhythm_rule(time_s, com_velocity) and not self._closing
+        rhythm_rule = self._rhythm_active and not self._closing
         transfer_rule = (
             not rhythm_rule and self._transfer_rule(com_velocity) and not self._closing
         )
