@@ -201,7 +201,7 @@ class Avatar:
             method="capture-point" if procedural else self.config.method,
             lateral_inner_m=LATERAL_INNER_M * self.config.height_m / 1.75,
             # a steady-gait landing keeps the planner's own (the SPEC's) inner edge
-            walking_lateral_inner_m=PlannerConfig.for_body(self.config.height_m).lateral_inner_m,
+            walking_lateral_inner_m=PlannerConfig().lateral_inner_m * self.config.height_m / 1.75,
             **(
                 {"step_alpha_min": TRANSFER_STEP_ALPHA_MIN}
                 if landing_rule in ("transfer", "rhythm")  # a gait, not t_c, times the landing

@@ -82,10 +82,15 @@ class Rhythm:
         self._high_m = -math.inf
         self._lows: deque[float] = deque(maxlen=self.config.intervals + 1)
         self._last_low_s = math.nan
+        self._period_s = math.nan
 
     @property
     def period_s(self) -> float:
         """The operator's step period, in s (NaN until two steps were seen)."""
+        return self._period_s
+
+    def _median_interval(self) -> float:
+        """Median of the intervals between the kept lows, in s (NaN with fewer than two)."""
         lows = list(self._lows)
         intervals = sorted(b - a for a, b in zip(lows, lows[1:], strict=False))
         if not intervals:
@@ -160,3 +165,4 @@ class Rhythm:
                 return  # a wobble within one step
         self._lows.append(low)
         self._last_low_s = low
+        self._period_s = self._median_interval()  # read every tick, changed once a step

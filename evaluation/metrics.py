@@ -672,7 +672,5 @@ def truth_contact_stability(
 
 def stability_series(trace: Trace) -> tuple[np.ndarray, np.ndarray]:
     """Reference ZMP ``(T, 2)`` and per-tick inside flags ``(T,)`` of a run."""
-    from footfall.evaluation.reference import reference_zmp
-
     zmp = reference_zmp(trace.times, trace.waist_positions, trace.ground_z)
     return zmp, zmp_inside(zmp, trace.support_polygons)
