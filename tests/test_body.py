@@ -185,24 +185,50 @@ def test_squat_reaches_the_waist_depth_with_knees_bending_forward(body):
             assert pose.joint_angles[body.model.dof_index(f"{side}_knee_flexion")] > 0.3
 
 
-def test_waist_above_the_legs_reach_drops_the_pelvis_and_keeps_the_knee_straight(body):
+def test_a_waist_above_the_legs_reach_stands_the_body_on_tiptoe_not_off_the_tracker(body):
     body.reset()
     rest = body.model.rest_pose()
+    flat = body.solve(standing_targets(body))
     pose = body.solve(standing_targets(body, waist=(0.0, 0.0, rest[2] + 0.05)))
-    assert pose.errors["left_foot"] < 1e-3 and pose.errors["right_foot"] < 1e-3
-    assert 0.05 - 1e-9 <= pose.errors["waist"] < 0.055
+    assert pose.errors["waist"] < 1e-9  # trackers first: the pelvis stays on the waist
+    model, kinematics = body.model, body.kinematics
+    state = kinematics.forward(pose.joint_angles)
+    flat_state = kinematics.forward(flat.joint_angles)
     for side in ("left", "right"):
-        assert pose.joint_angles[body.model.dof_index(f"{side}_knee_flexion")] >= 0.0
+        toes, foot = INDEX[f"{side}_toes"], INDEX[f"{side}_foot"]
+        # the ball (toe joint) stays where it stood, the heel rises, the toes stay flat
+        assert np.allclose(state.positions[toes], flat_state.positions[toes], atol=2e-3)
+        assert state.positions[foot][2] > flat_state.positions[foot][2] + 0.03
+        assert abs(state.rotations[toes][2, 0]) < 0.02
+        assert pose.errors[f"{side}_foot"] < 1e-3
+        assert pose.joint_angles[model.dof_index(f"{side}_knee_flexion")] >= 0.0
+    assert within_limits(body, pose.joint_angles)
 
 
-def test_pelvis_drops_at_most_a_tenth_of_the_leg_then_the_feet_report_the_rest(body):
+def test_a_waist_beyond_what_tiptoes_reach_leaves_the_feet_to_report_the_rest(body):
     body.reset()
     rest = body.model.rest_pose()
     pose = body.solve(standing_targets(body, waist=(0.0, 0.0, rest[2] + 0.3)))
-    leg = body._leg_reach
-    assert pose.errors["waist"] == pytest.approx(0.1 * leg, abs=1e-6)
-    assert pose.errors["left_foot"] > 0.3 - 0.1 * leg - 0.01
+    assert pose.errors["waist"] < 1e-9 and pose.upper_body_error_max_m < 1e-3
+    assert pose.errors["left_foot"] > 0.1 and pose.errors["right_foot"] > 0.1
     assert within_limits(body, pose.joint_angles)
+
+
+def test_a_stance_foot_far_behind_rolls_onto_its_ball_and_one_far_ahead_onto_its_heel(body):
+    body.reset()
+    targets = standing_targets(body)
+    rest = body.model.rest_pose()
+    step = 0.55 * rest[2]  # a long stride: both soles beyond the straight legs' reach
+    behind = FootState(np.array([-step, 0.09, 0.0]), 0.0, True)
+    ahead = FootState(np.array([step, -0.09, 0.0]), 0.0, True)
+    pose = body.solve(
+        BodyTargets(**{**targets.__dict__, "left_foot": behind, "right_foot": ahead})  # type: ignore[arg-type]
+    )
+    state = body.kinematics.forward(pose.joint_angles)
+    left, right = state.rotations[INDEX["left_foot"]], state.rotations[INDEX["right_foot"]]
+    assert left[2, 0] < -0.1  # the back foot's nose points down: heel up, on the ball
+    assert right[2, 0] > 0.1  # the front foot's nose points up: toes up, on the heel
+    assert pose.errors["waist"] < 1e-9
 
 
 def test_swing_foot_out_of_reach_is_reported_not_forced(body):
@@ -411,3 +437,27 @@ def test_a_hand_sweeping_in_front_of_the_chest_is_met_without_flips(body):
     # moves by more than a few centimetres.
     assert largest_step < 0.35
     assert largest_move < 0.07
+
+
+def test_a_head_beyond_the_spine_of_a_tilted_pelvis_tilts_the_pelvis_not_the_head(body):
+    body.reset()
+    targets = standing_targets(body)
+    rest_positions = body.kinematics.forward(body.model.rest_pose()).positions
+    torso = rest_positions[INDEX["head"]] - rest_positions[INDEX["pelvis"]]
+    tilt = math.radians(40.0)  # the waist tracker tilted back, the trunk upright
+    tilted = np.array([math.cos(tilt / 2), 0.0, -math.sin(tilt / 2), 0.0])
+    head = targets.waist_position + 0.99 * torso
+    upright = np.array([1.0, 0.0, 0.0, 0.0])
+    pose = body.solve(BodyTargets(**{
+        **targets.__dict__, "waist_orientation": tilted, "head_position": head,
+        "head_orientation": upright,
+    }))  # type: ignore[arg-type]
+    assert pose.errors["head"] < 1e-3 and pose.errors["waist"] < 1e-9
+    # the pelvis gave way by what the spine could not bend: part of the 40 degrees
+    assert 0.05 < pose.errors["waist_orientation_rad"] < tilt
+    # a reachable head leaves the tracked pelvis orientation alone
+    pose = body.solve(BodyTargets(**{
+        **targets.__dict__, "head_position": targets.waist_position + 0.97 * torso,
+        "head_orientation": upright,
+    }))  # type: ignore[arg-type]
+    assert pose.errors["waist_orientation_rad"] < 1e-6 and pose.errors["head"] < 1e-3

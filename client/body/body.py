@@ -3,9 +3,12 @@
 ``Body.solve`` puts the pelvis on the tracked waist, the soles flat on the
 gait's feet (sole centre and yaw), the head joint and the wrists on the
 trackers, with closed forms for the legs, spine and arms
-(``footfall.client.body.analytic``). Priorities: stance feet and the trackers first; a
-stance foot out of the legs' reach lowers the pelvis by at most
-``MAX_PELVIS_DROP_FRACTION`` of the leg, the rest shows as a foot error. Where
+(``footfall.client.body.analytic``). Priorities: the trackers' positions first
+(in VR the operator sees the avatar from its head and its hands at the
+controllers); a stance sole out of its leg's reach rolls onto its ball or its
+heel as a walker's does at push-off and heel strike, and what the roll cannot
+absorb shows as a foot error; a head beyond the spine's reach tilts the pelvis
+toward it, against the waist tracker's orientation. Where
 the closed forms leave a head or hand target more than ``BodyConfig.tolerance_m``
 away although it is within its chain's reach, a damped least-squares refinement
 with joint limits (``footfall.client.body.ik``) works on trunk and arms, warm-started
@@ -20,7 +23,7 @@ Frames and units: world frame, SI units, z up; quaternions ``(w, x, y, z)``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -61,15 +64,14 @@ HEAD_WEIGHT = 10.0
 """Weight of the head position against a hand's in the refinement (the head leads)."""
 ORIENTATION_WEIGHT_M_PER_RAD = 0.1
 """Weight of orientation errors against position errors in the DLS, m per rad."""
-MAX_PELVIS_DROP_FRACTION = 0.1
-"""Largest lowering of the pelvis below the waist target, as a fraction of leg length.
-
-A stance foot the legs cannot reach from the tracked waist pulls the pelvis down by
-at most this much (a tracked waist is a measurement, a planned foot is a model
-output); beyond it the foot error is reported."""
+HEEL_RISE_MAX_RAD = math.radians(45.0)
+"""Largest heel rise of a stance sole rolled onto its ball (a push-off), rad."""
+TOE_RISE_MAX_RAD = math.radians(25.0)
+"""Largest toe rise of a stance sole rolled onto its heel (a heel strike), rad."""
 TRACKER_TARGETS: tuple[str, ...] = ("head", "left_hand", "right_hand")
 """The targets the DLS refinement works for (the pelvis stays on the waist)."""
 ORIENTATION_ERROR_NAMES: tuple[str, ...] = (
+    "waist_orientation_rad",
     "head_orientation_rad",
     "left_hand_orientation_rad",
     "right_hand_orientation_rad",
@@ -95,6 +97,10 @@ class BodyConfig:
         torso_length_m: Measured mid-hip (waist tracker) to head joint distance of
             the upright operator, m, to fit the trunk and neck to (see
             ``footfall.client.body.skeleton.build_model``); None keeps the table's proportions.
+        arm_length_m: Measured shoulder to wrist distance of the straight arm, m
+            (``build_model``); None keeps the table's.
+        shoulder_width_m: Measured distance between the shoulder joint centres, m;
+            None keeps the table's.
         head_target_local: Where the head target is in the head frame (x forward,
             y left, z up from the head joint at the top of the neck), m: zero for a
             head joint (the BVH sources), e.g. about (0.08, 0, 0.10) for a headset
@@ -109,6 +115,8 @@ class BodyConfig:
     refine: bool = True
     method: str = "hybrid"
     torso_length_m: float | None = None
+    arm_length_m: float | None = None
+    shoulder_width_m: float | None = None
     head_target_local: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
@@ -239,7 +247,12 @@ class Body:
     def __init__(self, config: BodyConfig | None = None) -> None:
         self.config = config or BodyConfig()
         self.model: BodyModel = build_model(
-            self.config.height_m, self.config.mass_kg, self.config.sex, self.config.torso_length_m
+            self.config.height_m,
+            self.config.mass_kg,
+            self.config.sex,
+            self.config.torso_length_m,
+            self.config.arm_length_m,
+            self.config.shoulder_width_m,
         )
         self.skeleton: Skeleton = to_skeleton(self.model, self.config.colour)
         self.kinematics = Kinematics(self.model)
@@ -283,6 +296,13 @@ class Body:
         self._arm_upper_array = model.upper[self._arm_dofs[0]]
         self._spine_lower_array = model.lower[self._spine_dofs]
         self._spine_upper_array = model.upper[self._spine_dofs]
+        # the ball (toe joint) and the heel of the left sole, in its foot frame (y = 0:
+        # the same for the right foot)
+        self._ball_local = _as_vector(model.joint_offsets[index["left_toes"]])
+        heel_back = float(model.sole_centre_local[0] - 0.5 * model.sole_length_m)
+        self._heel_local: scalar.Vector = (heel_back, 0.0, float(model.sole_centre_local[2]))
+        self._toe_angles = [0.0, 0.0]
+        self._pelvis_rotation: scalar.Matrix = scalar.IDENTITY
         self._sole_left = model.sole_centre_local
         self._sole_local = np.stack([model.sole_centre_local, MIRROR @ model.sole_centre_local])
         self._foot_segments = np.array([index["left_foot"], index["right_foot"]])
@@ -378,6 +398,8 @@ class Body:
         if not isinstance(targets, BodyTargets):
             raise ValueError(f"targets: expected BodyTargets, got {type(targets).__name__}")
         goals = _Goals.of(targets, self._head_offset)
+        self._pelvis_rotation = self._pelvis_toward_head(goals, targets)
+        goals = self._rolled(goals, targets)
         refined = False
         if self.config.method == "dls":
             q = self._solve_dls(targets, goals, self._q, refine_only=False)
@@ -423,24 +445,12 @@ class Body:
     def _solve_analytic(self, targets: BodyTargets, goals: _Goals) -> np.ndarray:
         """Closed-form solution: legs, spine, then arms hanging from the thorax."""
         q = self._q.copy()
-        pelvis_rotation = goals.waist_rotation
-        if pelvis_rotation is None:
-            pelvis_rotation = self._heading_rotation(targets)
+        pelvis_rotation = self._pelvis_rotation
         waist = goals.waist_position
-        feet = (targets.left_foot, targets.right_foot)
-        foot_rotations = goals.foot_rotations
-        soles = goals.soles
         # Mirrored problems for the right side.
         mirrored = [lambda v: v, scalar.mirror_vector]
         mirrored_matrix = [lambda m: m, scalar.mirror_matrix]
-        ankles = [
-            scalar.sub(soles[side], scalar.apply(foot_rotations[side], self._sole_tuples[side]))
-            for side in range(2)
-        ]
-        drop = self._pelvis_drop(
-            waist, pelvis_rotation, ankles, [feet[0].in_contact, feet[1].in_contact]
-        )
-        pelvis_position = (waist[0], waist[1], waist[2] - drop)
+        pelvis_position = waist  # trackers first: the pelvis stays on the waist
         q[:3] = pelvis_position
         q[3:6] = _root_angles(pelvis_rotation, q[3:6])
         legs = []
@@ -449,7 +459,7 @@ class Body:
         legs = self._uncross_legs(legs, pelvis_position, pelvis_rotation, goals)
         for side in range(2):
             q[self._leg_dofs[side]] = legs[side][0]
-        q[self._toe_dofs] = 0.0
+        q[self._toe_dofs] = self._toe_angles
         lumbar_position = scalar.add(
             pelvis_position, scalar.apply(pelvis_rotation, self._lumbar_tuple)
         )
@@ -592,32 +602,122 @@ class Body:
                 break
         return best[1]
 
+    def _pelvis_toward_head(self, goals: _Goals, targets: BodyTargets) -> scalar.Matrix:
+        """The pelvis rotation: the tracked one, tilted toward a head beyond the spine's reach.
+
+        The spine starts at the lumbar joint, a pelvis length above the mid-hip
+        along the pelvis's z axis. A head target farther from there than the
+        straight spine reaches, while it is within the whole torso's reach of
+        the waist, is a pelvis whose tracked tilt differs from the body's (a
+        posterior tilt, a twist): the pelvis turns about the mid-hip toward the
+        head by the least angle that brings the head in reach, so the head and
+        hand trackers keep priority over the waist tracker's orientation (its
+        error is ``waist_orientation_rad``).
+        """
+        rotation = goals.waist_rotation or self._heading_rotation(targets)
+        head = goals.head_position
+        if head is None:
+            return rotation
+        waist = goals.waist_position
+        lumbar = scalar.add(waist, scalar.apply(rotation, self._lumbar_tuple))
+        reach = self._spine_reach * (1.0 - 1e-6)
+        if math.dist(head, lumbar) <= reach:
+            return rotation
+        pelvis_length = scalar.norm(self._lumbar_tuple)
+        to_head = scalar.sub(head, waist)
+        distance = scalar.norm(to_head)
+        axis_z = scalar.column(rotation, 2)
+        turn_axis = scalar.cross(axis_z, to_head)
+        turn_norm = scalar.norm(turn_axis)
+        if turn_norm < 1e-9 or distance < 1e-9:
+            return rotation
+        angle = math.acos(max(-1.0, min(1.0, scalar.dot(axis_z, to_head) / distance)))
+        # |head - lumbar(psi)|^2 = D^2 + P^2 - 2 D P cos(angle - psi) = reach^2
+        cosine = (distance**2 + pelvis_length**2 - reach**2) / (2.0 * distance * pelvis_length)
+        left = math.acos(max(-1.0, min(1.0, cosine)))  # angle still between them at reach
+        psi = max(0.0, angle - left)
+        turn = scalar.axis_angle_rotation(scalar.scale(turn_axis, 1.0 / turn_norm), psi)
+        return scalar.matmul(turn, rotation)
+
+    def _rolled(self, goals: _Goals, targets: BodyTargets) -> _Goals:
+        """The goals with every stance sole out of its leg's reach rolled onto heel or ball.
+
+        A flat stance sole farther from its hip than the straight leg reaches is
+        turned about its ball (heel up, behind the hip: push-off) or its heel
+        (toes up, ahead of it: heel strike) by the least angle that brings the
+        ankle in reach, within ``HEEL_RISE_MAX_RAD`` and ``TOE_RISE_MAX_RAD``;
+        the rolling point stays where the gait put it, on the ground, and the
+        toes stay flat behind a raised heel (``self._toe_angles``). The pelvis
+        stays on the tracked waist (trackers first); what the roll cannot
+        absorb shows as a foot error.
+        """
+        self._toe_angles = [0.0, 0.0]
+        rotation = self._pelvis_rotation
+        waist = goals.waist_position
+        feet = (targets.left_foot, targets.right_foot)
+        reach = self._leg_reach * (1.0 - 1e-6)
+        soles, rotations = list(goals.soles), list(goals.foot_rotations)
+        changed = False
+        for side in range(2):
+            if not feet[side].in_contact:
+                continue
+            hip = scalar.add(waist, scalar.apply(rotation, self._hip_tuples[side]))
+            flat = rotations[side]
+            ankle = scalar.sub(soles[side], scalar.apply(flat, self._sole_tuples[side]))
+            if math.dist(ankle, hip) <= reach:
+                continue
+            ahead = scalar.dot(scalar.sub(ankle, hip), scalar.column(flat, 0)) > 0.0
+            pivot_local = self._heel_local if ahead else self._ball_local
+            pivot = scalar.add(
+                soles[side],
+                scalar.apply(flat, scalar.sub(pivot_local, self._sole_tuples[side])),
+            )
+            sign, limit = (-1.0, TOE_RISE_MAX_RAD) if ahead else (1.0, HEEL_RISE_MAX_RAD)
+
+            def rolled(theta: float) -> scalar.Matrix:
+                return scalar.matmul(flat, scalar.axis_rotation(1, sign * theta))  # noqa: B023
+
+            def miss(theta: float) -> float:
+                ankle_at = scalar.sub(pivot, scalar.apply(rolled(theta), pivot_local))  # noqa: B023
+                return math.dist(ankle_at, hip) - reach  # noqa: B023
+
+            # the first angle in reach, by steps then bisection (the miss is not monotone
+            # over the whole range: past the hip's line the ankle moves away again)
+            low, high = 0.0, limit
+            steps = 16
+            for k in range(1, steps + 1):
+                theta = limit * k / steps
+                if miss(theta) <= 0.0:
+                    low, high = limit * (k - 1) / steps, theta
+                    break
+            else:
+                samples = [limit * k / steps for k in range(steps + 1)]
+                low = high = min(samples, key=miss)
+            for _ in range(12 if low != high else 0):
+                middle = 0.5 * (low + high)
+                low, high = (low, middle) if miss(middle) <= 0.0 else (middle, high)
+            theta = high
+            rotations[side] = rolled(theta)
+            soles[side] = scalar.add(
+                pivot,
+                scalar.apply(rotations[side], scalar.sub(self._sole_tuples[side], pivot_local)),
+            )
+            if not ahead:
+                self._toe_angles[side] = theta  # the toes stay flat on the ground
+            changed = True
+        if not changed:
+            return goals
+        return replace(
+            goals,
+            soles=(soles[0], soles[1]),
+            foot_rotations=(rotations[0], rotations[1]),
+        )
+
     def _heading_rotation(self, targets: BodyTargets) -> scalar.Matrix:
         """Pelvis rotation when the waist orientation is not given: upright, feet's mean yaw."""
         left, right = float(targets.left_foot.yaw), float(targets.right_foot.yaw)
         yaw = math.atan2(math.sin(left) + math.sin(right), math.cos(left) + math.cos(right))
         return scalar.axis_rotation(2, yaw)
-
-    def _pelvis_drop(
-        self,
-        waist: scalar.Vector,
-        rotation: scalar.Matrix,
-        ankles: list[scalar.Vector],
-        stance: list[bool],
-    ) -> float:
-        """How far the pelvis must come down so that every stance ankle is in reach, m."""
-        reach = self._leg_reach * (1.0 - 1e-6)
-        drop = 0.0
-        for side in range(2):
-            if not stance[side]:
-                continue
-            hip = scalar.add(waist, scalar.apply(rotation, self._hip_tuples[side]))
-            offset = scalar.sub(ankles[side], hip)
-            horizontal = offset[0] ** 2 + offset[1] ** 2
-            if horizontal >= reach**2:
-                continue  # no drop brings it in reach: the foot error says so
-            drop = max(drop, -offset[2] - math.sqrt(reach**2 - horizontal))
-        return max(0.0, min(drop, MAX_PELVIS_DROP_FRACTION * self._leg_reach))
 
     def _solve_dls(
         self, targets: BodyTargets, goals: _Goals, start: np.ndarray, refine_only: bool
@@ -736,6 +836,7 @@ class Body:
             "right_hand": distance(positions[index["right_hand"]], goals.hand_positions[1]),
             "left_foot": distance(soles[0], goals.soles[0]),
             "right_foot": distance(soles[1], goals.soles[1]),
+            "waist_orientation_rad": angle("pelvis", goals.waist_rotation),
             "head_orientation_rad": angle("head", goals.head_rotation),
             "left_hand_orientation_rad": angle("left_hand", goals.hand_rotations[0]),
             "right_hand_orientation_rad": angle("right_hand", goals.hand_rotations[1]),

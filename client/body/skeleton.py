@@ -34,6 +34,10 @@ DEG = np.pi / 180.0
 
 TORSO_SCALE_RANGE: tuple[float, float] = (0.6, 1.4)
 """Accepted factors between a measured torso length and the table's."""
+ARM_SCALE_RANGE: tuple[float, float] = (0.7, 1.3)
+"""Accepted factors between a measured arm length (shoulder to wrist) and the table's."""
+SHOULDER_SCALE_RANGE: tuple[float, float] = (0.6, 1.5)
+"""Accepted factors between a measured shoulder width and the table's."""
 
 ROOT_TRANSLATION_DOFS: tuple[str, str, str] = ("pelvis_tx", "pelvis_ty", "pelvis_tz")
 """Names of the root translation coordinates (world frame, m), q[0:3]."""
@@ -286,11 +290,53 @@ def torso_length_range(height_m: float, sex: str = "male") -> tuple[float, float
     return low * torso, high * torso
 
 
+def table_arm_length(height_m: float, sex: str = "male") -> float:
+    """Shoulder to wrist joint centre of the table's proportions (upper arm + forearm), m."""
+    table = anthropometry.segment_parameters(height_m, 70.0, sex)
+    return table["upper_arm"].length_m + table["forearm"].length_m
+
+
+def table_shoulder_width(height_m: float) -> float:
+    """Distance between the shoulder joint centres of the table's proportions, m."""
+    return anthropometry.SHOULDER_WIDTH_PER_HEIGHT * height_m
+
+
+def arm_length_range(height_m: float, sex: str = "male") -> tuple[float, float]:
+    """Shortest and longest ``arm_length_m`` that ``build_model`` accepts for a body, m."""
+    low, high = ARM_SCALE_RANGE
+    arm = table_arm_length(height_m, sex)
+    return low * arm, high * arm
+
+
+def shoulder_width_range(height_m: float) -> tuple[float, float]:
+    """Narrowest and widest ``shoulder_width_m`` that ``build_model`` accepts for a body, m."""
+    low, high = SHOULDER_SCALE_RANGE
+    width = table_shoulder_width(height_m)
+    return low * width, high * width
+
+
+def _scale_factor(name: str, measured: float | None, table: float, bounds: tuple[float, float],
+                  height_m: float) -> float:
+    """``measured / table`` after checking it lies within ``bounds``; 1 for ``None``."""
+    if measured is None:
+        return 1.0
+    factor = float(measured) / table
+    low, high = bounds
+    if not math.isfinite(factor) or not low <= factor <= high:
+        raise ValueError(
+            f"{name}: expected {low * table:.3f} to {high * table:.3f} m "
+            f"for a {height_m} m body, got {measured!r}"
+        )
+    return factor
+
+
 def build_model(
     height_m: float = 1.75,
     mass_kg: float = 70.0,
     sex: str = "male",
     torso_length_m: float | None = None,
+    arm_length_m: float | None = None,
+    shoulder_width_m: float | None = None,
 ) -> BodyModel:
     """The tree scaled to one body with de Leva's table.
 
@@ -303,6 +349,12 @@ def build_model(
             m; when given, the pelvis, abdomen, thorax and neck lengths (and their
             CoM positions) are scaled by one factor to match it, within
             ``TORSO_SCALE_RANGE`` of the table's proportions. None: the table's.
+        arm_length_m: Measured shoulder to wrist joint centre distance of the
+            straight arm, m; the upper arm and forearm (lengths, CoM positions,
+            radii of gyration) are scaled by one factor to match it, within
+            ``ARM_SCALE_RANGE`` of the table's. None: the table's.
+        shoulder_width_m: Measured distance between the shoulder joint centres,
+            m, within ``SHOULDER_SCALE_RANGE`` of the table's. None: the table's.
 
     Returns:
         The model.
@@ -313,23 +365,28 @@ def build_model(
     table = anthropometry.segment_parameters(height_m, mass_kg, sex)
     length = {name: row.length_m for name, row in table.items()}
     neck_length = length["head_cervicale"] - length["head"]
-    torso_scale = 1.0
-    if torso_length_m is not None:
-        table_torso = _table_torso_length(length)
-        torso_scale = float(torso_length_m) / table_torso
-        low, high = TORSO_SCALE_RANGE
-        if not math.isfinite(torso_scale) or not low <= torso_scale <= high:
-            raise ValueError(
-                f"torso_length_m: expected {low * table_torso:.3f} to {high * table_torso:.3f} m "
-                f"for a {height_m} m body, got {torso_length_m!r}"
-            )
-        for name in ("lower_trunk", "middle_trunk", "upper_trunk_cervicale"):
+    torso_scale = _scale_factor(
+        "torso_length_m", torso_length_m, _table_torso_length(length), TORSO_SCALE_RANGE, height_m
+    )
+    arm_scale = _scale_factor(
+        "arm_length_m", arm_length_m, length["upper_arm"] + length["forearm"], ARM_SCALE_RANGE,
+        height_m,
+    )
+    shoulder_scale = _scale_factor(
+        "shoulder_width_m", shoulder_width_m, table_shoulder_width(height_m),
+        SHOULDER_SCALE_RANGE, height_m,
+    )
+    scaled = [("lower_trunk", torso_scale), ("middle_trunk", torso_scale),
+              ("upper_trunk_cervicale", torso_scale), ("upper_arm", arm_scale),
+              ("forearm", arm_scale)]  # fmt: skip
+    for name, factor in scaled:
+        if factor != 1.0:
             part = table[name]
             table[name] = replace(
                 part,
-                length_m=part.length_m * torso_scale,
-                com_from_origin_m=part.com_from_origin_m * torso_scale,
-                radii_of_gyration_m=part.radii_of_gyration_m * torso_scale,
+                length_m=part.length_m * factor,
+                com_from_origin_m=part.com_from_origin_m * factor,
+                radii_of_gyration_m=part.radii_of_gyration_m * factor,
             )
     pelvis_length = table["lower_trunk"].length_m
     abdomen_length = table["middle_trunk"].length_m
@@ -339,7 +396,7 @@ def build_model(
     # Shoulder joint centres at the level of the suprasternale (project choice):
     # CERV-MIDH minus SUPR-MIDH below the cervicale.
     shoulder_drop = (length["trunk_cervicale"] - length["trunk"]) * torso_scale
-    half_shoulder = 0.5 * anthropometry.SHOULDER_WIDTH_PER_HEIGHT * height_m
+    half_shoulder = 0.5 * table_shoulder_width(height_m) * shoulder_scale
     half_hip = 0.5 * anthropometry.HIP_WIDTH_PER_HEIGHT * height_m
     ankle_height = anthropometry.ANKLE_HEIGHT_PER_HEIGHT * height_m
     foot_length = length["foot"]
