@@ -17,7 +17,12 @@ from footfall.client.sources.ipm_walk import FootstepPlan, ipm_walk, zmp_knots
 from footfall.client.sources.rotations import matrix_from_quaternion, yaw_from_quaternion
 from footfall.client.sources.synthetic import (
     DEFAULTS,
+    HEAD_FRACTION,
+    PELVIS_FRACTION,
+    SHOULDER_FRACTION,
+    SHOULDER_HALF_WIDTH_FRACTION,
     SYNTHETIC_MOTIONS,
+    WRIST_FRACTION,
     SyntheticOptions,
     generate,
     parse_options,
@@ -295,7 +300,21 @@ def test_squat_goes_down_by_depth_and_picks_up() -> None:
     pelvis_z = recording.positions[:, PELVIS, 2]
     assert 0.38 <= np.ptp(pelvis_z) <= 0.43
     hands_z = recording.positions[:, LEFT_HAND, 2]
-    assert hands_z.min() < 0.1  # the pick-up reaches the floor
+    assert hands_z.min() < 0.35  # the pick-up reaches down toward the floor...
+    # ...as far as the actor's arms reach, from its shoulders at that moment
+    height = 1.75
+    lean = np.arccos(np.clip(
+        (recording.positions[:, HEAD, 2] - pelvis_z) / ((HEAD_FRACTION - PELVIS_FRACTION) * height),
+        -1.0, 1.0,
+    ))
+    shoulder = recording.positions[:, PELVIS].copy()
+    shoulder[:, 0] += (SHOULDER_FRACTION - PELVIS_FRACTION) * height * np.sin(lean)
+    shoulder[:, 2] += (SHOULDER_FRACTION - PELVIS_FRACTION) * height * np.cos(lean)
+    arm = (SHOULDER_FRACTION - WRIST_FRACTION) * height
+    for hand, side in ((LEFT_HAND, 1.0), (RIGHT_HAND, -1.0)):
+        shoulder[:, 1] = side * SHOULDER_HALF_WIDTH_FRACTION * height
+        reach = np.linalg.norm(recording.positions[:, hand] - shoulder, axis=1)
+        assert reach.max() <= arm * (1.0 + 1e-9)
 
 
 def test_options_parse_and_validate() -> None:

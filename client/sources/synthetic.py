@@ -65,7 +65,8 @@ wrists hanging at 0.485 H.
   (default 0.40 m) and 0.06 m back with a smooth (raised-cosine) profile,
   the trunk leans forward up to 45° (the head moves forward and down with
   it); on squats the arms reach forward at shoulder height, on pick-ups the
-  hands go to the floor 0.35 m in front.
+  hands go toward the floor 0.35 m in front, both as far as the actor's arms
+  reach (``REACH_FRACTION`` of the straight arm).
 
 Options of ``synthetic:NAME?key=value&...``: ``duration`` (s), ``speed``
 (m/s), ``size`` (m), ``height`` (m, of the actor), ``sway`` (scale),
@@ -114,6 +115,8 @@ HEAD_FRACTION = 0.935
 SHOULDER_FRACTION = 0.82
 SHOULDER_HALF_WIDTH_FRACTION = 0.115
 WRIST_FRACTION = 0.485
+REACH_FRACTION = 0.97
+"""Farthest a reaching hand gets from its shoulder, as a fraction of the straight arm."""
 
 X_AXIS = np.array([1.0, 0.0, 0.0])
 Y_AXIS = np.array([0.0, 1.0, 0.0])
@@ -632,6 +635,14 @@ def _squat(times: np.ndarray, options: SyntheticOptions, rng: np.random.Generato
             ),
             np.stack((shoulder_x + arm, np.full_like(times, side * 0.15), shoulder_z), axis=1),
         )
+        # as far as the arms reach: the actor's own arm, from its shoulder at that moment
+        shoulder = np.stack(
+            (shoulder_x, np.full_like(times, side * SHOULDER_HALF_WIDTH_FRACTION * height),
+             shoulder_z), axis=1,
+        )  # fmt: skip
+        toward = reach_position - shoulder
+        distance = np.linalg.norm(toward, axis=1, keepdims=True)
+        reach_position = shoulder + toward * np.minimum(1.0, REACH_FRACTION * arm / distance)
         weight = depth_fraction[:, None]
         body.positions[:, index] = (1.0 - weight) * hanging_position + weight * reach_position
         q_hanging = quaternion_from_matrix(hanging)
