@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 import time
 import uuid
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -26,6 +26,7 @@ from footfall.client.body import Body, BodyConfig, BodyPose, BodyTargets
 from footfall.client.estimation import ComEstimator, HeadingEstimator
 from footfall.client.gait import ComState, Gait, GaitConfig, GaitState, StepPlanner
 from footfall.client.options import LANDING_RULES, STANDING_COMS
+from footfall.client.profile import BodyProfile, TrackerOffsets, joint_positions
 from footfall.client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND, TrackingFrame
 from footfall.solver.planner import Planner, PlannerConfig
 from footfall.solver.procedural import ProceduralConfig, ProceduralPlanner
@@ -58,6 +59,11 @@ t_c times the step and the full range stays. Measurements: docs/experiments.md,
 ``PlannerConfig.step_alpha_min``."""
 _MIN_TIME_STEP_S = 1e-6
 
+BODY_FIELDS: tuple[str, ...] = (
+    "height_m", "mass_kg", "torso_length_m", "arm_length_m", "shoulder_width_m", "offsets",
+)
+"""The fields ``AvatarConfig`` shares with ``footfall.client.profile.BodyProfile``."""
+
 
 @dataclass(frozen=True)
 class AvatarConfig:
@@ -72,6 +78,13 @@ class AvatarConfig:
             tracker of the upright operator, in m, that the body's trunk and
             neck are fitted to (``footfall.client.calibration.measure_body``); ``None``
             keeps the anthropometric table's proportions for ``height_m``.
+        arm_length_m: Measured shoulder to wrist distance of the straight arm, m;
+            ``None`` keeps the table's.
+        shoulder_width_m: Measured distance between the shoulder joints, m;
+            ``None`` keeps the table's.
+        offsets: Where the trackers sit on their segments
+            (``footfall.client.profile.TrackerOffsets``): every frame's trackers are
+            turned into the joints under them before anything else uses them.
         colour: RGB in [0, 1] for the viewer; ``None`` for the body's default.
         rate_hz: Tick rate of the tracking frames, in Hz (the CoM filter's rate).
         ground_z: Height of the flat ground, in m.
@@ -105,6 +118,9 @@ class AvatarConfig:
     height_m: float = 1.75
     mass_kg: float = 70.0
     torso_length_m: float | None = None
+    arm_length_m: float | None = None
+    shoulder_width_m: float | None = None
+    offsets: TrackerOffsets = field(default_factory=TrackerOffsets)
     colour: tuple[float, float, float] | None = None
     rate_hz: float = 100.0
     ground_z: float = 0.0
@@ -146,6 +162,16 @@ class AvatarConfig:
             raise ValueError(f"colour: expected three values in [0, 1], got {self.colour}")
         if not math.isfinite(self.ground_z):
             raise ValueError(f"ground_z: expected a finite height in m, got {self.ground_z}")
+        self.profile  # noqa: B018 - checks the sizes and offsets (raises ValueError)
+
+    @property
+    def profile(self) -> BodyProfile:
+        """The body this configuration builds (sizes, mass, tracker offsets)."""
+        return BodyProfile(**{name: getattr(self, name) for name in BODY_FIELDS})
+
+    def with_profile(self, profile: BodyProfile) -> AvatarConfig:
+        """A copy with the body of ``profile`` (sizes, mass, tracker offsets)."""
+        return replace(self, **{name: getattr(profile, name) for name in BODY_FIELDS})
 
 
 @dataclass(frozen=True)
@@ -208,6 +234,16 @@ class Avatar:
                 else {}
             ),
         )
+        body_config = BodyConfig(
+            height_m=self.config.height_m,
+            mass_kg=self.config.mass_kg,
+            torso_length_m=self.config.torso_length_m,
+            arm_length_m=self.config.arm_length_m,
+            shoulder_width_m=self.config.shoulder_width_m,
+        )
+        if self.config.colour is not None:
+            body_config = replace(body_config, colour=self.config.colour)
+        self.body = Body(body_config)
         self.gait_config = GaitConfig.for_body(
             self.config.height_m,
             sole_length_m=self.planner_config.sole_length_m,
@@ -235,14 +271,7 @@ class Avatar:
         """Filters the avatar's whole-body CoM (legs on its soles) for a folding body."""
         self._whole_body_com: ComState | None = None
         self.heading_estimator = HeadingEstimator()
-        body_config = BodyConfig(
-            height_m=self.config.height_m,
-            mass_kg=self.config.mass_kg,
-            torso_length_m=self.config.torso_length_m,
-        )
-        if self.config.colour is not None:
-            body_config = replace(body_config, colour=self.config.colour)
-        self.body = Body(body_config)
+        self._offsets = self.config.offsets.any
         self._sequence = 0
         self._last_time_s = -math.inf
         self._last_waist: np.ndarray | None = None
@@ -275,6 +304,11 @@ class Avatar:
             ValueError: the very first frames carry no waist position.
         """
         start = time.perf_counter()
+        if self._offsets:
+            frame = replace(
+                frame,
+                positions=joint_positions(frame.positions, frame.orientations, self.config.offsets),
+            )
         waist = np.asarray(frame.positions[PELVIS], dtype=float)
         if not np.all(np.isfinite(waist)):
             if self._last_waist is None:

@@ -24,7 +24,7 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING
 
-from footfall.client.options import AUTO_HEIGHT, add_balance_arguments, add_height_argument
+from footfall.client.options import add_balance_arguments, add_body_arguments
 from footfall.client.tracking import TrackingFrame
 from footfall.server import transport
 from footfall.state import METHODS
@@ -36,7 +36,7 @@ logger = logging.getLogger("footfall.client")
 
 PROGRESS_INTERVAL_S = 10.0
 CALIBRATION_PATIENCE = 10
-"""With ``--height auto``: how many ``--calibration-s`` to wait for an upright operator."""
+"""How many ``--calibration-s`` to wait for an upright operator (or a T-pose)."""
 
 
 def _colour(text: str) -> tuple[float, float, float]:
@@ -55,18 +55,17 @@ def avatar_config(args: argparse.Namespace) -> AvatarConfig:
     Raises:
         ValueError: as ``AvatarConfig`` for values out of range.
     """
+    from footfall.client import body_options
     from footfall.client.avatar import AvatarConfig
 
     return AvatarConfig(
         user=args.user,
         method=args.method,
-        height_m=1.75 if args.height == AUTO_HEIGHT else args.height,
-        mass_kg=args.mass,
         colour=args.colour,
         rate_hz=args.rate,
         landing_rule=args.landing_rule,
         standing_com=args.standing_com,
-    )
+    ).with_profile(body_options.given_profile(args, args.source))
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -87,7 +86,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--method", choices=METHODS, default="cps", help="balance controller (SPEC §4)"
     )
-    add_height_argument(
+    add_body_arguments(
         parser, "over the first --calibration-s of tracking, before the avatar starts"
     )
     parser.add_argument(
@@ -95,10 +94,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=float,
         default=3.0,
         metavar="S",
-        help="with --height auto: how long to measure the operator, who stands or walks "
-        "upright meanwhile, s (default 3)",
+        help="how long to measure the operator, who stands or walks upright meanwhile (or "
+        "holds the T-pose), s (default 3)",
     )
-    parser.add_argument("--mass", type=float, default=70.0, metavar="KG", help="user mass, kg")
     parser.add_argument("--colour", type=_colour, metavar="R,G,B", help="avatar colour, [0, 1]")
     parser.add_argument("--rate", type=float, default=100.0, help="tick rate, Hz")
     add_balance_arguments(parser)
@@ -140,22 +138,33 @@ def _frames(open_frames: object, once: bool, period_s: float) -> Iterator[Tracki
 
 
 def _calibrate(
-    config: AvatarConfig, frames: Iterator[TrackingFrame], seconds: float
+    config: AvatarConfig, frames: Iterator[TrackingFrame], args: argparse.Namespace
 ) -> tuple[AvatarConfig, list[TrackingFrame]]:
-    """Measure the operator over the first ``seconds`` of ``frames``; the sized config and them.
+    """Measure the operator over the first ``--calibration-s`` of ``frames``.
 
-    An operator not yet upright (seated, bent over the kit) is waited for, up
-    to ``CALIBRATION_PATIENCE`` times ``seconds``: the measurement is tried
-    again every ``seconds`` over everything seen so far. The frames returned
-    are the last ``seconds`` of them (the avatar settles on those).
+    An operator not yet upright (seated, bent over the kit), or not yet in
+    the T-pose with ``--calibrate tpose``, is waited for, up to
+    ``CALIBRATION_PATIENCE`` times the window: the measurement is tried again
+    every window over the last ``CALIBRATION_PATIENCE`` windows seen. The
+    frames returned are the last window of them (the avatar settles on those).
+
+    Returns:
+        The configuration with the measured body, and the frames to settle on.
 
     Raises:
-        ValueError: still too few upright samples, or the source ended
-            (``footfall.client.calibration.measure_frames``).
+        ValueError: still too few upright (or T-pose) samples, or the source
+            ended (``footfall.client.calibration.measure_profile``).
     """
-    from footfall.client.calibration import measure_frames
+    from footfall.client import body_options
 
-    logger.info("measuring the operator's size over %g s: stand or walk upright", seconds)
+    seconds = args.calibration_s
+    if args.calibrate == "tpose":
+        logger.info(
+            "measuring the operator: stand upright with both arms straight out to the sides "
+            "(a T-pose) for %g s", seconds,
+        )
+    else:
+        logger.info("measuring the operator over %g s: stand or walk upright", seconds)
     measured: list[TrackingFrame] = []
     next_try_s = math.inf
     waiting = False
@@ -166,7 +175,7 @@ def _calibrate(
         if frame.time_s < next_try_s:
             continue
         try:
-            measurement = measure_frames(measured, config.ground_z)
+            calibration = body_options.measure(args, measured, args.source, config.ground_z)
             break
         except ValueError as error:
             if frame.time_s - measured[0].time_s >= CALIBRATION_PATIENCE * seconds:
@@ -176,13 +185,13 @@ def _calibrate(
                 waiting = True
             next_try_s = frame.time_s + seconds
     else:
-        measurement = measure_frames(measured, config.ground_z)  # the source ended
-    logger.info("operator's size: %s", measurement.describe())
-    sized = dataclasses.replace(
-        config, height_m=measurement.height_m, torso_length_m=measurement.torso_length_m
-    )
+        calibration = body_options.measure(args, measured, args.source, config.ground_z)
+    for line in calibration.describe().splitlines():
+        logger.info("operator measured: %s", line.strip())
     last = measured[-1].time_s
-    return sized, [frame for frame in measured if frame.time_s >= last - seconds]
+    return config.with_profile(calibration.profile), [
+        frame for frame in measured if frame.time_s >= last - seconds
+    ]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -192,6 +201,7 @@ def run(args: argparse.Namespace) -> int:
         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
         stream=sys.stderr,
     )
+    from footfall.client import body_options
     from footfall.client.avatar import Avatar
     from footfall.client.publisher import Publisher
     from footfall.client.sources import open_source
@@ -211,15 +221,25 @@ def run(args: argparse.Namespace) -> int:
         return 2
     frames = _frames(source.frames, args.once, 1.0 / args.rate)
     warmup: list[TrackingFrame] = []
-    if args.height == AUTO_HEIGHT:
+    if body_options.wants_measurement(args):
         try:
-            config, warmup = _calibrate(config, frames, args.calibration_s)
+            config, warmup = _calibrate(config, frames, args)
         except (ValueError, KeyboardInterrupt) as error:
             source.close()
             if isinstance(error, KeyboardInterrupt):
                 return 0
-            print(f"footfall client: --height auto: {error}", file=sys.stderr)
+            print(f"footfall client: measuring the operator: {error}", file=sys.stderr)
             return 2
+    else:
+        logger.info("body as given: %s", config.profile.describe())
+    try:
+        written = body_options.save_if_asked(args, config.profile)
+    except OSError as error:
+        source.close()
+        print(f"footfall client: --save-profile: {error}", file=sys.stderr)
+        return 2
+    if written:
+        logger.info("wrote the body profile to %s", written)
     try:
         avatar = Avatar(config)
         publisher = Publisher(address, avatar.skeleton, args.curve, key_name=args.key)

@@ -59,14 +59,85 @@ def height_or_auto(text: str) -> float | str:
     return value
 
 
-def add_height_argument(parser: argparse.ArgumentParser, auto_help: str) -> None:
-    """``--height M|auto`` (reconstruct, eval and client); ``auto_help`` says when it measures."""
-    parser.add_argument(
+def offset_triple(text: str) -> tuple[float, float, float]:
+    """``--*-offset`` value: ``X,Y,Z`` in m, each within 0.3 m."""
+    try:
+        values = tuple(float(part) for part in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(abs(value) <= 0.3 for value in values):
+        raise argparse.ArgumentTypeError(
+            f"expected X,Y,Z in m with each within 0.3 m, got {text!r}"
+        )
+    return values  # type: ignore[return-value]
+
+
+CALIBRATION_POSES: tuple[str, ...] = ("auto", "tpose")
+"""``--calibrate``: any upright motion, or a T-pose held for a moment (``client.calibration``)."""
+
+
+def add_body_arguments(parser: argparse.ArgumentParser, when: str, save: bool = True) -> None:
+    """The operator's body: ``--height``, ``--calibrate``, ``--profile``, offsets, ``--mass``.
+
+    Args:
+        parser: The command's parser.
+        when: When this command measures the operator (for the help).
+        save: Whether the command offers ``--save-profile``.
+    """
+    group = parser.add_argument_group(
+        "the operator's body",
+        "By default the avatar is sized from the operator: height, torso, arm length and "
+        "shoulder width are measured from the trackers while the operator is upright "
+        f"({when}), and the head tracker's offset where the head turns enough. "
+        "--height M builds a fixed body of that height instead; --profile reuses a body "
+        "measured before (and given size or offset flags override the file).",
+    )
+    group.add_argument(
         "--height",
         type=height_or_auto,
-        default=1.75,
+        default=None,
         metavar="M|auto",
-        help="user height in m (default 1.75; it scales the body, soles and reach), or auto: "
-        "measured from the tracked waist height and waist-to-head distance while upright, "
-        f"the trunk fitted to the latter ({auto_help})",
+        help="standing height in m for a fixed body (table proportions), or auto "
+        "(the default: measured, see above)",
+    )
+    group.add_argument(
+        "--calibrate",
+        choices=CALIBRATION_POSES,
+        default="auto",
+        help="what the measurement waits for: any upright motion (auto, default), or a "
+        "T-pose, arms straight out to the sides, held for a moment (tpose)",
+    )
+    group.add_argument(
+        "--profile",
+        metavar="FILE.json",
+        default=None,
+        help="a body profile written by --save-profile: no measurement",
+    )
+    if save:
+        group.add_argument(
+            "--save-profile",
+            metavar="FILE.json",
+            default=None,
+            help="write the body used (measured or given) to this file",
+        )
+    for name, what in (
+        ("head", "head tracker from the head joint (top of the neck), head frame; "
+                 "a headset is about 0.08,0,0.10"),
+        ("hand", "left hand tracker from the wrist, left hand frame (x thumb, y fingers, z "
+                 "back of the hand; the right hand mirrored); a controller is about "
+                 "0,0.07,-0.03"),
+        ("waist", "waist tracker from the mid-hip joint centre, pelvis frame; a belt "
+                  "tracker at the back is about -0.10,0,0.08"),
+    ):  # fmt: skip
+        group.add_argument(
+            f"--{name}-offset",
+            type=offset_triple,
+            default=None,
+            metavar="X,Y,Z",
+            help=f"{what}, m (default: 0,0,0 for recordings, whose columns are the joints; "
+            f"the VR figure for dtrack:// live tracking; a negative first figure needs the = "
+            f"form, --{name}-offset=-0.1,0,0)",
+        )
+    group.add_argument(
+        "--mass", type=float, default=None, metavar="KG", help="body mass, kg (default 70)"
     )

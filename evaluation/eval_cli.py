@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from footfall.client.options import AUTO_HEIGHT, add_balance_arguments, add_height_argument
+from footfall.client.options import add_balance_arguments, add_body_arguments
 from footfall.evaluation.experiments import (
     Experiment,
     clip_experiments,
@@ -41,6 +41,7 @@ from footfall.state import METHODS
 
 if TYPE_CHECKING:  # the avatar, the metrics and scipy are imported when a command runs
     from footfall.client.avatar import AvatarConfig
+    from footfall.client.profile import BodyProfile
     from footfall.client.tracking import TrackingFrame
     from footfall.evaluation.metrics import Trace
 
@@ -79,7 +80,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="run the synthetic experiments with seeds 0..N-1 and report the spread of their "
         "contact stability (tables and plots show seed 0); default 1",
     )
-    add_height_argument(parser, "per recording: every clip and every seed of a synthetic motion")
     add_balance_arguments(parser)
     parser.add_argument("--no-plots", action="store_true", help="skip the figures")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -87,6 +87,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--markdown", action="store_true",
         help="also print the likeness to the recorded feet as Markdown on stdout: one row per "
         "clip (cps / the best other method) and the means per method (the README's table)",
+    )
+    add_body_arguments(
+        parser, "per recording: every clip and every seed of a synthetic motion", save=False
     )
 
 
@@ -118,37 +121,30 @@ def seed_spread(values: list[float | None]) -> dict[str, object]:
     }
 
 
-def body_size(height: float | str, frames: Sequence[TrackingFrame]) -> tuple[float, float | None]:
-    """``(height_m, torso_length_m)`` of the avatar for one recording.
-
-    Args:
-        height: ``--height``: a height in m, or ``auto`` to measure it from ``frames``
-            (``footfall.client.calibration.measure_frames``; the torso is then fitted too).
-        frames: The recording.
+def body_profile(
+    args: argparse.Namespace, frames: Sequence[TrackingFrame], spec: str
+) -> BodyProfile:
+    """The avatar's body for one recording: measured from it, or as the flags give it.
 
     Raises:
-        ValueError: ``auto`` and the recording has too few upright samples.
+        ValueError: the recording has too few upright samples to measure, or a bad
+            profile file.
     """
-    if height != AUTO_HEIGHT:
-        return float(height), None
-    from footfall.client.calibration import measure_frames
+    from footfall.client import body_options
 
-    measurement = measure_frames(frames)
-    return measurement.height_m, measurement.torso_length_m
+    if body_options.wants_measurement(args):
+        return body_options.measure(args, frames, spec).profile
+    return body_options.given_profile(args, spec)
 
 
-def _avatar_config(
-    args: argparse.Namespace, method: str, body: tuple[float, float | None]
-) -> AvatarConfig:
+def _avatar_config(args: argparse.Namespace, method: str, body: BodyProfile) -> AvatarConfig:
     from footfall.client.avatar import AvatarConfig
 
     return AvatarConfig(
         method=method,
-        height_m=body[0],
-        torso_length_m=body[1],
         landing_rule=args.landing_rule,
         standing_com=args.standing_com,
-    )
+    ).with_profile(body)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -184,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
             source = open_source(experiment.spec)
             frames = list(source.frames())
             source.close()
-            body = body_size(args.height, frames)
+            body = body_profile(args, frames, experiment.spec)
         except ValueError as error:
             return _fail(f"{experiment.name}: {error}")
         traces: dict[str, Trace] = {}
@@ -204,7 +200,7 @@ def run(args: argparse.Namespace) -> int:
                 seeded_frames = list(seeded_source.frames())
                 seeded_source.close()
                 try:
-                    seeded_body = body_size(args.height, seeded_frames)
+                    seeded_body = body_profile(args, seeded_frames, experiment.spec)
                 except ValueError as error:
                     return _fail(f"{experiment.name} seed {seed}: {error}")
                 for method in args.methods:
@@ -228,7 +224,7 @@ def run(args: argparse.Namespace) -> int:
                 "spec": experiment.spec,
                 "kind": experiment.kind,
                 "paper": experiment.paper,
-                "body": {"height_m": body[0], "torso_length_m": body[1]},
+                "body": body.sizes(),
                 "runs": runs,
                 **({"seeds": spread} if spread else {}),
             }
@@ -239,7 +235,9 @@ def run(args: argparse.Namespace) -> int:
         "python": platform.python_version(),
         "wall_time_s": time.perf_counter() - started,
         "avatar": {
-            "height_m": args.height,
+            "height_m": "measured" if args.height is None else args.height,
+            "profile": args.profile,
+            "calibrate": args.calibrate,
             "landing_rule": args.landing_rule,
             "standing_com": args.standing_com,
         },
@@ -263,9 +261,12 @@ def run(args: argparse.Namespace) -> int:
         plot_summary(out, results, args.methods)
         plot_likeness_summary(out, results, args.methods)
     if args.markdown:
-        from footfall.evaluation.likeness_report import short_table
+        from footfall.evaluation.likeness_report import fit_table, short_table
 
         print(short_table(results, args.methods), end="")
+        if "cps" in args.methods:
+            print("\nThe body, measured per recording, and its upper body on the trackers (cps):\n")
+            print(fit_table(results), end="")
     if not args.quiet:
         print(f"wrote {out / 'results.json'}, {out / 'report.md'} and plots", file=sys.stderr)
     return 0

@@ -196,3 +196,28 @@ def short_table(results: Sequence[Mapping[str, object]], methods: Sequence[str])
         f"{_cell(recorded, 3)} (mean of the same clips).",
     ]
     return "\n".join(lines) + "\n"
+
+
+def fit_table(results: Sequence[Mapping[str, object]], method: str = "cps") -> str:
+    """Markdown: each recording's measured body and how close its upper body stays.
+
+    One row per recording (the synthetic experiments and every clip): the body
+    it was given (measured by default: height, torso, arm, shoulders, m) and the
+    ``method`` run's upper-body error (largest tracker miss per tick; median,
+    95th percentile and max, mm).
+    """
+    lines = [
+        "| recording | height m | torso m | arm m | shoulders m | upper body median mm "
+        "| p95 mm | max mm |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for row in results:
+        body = cast(Mapping[str, object], row.get("body", {}))
+        runs = cast(Mapping[str, Mapping[str, object]], row.get("runs", {}))
+        metrics = runs.get(method, {})
+        sizes = [_cell(_number(body, key), 3) for key in
+                 ("height_m", "torso_length_m", "arm_length_m", "shoulder_width_m")]
+        errors = [_cell(1000.0 * _number(metrics, f"upper_body_error_{name}_m"), 1)
+                  for name in ("median", "p95", "max")]
+        lines.append(f"| {row['name']} | " + " | ".join(sizes + errors) + " |")
+    return "\n".join(lines) + "\n"

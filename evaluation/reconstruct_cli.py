@@ -8,12 +8,11 @@ on request, a BVH of the body.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 from pathlib import Path
 
-from footfall.client.options import AUTO_HEIGHT, add_balance_arguments, add_height_argument
+from footfall.client.options import add_balance_arguments, add_body_arguments
 from footfall.evaluation.reporting import ProgressBar, json_ready
 from footfall.state import METHODS
 
@@ -66,8 +65,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--metrics", metavar="METRICS.json", help="write the metrics here (also printed)"
     )
-    add_height_argument(parser, "over the whole recording, before the run")
-    parser.add_argument("--mass", type=float, default=70.0, metavar="KG", help="user mass, kg")
     parser.add_argument("--rate", type=float, default=100.0, metavar="HZ", help="tick rate, Hz")
     parser.add_argument("--user", default="operator", help="user name stored in the result")
     parser.add_argument("--bvh", metavar="OUT.bvh", help="also write the body motion as BVH")
@@ -80,6 +77,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of synthetic motions")
     add_balance_arguments(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_body_arguments(parser, "over the whole recording, before the run")
 
 
 def _fail(message: str) -> int:
@@ -90,6 +88,7 @@ def _fail(message: str) -> int:
 def run(args: argparse.Namespace) -> int:
     """Run ``footfall reconstruct``; returns the exit code (2 on bad input)."""
     # the avatar (solver, body) is imported here: ``footfall reconstruct --help`` stays fast
+    from footfall.client import body_options
     from footfall.client.avatar import AvatarConfig
     from footfall.client.sources import open_source
     from footfall.evaluation.reconstruct import reconstruct
@@ -99,12 +98,10 @@ def run(args: argparse.Namespace) -> int:
         config = AvatarConfig(
             user=args.user,
             method=args.method,
-            height_m=1.75 if args.height == AUTO_HEIGHT else args.height,
-            mass_kg=args.mass,
             rate_hz=args.rate,
             landing_rule=args.landing_rule,
             standing_com=args.standing_com,
-        )
+        ).with_profile(body_options.given_profile(args, args.input))
     except ValueError as error:
         return _fail(str(error))
     out = Path(args.out)
@@ -125,29 +122,27 @@ def run(args: argparse.Namespace) -> int:
         return _fail(str(error))
     if not frames:
         return _fail(f"{args.input}: no tracking frames")
-    torso_length: float | None = None
-    if args.height == AUTO_HEIGHT:
-        from footfall.client.calibration import measure_frames
-
+    if body_options.wants_measurement(args):
         try:
-            measurement = measure_frames(frames, config.ground_z)
-            config = dataclasses.replace(
-                config,
-                height_m=measurement.height_m,
-                torso_length_m=measurement.torso_length_m,
-            )
+            calibration = body_options.measure(args, frames, args.input, config.ground_z)
         except ValueError as error:
-            return _fail(f"--height auto: {error}")
-        torso_length = measurement.torso_length_m
-        print(f"footfall reconstruct: {measurement.describe()}", file=sys.stderr)
+            return _fail(f"measuring the operator: {error}")
+        config = config.with_profile(calibration.profile)
+        print(f"footfall reconstruct: {calibration.describe()}", file=sys.stderr)
+    else:
+        print(f"footfall reconstruct: body {config.profile.describe()}", file=sys.stderr)
+    try:
+        written = body_options.save_if_asked(args, config.profile)
+    except OSError as error:
+        return _fail(f"--save-profile: {error}")
+    if written:
+        print(f"footfall reconstruct: wrote {written}", file=sys.stderr)
     try:
         result = reconstruct(frames, config, ProgressBar(out.stem, enabled=not args.quiet))
     except ValueError as error:
         return _fail(str(error))
     save_result(out, result.skeleton, result.states, result.metrics)
-    metrics = json_ready(
-        {**result.metrics, "height_m": config.height_m, "torso_length_m": torso_length}
-    )
+    metrics = json_ready({**result.metrics, **config.profile.sizes()})
     text = json.dumps(metrics, indent=2, sort_keys=True)
     if args.metrics:
         path = Path(args.metrics)

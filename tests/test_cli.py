@@ -30,7 +30,7 @@ def test_help_shows_real_defaults_but_not_none_or_false(capsys):
     with pytest.raises(SystemExit):
         main(["reconstruct", "--help"])
     out = capsys.readouterr().out
-    assert "(default: 1.75)" in out
+    assert "(default: 100.0)" in out  # --rate
     assert "(default: None)" not in out
     assert "(default: False)" not in out
 

@@ -92,26 +92,30 @@ def _run_once(processes, source, *options, name):
 
 
 def test_once_stops_at_the_end_of_a_short_source(processes):
-    log = _run_once(processes, "synthetic:standing?duration=0.5", name="short")
+    log = _run_once(processes, "synthetic:standing?duration=0.5", "--height", "1.75", name="short")
     ticks = re.search(r"stopped after (\d+) ticks", log)
     assert ticks is not None and 50 <= int(ticks.group(1)) <= 51  # 0.5 s at 100 Hz
 
 
-def test_height_auto_measures_the_operator_before_the_avatar_starts(processes):
+def test_by_default_the_operator_is_measured_before_the_avatar_starts(processes):
     log = _run_once(
-        processes, "synthetic:standing?duration=1.5&height=1.6", "--height", "auto",
+        processes, "synthetic:standing?duration=1.5&height=1.6",
         "--calibration-s", "0.5", name="measured",
     )
-    assert "measuring the operator's size over 0.5 s" in log
-    size = re.search(r"operator's size: height (\d\.\d+) m .* from 51 upright of 51 samples", log)
+    assert "measuring the operator over 0.5 s" in log
+    size = re.search(
+        r"operator measured: height (\d\.\d+) m, torso (\d\.\d+) m, arm (\d\.\d+) m", log
+    )
     assert size is not None and 1.55 < float(size.group(1)) < 1.65
+    assert 0.45 < float(size.group(3)) < 0.75  # arms that reach the actor's hands
+    assert "from 51 upright of 51 samples" in log
     # the measured half second settles the avatar unpublished; the rest is published
     ticks = re.search(r"stopped after (\d+) ticks", log)
     assert ticks is not None and int(ticks.group(1)) == 151 - 51
-    assert log.index("operator's size") < log.index("publishing to")
+    assert log.index("operator measured") < log.index("publishing to")
 
 
-def test_height_auto_waits_for_an_upright_operator(processes, tmp_path):
+def test_the_measurement_waits_for_an_upright_operator(processes, tmp_path):
     from footfall.client.sources import load_recording
     from footfall.client.sources.csv import write_tracking_csv
 
@@ -124,9 +128,10 @@ def test_height_auto_waits_for_an_upright_operator(processes, tmp_path):
         name="late",
     )
     assert "still measuring: body size: 0 upright samples" in log
-    size = re.search(r"operator's size: height (\d\.\d+) m .* from (\d+) upright", log)
+    size = re.search(r"operator measured: height (\d\.\d+) m", log)
+    upright = re.search(r"from (\d+) upright", log)
     assert size is not None and 1.65 < float(size.group(1)) < 1.75
-    assert int(size.group(2)) >= 30
+    assert upright is not None and int(upright.group(1)) >= 30
     # a source that ends within the calibration: measured on what it gave
     log = _run_once(
         processes, str(tmp_path / "late.csv"), "--height", "auto", "--calibration-s", "5",
@@ -148,7 +153,7 @@ def test_height_auto_waits_for_an_upright_operator(processes, tmp_path):
     )
     assert client.wait(timeout=60) == 2
     log = processes.log(client)
-    assert "footfall client: --height auto: body size: 0 upright samples" in log
+    assert "footfall client: measuring the operator: body size: 0 upright samples" in log
     assert log.count("still measuring") == 1  # said once, not every 0.3 s
 
 
@@ -166,3 +171,37 @@ def test_balance_options_reach_the_avatar_config():
          "--standing-com", "waist", "--height", "1.6"]))
     assert (paper.landing_rule, paper.standing_com) == ("plan", "waist")
     assert (paper.user, paper.height_m) == ("ada", 1.6)
+
+
+def test_a_tpose_calibration_waits_for_the_tpose_and_logs_what_it_measured(processes, tmp_path):
+    import numpy as np
+    from operators import make_operator
+
+    from footfall.client.profile import load_profile
+    from footfall.client.sources.csv import write_tracking_csv
+
+    # one second of walking about with the arms down, then the T-pose
+    down = make_operator(1.85, arm_scale=1.05, duration_s=1.0, seed=4).recording
+    tpose = make_operator(1.85, arm_scale=1.05, pose="tpose", duration_s=3.0).recording
+    times = np.concatenate([down.times, tpose.times + down.times[-1] + 0.01])
+    positions = np.concatenate([down.positions, tpose.positions])
+    orientations = np.concatenate([down.orientations, tpose.orientations])
+    write_tracking_csv(tmp_path / "tpose.csv", times, positions, orientations)
+    profile = tmp_path / "bo.json"
+    log = _run_once(
+        processes, str(tmp_path / "tpose.csv"), "--calibrate", "tpose", "--calibration-s", "1",
+        "--save-profile", str(profile), name="tpose",
+    )
+    assert "stand upright with both arms straight out to the sides" in log
+    assert "still measuring: T-pose: 0 samples with both arms out" in log
+    arm = re.search(r"operator measured: height (\d\.\d+) m, torso \d\.\d+ m, arm (\d\.\d+) m", log)
+    assert arm is not None and float(arm.group(1)) == pytest.approx(1.85, rel=0.02)
+    saved = load_profile(profile)
+    assert float(arm.group(2)) == pytest.approx(saved.arm_length_m, abs=6e-4)
+    assert f"wrote the body profile to {profile}" in log
+    # the profile again: no measurement, published from the first frame
+    log = _run_once(processes, str(tmp_path / "tpose.csv"), "--profile", str(profile),
+                    name="again")
+    assert "body as given: height 1.8" in log and "measuring the operator" not in log
+    ticks = re.search(r"stopped after (\d+) ticks", log)
+    assert ticks is not None and int(ticks.group(1)) == len(times)

@@ -33,7 +33,7 @@ def test_eval_runs_experiments_and_clips_with_every_method(tmp_path, capsys):
     (data / "quiet.json").write_text(json.dumps({"kind": "b: standing", "steps_total": 0}))
     out = tmp_path / "eval"
     code = main(["eval", "--out", str(out), "--data", str(data), "--duration", "2",
-                 "--only", "ideal-double-loop", "double-loop-height", "quiet"])
+                 "--only", "ideal-double-loop", "double-loop-height", "quiet", "--height", "1.75"])
     assert code == 0
     document = json.loads((out / "results.json").read_text())
     names = [experiment["name"] for experiment in document["experiments"]]
@@ -53,18 +53,18 @@ def test_eval_runs_experiments_and_clips_with_every_method(tmp_path, capsys):
     assert "[1/12] ideal-double-loop cps [" in capsys.readouterr().err
 
 
-def test_eval_height_auto_measures_each_recording(tmp_path):
+def test_eval_measures_each_recording_by_default(tmp_path):
     from footfall.client.calibration import standing_waist_fraction
     from footfall.client.sources.synthetic import PELVIS_FRACTION
 
     data = _quiet_clip(tmp_path)
     out = tmp_path / "eval"
     code = main(["eval", "--out", str(out), "--data", str(data), "--duration", "2",
-                 "--only", "synthetic-standing", "quiet", "--methods", "cps", "--height", "auto",
+                 "--only", "synthetic-standing", "quiet", "--methods", "cps",
                  "--no-plots", "--quiet"])
     assert code == 0
     document = json.loads((out / "results.json").read_text())
-    assert document["avatar"]["height_m"] == "auto"
+    assert document["avatar"]["height_m"] == "measured"
     text = (out / "report.md").read_text()
     for experiment in document["experiments"]:
         body = experiment["body"]
@@ -72,6 +72,8 @@ def test_eval_height_auto_measures_each_recording(tmp_path):
         expected = PELVIS_FRACTION * 1.75 / standing_waist_fraction()
         assert body["height_m"] == pytest.approx(expected, rel=0.015)
         assert body["torso_length_m"] > 0.6
+        # the arms that reach this actor's hands from where the body carries its shoulders
+        assert 0.5 < body["arm_length_m"] < 0.8 and 0.25 < body["shoulder_width_m"] < 0.45
         assert f"| {experiment['name']} | {experiment['kind']} | " in text
         assert f" | {body['height_m']:.2f} | cps |" in text
 
@@ -183,11 +185,11 @@ def test_eval_runs_the_papers_configuration_on_request(tmp_path, capsys):
     out = tmp_path / "eval"
     code = main(["eval", "--out", str(out), "--duration", "8", "--only", "ideal-double-loop",
                  "--methods", "cps", "--no-plots", "--quiet",
-                 "--landing-rule", "plan", "--standing-com", "waist"])
+                 "--landing-rule", "plan", "--standing-com", "waist", "--height", "1.75"])
     assert code == 0
     document = json.loads((out / "results.json").read_text())
-    assert document["avatar"] == {"height_m": 1.75, "landing_rule": "plan",
-                                  "standing_com": "waist"}
+    assert document["avatar"] == {"height_m": 1.75, "profile": None, "calibrate": "auto",
+                                  "landing_rule": "plan", "standing_com": "waist"}
     run = document["experiments"][0]["runs"]["cps"]
     from footfall.client.avatar import AvatarConfig
     from footfall.evaluation.reconstruct import reconstruct

@@ -86,20 +86,22 @@ def test_bad_input_exits_2_with_a_message(tmp_path, monkeypatch, capsys, argumen
     assert "Traceback" not in error
 
 
-def test_height_auto_sizes_the_avatar_from_the_recording(tmp_path, capsys):
+def test_by_default_the_avatar_is_sized_from_the_recording(tmp_path, capsys):
     from footfall.client.calibration import standing_waist_fraction
     from footfall.client.sources.synthetic import PELVIS_FRACTION
 
     out, metrics = tmp_path / "run.npz", tmp_path / "metrics.json"
     assert main(["reconstruct", "synthetic:standing?height=1.6&duration=3", "--out", str(out),
-                 "--metrics", str(metrics), "--height", "auto", "--quiet"]) == 0
+                 "--metrics", str(metrics), "--quiet"]) == 0
     figures = json.loads(metrics.read_text())
     expected = PELVIS_FRACTION * 1.6 / standing_waist_fraction()
     assert figures["height_m"] == pytest.approx(expected, rel=0.015)
     assert 0.55 < figures["torso_length_m"] < 0.7
     assert load_result(out).skeleton.height_m == pytest.approx(figures["height_m"])
     error = capsys.readouterr().err
-    assert f"footfall reconstruct: height {figures['height_m']:.3f} m (waist " in error
+    assert f"footfall reconstruct: height {figures['height_m']:.3f} m, torso " in error
+    assert 0.45 < figures["arm_length_m"] < 0.75 and 0.25 < figures["shoulder_width_m"] < 0.45
+    assert figures["upper_body_error_p95_m"] < 0.02
     assert "from 301 upright of 301 samples" in error
     # a recording that never stands upright (the head tracker below the waist) is refused
     from footfall.client.sources import load_recording
@@ -111,13 +113,14 @@ def test_height_auto_sizes_the_avatar_from_the_recording(tmp_path, capsys):
     assert main(["reconstruct", str(tmp_path / "upside.csv"), "--out", str(out),
                  "--height", "auto", "--quiet"]) == 2
     assert capsys.readouterr().err.startswith(
-        "footfall reconstruct: --height auto: body size: 0 upright samples"
+        "footfall reconstruct: measuring the operator: body size: 0 upright samples"
     )
     # without auto, the height given and no fitted torso
     assert main(["reconstruct", "synthetic:standing?height=1.6&duration=1", "--out", str(out),
                  "--metrics", str(metrics), "--height", "1.6", "--quiet"]) == 0
     figures = json.loads(metrics.read_text())
     assert figures["height_m"] == 1.6 and figures["torso_length_m"] is None
+    assert figures["arm_length_m"] is None
 
 
 def test_help_explains_the_command(capsys):
@@ -180,3 +183,61 @@ def test_plots_draw_the_run_as_eval_does(tmp_path, capsys):
     assert main(["reconstruct", "synthetic:standing?duration=2", "--out",
                  str(tmp_path / "stand.npz"), "--plots", str(plots), "--quiet"]) == 0
     assert {path.name for path in plots.glob("stand_*")} == {"stand_zmp.png", "stand_stability.png"}
+
+
+def test_a_measured_body_is_saved_once_and_reused(tmp_path, capsys):
+    from operators import make_operator
+
+    from footfall.client.profile import VR_TRACKERS, load_profile
+
+    operator = make_operator(1.68, arm_scale=1.05, offsets=VR_TRACKERS, pose="tpose")
+    recording = operator.recording
+    clip = tmp_path / "ann.csv"
+    write_tracking_csv(clip, recording.times, recording.positions, recording.orientations)
+    out, metrics, profile = tmp_path / "run.npz", tmp_path / "m.json", tmp_path / "ann.json"
+    # worn VR kit in a file: the hand and belt offsets are given, the headset's measured
+    assert main(["reconstruct", str(clip), "--out", str(out), "--metrics", str(metrics),
+                 "--calibrate", "tpose", "--hand-offset", "0,0.07,-0.03",
+                 "--waist-offset=-0.10,0,0.08", "--save-profile", str(profile),
+                 "--quiet"]) == 0
+    error = capsys.readouterr().err
+    assert f"footfall reconstruct: wrote {profile}" in error
+    saved = load_profile(profile)
+    assert saved.height_m == pytest.approx(1.68, rel=0.02)
+    assert saved.arm_length_m == pytest.approx(operator.arm_length_m, rel=0.02)
+    assert np.allclose(saved.offsets.head_m, VR_TRACKERS.head_m, atol=0.01)
+    first = json.loads(metrics.read_text())
+    assert first["upper_body_error_p95_m"] < 0.02
+    # reused: no measurement, the same body
+    assert main(["reconstruct", str(clip), "--out", str(out), "--metrics", str(metrics),
+                 "--profile", str(profile), "--quiet"]) == 0
+    assert "footfall reconstruct: body height 1.6" in capsys.readouterr().err
+    again = json.loads(metrics.read_text())
+    for name in ("height_m", "torso_length_m", "arm_length_m", "shoulder_width_m"):
+        assert again[name] == pytest.approx(first[name], rel=1e-12)
+    assert again["upper_body_error_p95_m"] == pytest.approx(first["upper_body_error_p95_m"])
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        (["--profile", "missing.json"], "footfall reconstruct: missing.json: cannot read"),
+        (["--profile", "PROFILE", "--height", "1.7"],
+         "footfall reconstruct: --profile and --height: give one"),
+        (["--head-offset", "0,0"], "argument --head-offset: expected X,Y,Z in m"),
+        (["--calibrate", "star"], "argument --calibrate: invalid choice: 'star'"),
+        (["--mass", "5"], "mass_kg: expected a number in [10, 300], got 5.0"),
+    ],
+)
+def test_bad_body_options_get_one_line(tmp_path, capsys, arguments, message):
+    profile = tmp_path / "p.json"
+    profile.write_text('{"format": "footfall-profile", "version": 1, "height_m": 1.7}')
+    arguments = [str(profile) if a == "PROFILE" else a for a in arguments]
+    try:
+        code = main(["reconstruct", "synthetic:standing?duration=1", "--out",
+                     str(tmp_path / "r.npz"), "--quiet", *arguments])
+    except SystemExit as error:
+        code = error.code
+    assert code == 2
+    error = capsys.readouterr().err
+    assert message in error and "Traceback" not in error
