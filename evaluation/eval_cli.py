@@ -148,7 +148,7 @@ def _avatar_config(args: argparse.Namespace, method: str, body: BodyProfile) -> 
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``footfall eval``; returns the exit code (2 on bad input)."""
+    """Run ``footfall eval``; 0, 1 when some recordings could not be read, 2 on bad input."""
     from footfall.client.sources import open_source
     from footfall.evaluation.reconstruct import reconstruct
 
@@ -169,8 +169,16 @@ def run(args: argparse.Namespace) -> int:
             names = ", ".join(experiment.name for experiment in experiments)
             return _fail(f"--only: unknown experiment {', '.join(unknown)} (choose from {names})")
         experiments = [experiment for experiment in experiments if experiment.name in args.only]
+    if args.profile is not None:
+        from footfall.client import body_options
+
+        try:
+            body_options.given_profile(args, "")
+        except ValueError as error:
+            return _fail(str(error))
     out.mkdir(parents=True, exist_ok=True)
     seeded = [experiment for experiment in experiments if _synthetic(experiment)]
+    skipped: list[dict[str, str]] = []
     total = (len(experiments) + (args.seeds - 1) * len(seeded)) * len(args.methods)
     results: list[dict[str, object]] = []
     started = time.perf_counter()
@@ -182,7 +190,11 @@ def run(args: argparse.Namespace) -> int:
             source.close()
             body = body_profile(args, frames, experiment.spec)
         except ValueError as error:
-            return _fail(f"{experiment.name}: {error}")
+            # one unreadable clip costs only itself: reported, skipped, the rest evaluated
+            print(f"footfall eval: skipping {experiment.name}: {error}", file=sys.stderr)
+            skipped.append({"name": experiment.name, "spec": experiment.spec, "reason": str(error)})
+            done += len(args.methods) * (args.seeds if _synthetic(experiment) else 1)
+            continue
         traces: dict[str, Trace] = {}
         runs: dict[str, dict[str, float | None]] = {}
         for method in args.methods:
@@ -249,12 +261,16 @@ def run(args: argparse.Namespace) -> int:
             "step_count_ratio": list(STEP_RATIO_RANGE),
         },
         "experiments": results,
+        "skipped": skipped,
     }
     (out / "results.json").write_text(json.dumps(document, indent=2) + "\n")
-    (out / "report.md").write_text(
-        report(results, args.methods, landing_rule=args.landing_rule,
-               standing_com=args.standing_com)
-    )
+    text = report(results, args.methods, landing_rule=args.landing_rule,
+                  standing_com=args.standing_com)
+    if skipped:
+        text += "\n## Skipped recordings\n\n" + "".join(
+            f"- `{entry['name']}` ({entry['spec']}): {entry['reason']}\n" for entry in skipped
+        )
+    (out / "report.md").write_text(text)
     if not args.no_plots and results:
         from footfall.evaluation.eval_plots import plot_likeness_summary, plot_summary
 
@@ -269,6 +285,13 @@ def run(args: argparse.Namespace) -> int:
             print(fit_table(results), end="")
     if not args.quiet:
         print(f"wrote {out / 'results.json'}, {out / 'report.md'} and plots", file=sys.stderr)
+    if skipped:
+        print(
+            f"footfall eval: {len(skipped)} of {len(experiments)} recordings skipped "
+            f"({', '.join(entry['name'] for entry in skipped)}); see results.json",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 

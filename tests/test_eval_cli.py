@@ -244,3 +244,23 @@ def test_eval_scores_likeness_to_recorded_feet_for_every_method(tmp_path, capsys
         assert f"| {method} |" in printed
     for name in ("walk_footsteps.png", "likeness.png"):
         assert (out / name).stat().st_size > 1000
+
+
+def test_an_unreadable_clip_is_reported_and_skipped_the_rest_evaluated(tmp_path, capsys):
+    data = _quiet_clip(tmp_path)
+    (data / "broken.csv").write_text("t,head_x\n0.0,zero\n")
+    out = tmp_path / "eval"
+    code = main(["eval", "--out", str(out), "--data", str(data), "--methods", "cps",
+                 "--only", "broken", "quiet", "--no-plots", "--quiet"])
+    assert code == 1
+    document = json.loads((out / "results.json").read_text())
+    assert [experiment["name"] for experiment in document["experiments"]] == ["quiet"]
+    assert [entry["name"] for entry in document["skipped"]] == ["broken"]
+    error = capsys.readouterr().err
+    assert "footfall eval: skipping broken: " in error
+    assert "1 of 2 recordings skipped (broken)" in error
+    assert "## Skipped recordings" in (out / "report.md").read_text()
+    # a bad profile is refused before anything runs
+    (tmp_path / "p.json").write_text("[]")
+    assert main(["eval", "--out", str(out), "--profile", str(tmp_path / "p.json")]) == 2
+    assert "not a footfall profile" in capsys.readouterr().err

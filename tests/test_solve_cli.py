@@ -24,7 +24,7 @@ def test_solves_a_cps_file_in_a_real_subprocess(shared_data, tmp_path):
         timeout=120,
     )
     assert result.returncode == 0, result.stderr
-    assert "24 problems (17 optimal, 7 infeasible) with backend fast" in result.stderr
+    assert "24 problems (17 optimal, 7 infeasible, 0 invalid) with backend fast" in result.stderr
     records = json.loads(out.read_text())
     instances = json.loads(source.read_text())["instances"]
     assert [record["id"] for record in records] == [instance["id"] for instance in instances]
@@ -63,15 +63,9 @@ def test_solves_a_plain_list_with_each_backend(tmp_path, capsys, backend):
         ('{"a": 1}', "expected an object with 'instances' or a list of params objects"),
         ('"text"', "expected an object with 'instances' or a list of params objects, got str"),
         ('{"instances": 3}', "'instances' must be a list, got int"),
-        ('{"instances": [{"id": "x"}]}', "instance 0 must be an object with 'params'"),
-        (
-            json.dumps({"instances": [{"id": "p", "params": {**PARAMS, "z_f": -1}}]}),
-            "problem 0 (id 'p'): z_f must be > 0, got -1.0",
-        ),
-        (json.dumps([PARAMS, {**PARAMS, "delta": [0.5]}]), "problem 1 (id 1): delta must have"),
     ],
 )
-def test_malformed_files_exit_2_with_a_message(tmp_path, capsys, content, message):
+def test_unreadable_files_exit_2_with_a_message(tmp_path, capsys, content, message):
     source = tmp_path / "bad.json"
     source.write_text(content)
     assert main(["solve", str(source), "--out", str(tmp_path / "out.json")]) == 2
@@ -80,6 +74,42 @@ def test_malformed_files_exit_2_with_a_message(tmp_path, capsys, content, messag
     assert message in error
     assert "Traceback" not in error
     assert not (tmp_path / "out.json").exists()
+
+
+@pytest.mark.parametrize(
+    ("bad", "reason"),
+    [
+        ({"id": "x"}, "instance 1 must be an object with 'params'"),
+        ({"id": "p", "params": {**PARAMS, "z_f": -1}}, "problem 1 (id 'p'): z_f must be > 0"),
+        ({"id": "w", "params": {**PARAMS, "omega_i_min": 5.0, "omega_i_max": 1.0}},
+         "problem 1 (id 'w'): "),
+        ({"id": "d", "params": {**PARAMS, "delta": [0.5]}}, "problem 1 (id 'd'): delta must have"),
+    ],
+)
+def test_one_bad_problem_is_invalid_and_the_others_are_solved(tmp_path, capsys, bad, reason):
+    good = [{"id": f"g{k}", "params": PARAMS} for k in range(3)]
+    source = tmp_path / "mixed.json"
+    source.write_text(json.dumps({"instances": [good[0], bad, *good[1:]]}))
+    out = tmp_path / "out.json"
+    assert main(["solve", str(source), "--out", str(out)]) == 1
+    records = json.loads(out.read_text())
+    assert [record["id"] for record in records] == ["g0", bad.get("id"), "g1", "g2"]
+    assert records[1]["status"] == "invalid" and reason in records[1]["reason"]
+    assert records[1]["phi"] is None
+    expected = main(["solve", str(_write(tmp_path, [PARAMS])), "--out", str(tmp_path / "one")])
+    assert expected == 0
+    alone = json.loads((tmp_path / "one").read_text())[0]
+    for record in (records[0], records[2], records[3]):
+        assert record["status"] == alone["status"] and record["phi"] == alone["phi"]
+    error = capsys.readouterr().err
+    assert "footfall solve: invalid: " + reason in error
+    assert "4 problems (3 optimal, 0 infeasible, 1 invalid)" in error
+
+
+def _write(tmp_path, problems):
+    path = tmp_path / "problems.json"
+    path.write_text(json.dumps(problems))
+    return path
 
 
 def test_missing_file_and_unwritable_output_exit_2(tmp_path, capsys):
