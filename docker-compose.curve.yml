@@ -2,15 +2,17 @@
 #
 #   docker-compose -f docker-compose.yml -f docker-compose.curve.yml up -d
 #
-# A one-shot `keys` service runs `footfall keys /keys` into the `keys` volume
-# (existing keys are kept, so the server's identity survives restarts): the
-# server's pair, one client pair and authorized/ (the client keys the server
-# accepts). The server then admits only allow-listed clients; the viewer and
-# the healthchecks need the server's public key. To probe from the host:
+# A one-shot `keys` service runs `footfall keys /keys --client ada ...` into the
+# `keys` volume (existing keys are kept, so the server's identity survives
+# restarts): the server's pair, one pair per operator, each allow-listed in
+# authorized/ and speaking for that user only, and the `viewer` pair in
+# authorized-viewers/ for the viewer and the healthchecks (operator motion is
+# personal data: an unlisted viewer gets nothing). To probe from the host:
 #   mkdir -p footfall-keys
-#   docker cp "$(docker-compose ps -q server)":/keys/server.key footfall-keys/
+#   for f in server.key viewer.key viewer.key_secret; do
+#     docker cp "$(docker-compose ps -q server)":/keys/$f footfall-keys/; done
 #   footfall probe --curve footfall-keys --json
-# Clients on other machines get server.key and a client pair of their own
+# Operators on other machines get server.key and a pair of their own
 # (`footfall keys DIR --client NAME`, its NAME.key copied into authorized/).
 
 x-curve-client: &curve-client
@@ -24,7 +26,7 @@ x-curve-client: &curve-client
 services:
   keys:
     image: ${FOOTFALL_IMAGE:-footfall:local}
-    command: ["keys", "/keys"]
+    command: ["keys", "/keys", "--client", "ada", "--client", "ben", "--client", "cleo"]
     network_mode: none
     restart: "no"
     volumes: ["keys:/keys"]

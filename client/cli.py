@@ -108,9 +108,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--key",
-        default="client",
+        default=None,
         metavar="NAME",
-        help="client pair NAME.key_secret in the --curve folder (footfall keys --client NAME)",
+        help="client pair NAME.key_secret in the --curve folder (footfall keys DIR --client "
+        "NAME); default: the --user name. A key speaks for the user it was made for only",
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of synthetic motions")
     parser.add_argument(
@@ -242,7 +243,9 @@ def run(args: argparse.Namespace) -> int:
         logger.info("wrote the body profile to %s", written)
     try:
         avatar = Avatar(config)
-        publisher = Publisher(address, avatar.skeleton, args.curve, key_name=args.key)
+        publisher = Publisher(
+            address, avatar.skeleton, args.curve, key_name=args.key or config.user
+        )
     except ValueError as error:
         source.close()
         print(f"footfall client: {error}", file=sys.stderr)

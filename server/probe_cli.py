@@ -50,6 +50,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="DIR",
         help="footfall keys folder with server.key, for a CURVE server (none: no CURVE)",
     )
+    parser.add_argument(
+        "--key",
+        default=transport.DEFAULT_VIEWER_KEY,
+        metavar="NAME",
+        help="viewer pair NAME.key_secret in the --curve folder, allow-listed in its "
+        "authorized-viewers/ (footfall keys DIR --viewer NAME; default: viewer)",
+    )
 
 
 def query(
@@ -57,15 +64,20 @@ def query(
     timeout_s: float = 2.0,
     curve_dir: Path | None = None,
     context: zmq.Context | None = None,
+    key_name: str = transport.DEFAULT_VIEWER_KEY,
 ) -> pb.ProbeReply | None:
-    """One probe request to the control socket; ``None`` when no reply in time."""
+    """One probe request to the control socket; ``None`` when no reply in time.
+
+    With ``curve_dir``, the probe presents the viewer pair ``key_name`` (a key
+    not in the server's ``authorized-viewers/`` gets no reply).
+    """
     context = context or zmq.Context.instance()
     socket = context.socket(zmq.DEALER)
     socket.setsockopt(zmq.LINGER, 0)
     try:
         if curve_dir is not None:
             transport.apply_client_curve(
-                socket, transport.load_client_keys(curve_dir, ephemeral=True)
+                socket, transport.load_client_keys(curve_dir, key_name)
             )
         transport.prepare_socket(socket, address.control)
         socket.connect(address.control)
@@ -88,6 +100,7 @@ def end_to_end_latency_ms(
     seconds: float,
     curve_dir: Path | None = None,
     context: zmq.Context | None = None,
+    key_name: str = transport.DEFAULT_VIEWER_KEY,
 ) -> np.ndarray:
     """Client send to probe receipt, in ms, of every state seen during ``seconds``."""
     context = context or zmq.Context.instance()
@@ -98,7 +111,7 @@ def end_to_end_latency_ms(
     try:
         if curve_dir is not None:
             transport.apply_client_curve(
-                socket, transport.load_client_keys(curve_dir, ephemeral=True)
+                socket, transport.load_client_keys(curve_dir, key_name)
             )
         socket.setsockopt(zmq.SUBSCRIBE, transport.UPDATE_TOPIC)
         transport.prepare_socket(socket, address.scene)
@@ -201,7 +214,7 @@ def run(args: argparse.Namespace) -> int:
                 "--seconds must be finite and >= 0 and --timeout finite and > 0, got "
                 f"{args.seconds}, {args.timeout}"
             )
-        reply = query(address, args.timeout, args.curve)
+        reply = query(address, args.timeout, args.curve, key_name=args.key)
     except ValueError as error:
         print(f"footfall probe: {error}", file=sys.stderr)
         return 2
@@ -211,7 +224,11 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 1
-    latencies = end_to_end_latency_ms(address, args.seconds, args.curve) if args.seconds else None
+    latencies = (
+        end_to_end_latency_ms(address, args.seconds, args.curve, key_name=args.key)
+        if args.seconds
+        else None
+    )
     data = report(reply, latencies if latencies is not None else np.zeros(0), address.ingest)
     print(json.dumps(data, indent=2) if args.json else _text(data))
     return 0

@@ -168,6 +168,9 @@ class MasterServer:
         self.stop_event = threading.Event()
         self._started_s = time.monotonic()
         self._authenticator: ThreadAuthenticator | None = None
+        self._allow_list: transport.AllowList | None = None
+        self._speakers: dict[str, str] = {}
+        """With CURVE: an operator key (z85 text, ZeroMQ's User-Id) -> the user it speaks for."""
         self.recorder: SceneRecorder | None = None
         try:
             self._open(config)
@@ -179,7 +182,10 @@ class MasterServer:
         """Keys, sockets, binds and the recording (``close`` releases whatever exists)."""
         keys = transport.load_server_keys(config.curve_dir) if config.curve_dir else None
         if keys is not None:
-            self._authenticator = transport.start_authenticator(self.context, keys)
+            self._authenticator, self._allow_list = transport.start_authenticator(
+                self.context, keys
+            )
+            self._speakers = {key.decode(): name for key, name in keys.operators.items()}
         self.ingest = self._socket(zmq.ROUTER, keys, transport.CLIENTS_DOMAIN)
         self.ingest.setsockopt(zmq.MAXMSGSIZE, transport.TRANSPORT_MAX_MESSAGE_BYTES)
         self.ingest.setsockopt(zmq.RCVHWM, 100_000)
@@ -229,11 +235,15 @@ class MasterServer:
         except zmq.ZMQError:
             pass  # the client is gone or not reading: nothing to do
 
-    def _screen(self, frames: list[bytes], now_s: float) -> StateNumbers | None:
+    def _screen(
+        self, frames: list[bytes], now_s: float, speaker: str | None = None
+    ) -> StateNumbers | None:
         """First phase for one ingest message: everything but the array numbers.
 
         Skeletons and heartbeats are handled here and then; a state that
         passes its structural checks is returned for the batched numbers check.
+        With CURVE, ``speaker`` is the user the sending key speaks for: a
+        message for any other user is refused as ``impersonation``.
         """
         identity = frames[0]
         if len(frames) != 2:
@@ -258,6 +268,13 @@ class MasterServer:
             self._reject(identity, identity, Verdict("malformed", str(error)[:200]), notify=False)
             return None
         kind = message.WhichOneof("body")
+        if self.curve and kind in ("state", "skeleton", "heartbeat"):
+            user = getattr(message, kind).user
+            if user != speaker:
+                detail = f"the key of {speaker!r} sent a {kind} for {user!r}"
+                self._reject(identity, _source(identity, speaker or "?"),
+                             Verdict("impersonation", detail), notify=True)
+                return None
         if kind == "state":
             state = message.state
             known = self.scene.avatars.get(state.user)
@@ -286,7 +303,9 @@ class MasterServer:
             self._reject(identity, identity, verdict, notify=False)
         return None
 
-    def handle_frames(self, frames: list[bytes], now_s: float, wall_s: float) -> bytes | None:
+    def handle_frames(
+        self, frames: list[bytes], now_s: float, wall_s: float, speaker: str | None = None
+    ) -> bytes | None:
         """Handle one ingest message; the encoded state to forward, if accepted.
 
         (The loop does the same for a whole drained batch, with one numbers
@@ -296,8 +315,9 @@ class MasterServer:
             frames: ``[identity, payload]`` as received from the ROUTER.
             now_s: Monotonic time, in s.
             wall_s: Wall-clock time, in s.
+            speaker: With CURVE, the user the sending key speaks for.
         """
-        numbers = self._screen(frames, now_s)
+        numbers = self._screen(frames, now_s, speaker)
         if numbers is None:
             return None
         verdict = check_numbers([numbers], self.config.limits)[0]
@@ -381,16 +401,23 @@ class MasterServer:
     def _drain_ingest(self, pending: list[bytes]) -> None:
         screened: list[tuple[bytes, StateNumbers, float]] = []
         receive, more = self.ingest.recv, self.ingest.get
+        curve, speakers = self.curve, self._speakers
+        speaker: str | None = None
         for _ in range(_DRAIN_LIMIT):
             try:  # recv_multipart, without its per-frame enum conversions
-                frames = [receive(_NOBLOCK)]
+                if curve:  # the frame's metadata names the key that sent it
+                    frame = receive(_NOBLOCK, copy=False)
+                    speaker = speakers.get(str(frame.get("User-Id")))
+                    frames = [frame.bytes]
+                else:
+                    frames = [receive(_NOBLOCK)]
             except zmq.Again:
                 break
             while more(_RCVMORE):
                 frames.append(receive(_NOBLOCK))
             wall_s = time.time()
             try:
-                numbers = self._screen(frames, time.monotonic())
+                numbers = self._screen(frames, time.monotonic(), speaker)
             except Exception:  # a bug must not let one message take the server down
                 self._internal_error(frames[0])
                 continue
@@ -461,6 +488,13 @@ class MasterServer:
             )
         for reason, count in self.rejections.counts.items():
             reply.rejected[reason] = count
+        if self._allow_list is not None:  # refused by CURVE before any message
+            for reason, count in (
+                ("client_refused", self._allow_list.refused_clients),
+                ("viewer_refused", self._allow_list.refused_viewers),
+            ):
+                if count:
+                    reply.rejected[reason] = count
         return reply
 
     def _drain_control(self) -> None:

@@ -44,11 +44,12 @@ class SceneSubscriber:
         address: Scene endpoint ``tcp://HOST:PORT`` (the server's base port
             + 1), or a ``HOST[:BASEPORT]`` server spec; ``None`` is this
             machine's default server.
-        curve_dir: ``footfall keys`` folder holding ``server.key`` (and
-            optionally ``client.key_secret``); ``None`` for a server without CURVE.
+        curve_dir: ``footfall keys`` folder holding ``server.key`` and the viewer
+            pair ``key_name``; ``None`` for a server without CURVE.
         updates: Also merge the server's update batches (lowest latency, more
             CPU); by default only the fixed-rate full scenes.
         context: ZeroMQ context (the process-wide instance when ``None``).
+        key_name: The viewer pair to present (``footfall keys DIR --viewer NAME``).
 
     Raises:
         ValueError: For a malformed address or an unusable CURVE folder.
@@ -61,10 +62,11 @@ class SceneSubscriber:
         *,
         updates: bool = False,
         context: zmq.Context | None = None,
+        key_name: str = transport.DEFAULT_VIEWER_KEY,
     ) -> None:
         self.address = transport.parse_scene_address(address)
         keys = None if curve_dir is None else transport.load_client_keys(
-            Path(curve_dir), ephemeral=True
+            Path(curve_dir), key_name
         )
         self._socket = (context or zmq.Context.instance()).socket(zmq.SUB)
         self._socket.setsockopt(zmq.LINGER, 0)

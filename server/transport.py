@@ -22,10 +22,15 @@ meet without flags.
 
 CURVE (``footfall keys DIR``, then ``--curve DIR`` everywhere): ``DIR`` holds
 ``server.key`` / ``server.key_secret`` (the server's pair; the public half goes
-to every client and viewer), ``client.key`` / ``client.key_secret`` (a client
-pair) and ``authorized/`` (public keys the server accepts on the ingest socket).
-The scene and control sockets are encrypted and need the server's public key,
-but accept any client key: reading the scene is not publishing an avatar.
+to every client and viewer), one pair per operator (``NAME.key`` /
+``NAME.key_secret``, ``footfall keys DIR --client NAME``) and per viewer
+(``--viewer NAME``), ``authorized/`` (the operators' public keys the server
+accepts on the ingest socket) and ``authorized-viewers/`` (the viewers' and
+probes' keys it accepts on the scene and control sockets). Each key of
+``authorized/`` speaks for one operator, the name of its file: a state,
+skeleton or heartbeat for another user from that key is refused
+(``impersonation``). Operator motion is personal data, so a viewer whose key
+is not in ``authorized-viewers/`` gets nothing.
 """
 
 from __future__ import annotations
@@ -63,11 +68,14 @@ SERVER_SECRET_KEY = "server.key_secret"
 CLIENT_PUBLIC_KEY = "client.key"
 CLIENT_SECRET_KEY = "client.key_secret"
 AUTHORIZED_DIR = "authorized"
+AUTHORIZED_VIEWERS_DIR = "authorized-viewers"
+DEFAULT_VIEWER_KEY = "viewer"
+"""The viewer pair ``footfall keys`` makes by default, and viewers and probes use."""
 
 CLIENTS_DOMAIN = "footfall-clients"
 """ZAP domain of the ingest socket: client keys must be in ``authorized/``."""
 VIEWERS_DOMAIN = "footfall-viewers"
-"""ZAP domain of the scene and control sockets: any key that knows the server's."""
+"""ZAP domain of the scene and control sockets: keys must be in ``authorized-viewers/``."""
 
 logger = logging.getLogger(__name__)
 
@@ -177,11 +185,24 @@ def parse_scene_address(spec: str | None) -> str:
 
 @dataclass(frozen=True)
 class ServerKeys:
-    """A server's CURVE pair (z85) and the client public keys it accepts."""
+    """A server's CURVE pair (z85) and the keys it accepts, each with its name.
+
+    Attributes:
+        public: The server's public key, z85.
+        secret: The server's secret key, z85.
+        operators: Operator public key (z85) -> the user name it speaks for.
+        viewers: Viewer public key (z85) -> its name.
+    """
 
     public: bytes
     secret: bytes
-    authorized: frozenset[bytes]
+    operators: dict[bytes, str]
+    viewers: dict[bytes, str]
+
+    @property
+    def authorized(self) -> frozenset[bytes]:
+        """The operators' public keys."""
+        return frozenset(self.operators)
 
 
 @dataclass(frozen=True)
@@ -193,42 +214,74 @@ class ClientKeys:
     secret: bytes
 
 
-def make_keys(directory: Path, clients: tuple[str, ...] = ("client",)) -> list[Path]:
-    """Create a server pair, client pairs and the ``authorized/`` allow-list.
+def _check_names(kind: str, names: tuple[str, ...]) -> None:
+    for name in names:
+        if not name or "/" in name or name.startswith(".") or name == "server":
+            raise ValueError(f"{kind}: expected plain names other than 'server', got {name!r}")
+
+
+def make_keys(
+    directory: Path,
+    clients: tuple[str, ...] = ("client",),
+    viewers: tuple[str, ...] = (DEFAULT_VIEWER_KEY,),
+) -> list[Path]:
+    """Create a server pair, operator and viewer pairs, and their allow-lists.
 
     Existing files are kept (the server pair is never overwritten, so clients
     already given ``server.key`` keep working); missing ones are created.
 
     Args:
         directory: Folder to fill (created when missing).
-        clients: Names of the client pairs; ``"client"`` makes ``client.key``
-            and ``client.key_secret``, any other name ``NAME.key``...
+        clients: Operators: each ``NAME`` makes ``NAME.key`` / ``NAME.key_secret``,
+            a key that speaks for the user ``NAME`` only, in ``authorized/``.
+        viewers: Viewers and probes: each ``NAME`` pair, in ``authorized-viewers/``.
 
     Returns:
         The files created.
+
+    Raises:
+        ValueError: no operator, a name that is not a plain file name, the
+            name ``server``, or a name given as both operator and viewer.
     """
     if not clients:
         raise ValueError("clients: expected at least one client name, got none")
-    for name in clients:
-        if not name or "/" in name or name.startswith(".") or name == "server":
-            raise ValueError(f"clients: expected plain names other than 'server', got {name!r}")
+    _check_names("clients", clients)
+    _check_names("viewers", viewers)
+    both = sorted(set(clients) & set(viewers))
+    if both:
+        raise ValueError(f"viewers: {both[0]!r} is already an operator's key")
     directory.mkdir(parents=True, exist_ok=True)
-    authorized = directory / AUTHORIZED_DIR
-    authorized.mkdir(exist_ok=True)
+    folders = {AUTHORIZED_DIR: clients, AUTHORIZED_VIEWERS_DIR: viewers}
     created: list[Path] = []
-    for name in ("server", *clients):
+    for folder in folders:
+        (directory / folder).mkdir(exist_ok=True)
+    for name in ("server", *clients, *viewers):
         public = directory / f"{name}.key"
         secret = directory / f"{name}.key_secret"
         if not secret.exists():
             public_path, secret_path = zmq.auth.create_certificates(str(directory), name)
             Path(secret_path).chmod(0o600)  # the secret half is for its owner only
             created += [Path(public_path), Path(secret_path)]
-        if name != "server":
-            allowed = authorized / f"{name}.key"
-            if not allowed.exists():
+        for folder, names in folders.items():
+            allowed = directory / folder / f"{name}.key"
+            if name in names and not allowed.exists():
                 shutil.copyfile(public, allowed)
                 created.append(allowed)
     return created
+
+
+def _named_keys(folder: Path) -> dict[bytes, str]:
+    """Public key (z85) -> name (the file's stem) of every ``*.key`` in ``folder``."""
+    keys: dict[bytes, str] = {}
+    for path in sorted(folder.glob("*.key")):
+        public, _ = _read_pair(path)
+        if public in keys:
+            raise ValueError(
+                f"curve: {path} holds the same key as {folder / (keys[public] + '.key')}: "
+                "one key speaks for one name"
+            )
+        keys[public] = path.stem
+    return keys
 
 
 def _read_pair(path: Path) -> tuple[bytes, bytes]:
@@ -244,36 +297,48 @@ def _read_pair(path: Path) -> tuple[bytes, bytes]:
 
 
 def load_server_keys(directory: Path) -> ServerKeys:
-    """The server pair and the allow-list of ``directory`` (``footfall keys`` layout).
+    """The server pair and the named allow-lists of ``directory`` (``footfall keys`` layout).
 
     Raises:
-        ValueError: When ``server.key_secret`` is missing or unreadable, or
-            ``authorized/`` is missing.
+        ValueError: When ``server.key_secret`` is missing or unreadable,
+            ``authorized/`` or ``authorized-viewers/`` is missing, or one key
+            is in a folder twice under two names.
     """
     public, secret = _read_pair(directory / SERVER_SECRET_KEY)
     if not secret:
         raise ValueError(f"curve: {directory / SERVER_SECRET_KEY} holds no secret key")
-    authorized_dir = directory / AUTHORIZED_DIR
-    if not authorized_dir.is_dir():
-        raise ValueError(f"curve: expected the allow-list folder {authorized_dir}, not found")
-    authorized = frozenset(zmq.auth.load_certificates(str(authorized_dir)))
-    return ServerKeys(public=public, secret=secret, authorized=authorized)
+    folders = {}
+    for name in (AUTHORIZED_DIR, AUTHORIZED_VIEWERS_DIR):
+        folder = directory / name
+        if not folder.is_dir():
+            raise ValueError(
+                f"curve: expected the allow-list folder {folder}, not found "
+                f"(footfall keys {directory} makes it and keeps the existing keys)"
+            )
+        folders[name] = _named_keys(folder)
+    return ServerKeys(
+        public=public,
+        secret=secret,
+        operators=folders[AUTHORIZED_DIR],
+        viewers=folders[AUTHORIZED_VIEWERS_DIR],
+    )
 
 
 def load_client_keys(
     directory: Path, name: str = "client", *, ephemeral: bool = False
 ) -> ClientKeys:
-    """The server's public key and a client pair from ``directory``.
+    """The server's public key and a client (or viewer) pair from ``directory``.
 
     Args:
         directory: Folder holding ``server.key`` and ``NAME.key_secret``.
-        name: Client pair name.
-        ephemeral: When the client pair is missing, make a throwaway one
-            (viewers and probes: the scene socket accepts any client key).
+        name: Pair name: an operator's (``footfall keys --client NAME``) or a
+            viewer's (``--viewer NAME``).
+        ephemeral: When the pair is missing, make a throwaway one (a server
+            refuses it; for tests of exactly that).
 
     Raises:
-        ValueError: When ``server.key`` is missing, or the client pair is
-            missing and ``ephemeral`` is false.
+        ValueError: When ``server.key`` is missing, or the pair is missing and
+            ``ephemeral`` is false.
     """
     server_public, _ = _read_pair(directory / SERVER_PUBLIC_KEY)
     secret_path = directory / f"{name}.key_secret"
@@ -282,7 +347,10 @@ def load_client_keys(
         if secret:
             return ClientKeys(server_public=server_public, public=public, secret=secret)
     if not ephemeral:
-        raise ValueError(f"curve: expected the client key {secret_path}, which does not exist")
+        raise ValueError(
+            f"curve: expected the key {secret_path}, which does not exist (footfall keys "
+            f"{directory} --client {name} for an operator, --viewer {name} for a viewer)"
+        )
     public, secret = zmq.curve_keypair()
     return ClientKeys(server_public=server_public, public=public, secret=secret)
 
@@ -302,35 +370,52 @@ def apply_server_curve(socket: zmq.Socket, keys: ServerKeys, domain: str) -> Non
     socket.curve_server = True
 
 
-class _AllowList:
-    """ZAP credentials provider: the allow-list on the clients domain, anyone else."""
+class AllowList:
+    """ZAP credentials provider: operators on the clients domain, viewers on the viewers'.
 
-    def __init__(self, authorized: frozenset[bytes]) -> None:
-        self.authorized = authorized
+    Counts what it refuses (``refused_clients``, ``refused_viewers``, read by
+    the server's probe reply) and logs each refused key once.
+    """
+
+    def __init__(self, keys: ServerKeys) -> None:
+        self.operators = frozenset(keys.operators)
+        self.viewers = frozenset(keys.viewers)
         self.refused: set[bytes] = set()
+        self.refused_clients = 0
+        self.refused_viewers = 0
 
     def callback(self, domain: str, key: bytes) -> bool:
-        if domain == VIEWERS_DOMAIN:
+        """Whether the public ``key`` (z85) may connect to a socket of ZAP ``domain``."""
+        if domain == CLIENTS_DOMAIN and key in self.operators:
             return True
-        if domain == CLIENTS_DOMAIN and key in self.authorized:
+        if domain == VIEWERS_DOMAIN and key in self.viewers:
             return True
+        viewer = domain == VIEWERS_DOMAIN
+        if viewer:
+            self.refused_viewers += 1
+        else:
+            self.refused_clients += 1
         if key not in self.refused and len(self.refused) < 10_000:
             self.refused.add(key)
             logger.warning(
-                "CURVE: refused a client whose public key %s is not in the allow-list",
+                "CURVE: refused a %s whose public key %s is not in %s/",
+                "viewer" if viewer else "client",
                 key.decode(errors="replace"),
+                AUTHORIZED_VIEWERS_DIR if viewer else AUTHORIZED_DIR,
             )
         return False
 
 
-def start_authenticator(context: zmq.Context, keys: ServerKeys) -> ThreadAuthenticator:
-    """Start the ZAP handler of a CURVE server (stop it with ``.stop()``)."""
+def start_authenticator(
+    context: zmq.Context, keys: ServerKeys
+) -> tuple[ThreadAuthenticator, AllowList]:
+    """Start the ZAP handler of a CURVE server (stop it with ``.stop()``) and its allow-list."""
     authenticator = ThreadAuthenticator(context, log=logging.getLogger(__name__ + ".zap"))
     authenticator.start()
-    provider = _AllowList(keys.authorized)
+    provider = AllowList(keys)
     authenticator.configure_curve_callback(CLIENTS_DOMAIN, credentials_provider=provider)
     authenticator.configure_curve_callback(VIEWERS_DOMAIN, credentials_provider=provider)
-    return authenticator
+    return authenticator, provider
 
 
 UNAUTHENTICATED_WARNING = (

@@ -11,14 +11,37 @@ def test_make_keys_then_load_them(tmp_path):
     bob = transport.load_client_keys(tmp_path, "bob")
     assert client.server_public == server.public
     assert server.authorized == {client.public, bob.public}
+    # each key speaks for the name it was made for; the default viewer pair is listed apart
+    assert server.operators == {client.public: "client", bob.public: "bob"}
+    viewer = transport.load_client_keys(tmp_path, "viewer")
+    assert server.viewers == {viewer.public: "viewer"}
     assert transport.make_keys(tmp_path, ("client",)) == []
+
+
+def test_one_key_under_two_names_and_a_name_in_both_lists_are_refused(tmp_path):
+    import shutil
+
+    transport.make_keys(tmp_path, ("ann",))
+    shutil.copyfile(tmp_path / "ann.key", tmp_path / "authorized" / "ben.key")
+    with pytest.raises(ValueError, match=r"holds the same key as .*ann.key: one key speaks"):
+        transport.load_server_keys(tmp_path)
+    with pytest.raises(ValueError, match=r"^viewers: 'ann' is already an operator's key"):
+        transport.make_keys(tmp_path / "other", ("ann",), ("ann",))
+
+
+def test_a_keys_folder_without_the_viewer_allow_list_is_named(tmp_path):
+    transport.make_keys(tmp_path)
+    (tmp_path / "authorized-viewers" / "viewer.key").unlink()
+    (tmp_path / "authorized-viewers").rmdir()
+    with pytest.raises(ValueError, match=r"authorized-viewers, not found \(footfall keys "):
+        transport.load_server_keys(tmp_path)
 
 
 def test_missing_keys_are_named(tmp_path):
     with pytest.raises(ValueError, match=r"^curve: expected the key file .*server.key_secret"):
         transport.load_server_keys(tmp_path)
     transport.make_keys(tmp_path)
-    with pytest.raises(ValueError, match=r"^curve: expected the client key .*carol.key_secret"):
+    with pytest.raises(ValueError, match=r"^curve: expected the key .*carol.key_secret"):
         transport.load_client_keys(tmp_path, "carol")
     ephemeral = transport.load_client_keys(tmp_path, "carol", ephemeral=True)
     assert len(ephemeral.public) == 40

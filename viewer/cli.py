@@ -58,6 +58,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="footfall keys folder for a CURVE server (the same flag as server, client and probe)",
     )
     parser.add_argument(
+        "--key",
+        default="viewer",
+        metavar="NAME",
+        help="with --curve: the viewer pair NAME.key_secret, allow-listed in the server's "
+        "authorized-viewers/ (footfall keys DIR --viewer NAME; default: viewer)",
+    )
+    parser.add_argument(
         "--headless", action="store_true", help="render offscreen (EGL) instead of a window"
     )
     parser.add_argument("--frames", type=int, default=None, help="headless: frames to render")
@@ -186,7 +193,7 @@ def run(args: argparse.Namespace) -> int:
         source = (
             open_file(args.file)
             if args.file is not None
-            else LiveSource(args.server, args.curve_dir)
+            else LiveSource(args.server, args.curve_dir, args.key)
         )
     except ValueError as error:
         return _fail(str(error))

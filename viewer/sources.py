@@ -35,16 +35,19 @@ class LiveSource:
         server: ``HOST[:PORT]`` (the server's base port) or ``tcp://HOST:PORT``
             of its scene endpoint; None for this machine's default server.
         curve_dir: ``footfall keys`` folder for a CURVE server, or None.
+        key_name: The viewer pair of ``curve_dir`` to present.
     """
 
     live = True
 
-    def __init__(self, server: str | None = None, curve_dir: Path | None = None):
+    def __init__(
+        self, server: str | None = None, curve_dir: Path | None = None, key_name: str = "viewer"
+    ):
         from footfall.server.subscriber import (
             SceneSubscriber,  # imported here: ZeroMQ only when live
         )
 
-        self._subscriber = SceneSubscriber(server, curve_dir)
+        self._subscriber = SceneSubscriber(server, curve_dir, key_name=key_name)
         self.name = self._subscriber.address
         self.latest: SceneState | None = None
 
