@@ -50,6 +50,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--port", type=int, default=0, help="base port (0: pick a free one)")
     parser.add_argument(
+        "--hostile",
+        type=int,
+        default=0,
+        metavar="N",
+        help="also run N connections that flood the ingest port as fast as they can with "
+        "garbage, wrong message types and extra frames while the clients stream (default 0)",
+    )
+    parser.add_argument(
         "--server-nice",
         type=int,
         default=0,
@@ -266,6 +274,46 @@ def _generate(
     context.term()
 
 
+def _flood(ingest: str, start_at: float, stop_at: float, connection: Connection) -> None:
+    """One hostile connection: garbage as fast as it goes from ``start_at`` to ``stop_at``."""
+    import zmq
+
+    from footfall.proto.footfall.v1 import footfall_pb2 as pb
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent()
+    # the flooders stand for remote hosts, whose CPU is not the server's: on a small
+    # machine they may only take what the server and the clients leave
+    os.nice(19)
+    context = zmq.Context()
+    socket = context.socket(zmq.DEALER)
+    socket.setsockopt(zmq.LINGER, 0)
+    socket.setsockopt(zmq.SNDHWM, 100_000)
+    socket.connect(ingest)
+    payloads = [
+        b"\x00\xff definitely not protobuf",
+        pb.SceneState(sequence=1).SerializeToString(),  # a valid message of the wrong type
+        os.urandom(200),
+    ]
+    sent = 0
+    noblock, more = int(zmq.NOBLOCK), int(zmq.SNDMORE)
+    while time.time() < start_at:
+        time.sleep(0.01)
+    while time.time() < stop_at:
+        try:
+            for payload in payloads:
+                socket.send(payload, noblock)
+            socket.send(b"extra", noblock | more)  # a message of two frames
+            socket.send(b"frames", noblock)
+            sent += len(payloads) + 1
+        except zmq.Again:
+            time.sleep(0.0005)
+    connection.send({"hostile_sent": sent})
+    connection.close()
+    socket.close(linger=0)
+    context.term()
+
+
 def _wait_listening(port: int, server: subprocess.Popen, timeout_s: float) -> None:
     """Wait until the server accepts TCP connections on ``port``.
 
@@ -404,6 +452,17 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
             process.start()
             generators.append(process)
             pipes.append(receiver)
+        hostile_pipes = []
+        for _ in range(args.hostile):
+            receiver, sender = fork.Pipe(duplex=False)
+            process = fork.Process(
+                target=_flood,
+                args=(f"tcp://127.0.0.1:{base}", measure_from - 0.5, stop_at, sender),
+                daemon=True,
+            )
+            process.start()
+            generators.append(process)
+            hostile_pipes.append(receiver)
         import zmq
 
         from footfall.proto.footfall.v1 import footfall_pb2 as pb
@@ -429,7 +488,8 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         deadline = stop_at + 1.0
         print(
             f"bench network: {args.clients} clients x {args.rate:g} Hz for {args.seconds:g} s "
-            f"(+{args.warmup:g} s warm-up), server on {address.ingest}",
+            f"(+{args.warmup:g} s warm-up), server on {address.ingest}"
+            + (f", {args.hostile} flooding connections" if args.hostile else ""),
             file=sys.stderr,
         )
         while True:
@@ -464,6 +524,7 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         viewer.close(linger=0)
         context.term()
         reports = [pipe.recv() for pipe in pipes if pipe.poll(10.0)]
+        hostile_reports = [pipe.recv() for pipe in hostile_pipes if pipe.poll(10.0)]
     finally:
         for process in generators:
             process.join(timeout=5)
@@ -519,6 +580,8 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
             if cpu_start is not None and cpu_end is not None and measured_sent
             else None
         ),
+        "hostile_connections": args.hostile,
+        "hostile_sent": sum(report["hostile_sent"] for report in hostile_reports),
         "server_rejected": dict(probe.rejected) if probe is not None else None,
         "server_accepted": probe.accepted if probe is not None else None,
         "server_ingest_latency_ms_p50": (
@@ -546,6 +609,9 @@ def run(args: argparse.Namespace) -> int:
             "0 < seconds <= 3600",
             file=sys.stderr,
         )
+        return 2
+    if not 0 <= args.hostile <= 64:
+        print("footfall bench network: expected 0..64 --hostile connections", file=sys.stderr)
         return 2
     if not (1 <= args.generators <= args.clients and 0.5 <= args.warmup <= 600):
         print(

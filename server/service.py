@@ -30,6 +30,7 @@ from zmq.auth.thread import ThreadAuthenticator
 
 from footfall.proto.footfall.v1 import footfall_pb2 as pb
 from footfall.server import transport
+from footfall.server.fairness import ConnectionBudget
 from footfall.server.recording import SceneRecorder
 from footfall.server.scene import Avatar, Scene, update_scene
 from footfall.server.validation import (
@@ -47,6 +48,10 @@ logger = logging.getLogger("footfall.server")
 
 _DRAIN_LIMIT = 256
 """Most ingest messages handled per wake-up before publishing again."""
+
+_FLOOD = Verdict("flood", "more messages than one connection may send; dropped unread")
+_BUDGET_IDLE_S = 10.0
+"""Connections silent this long are forgotten by the ingest budget."""
 
 _NOBLOCK = int(zmq.NOBLOCK)
 _RCVMORE = int(zmq.RCVMORE)
@@ -72,6 +77,11 @@ class ServerConfig:
         batch_interval_s: Least time between two ingest wake-ups, in s: under
             load, states that arrive meanwhile are handled and forwarded as one
             batch (fewer wake-ups and sends; adds at most this to latency).
+        connection_rate_hz: Messages per second one connection may have handled
+            on average (``footfall.server.fairness``); what it sends beyond is
+            dropped unparsed and counted as ``flood``. A client sends one state
+            per tick (at most 1000 Hz) and the odd heartbeat or skeleton.
+        connection_burst: Messages one connection may send at once after a pause.
         limits: Plausibility bounds of ``footfall.server.validation``.
     """
 
@@ -86,6 +96,8 @@ class ServerConfig:
     viewer_high_water_mark: int = 32
     batch_interval_s: float = 0.001
     max_avatars: int = 256
+    connection_rate_hz: float = 1500.0
+    connection_burst: float = 150.0
     limits: Limits = field(default=DEFAULT_LIMITS)
 
     def __post_init__(self) -> None:
@@ -105,6 +117,14 @@ class ServerConfig:
             )
         if not 0.0 <= self.batch_interval_s <= 0.1:
             raise ValueError(f"batch_interval_s: expected 0..0.1, got {self.batch_interval_s}")
+        if not (math.isfinite(self.connection_rate_hz) and self.connection_rate_hz >= 1.0):
+            raise ValueError(
+                f"connection_rate_hz: expected a finite rate >= 1, got {self.connection_rate_hz}"
+            )
+        if not (math.isfinite(self.connection_burst) and self.connection_burst >= 1.0):
+            raise ValueError(
+                f"connection_burst: expected a finite count >= 1, got {self.connection_burst}"
+            )
         if self.max_avatars < 1:
             raise ValueError(f"max_avatars: expected >= 1, got {self.max_avatars}")
         if self.viewer_high_water_mark < 1:
@@ -162,6 +182,8 @@ class MasterServer:
         self.scene = Scene(timeout_s=config.timeout_s, max_avatars=config.max_avatars)
         self.rejections = RejectionLog(logger)
         self.latency = LatencyWindow()
+        self.budget = ConnectionBudget(config.connection_rate_hz, config.connection_burst)
+        self._flooders: set[bytes] = set()
         self.accepted = 0
         self.scenes_published = 0
         self.updates_published = 0
@@ -403,6 +425,7 @@ class MasterServer:
         receive, more = self.ingest.recv, self.ingest.get
         curve, speakers = self.curve, self._speakers
         speaker: str | None = None
+        allow, drain_s = self.budget.allow, time.monotonic()
         for _ in range(_DRAIN_LIMIT):
             try:  # recv_multipart, without its per-frame enum conversions
                 if curve:  # the frame's metadata names the key that sent it
@@ -415,6 +438,10 @@ class MasterServer:
                 break
             while more(_RCVMORE):
                 frames.append(receive(_NOBLOCK))
+            if not allow(frames[0], drain_s):  # beyond its budget: dropped before parsing
+                if frames[0] not in self._flooders:  # counted by the budget, logged once
+                    self._note_flooder(frames[0])
+                continue
             wall_s = time.time()
             try:
                 numbers = self._screen(frames, time.monotonic(), speaker)
@@ -435,6 +462,15 @@ class MasterServer:
                 continue
             if encoded is not None:
                 pending.append(encoded)
+
+    def _note_flooder(self, identity: bytes) -> None:
+        """Log a connection's first message beyond its budget (the budget counts them all)."""
+        if len(self._flooders) < 10_000:
+            self._flooders.add(identity)
+            logger.warning(
+                "rejected flood from %s: %s (further ones are counted, not logged)",
+                _source(identity), _FLOOD.detail,
+            )
 
     def _internal_error(self, identity: bytes) -> None:
         source = _source(identity)
@@ -488,6 +524,8 @@ class MasterServer:
             )
         for reason, count in self.rejections.counts.items():
             reply.rejected[reason] = count
+        if self.budget.dropped:
+            reply.rejected[_FLOOD.reason] = self.budget.dropped
         if self._allow_list is not None:  # refused by CURVE before any message
             for reason, count in (
                 ("client_refused", self._allow_list.refused_clients),
@@ -571,6 +609,7 @@ class MasterServer:
                 if now_s >= next_keyframe:
                     keyframe_due = True
                     next_keyframe = now_s + config.keyframe_interval_s
+                    self.budget.prune(now_s, _BUDGET_IDLE_S)
                 sequence += 1
                 scene = self.scene.full_scene(time.time(), sequence, keyframe_due)
                 keyframe_due = False

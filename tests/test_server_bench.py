@@ -237,3 +237,19 @@ def test_the_arrays_have_room_for_every_sequence_a_client_can_send(rate_hz, seco
     period = 1.0 / rate_hz
     sends = sum(1 for k in range(10**5) if start_at + k * period < stop_at)
     assert sends < _capacity(start_at, stop_at, rate_hz)
+
+
+def test_bench_network_floods_from_hostile_connections_and_counts_them(tmp_path):
+    out = tmp_path / "bench.json"
+    result = subprocess.run(
+        [sys.executable, "-m", "footfall.cli", "bench", "network", "--clients", "2", "--rate",
+         "20", "--seconds", "1", "--warmup", "0.5", "--hostile", "1", "--json", str(out)],
+        cwd=REPO, capture_output=True, text=True, timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    data = json.loads(out.read_text())
+    assert data["hostile_connections"] == 1 and data["hostile_sent"] > 1000
+    rejected = data["server_rejected"]
+    assert rejected["flood"] > 0 and rejected["malformed"] > 0  # over budget, and within it
+    assert data["lost"] == 0  # the two clients lost nothing to the flood
+    assert "1 flooding connections" in result.stderr

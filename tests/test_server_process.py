@@ -164,3 +164,45 @@ def test_server_says_traffic_is_unauthenticated_without_curve(processes):
     log = processes.log(server)
     assert "CURVE is OFF: traffic is unauthenticated and unencrypted" in log
     assert server.returncode == 0 and "stopped:" in log
+
+
+def test_a_flooding_connection_is_dropped_beyond_its_budget_and_the_operator_keeps_streaming(
+    processes,
+):
+    base = free_base_port()
+    address = transport.ServerAddress("127.0.0.1", base)
+    server = start_server(processes, base)
+    start_client(processes, base, "ann")
+    with SceneSubscriber(address.scene) as viewer:
+        wait_for(scene_with(viewer, ["ann"]), STARTUP_S, "ann in the scene")
+    context = zmq.Context.instance()
+    flooder = context.socket(zmq.DEALER)
+    flooder.setsockopt(zmq.LINGER, 0)
+    flooder.setsockopt(zmq.SNDHWM, 100_000)
+    flooder.connect(address.ingest)
+    garbage = b"\x00\xff definitely not protobuf"
+    sent, stop = 0, time.monotonic() + 3.0  # bounded: 3 s or 200,000 messages
+    while time.monotonic() < stop and sent < 200_000:
+        try:
+            flooder.send(garbage, zmq.NOBLOCK)
+            sent += 1
+        except zmq.Again:
+            time.sleep(0.001)
+    flooder.close(linger=10_000)  # deliver what is queued (bounded), so every sent one counts
+    reply = wait_for(
+        lambda: (r := query(address, 2.0)) and r.rejected["flood"] > 0 and r, 30, "flood counted"
+    )
+    # one connection at far more than a client's rate: most of it dropped unread, the
+    # rest (its budget) parsed and rejected as malformed; every message counted once
+    assert sent > 5_000
+    flood, malformed = reply.rejected["flood"], reply.rejected["malformed"]
+    assert flood > malformed
+    def counted():
+        reply = query(address, 2.0)
+        return reply is not None and reply.rejected["flood"] + reply.rejected["malformed"] >= sent
+
+    wait_for(counted, 30, "every flooded message counted")
+    ann = next(a for a in query(address, 2.0).avatars if a.user == "ann")
+    assert ann.rate_hz > 80.0 and ann.age_s < 0.5
+    processes.kill(server, signal.SIGTERM)
+    assert processes.log(server).count("rejected flood") == 1  # logged once for the source
