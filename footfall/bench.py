@@ -19,6 +19,11 @@ TARGETS: dict[str, tuple[str, str]] = {
         "footfall.server.bench", "end-to-end latency and loss of N clients through the server"
     ),
     "viewer": ("footfall.viewer.bench", "offscreen rendering frame rate at 1280x720"),
+    "soak": (
+        "footfall.server.soak",
+        "many operators for minutes while clients and the server restart, a client's network "
+        "is cut and a flooder runs",
+    ),
     "all": ("footfall.bench_all", "every target above in one run, with the machine it ran on"),
 }
 

@@ -168,7 +168,8 @@ def run(args: argparse.Namespace) -> int:
     """Run every target (or ``--only`` those), print the summary; 1 when a target failed."""
     from footfall.bench import TARGETS
 
-    names = [name for name in TARGETS if name != "all"]
+    # the soak runs for minutes (its own command, quoted apart in the README)
+    names = [name for name in TARGETS if name not in ("all", "soak")]
     if args.only:
         unknown = sorted(set(args.only) - set(names))
         if unknown:

@@ -111,11 +111,15 @@ def _joints(segments: int) -> int:
     return round(52 * segments / 21)
 
 
-def _messages(user: str, segments: int) -> tuple[bytes, bytes]:
-    """Encoded Skeleton ClientMessage and the AvatarState base of one client."""
+def _messages(user: str, segments: int, session: str = "") -> tuple[bytes, bytes]:
+    """Encoded Skeleton ClientMessage and the AvatarState base of one client.
+
+    ``session`` is the session id (default ``bench-USER``): a restarted client
+    is a new session, as a real client's restart is.
+    """
     from footfall.proto.footfall.v1 import footfall_pb2 as pb
 
-    session = f"bench-{user}"
+    session = session or f"bench-{user}"
     rng = np.random.default_rng(abs(hash(user)) % 2**32)
     skeleton = pb.Skeleton(
         user=user,
@@ -188,8 +192,15 @@ def _generate(
     start_at: float,
     stop_at: float,
     connection: Connection,
+    session: str = "",
+    skeleton_every_s: float = 0.0,
 ) -> None:
     """One load generator process: send every user's states on schedule.
+
+    ``session``: appended to every user's session id (a restarted client).
+    ``skeleton_every_s``: also send each skeleton again this often (0: once), as
+    a real client answers a restarted server's request for it.
+    SIGTERM ends the sending early; what was sent is reported either way.
 
     Every user has its own DEALER (its own TCP connection) and sends one
     complete ``AvatarState`` per ``1 / rate_hz`` at its phase of the tick.
@@ -204,9 +215,12 @@ def _generate(
     from footfall.server import wire
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    stopping: list[int] = []
+    signal.signal(signal.SIGTERM, lambda signum, frame: stopping.append(signum))
     die_with_parent()  # a bench killed by SIGKILL must not leave its load behind
     context = zmq.Context()
     sockets = []
+    skeletons = []
     heads: list[dict[int, bytes]] = []
     bases = []
     tag_sequence, tag_tracking, tag_send = (
@@ -219,8 +233,9 @@ def _generate(
         socket.setsockopt(zmq.LINGER, 0)
         socket.setsockopt(zmq.SNDHWM, 10_000)
         socket.connect(ingest)
-        skeleton, base = _messages(user, segments)
+        skeleton, base = _messages(user, segments, f"bench-{user}{session}" if session else "")
         socket.send(skeleton)
+        skeletons.append(skeleton)
         sockets.append(socket)
         bases.append(base)
         heads.append({})
@@ -233,10 +248,18 @@ def _generate(
     pack, now_s, sleep, varint = struct.pack, time.time, time.sleep, wire.varint
     noblock = int(zmq.NOBLOCK)
     position, rounds = 0, 0  # next client in ``order``; completed rounds
+    next_skeletons = now_s() + skeleton_every_s if skeleton_every_s > 0 else math.inf
     while True:
         now = now_s()
-        if now >= stop_at:
+        if now >= stop_at or stopping:
             break
+        if now >= next_skeletons:
+            next_skeletons = now + skeleton_every_s
+            for socket, skeleton in zip(sockets, skeletons, strict=True):
+                try:
+                    socket.send(skeleton, noblock)
+                except zmq.Again:
+                    pass
         while due[position] + rounds * period <= now:
             index = order[position]
             sequence = sequences[index]
@@ -267,15 +290,20 @@ def _generate(
         row = stamps[index, : sequences[index]]
         kept = np.flatnonzero(~np.isnan(row))
         sent.append((kept, row[kept]))
-    connection.send({"users": users, "sent": sent, "dropped": dropped})
+    connection.send({"users": users, "sent": sent, "dropped": dropped, "session": session})
     connection.close()
     for socket in sockets:
         socket.close(linger=0)
     context.term()
 
 
-def _flood(ingest: str, start_at: float, stop_at: float, connection: Connection) -> None:
-    """One hostile connection: garbage as fast as it goes from ``start_at`` to ``stop_at``."""
+def _flood(
+    ingest: str, start_at: float, stop_at: float, connection: Connection, rate_hz: float = 0.0
+) -> None:
+    """One hostile connection: garbage from ``start_at`` to ``stop_at``.
+
+    As fast as it goes, or about ``rate_hz`` messages per second when given.
+    """
     import zmq
 
     from footfall.proto.footfall.v1 import footfall_pb2 as pb
@@ -299,6 +327,7 @@ def _flood(ingest: str, start_at: float, stop_at: float, connection: Connection)
     noblock, more = int(zmq.NOBLOCK), int(zmq.SNDMORE)
     while time.time() < start_at:
         time.sleep(0.01)
+    pause = (len(payloads) + 1) / rate_hz if rate_hz > 0 else 0.0
     while time.time() < stop_at:
         try:
             for payload in payloads:
@@ -306,6 +335,8 @@ def _flood(ingest: str, start_at: float, stop_at: float, connection: Connection)
             socket.send(b"extra", noblock | more)  # a message of two frames
             socket.send(b"frames", noblock)
             sent += len(payloads) + 1
+            if pause:
+                time.sleep(pause)
         except zmq.Again:
             time.sleep(0.0005)
     connection.send({"hostile_sent": sent})

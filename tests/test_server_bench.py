@@ -253,3 +253,25 @@ def test_bench_network_floods_from_hostile_connections_and_counts_them(tmp_path)
     assert rejected["flood"] > 0 and rejected["malformed"] > 0  # over budget, and within it
     assert data["lost"] == 0  # the two clients lost nothing to the flood
     assert "1 flooding connections" in result.stderr
+
+
+def test_a_one_minute_soak_with_faults_loses_nothing_outside_its_outages(tmp_path):
+    """The CI soak: 64 operators for 1 min, clients and the server restarted, a cut, a flood."""
+    out = tmp_path / "soak.json"
+    result = subprocess.run(
+        [sys.executable, "-m", "footfall.cli", "bench", "soak", "--minutes", "1",
+         "--json", str(out)],
+        cwd=REPO, capture_output=True, text=True, timeout=240,
+    )
+    assert result.returncode == 0, result.stderr
+    data = json.loads(out.read_text())
+    kinds = [fault["kind"] for fault in data["faults"]]
+    assert kinds.count("server restart") == 2 and "network cut" in kinds
+    assert kinds.count("client restart") >= 3
+    assert data["states_sent_outside_outages"] > 64 * 100 * 30  # most of the minute counted
+    assert data["states_lost_outside_outages"] == 0
+    assert all(fault["back_after_s"] is not None for fault in data["faults"])  # every one back
+    assert len(data["server_lifetimes"]) == 3
+    assert all(life["rss_mb_start"] > 0 and life["rss_mb_end"] > 0
+               for life in data["server_lifetimes"])
+    assert data["hostile_sent"] > 0 and data["server_rejected_last_lifetime"]["malformed"] > 0
