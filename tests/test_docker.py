@@ -297,7 +297,8 @@ def test_curve_override_admits_the_keyed_client_and_refuses_a_keyless_probe(
     try:
         run([*curve, "up", "-d", "--no-build", "server", "client-ada"], 300.0, env)
         server = run([*curve, "ps", "-a", "-q", "server"], 60.0, env).strip()
-        run(["docker", "cp", f"{server}:/keys/server.key", str(keys / "server.key")])
+        for name in ("server.key", "viewer.key", "viewer.key_secret"):  # a viewer's pair
+            run(["docker", "cp", f"{server}:/keys/{name}", str(keys / name)])
         address = f"127.0.0.1:{base_port}"
 
         def probe(*extra: str) -> dict[str, Any] | None:
@@ -314,6 +315,9 @@ def test_curve_override_admits_the_keyed_client_and_refuses_a_keyless_probe(
         report = wait_until("ada to stream through CURVE", ada_streams)
         assert report["curve"] is True
         assert probe() is None, "a probe without the server's key got an answer"
+        (keys / "viewer.key_secret").unlink()  # the server's key alone: not an allowed viewer
+        run(["docker", "cp", f"{server}:/keys/ada.key_secret", str(keys / "ada.key_secret")])
+        assert probe("--curve", str(keys), "--key", "ada") is None, "an operator's key watched"
     finally:
         run([*curve, "down", "-v", "--remove-orphans", "-t", "2"], 180.0, env)
 
