@@ -461,3 +461,31 @@ def test_a_head_beyond_the_spine_of_a_tilted_pelvis_tilts_the_pelvis_not_the_hea
         "head_orientation": upright,
     }))  # type: ignore[arg-type]
     assert pose.errors["waist_orientation_rad"] < 1e-6 and pose.errors["head"] < 1e-3
+
+
+def test_the_closed_form_roll_is_the_first_angle_a_dense_search_finds():
+    from footfall.client.body import scalar
+    from footfall.client.body.body import _roll_angle
+
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        n = tuple(rng.normal(size=3) / 1.0)
+        n = tuple(np.array(n) / np.linalg.norm(n))
+        w = tuple(rng.normal(size=3) * 0.5)
+        v = tuple(rng.normal(size=3) * 0.1)
+        sign = float(rng.choice([-1.0, 1.0]))
+        limit = float(rng.uniform(0.2, 1.0))
+        distance = np.linalg.norm(np.add(w, v))
+        reach = float(distance * rng.uniform(0.8, 0.999))  # out of reach at no roll
+
+        grid = np.linspace(0.0, limit, 20001)
+        angle = sign * grid[:, None]  # Rodrigues, on the whole grid at once
+        rolled = (np.multiply(v, np.cos(angle)) + np.multiply(np.cross(n, v), np.sin(angle))
+                  + np.multiply(n, np.dot(n, v)) * (1.0 - np.cos(angle)))  # fmt: skip
+        misses = np.linalg.norm(np.add(w, rolled), axis=1) - reach
+        # (the scalar rotation the body uses agrees with it)
+        middle = scalar.apply(scalar.axis_angle_rotation(n, sign * grid[10000]), v)
+        assert np.allclose(middle, rolled[10000])
+        inside = np.flatnonzero(misses <= 0.0)
+        expected = grid[inside[0]] if inside.size else grid[int(np.argmin(misses))]
+        assert _roll_angle(w, v, n, sign, reach, limit) == pytest.approx(expected, abs=1e-3)

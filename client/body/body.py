@@ -673,31 +673,11 @@ class Body:
                 scalar.apply(flat, scalar.sub(pivot_local, self._sole_tuples[side])),
             )
             sign, limit = (-1.0, TOE_RISE_MAX_RAD) if ahead else (1.0, HEEL_RISE_MAX_RAD)
-
-            def rolled(theta: float) -> scalar.Matrix:
-                return scalar.matmul(flat, scalar.axis_rotation(1, sign * theta))  # noqa: B023
-
-            def miss(theta: float) -> float:
-                ankle_at = scalar.sub(pivot, scalar.apply(rolled(theta), pivot_local))  # noqa: B023
-                return math.dist(ankle_at, hip) - reach  # noqa: B023
-
-            # the first angle in reach, by steps then bisection (the miss is not monotone
-            # over the whole range: past the hip's line the ankle moves away again)
-            low, high = 0.0, limit
-            steps = 16
-            for k in range(1, steps + 1):
-                theta = limit * k / steps
-                if miss(theta) <= 0.0:
-                    low, high = limit * (k - 1) / steps, theta
-                    break
-            else:
-                samples = [limit * k / steps for k in range(steps + 1)]
-                low = high = min(samples, key=miss)
-            for _ in range(12 if low != high else 0):
-                middle = 0.5 * (low + high)
-                low, high = (low, middle) if miss(middle) <= 0.0 else (middle, high)
-            theta = high
-            rotations[side] = rolled(theta)
+            theta = _roll_angle(
+                scalar.sub(pivot, hip), scalar.sub(ankle, pivot), scalar.column(flat, 1),
+                sign, reach, limit,
+            )  # fmt: skip
+            rotations[side] = scalar.matmul(flat, scalar.axis_rotation(1, sign * theta))
             soles[side] = scalar.add(
                 pivot,
                 scalar.apply(rotations[side], scalar.sub(self._sole_tuples[side], pivot_local)),
@@ -843,6 +823,44 @@ class Body:
             "left_foot_orientation_rad": angle("left_foot", goals.foot_rotations[0]),
             "right_foot_orientation_rad": angle("right_foot", goals.foot_rotations[1]),
         }
+
+
+
+def _roll_angle(
+    pivot_from_hip: scalar.Vector,
+    ankle_from_pivot: scalar.Vector,
+    axis: scalar.Vector,
+    sign: float,
+    reach: float,
+    limit: float,
+) -> float:
+    """Least roll of a sole about its pivot that brings its ankle within ``reach`` of the hip.
+
+    The roll t lies in [0, limit]; where no roll there reaches, the one that
+    brings the ankle nearest. The sole turns by ``sign * t`` about the unit
+    ``axis`` (its lateral axis). With w = pivot - hip, v = ankle - pivot and
+    Rodrigues' formula,
+    |w + R v|^2 = C + A cos t + s B sin t, with C = |w|^2 + |v|^2 + 2 (w.n)(n.v),
+    A = 2 (w.v - (w.n)(n.v)) and B = 2 w.(n x v): the first crossing of reach^2
+    is t = phi + acos((reach^2 - C) / M), M = hypot(A, sB), phi = atan2(sB, A).
+    """
+    w, v, n = pivot_from_hip, ankle_from_pivot, axis
+    wn, nv = scalar.dot(w, n), scalar.dot(n, v)
+    c = scalar.dot(w, w) + scalar.dot(v, v) + 2.0 * wn * nv
+    a = 2.0 * (scalar.dot(w, v) - wn * nv)
+    b = 2.0 * sign * scalar.dot(w, scalar.cross(n, v))
+    size = math.hypot(a, b)
+    phi = math.atan2(b, a)
+    if size > 0.0 and reach * reach - c >= -size:
+        first = (phi + math.acos(min(1.0, (reach * reach - c) / size))) % (2.0 * math.pi)
+        if first <= limit:
+            return first
+    # out of reach at every roll allowed: the nearest, where A cos t + sB sin t is least
+    nearest = (phi + math.pi) % (2.0 * math.pi)
+    if nearest <= limit:
+        return nearest
+    ends = (0.0, limit)
+    return min(ends, key=lambda t: a * math.cos(t) + b * math.sin(t))
 
 
 @dataclass(frozen=True)
