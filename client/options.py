@@ -59,15 +59,19 @@ def height_or_auto(text: str) -> float | str:
     return value
 
 
+MAX_OFFSET_M = 0.3
+"""Largest tracker offset accepted along any axis, m (a tracker further off is not on it)."""
+
+
 def offset_triple(text: str) -> tuple[float, float, float]:
-    """``--*-offset`` value: ``X,Y,Z`` in m, each within 0.3 m."""
+    """``--*-offset`` value: ``X,Y,Z`` in m, each within ``MAX_OFFSET_M``."""
     try:
         values = tuple(float(part) for part in text.split(","))
     except ValueError:
         values = ()
-    if len(values) != 3 or not all(abs(value) <= 0.3 for value in values):
+    if len(values) != 3 or not all(abs(value) <= MAX_OFFSET_M for value in values):
         raise argparse.ArgumentTypeError(
-            f"expected X,Y,Z in m with each within 0.3 m, got {text!r}"
+            f"expected X,Y,Z in m with each within {MAX_OFFSET_M} m, got {text!r}"
         )
     return values  # type: ignore[return-value]
 
@@ -90,7 +94,7 @@ def add_body_arguments(parser: argparse.ArgumentParser, when: str, save: bool = 
         "shoulder width are measured from the trackers while the operator is upright "
         f"({when}), and the head tracker's offset where the head turns enough. "
         "--height M builds a fixed body of that height instead; --profile reuses a body "
-        "measured before (and given size or offset flags override the file).",
+        "measured before (offset and mass flags given override the file).",
     )
     group.add_argument(
         "--height",

@@ -22,11 +22,14 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field, replace
+from functools import cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from footfall.client.body import scalar
+from footfall.client.options import MAX_OFFSET_M
 from footfall.client.sources.rotations import matrix_from_quaternion, yaw_from_quaternion
 from footfall.client.tracking import HEAD, LEFT_HAND, PELVIS, RIGHT_HAND
 
@@ -34,8 +37,6 @@ PROFILE_FORMAT = "footfall-profile"
 """Value of the ``format`` key of a profile file."""
 PROFILE_VERSION = 1
 """Version of the profile file format this code writes and reads."""
-MAX_OFFSET_M = 0.3
-"""Largest tracker offset accepted along any axis, m (a tracker further off is not on it)."""
 
 Offset = tuple[float, float, float]
 
@@ -120,22 +121,53 @@ def joint_positions(
     if not offsets.any:
         return positions.copy()
     orientations = np.asarray(orientations, dtype=float)
-    local = offsets.local()
+    if positions.shape == (4, 3):
+        return _frame_joints(positions, orientations, offsets)
     given = np.isfinite(orientations).all(axis=-1)
-    rotations = matrix_from_quaternion(np.where(given[..., None], orientations, [1.0, 0, 0, 0]))
-    yaw_source = np.where(
-        given[..., PELVIS, None], orientations[..., PELVIS, :], orientations[..., HEAD, :]
-    )
-    known = np.isfinite(yaw_source).all(axis=-1)
-    yaw = np.where(known, yaw_from_quaternion(np.nan_to_num(yaw_source)), 0.0)
-    cos, sin = np.cos(yaw), np.sin(yaw)
-    zero, one = np.zeros_like(yaw), np.ones_like(yaw)
-    heading = np.stack(
-        [np.stack([cos, -sin, zero], -1), np.stack([sin, cos, zero], -1),
-         np.stack([zero, zero, one], -1)], -2,
-    )  # fmt: skip
-    rotations = np.where(given[..., None, None], rotations, heading[..., None, :, :])
-    return positions - np.einsum("...pij,pj->...pi", rotations, local)
+    if not given.all():  # the heading of the pelvis (else the head), as a quaternion about z
+        yaw_source = np.where(
+            given[..., PELVIS, None], orientations[..., PELVIS, :], orientations[..., HEAD, :]
+        )
+        known = np.isfinite(yaw_source).all(axis=-1)
+        half = 0.5 * np.where(known, yaw_from_quaternion(np.nan_to_num(yaw_source)), 0.0)
+        zero = np.zeros_like(half)
+        heading = np.stack([np.cos(half), zero, zero, np.sin(half)], axis=-1)
+        orientations = np.where(given[..., None], orientations, heading[..., None, :])
+    rotations = matrix_from_quaternion(orientations)
+    return positions - (rotations @ _local(offsets)[..., None])[..., 0]
+
+
+def _frame_joints(
+    positions: np.ndarray, orientations: np.ndarray, offsets: TrackerOffsets
+) -> np.ndarray:
+    """``joint_positions`` of one frame, in plain floats.
+
+    The avatar's tick: four parts cost about a tenth as floats as they do as
+    small arrays. The same rules as the vectorized path (tests check they agree).
+    """
+    quaternions = orientations.tolist()
+    finite = [all(math.isfinite(c) for c in q) for q in quaternions]
+    heading = [1.0, 0.0, 0.0, 0.0]
+    if not all(finite):
+        source = quaternions[PELVIS] if finite[PELVIS] else quaternions[HEAD]
+        yaw = 0.0
+        if finite[PELVIS] or finite[HEAD]:
+            w, x, y, z = source
+            yaw = math.atan2(2.0 * (x * y + w * z), 1.0 - 2.0 * (y * y + z * z))
+        heading = [math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)]
+    joints = positions.copy()
+    for part, offset in enumerate(_local(offsets).tolist()):
+        rotation = scalar.from_quaternion(*(quaternions[part] if finite[part] else heading))
+        joints[part] -= scalar.apply(rotation, (offset[0], offset[1], offset[2]))
+    return joints
+
+
+@cache
+def _local(offsets: TrackerOffsets) -> np.ndarray:
+    """``offsets.local()``, built once per offsets (read-only)."""
+    local = offsets.local()
+    local.flags.writeable = False
+    return local
 
 
 @dataclass(frozen=True)

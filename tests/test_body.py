@@ -398,21 +398,29 @@ def test_a_leg_crossing_in_front_of_the_other_does_not_go_through_it(body, left_
 
 
 def test_a_headset_target_is_met_through_the_head_orientation():
-    offset = (0.08, 0.0, 0.1)
-    body = Body(BodyConfig(head_target_local=offset))
+    from footfall.client.profile import TrackerOffsets, joint_positions
+    from footfall.client.tracking import HEAD
+
+    offsets = TrackerOffsets(head_m=(0.08, 0.0, 0.1))
+    body = Body(BodyConfig())
     rng = np.random.default_rng(31)
     q = random_upper_body_q(body.model, rng)
     state = body.kinematics.forward(q)
     plain = targets_from_state(body, state, feet_under_hips(body, state, rng))
     head = INDEX["head"]
-    headset = state.positions[head] + state.rotations[head] @ np.array(offset)
-    pose = body.solve(BodyTargets(**{**plain.__dict__, "head_position": headset}))
+    headset = state.positions[head] + state.rotations[head] @ np.array(offsets.head_m)
+    trackers = np.stack([headset, plain.left_hand_position, plain.right_hand_position,
+                         plain.waist_position])  # fmt: skip
+    orientations = np.stack([plain.head_orientation, plain.left_hand_orientation,
+                             plain.right_hand_orientation, plain.waist_orientation])  # fmt: skip
+    joint = joint_positions(trackers, orientations, offsets)[HEAD]
+    pose = body.solve(BodyTargets(**{**plain.__dict__, "head_position": joint}))
     assert pose.errors["head"] < 1e-3
     np.testing.assert_allclose(pose.segment_positions[head], state.positions[head], atol=1e-3)
     with pytest.raises(ValueError) as error:
-        BodyConfig(head_target_local=(0.0, 0.0, 2.0))
+        TrackerOffsets(head_m=(0.0, 0.0, 2.0))
     assert str(error.value) == (
-        "head_target_local: expected three finite offsets within 0.5 m, got (0.0, 0.0, 2.0)"
+        "head_m: expected three finite offsets within 0.3 m, got (0.0, 0.0, 2.0)"
     )
 
 

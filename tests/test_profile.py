@@ -121,6 +121,10 @@ def test_the_measured_avatar_puts_its_joints_on_the_trackers_of_worn_kit():
     joints = joint_positions(frames[-1].positions, frames[-1].orientations, VR_TRACKERS)
     assert np.allclose(pose.segment_positions[0], joints[PELVIS], atol=1e-6)
     assert np.linalg.norm(pose.segment_positions[0] - frames[-1].positions[PELVIS]) > 0.1
+    # and the head joint is under the headset, not at it
+    head = operator.model.segment_names.index("head")
+    assert np.allclose(pose.segment_positions[head], joints[HEAD], atol=1e-3)
+    assert np.linalg.norm(pose.segment_positions[head] - frames[-1].positions[HEAD]) > 0.1
 
 
 def test_offsets_turn_with_the_tracker_or_else_with_the_pelvis_heading():
@@ -211,3 +215,21 @@ def test_by_default_the_upper_body_is_on_the_trackers_of_real_clips(shared_data,
     metrics = reconstruct(frames, AvatarConfig().with_profile(profile)).metrics
     assert metrics["upper_body_error_median_m"] <= 0.005
     assert metrics["upper_body_error_p95_m"] <= 0.020
+
+
+def test_one_frame_and_a_whole_recording_take_their_offsets_off_alike():
+    """The avatar's per-tick path (one frame, plain floats) gives the recording path's joints."""
+    recording = make_operator(1.7, offsets=VR_TRACKERS, seed=5).recording
+    positions, orientations = recording.positions[:40].copy(), recording.orientations[:40].copy()
+    orientations[5:10, HEAD] = np.nan  # the head's orientation lost: the pelvis's heading
+    orientations[10:15, PELVIS] = np.nan  # the pelvis's lost: the head's heading
+    orientations[15:20, [HEAD, PELVIS]] = np.nan  # both lost: unturned
+    orientations[20:25, LEFT_HAND] = np.nan
+    whole = joint_positions(positions, orientations, VR_TRACKERS)
+    for k in range(len(positions)):
+        frame = joint_positions(positions[k], orientations[k], VR_TRACKERS)
+        np.testing.assert_allclose(frame, whole[k], atol=1e-12)
+    # the fallbacks were taken: without them the same frames give other joints
+    intact = joint_positions(positions, recording.orientations[:40], VR_TRACKERS)
+    for k in (6, 11, 16, 21):
+        assert not np.allclose(whole[k], intact[k], atol=1e-6), k

@@ -101,10 +101,6 @@ class BodyConfig:
             (``build_model``); None keeps the table's.
         shoulder_width_m: Measured distance between the shoulder joint centres, m;
             None keeps the table's.
-        head_target_local: Where the head target is in the head frame (x forward,
-            y left, z up from the head joint at the top of the neck), m: zero for a
-            head joint (the BVH sources), e.g. about (0.08, 0, 0.10) for a headset
-            (its orientation places the joint below it).
     """
 
     height_m: float = 1.75
@@ -117,17 +113,8 @@ class BodyConfig:
     torso_length_m: float | None = None
     arm_length_m: float | None = None
     shoulder_width_m: float | None = None
-    head_target_local: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        if len(self.head_target_local) != 3 or not all(
-            isinstance(c, int | float) and math.isfinite(c) and abs(c) <= 0.5
-            for c in self.head_target_local
-        ):
-            raise ValueError(
-                "head_target_local: expected three finite offsets within 0.5 m, "
-                f"got {self.head_target_local!r}"
-            )
         if len(self.colour) != 3 or not all(
             isinstance(c, int | float) and 0.0 <= c <= 1.0 for c in self.colour
         ):
@@ -306,10 +293,6 @@ class Body:
         self._sole_left = model.sole_centre_local
         self._sole_local = np.stack([model.sole_centre_local, MIRROR @ model.sole_centre_local])
         self._foot_segments = np.array([index["left_foot"], index["right_foot"]])
-        offset = tuple(float(c) for c in self.config.head_target_local)
-        self._head_offset: scalar.Vector | None = (
-            (offset[0], offset[1], offset[2]) if any(offset) else None
-        )
         self._thigh_radius = float(model.radii[index["left_thigh"]])
         self._shank_radius = float(model.radii[index["left_shank"]])
         self._hip_tuple = _as_vector(self._hip_offset)
@@ -397,7 +380,7 @@ class Body:
         """
         if not isinstance(targets, BodyTargets):
             raise ValueError(f"targets: expected BodyTargets, got {type(targets).__name__}")
-        goals = _Goals.of(targets, self._head_offset)
+        goals = _Goals.of(targets)
         self._pelvis_rotation = self._pelvis_toward_head(goals, targets)
         goals = self._rolled(goals, targets)
         refined = False
@@ -806,12 +789,9 @@ class Body:
             return math.acos(max(-1.0, min(1.0, 0.5 * (trace - 1.0))))
 
         soles = self.kinematics.points(state, self._foot_segments, self._sole_local)
-        head_point = positions[index["head"]]
-        if self._head_offset is not None:
-            head_point = head_point + rotations[index["head"]] @ np.array(self._head_offset)
         return {
             "waist": distance(positions[index["pelvis"]], goals.waist_position),
-            "head": distance(head_point, goals.head_tracker),
+            "head": distance(positions[index["head"]], goals.head_position),
             "left_hand": distance(positions[index["left_hand"]], goals.hand_positions[0]),
             "right_hand": distance(positions[index["right_hand"]], goals.hand_positions[1]),
             "left_foot": distance(soles[0], goals.soles[0]),
@@ -870,7 +850,6 @@ class _Goals:
     waist_position: scalar.Vector
     waist_rotation: scalar.Matrix | None
     head_position: scalar.Vector | None
-    head_tracker: scalar.Vector | None
     head_rotation: scalar.Matrix | None
     hand_positions: tuple[scalar.Vector | None, scalar.Vector | None]
     hand_rotations: tuple[scalar.Matrix | None, scalar.Matrix | None]
@@ -878,29 +857,16 @@ class _Goals:
     foot_rotations: tuple[scalar.Matrix, scalar.Matrix]
 
     @classmethod
-    def of(cls, targets: BodyTargets, head_offset: scalar.Vector | None = None) -> _Goals:
-        """The goals of ``targets``; ``head_offset``: head target in the head frame, m."""
+    def of(cls, targets: BodyTargets) -> _Goals:
+        """The goals of ``targets``."""
         feet = (targets.left_foot, targets.right_foot)
         waist_rotation = _matrix_or_none(targets.waist_orientation)
         head_position = _vector_or_none(targets.head_position)
-        head_tracker = head_position
         head_rotation = _matrix_or_none(targets.head_orientation)
-        if head_position is not None and head_offset is not None:
-            # The head joint below the tracked point, by the head's orientation (or
-            # the pelvis's, or the feet's heading, when the head's is not given).
-            frame = head_rotation or waist_rotation
-            if frame is None:
-                left, right = float(feet[0].yaw), float(feet[1].yaw)
-                heading = math.atan2(
-                    math.sin(left) + math.sin(right), math.cos(left) + math.cos(right)
-                )
-                frame = scalar.axis_rotation(2, heading)
-            head_position = scalar.sub(head_position, scalar.apply(frame, head_offset))
         return cls(
             waist_position=_as_vector(targets.waist_position),
             waist_rotation=waist_rotation,
             head_position=head_position,
-            head_tracker=head_tracker,
             head_rotation=head_rotation,
             hand_positions=(
                 _vector_or_none(targets.left_hand_position),
