@@ -192,19 +192,6 @@ def measure_body(
         samples=len(waist),
     )
 
-
-def measure_frames(frames: Sequence[TrackingFrame], ground_z: float = 0.0) -> BodyMeasurement:
-    """``measure_body`` over tracking frames (their waist and head positions).
-
-    Raises:
-        ValueError: as ``measure_body``; no frames.
-    """
-    if len(frames) == 0:
-        raise ValueError("body size: no tracking frames to measure")
-    positions = np.stack([frame.positions for frame in frames])
-    return measure_body(positions[:, PELVIS], positions[:, HEAD], ground_z)
-
-
 @cache
 def trunk_fractions(height_m: float, torso_length_m: float) -> tuple[float, float]:
     """``(shoulder level, forearm / upper arm)`` of the body model.
@@ -507,8 +494,8 @@ class Calibration:
             )
             arms = f"arms from {self.arms.samples} hand samples ({how})"
         return (
-            f"{self.profile.describe()}\n  from {self.body.upright_samples} upright of "
-            f"{self.body.samples} samples; {head}; {arms}; {self.tpose_samples} T-pose samples"
+            f"{self.profile.describe()}\n  {self.body.describe()}; {head}; {arms}; "
+            f"{self.tpose_samples} T-pose samples"
         )
 
 

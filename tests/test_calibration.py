@@ -10,8 +10,8 @@ from footfall.client.body.kinematics import Kinematics
 from footfall.client.body.skeleton import SEGMENT_INDEX, TORSO_SCALE_RANGE, torso_length_range
 from footfall.client.calibration import (
     MIN_UPRIGHT_SAMPLES,
+    calibrate_frames,
     measure_body,
-    measure_frames,
     standing_waist_fraction,
     upright_mask,
 )
@@ -34,7 +34,7 @@ def _tracks(spec):
 @pytest.mark.parametrize("height", [1.55, 1.75, 1.9])
 def test_a_synthetic_actor_is_measured_at_its_height(motion, height):
     frames, waist, head = _tracks(f"synthetic:{motion}?height={height}&duration=10")
-    measurement = measure_frames(frames)
+    measurement = calibrate_frames(frames).body
     # the synthetic actor's pelvis sits at PELVIS_FRACTION of its height, the model's at
     # standing_waist_fraction(): the height is the model's with that waist
     expected = PELVIS_FRACTION * height / standing_waist_fraction()
@@ -131,7 +131,7 @@ def test_bad_tracks_are_refused_with_a_reason(waist, head, message):
 
 def test_no_frames_and_a_bad_ground_are_refused():
     with pytest.raises(ValueError, match="^body size: no tracking frames"):
-        measure_frames([])
+        calibrate_frames([])
     with pytest.raises(ValueError, match="^ground_z: expected a finite height"):
         measure_body(np.zeros((50, 3)), np.ones((50, 3)), ground_z=math.nan)
 
