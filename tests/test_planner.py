@@ -778,20 +778,25 @@ def test_a_time_to_contact_plans_from_the_pendulums_state_at_touchdown(seed):
     assert baseline.plan(ahead).landing == pytest.approx(baseline.plan(state).landing)
 
 
-def test_a_step_period_lands_feasible_steps_inside_the_areas():
-    """With the steady-gait offset the landing r_f + o, not r_f, lies in the chosen area."""
+def _plans_with_a_step_period(planner, seeds, status):
+    """(plan, area normals, area offsets) of the walking states whose plan has ``status``."""
     from dataclasses import replace
 
-    feasible = 0
-    for seed in range(12):
+    for seed in seeds:
         state = replace(walking_state(seed), step_period_s=0.55)
-        plan = PLANNER.plan(state)
-        if plan.status != "feasible":
-            continue
+        plan = planner.plan(state)
+        if plan.status == status:
+            normals, offsets = planner.regions.in_world(
+                state.support_centre[:2], state.heading, state.swing_side
+            )
+            yield seed, plan, normals, offsets
+
+
+def test_a_step_period_lands_feasible_steps_inside_the_areas():
+    """With the steady-gait offset the landing r_f + o, not r_f, lies in the chosen area."""
+    feasible = 0
+    for seed, plan, normals, offsets in _plans_with_a_step_period(PLANNER, range(12), "feasible"):
         feasible += 1
-        normals, offsets = PLANNER.regions.in_world(
-            state.support_centre[:2], state.heading, state.swing_side
-        )
         level = plan.region_index
         assert np.all(normals[level] @ plan.landing[:2] <= offsets[level] + 1e-9), seed
     assert feasible >= 6
@@ -799,19 +804,10 @@ def test_a_step_period_lands_feasible_steps_inside_the_areas():
 
 def test_a_fallback_with_a_step_period_lands_inside_the_largest_area():
     """The fallback's ξ + o is projected into R_K itself, not into R_K shifted by o."""
-    from dataclasses import replace
-
     planner = Planner(PlannerConfig(crossover_m=None))
     fallbacks = 0
-    for seed in range(40):
-        state = replace(walking_state(seed), step_period_s=0.55)
-        plan = planner.plan(state)
-        if plan.status != "fallback":
-            continue
+    for seed, plan, normals, offsets in _plans_with_a_step_period(planner, range(40), "fallback"):
         fallbacks += 1
-        normals, offsets = planner.regions.in_world(
-            state.support_centre[:2], state.heading, state.swing_side
-        )
         assert np.all(normals[-1] @ plan.landing[:2] <= offsets[-1] + 1e-9), seed
     assert fallbacks >= 3
 
