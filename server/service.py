@@ -31,6 +31,7 @@ from zmq.auth.thread import ThreadAuthenticator
 from footfall.proto.footfall.v1 import footfall_pb2 as pb
 from footfall.server import transport
 from footfall.server.fairness import ConnectionBudget
+from footfall.server.ingest import ScreenedState, compiled_screen, screened
 from footfall.server.recording import SceneRecorder
 from footfall.server.scene import Avatar, Scene, update_scene
 from footfall.server.validation import (
@@ -54,7 +55,6 @@ _BUDGET_IDLE_S = 10.0
 """Connections silent this long are forgotten by the ingest budget."""
 
 _NOBLOCK = int(zmq.NOBLOCK)
-_RCVMORE = int(zmq.RCVMORE)
 _SNDMORE = int(zmq.SNDMORE)
 """Plain ints: pyzmq turns an enum member back into an enum on every call."""
 
@@ -183,6 +183,8 @@ class MasterServer:
         self.rejections = RejectionLog(logger)
         self.latency = LatencyWindow()
         self.budget = ConnectionBudget(config.connection_rate_hz, config.connection_burst)
+        self._fast_screen = compiled_screen(config.limits)
+        """The compiled check of usual states; ``None``: every message takes the Python path."""
         self._flooders: set[bytes] = set()
         self.accepted = 0
         self.scenes_published = 0
@@ -343,7 +345,10 @@ class MasterServer:
         if numbers is None:
             return None
         verdict = check_numbers([numbers], self.config.limits)[0]
-        return self._admit(frames[0], numbers, verdict, now_s, wall_s)
+        if verdict is not None:
+            self._reject(frames[0], _source(frames[0], numbers.state.user), verdict, notify=True)
+            return None
+        return self._admit(frames[0], screened(numbers), now_s, wall_s)
 
     def _claim(self, identity: bytes, user: str, session_id: str, now_s: float) -> Avatar | None:
         avatar = self.scene.claim(user, session_id, identity, now_s)
@@ -356,36 +361,26 @@ class MasterServer:
         return avatar
 
     def _admit(
-        self,
-        identity: bytes,
-        numbers: StateNumbers,
-        verdict: Verdict | None,
-        now_s: float,
-        wall_s: float,
+        self, identity: bytes, state: ScreenedState, now_s: float, wall_s: float
     ) -> bytes | None:
-        """Second phase for one state: numbers verdict, session, sequence, storage."""
-        state = numbers.state
-        if verdict is not None:
-            self._reject(identity, _source(identity, state.user), verdict, notify=True)
-            return None
-        avatar = self._claim(identity, state.user, state.session_id, now_s)
+        """Second phase for one checked state: session, sequence, storage; what to forward."""
+        user = state.user
+        avatar = self._claim(identity, user, state.session_id, now_s)
         if avatar is None:
             return None
-        count, joints, _ = numbers.layout
         if avatar.segment_count is not None and (
-            count != avatar.segment_count or joints != avatar.joint_count
+            state.segments != avatar.segment_count or state.joints != avatar.joint_count
         ):  # a new skeleton arrived after this state was screened
             verdict = Verdict("bad_shape", "the state does not match the session's skeleton")
-            self._reject(identity, _source(identity, state.user), verdict, notify=True)
+            self._reject(identity, _source(identity, user), verdict, notify=True)
             return None
-        state.DiscardUnknownFields()  # forward exactly what was checked
-        encoded = state.SerializeToString()
+        encoded = state.state
         if not self.scene.accept_state(avatar, state.sequence, encoded, now_s):
             verdict = Verdict(
                 "stale_sequence",
                 f"sequence {state.sequence} not above {avatar.last_sequence}",
             )
-            self._reject(identity, _source(identity, state.user), verdict, notify=False)
+            self._reject(identity, _source(identity, user), verdict, notify=False)
             return None
         self.accepted += 1
         self.latency.add((wall_s - state.send_time_s) * 1000.0)
@@ -421,42 +416,91 @@ class MasterServer:
             self._send_client(avatar.identity, pb.ServerMessage(skeleton_request=request))
 
     def _drain_ingest(self, pending: list[bytes]) -> None:
-        screened: list[tuple[bytes, StateNumbers, float]] = []
-        receive, more = self.ingest.recv, self.ingest.get
+        """Receive, check and file what has arrived (up to ``_DRAIN_LIMIT`` messages).
+
+        A live session's usual state, vouched for by the compiled check, is
+        filed at once; everything else (or everything, without the kernel)
+        takes the Python path: structure first, then one numbers check for
+        the batch, then admission in arrival order.
+        """
+        arrived: list[tuple[bytes, ScreenedState | StateNumbers, float]] = []
+        slow: list[StateNumbers] = []
+        receive = self.ingest.recv
         curve, speakers = self.curve, self._speakers
         speaker: str | None = None
         allow, drain_s = self.budget.allow, time.monotonic()
+        fast_screen, largest = self._fast_screen, self.config.max_message_bytes
+        avatars, scene, latency = self.scene.avatars, self.scene, self.latency
         for _ in range(_DRAIN_LIMIT):
-            try:  # recv_multipart, without its per-frame enum conversions
-                if curve:  # the frame's metadata names the key that sent it
-                    frame = receive(_NOBLOCK, copy=False)
-                    speaker = speakers.get(str(frame.get("User-Id")))
-                    frames = [frame.bytes]
-                else:
-                    frames = [receive(_NOBLOCK)]
+            # recv_multipart without its socket-option calls: a ROUTER message is
+            # the identity and at least one frame; each frame says if more follow
+            try:
+                identity = receive(_NOBLOCK)
             except zmq.Again:
                 break
-            while more(_RCVMORE):
-                frames.append(receive(_NOBLOCK))
-            if not allow(frames[0], drain_s):  # beyond its budget: dropped before parsing
-                if frames[0] not in self._flooders:  # counted by the budget, logged once
-                    self._note_flooder(frames[0])
+            frame = receive(_NOBLOCK, copy=False)
+            if curve:  # the frame's metadata names the key that sent it
+                speaker = speakers.get(str(frame.get("User-Id")))
+            frames = [identity, frame.bytes]
+            while frame.more:
+                frame = receive(_NOBLOCK, copy=False)
+                frames.append(frame.bytes)
+            if not allow(identity, drain_s):  # beyond its budget: dropped before parsing
+                if identity not in self._flooders:  # counted by the budget, logged once
+                    self._note_flooder(identity)
                 continue
             wall_s = time.time()
             try:
+                payload = frames[1]
+                hit = (
+                    fast_screen(payload)
+                    if fast_screen is not None and len(frames) == 2 and len(payload) <= largest
+                    else None
+                )
+                if hit is not None and (not curve or hit[0] == speaker):
+                    avatar = avatars.get(hit[0])
+                    if (  # the steady stream of a live, visible session
+                        not arrived  # else after what arrived before it
+                        and avatar is not None
+                        and avatar.session_id == hit[1]
+                        and avatar.identity == identity
+                        and avatar.skeleton is not None
+                        and avatar.segment_count == hit[4]
+                        and avatar.joint_count == hit[5]
+                        and scene.may_update(avatar)
+                        and scene.accept_state(avatar, hit[2], hit[7], drain_s)
+                    ):
+                        self.accepted += 1
+                        latency.add((wall_s - hit[3]) * 1000.0)
+                        pending.append(hit[7])
+                        continue
+                    if avatar is None or avatar.session_id != hit[1] or (
+                        avatar.segment_count in (None, hit[4])
+                        and avatar.joint_count in (None, hit[5])
+                    ):  # admitted with its verdicts below (new, stale, reconnected, ...)
+                        arrived.append((identity, ScreenedState._make(hit), wall_s))
+                        continue
                 numbers = self._screen(frames, time.monotonic(), speaker)
             except Exception:  # a bug must not let one message take the server down
-                self._internal_error(frames[0])
+                self._internal_error(identity)
                 continue
             if numbers is not None:
-                screened.append((frames[0], numbers, wall_s))
-        if not screened:
+                arrived.append((identity, numbers, wall_s))
+                slow.append(numbers)
+        if not arrived:
             return
-        verdicts = check_numbers([numbers for _, numbers, _ in screened], self.config.limits)
+        verdicts = iter(check_numbers(slow, self.config.limits)) if slow else iter(())
         now_s = time.monotonic()
-        for (identity, numbers, wall_s), verdict in zip(screened, verdicts, strict=True):
+        for identity, checked, wall_s in arrived:  # in arrival order (sequences per session)
             try:
-                encoded = self._admit(identity, numbers, verdict, now_s, wall_s)
+                if isinstance(checked, StateNumbers):
+                    verdict = next(verdicts)
+                    if verdict is not None:
+                        source = _source(identity, checked.state.user)
+                        self._reject(identity, source, verdict, notify=True)
+                        continue
+                    checked = screened(checked)
+                encoded = self._admit(identity, checked, now_s, wall_s)
             except Exception:
                 self._internal_error(identity)
                 continue

@@ -285,8 +285,12 @@ def check_state_structure(
 
 
 def _squared_norms(quaternions: np.ndarray) -> np.ndarray:
-    """Squared norm of every row of an ``(N, 4)`` array (one formula for both paths)."""
-    return np.add.reduce(np.square(quaternions), axis=1)
+    """Squared norm of every row of an ``(N, 4)`` array (one formula for both paths).
+
+    A hostile 1e200 squares to inf, which fails the bound as it should: no warning.
+    """
+    with np.errstate(over="ignore"):
+        return np.add.reduce(np.square(quaternions), axis=1)
 
 
 def _all_fine(items: Sequence[StateNumbers], limits: Limits) -> bool:

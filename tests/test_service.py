@@ -18,10 +18,13 @@ from footfall.server.service import MasterServer, ServerConfig
 from footfall.server.subscriber import SceneSubscriber
 
 
-@pytest.fixture
-def server():
+@pytest.fixture(params=["compiled", "python"])
+def server(request):
+    """A running server; each test runs with the compiled ingest check and without."""
     base = free_base_port()
     master = MasterServer(ServerConfig(port=base, timeout_s=0.5))
+    if request.param == "python":
+        master._fast_screen = None
     thread = threading.Thread(target=master.run, daemon=True)
     thread.start()
     yield master
@@ -379,3 +382,64 @@ def test_a_server_that_fails_to_start_releases_its_ports_at_once(tmp_path):
     master.close()
     assert master.context.closed  # the context it made itself goes with it
     master.close()  # idempotent
+
+
+def _drained(messages, compiled):
+    """Counts and forwarded states after one inproc client sent ``messages``."""
+    context = zmq.Context()
+    master = MasterServer(ServerConfig(port=free_base_port()), context=context)
+    if not compiled:
+        master._fast_screen = None
+    try:
+        master.ingest.bind("inproc://drained")
+        socket = context.socket(zmq.DEALER)
+        socket.connect("inproc://drained")
+        for message in messages:
+            socket.send_multipart(message if isinstance(message, list) else [message])
+        time.sleep(0.1)
+        forwarded: list[bytes] = []
+        for _ in range(100):
+            count = len(forwarded)
+            master._drain_ingest(forwarded)
+            if len(forwarded) == count and not master.ingest.poll(0, zmq.POLLIN):
+                break
+        socket.close(linger=0)
+        return (
+            dict(master.rejections.counts),
+            master.accepted,
+            [pb.AvatarState.FromString(state) for state in forwarded],
+        )
+    finally:
+        master.close()
+        context.term()
+
+
+def test_the_compiled_and_python_ingest_paths_give_the_same_answers():
+    skeleton = make_skeleton()
+    nan = codec.state_to_proto(make_state("bob", 4, session_id="s-b"))
+    nan.zmp[0] = math.nan
+    wide = codec.state_to_proto(make_state("bob", 5, session_id="s-b"))
+    wide.user = "bob"
+    del wide.joint_angles[-3:]  # another layout than the session's skeleton
+    messages = [
+        client_message(skeleton=skeleton, user="ann", session="s-a"),
+        client_message(skeleton=skeleton, user="bob", session="s-b"),
+        *(client_message(make_state("ann", k, session_id="s-a")) for k in range(1, 6)),
+        client_message(make_state("ann", 3, session_id="s-a")),  # stale
+        client_message(make_state("bob", 1, session_id="s-b")),
+        pb.ClientMessage(state=nan).SerializeToString(),
+        pb.ClientMessage(state=wide).SerializeToString(),
+        client_message(make_state("bob", 2, session_id="s-other")),  # name taken
+        client_message(make_state("cid", 1, session_id="s-c")),  # no skeleton yet
+        b"\xff garbage",
+        [b"two", b"frames"],
+        client_message(make_state("bob", 6, session_id="s-b")),
+    ]
+    compiled, python = _drained(messages, True), _drained(messages, False)
+    assert compiled == python
+    counts, accepted, forwarded = compiled
+    assert accepted == 8 and len(forwarded) == 7  # cid's is kept, not shown before its skeleton
+    assert counts == {
+        "stale_sequence": 1, "not_finite": 1, "bad_shape": 1, "user_taken": 1,
+        "malformed": 1, "multipart": 1,
+    }

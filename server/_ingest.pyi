@@ -1,0 +1,3 @@
+def screen_state(
+    payload: bytes, limits: bytes
+) -> tuple[str, str, int, float, int, int, int, bytes] | None: ...
