@@ -63,5 +63,17 @@ services:
               "--video", "/out/scene.mp4", "--snapshot", "/out/scene.png"]
     volumes: ["keys:/keys:ro", "viewer-out:/out"]
 
+  relay:
+    command: ["relay", "--server", "server:5570", "--bind", "0.0.0.0", "--port", "5580",
+              "--curve", "/keys"]
+    volumes: ["keys:/keys:ro"]
+
+  viewer-relayed:
+    command: ["viewer", "--server", "relay:5580", "--curve-dir", "/keys", "--headless",
+              "--seconds", "10", "--fps", "5", "--width", "960", "--height", "540",
+              "--samples", "0", "--wait", "60",
+              "--video", "/out/relayed.mp4", "--snapshot", "/out/relayed.png"]
+    volumes: ["keys:/keys:ro", "viewer-out:/out"]
+
 volumes:
   keys: {}

@@ -1,5 +1,6 @@
-# Footfall on one Docker host: a master server, three operators and a headless
-# viewer that renders the scene into the `viewer-out` volume.
+# Footfall on one Docker host: a master server, three operators, a headless
+# viewer that renders the scene into the `viewer-out` volume, and a relay with a
+# second viewer behind it (how many viewers watch without loading the master).
 #
 #   docker/build-images.sh          # build footfall:local (see docker/README.md)
 #   docker-compose up -d            # or `docker compose up -d` with Compose v2
@@ -94,6 +95,29 @@ services:
     depends_on:
       server:
         condition: service_healthy
+    volumes:
+      - viewer-out:/out
+
+  relay:
+    <<: *footfall
+    # Republishes the master's scene; viewers connect to relay:5580 as to a master.
+    command: ["relay", "--server", "server:5570", "--bind", "0.0.0.0", "--port", "5580"]
+    restart: unless-stopped
+    depends_on: [server]
+
+  viewer-relayed:
+    <<: *footfall
+    # Like `viewer`, through the relay: /out/relayed.mp4 and /out/relayed.png.
+    command: ["viewer", "--server", "relay:5580", "--headless", "--seconds", "10",
+              "--fps", "5", "--width", "960", "--height", "540", "--samples", "0",
+              "--wait", "60",
+              "--video", "/out/relayed.mp4", "--snapshot", "/out/relayed.png"]
+    restart: unless-stopped
+    depends_on:
+      server:
+        condition: service_healthy
+      relay:
+        condition: service_started
     volumes:
       - viewer-out:/out
 

@@ -42,6 +42,9 @@ COMMANDS: dict[str, Command] = {
     ),
     "server": Command("footfall.server.cli", "run the master server that aggregates every avatar"),
     "viewer": Command("footfall.viewer.cli", "show the scene of a server, a recording or a result"),
+    "relay": Command(
+        "footfall.server.relay_cli", "republish a server's scene to many viewers (chainable)"
+    ),
     "probe": Command("footfall.server.probe_cli", "print what a running server sees"),
     "keys": Command("footfall.server.keys_cli", "make CURVE certificates for server and clients"),
     "replay": Command("footfall.server.replay_cli", "publish a scene recording again in real time"),

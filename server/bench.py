@@ -11,7 +11,8 @@ Measured: end-to-end latency from the client stamping ``send_time_s`` just
 before sending to the viewer receiving the first scene message that holds
 that state (p50/p99/max, ms); states lost (sent during the measured window
 and never seen by the viewer); server CPU as a fraction of one core, from
-``/proc/PID/stat`` (utime + stime) over the measured window.
+``/proc/PID/stat`` (utime + stime) over the measured window, and the share
+of it spent by ZeroMQ's I/O thread (TCP, in the kernel mostly).
 """
 
 from __future__ import annotations
@@ -429,6 +430,19 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def _io_thread_seconds(pid: int) -> float:
+    """CPU time of the process's ZeroMQ I/O threads (the rest is Python's), in s."""
+    total = 0.0
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            if task.joinpath("comm").read_text().startswith("ZMQbg/IO"):
+                fields = task.joinpath("stat").read_text().rsplit(")", 1)[1].split()
+                total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        except OSError:  # a thread that just ended
+            continue
+    return total
+
+
 def _prepare_server(nice: int) -> None:
     """In the server child before exec: die with the bench, then take its nice value."""
     die_with_parent()  # a bench killed by SIGKILL must not leave its server behind
@@ -515,7 +529,10 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         message = pb.SceneStateView()  # arrays as bytes: what the loop needs, parsed lighter
         receive, noblock = viewer.recv_multipart, int(zmq.NOBLOCK)
         cpu_start = cpu_end = None
-        wall_start = wall_end = 0.0
+        wall_start = wall_end = io_start = io_end = 0.0
+        # server -> viewer: each update's receipt against its server_time_s stamp
+        forwarding = np.full(_capacity(start_at, stop_at, 2000.0), np.nan)
+        updates = 0
         deadline = stop_at + 1.0
         print(
             f"bench network: {args.clients} clients x {args.rate:g} Hz for {args.seconds:g} s "
@@ -527,8 +544,10 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
             now = time.time()
             if cpu_start is None and now >= measure_from:
                 cpu_start, wall_start = _cpu_seconds(server.pid), time.monotonic()
+                io_start = _io_thread_seconds(server.pid)
             if cpu_end is None and now >= stop_at:
                 cpu_end, wall_end = _cpu_seconds(server.pid), time.monotonic()
+                io_end = _io_thread_seconds(server.pid)
             if now >= deadline:
                 break
             if server.poll() is not None:
@@ -543,6 +562,9 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
                     break
                 received = time.time()
                 message.ParseFromString(frames[1])
+                if measure_from <= received < stop_at and updates < forwarding.size:
+                    forwarding[updates] = received - message.server_time_s
+                    updates += 1
                 for state in message.avatars:
                     row = rows.get(state.user)
                     sequence = state.sequence
@@ -591,6 +613,12 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         if cpu_start is not None and cpu_end is not None
         else math.nan
     )
+    measured = cpu_start is not None and cpu_end is not None
+    io_fraction = (io_end - io_start) / (wall_end - wall_start) if measured else math.nan
+    hops = forwarding[:updates] * 1000.0
+    hop_p50, hop_p99, hop_max = (
+        (*np.percentile(hops, [50, 99]), hops.max()) if hops.size else (math.nan,) * 3
+    )
     results = {
         "clients": args.clients,
         "rate_hz": args.rate,
@@ -605,7 +633,12 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         "latency_ms_p50": round(float(p50), 4),
         "latency_ms_p99": round(float(p99), 4),
         "latency_ms_max": round(float(values.max()), 4),
+        "server_to_viewer_ms_p50": round(float(hop_p50), 4),
+        "server_to_viewer_ms_p99": round(float(hop_p99), 4),
+        "server_to_viewer_ms_max": round(float(hop_max), 4),
+        "server_updates_received": updates,
         "server_cpu_fraction": round(float(cpu_fraction), 4),
+        "server_cpu_io_thread_fraction": round(float(io_fraction), 4),
         "server_cpu_us_per_state": (
             round(float((cpu_end - cpu_start) / measured_sent * 1e6), 2)
             if cpu_start is not None and cpu_end is not None and measured_sent

@@ -381,20 +381,26 @@ def colour_pixel_counts(
     return counts
 
 
-def test_viewer_output_shows_the_three_avatars(all_streaming: Stack, tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("service", "snapshot"), [("viewer", "scene.png"), ("viewer-relayed", "relayed.png")]
+)
+def test_viewer_output_shows_the_three_avatars(
+    all_streaming: Stack, tmp_path: Path, service: str, snapshot: str
+) -> None:
+    """The viewer on the master, and the one behind the relay, both draw every operator."""
     from PIL import Image
 
     stack = all_streaming
     colours = user_colours_of_the_live_scene(stack)
     assert set(colours) == USERS
-    copied = tmp_path / "scene.png"
+    copied = tmp_path / snapshot
     last_counts: dict[str, int] = {}
 
     def three_colours() -> bool:
         nonlocal last_counts
         copied.unlink(missing_ok=True)
         result = subprocess.run(
-            ["docker", "cp", f"{stack.container('viewer')}:/out/scene.png", str(copied)],
+            ["docker", "cp", f"{stack.container(service)}:/out/{snapshot}", str(copied)],
             capture_output=True,
             timeout=60,
         )
@@ -408,7 +414,7 @@ def test_viewer_output_shows_the_three_avatars(all_streaming: Stack, tmp_path: P
         return all(count >= 50 for count in last_counts.values())
 
     try:
-        wait_until("a viewer snapshot showing all three user colours", three_colours, 120.0)
+        wait_until(f"a {service} snapshot showing all three user colours", three_colours, 120.0)
     except AssertionError as error:
         raise AssertionError(f"{error}; pixels per user colour: {last_counts}") from None
 

@@ -81,6 +81,10 @@ def test_every_hostile_state_is_left_to_python(mutate):
     assert ingest.screen_state_python(payload) is None
 
 
+def noise(rng, most):
+    return rng.integers(0, 256, int(rng.integers(1, most)), dtype=np.uint8).tobytes()
+
+
 def test_random_corruption_never_gets_past_the_kernel_alone():
     """Bit flips, cuts, insertions and appended fields over valid states (seeded)."""
     rng = np.random.default_rng(7)
@@ -96,9 +100,9 @@ def test_random_corruption_never_gets_past_the_kernel_alone():
             elif kind == 1:
                 del data[at : at + int(rng.integers(1, 16))]
             elif kind == 2:
-                data[at:at] = rng.integers(0, 256, int(rng.integers(1, 9)), dtype=np.uint8).tobytes()
+                data[at:at] = noise(rng, 9)
             else:
-                data += rng.integers(0, 256, int(rng.integers(1, 12)), dtype=np.uint8).tobytes()
+                data += noise(rng, 12)
         if agrees(bytes(data)) is not None:
             answered += 1
     assert answered > 100  # flips inside doubles stay valid: the comparison has teeth
