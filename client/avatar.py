@@ -287,7 +287,7 @@ class Avatar:
         """The avatar's skeleton (static, sent on join)."""
         return self.body.skeleton
 
-    def step(self, frame: TrackingFrame) -> AvatarState:
+    def step(self, frame: TrackingFrame, sample_time_s: float = 0.0) -> AvatarState:
         """Run one tick on a tracking frame.
 
         A frame whose waist is not tracked reuses the last tracked waist; a
@@ -296,6 +296,8 @@ class Avatar:
 
         Args:
             frame: The tracking sample of this tick.
+            sample_time_s: Wall-clock time when it reached the client, in s
+                (0: unknown); carried in the state for latency figures.
 
         Returns:
             The avatar state of this tick (``send_time_s`` = wall clock now).
@@ -345,7 +347,7 @@ class Avatar:
             )
 
         self.last_gait, self.last_pose = gait, pose
-        state = self._state(frame, time_s, waist, zmp, gait, pose)
+        state = self._state(frame, time_s, waist, zmp, gait, pose, sample_time_s)
         self.last_timing = TickTiming(
             estimation_s=estimated - start,
             planning_s=self._planner.elapsed_s,
@@ -402,6 +404,7 @@ class Avatar:
         zmp: np.ndarray,
         gait: GaitState,
         pose: BodyPose,
+        sample_time_s: float,
     ) -> AvatarState:
         plan = gait.plan
         if plan is None:
@@ -435,6 +438,7 @@ class Avatar:
             sequence=self._sequence,
             tracking_time_s=time_s,
             send_time_s=time.time(),
+            sample_time_s=sample_time_s,
             method=self.config.method,
             root_position=waist.copy(),
             root_orientation=orientation,

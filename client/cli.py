@@ -280,8 +280,8 @@ def run(args: argparse.Namespace) -> int:
         for frame in frames:
             if stop.is_set():
                 break
-            try:
-                state = avatar.step(frame)
+            try:  # the sample is in hand now: motion-to-photon starts here
+                state = avatar.step(frame, sample_time_s=time.time())
             except ValueError as error:
                 skipped += 1
                 if skipped == 1:

@@ -115,6 +115,9 @@ class AvatarState:
             of the soles in contact, horizontal world coordinates, in m.
         plan: The current step plan.
         metrics: A few live figures, e.g. ``contact_stability``, ``steps``.
+        sample_time_s: Wall-clock time (``time.time()``) when the tracking
+            sample of this tick reached the client, in s; 0 when not known.
+            ``send_time_s - sample_time_s`` is the client's own latency.
     """
 
     user: str
@@ -135,6 +138,7 @@ class AvatarState:
     support_polygon: np.ndarray
     plan: StepPlanState
     metrics: dict[str, float] = field(default_factory=dict)
+    sample_time_s: float = 0.0
 
 
 @dataclass(frozen=True)

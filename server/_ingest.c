@@ -246,7 +246,8 @@ static int good_metric(span_t bytes, const limits_t *limits)
 
 enum { USER = 1, SESSION, SEQUENCE, TRACKING_TIME, SEND_TIME, METHOD, ROOT_POSITION,
        ROOT_ORIENTATION, JOINT_ANGLES, SEGMENT_POSITIONS, SEGMENT_ORIENTATIONS, LEFT_FOOT,
-       RIGHT_FOOT, COM_TRACKED, COM_BODY, ZMP, SUPPORT_POLYGON, PLAN, METRICS, FIELDS };
+       RIGHT_FOOT, COM_TRACKED, COM_BODY, ZMP, SUPPORT_POLYGON, PLAN, METRICS, SAMPLE_TIME,
+       FIELDS };
 
 static PyObject *screen(const uint8_t *payload, Py_ssize_t size, const limits_t *limits)
 {
@@ -260,7 +261,7 @@ static PyObject *screen(const uint8_t *payload, Py_ssize_t size, const limits_t 
     span_t spans[FIELDS];
     memset(spans, 0, sizeof(spans));
     uint64_t sequence = 0, method = 0, seen = 0;
-    double tracking_time_s = 0.0, send_time_s = 0.0;
+    double tracking_time_s = 0.0, send_time_s = 0.0, sample_time_s = 0.0;
     Py_ssize_t metrics = 0;
     reader_t r = {state.data, state.data + state.size};
     while (r.p < r.end) {
@@ -282,6 +283,8 @@ static PyObject *screen(const uint8_t *payload, Py_ssize_t size, const limits_t 
             ok = wire == WIRE_FIXED64 && read_double(&r, &tracking_time_s);
         } else if (number == SEND_TIME) {
             ok = wire == WIRE_FIXED64 && read_double(&r, &send_time_s);
+        } else if (number == SAMPLE_TIME) {
+            ok = wire == WIRE_FIXED64 && read_double(&r, &sample_time_s);
         } else {
             ok = wire == WIRE_LENGTH && read_span(&r, &spans[number]);
         }
@@ -312,13 +315,14 @@ static PyObject *screen(const uint8_t *payload, Py_ssize_t size, const limits_t 
         }
     }
     double scalars[] = {tracking_time_s, send_time_s, plan.alpha, plan.omega_i, left.yaw,
-                        right.yaw};
+                        right.yaw, sample_time_s};
     for (size_t k = 0; k < sizeof(scalars) / sizeof(scalars[0]); ++k) {
         if (!finite_scalar(scalars[k])) Py_RETURN_NONE;
     }
     double duration = plan.duration_s;
     if (fabs(left.yaw) > limits->max_angle || fabs(right.yaw) > limits->max_angle ||
         !(send_time_s > 0.0) || !((duration >= 0.0 && duration <= 1e3) || duration == INFINITY) ||
+        !(sample_time_s >= 0.0) ||
         fabs(plan.omega_i) > 1e3 || fabs(plan.alpha) > 1e3 ||
         !bounded(spans[SEGMENT_POSITIONS], limits->max_position) ||
         !bounded(spans[SUPPORT_POLYGON], limits->max_position) ||

@@ -126,6 +126,7 @@ def state_to_proto(state: AvatarState, message: pb.AvatarState | None = None) ->
     message.sequence = int(state.sequence)
     message.tracking_time_s = float(state.tracking_time_s)
     message.send_time_s = float(state.send_time_s)
+    message.sample_time_s = float(state.sample_time_s)
     message.method = _lookup(METHOD_TO_PROTO, state.method, "method")  # type: ignore[assignment]
     message.root_position[:] = _flat(state.root_position)
     message.root_orientation[:] = _flat(state.root_orientation)
@@ -200,6 +201,7 @@ def state_from_proto(message: pb.AvatarState) -> AvatarState:
             region_index=int(plan.region_index),
         ),
         metrics={key: float(value) for key, value in message.metrics.items()},
+        sample_time_s=float(message.sample_time_s),
     )
 
 
@@ -266,6 +268,7 @@ def state_from_view(view: pb.AvatarStateView) -> AvatarState:
             region_index=int(plan.region_index),
         ),
         metrics={entry.key: float(entry.value) for entry in view.metrics},
+        sample_time_s=float(view.sample_time_s),
     )
 
 

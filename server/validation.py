@@ -236,9 +236,11 @@ def check_state_structure(
         return Verdict("bad_shape", f"{joints} joint angles, the skeleton has {joint_count}")
     left_yaw, right_yaw = left.yaw, right.yaw
     duration = plan.duration_s  # +inf: no contact switch planned (captured)
-    send_time_s = state.send_time_s
+    send_time_s, sample_time_s = state.send_time_s, state.sample_time_s
     alpha, omega_i = plan.alpha, plan.omega_i
-    scalars = (state.tracking_time_s, send_time_s, alpha, omega_i, left_yaw, right_yaw)
+    scalars = (
+        state.tracking_time_s, send_time_s, alpha, omega_i, left_yaw, right_yaw, sample_time_s
+    )
     if not math.isfinite(sum(scalars)) or math.isnan(duration):
         return Verdict("not_finite", "a time, foot yaw or plan scalar holds NaN or infinity")
     angle = limits.max_abs_angle_rad
@@ -246,6 +248,8 @@ def check_state_structure(
         return Verdict("absurd_value", f"foot yaw exceeds +-{angle:g}")
     if send_time_s <= 0.0 or not (0.0 <= duration <= 1e3 or duration == math.inf):
         return Verdict("absurd_value", "send_time_s or plan.duration_s out of range")
+    if sample_time_s < 0.0:
+        return Verdict("absurd_value", "sample_time_s is negative")
     if abs(omega_i) > 1e3 or abs(alpha) > 1e3:
         return Verdict("absurd_value", "plan.omega_i or plan.alpha out of range")
     metrics = state.metrics

@@ -102,4 +102,5 @@ def make_state(
             region_index=2,
         ),
         metrics={"contact_stability": 0.97, "steps": float(sequence // 50)},
+        sample_time_s=time.time() - 0.002,
     )

@@ -72,6 +72,8 @@ STATE_CASES = [
     ("NaN quaternion", _set("segment_orientations[5]", math.nan), "not_finite"),
     ("NaN joint", _set("joint_angles[0]", math.nan), "not_finite"),
     ("NaN send time", _set("send_time_s", math.nan), "not_finite"),
+    ("NaN sample time", _set("sample_time_s", math.nan), "not_finite"),
+    ("negative sample time", _set("sample_time_s", -1.0), "absurd_value"),
     ("NaN tracking time", _set("tracking_time_s", math.nan), "not_finite"),
     ("NaN plan duration", _set("plan.duration_s", math.nan), "not_finite"),
     ("NaN metric", lambda m: m.metrics.__setitem__("x", math.nan), "not_finite"),

@@ -80,7 +80,7 @@ class StepPlan(_message.Message):
     def __init__(self, status: _Optional[_Union[PlanStatus, str]] = ..., swing_foot: _Optional[_Union[Foot, str]] = ..., landing: _Optional[_Iterable[float]] = ..., duration_s: _Optional[float] = ..., alpha: _Optional[float] = ..., omega_i: _Optional[float] = ..., region_index: _Optional[int] = ...) -> None: ...
 
 class AvatarState(_message.Message):
-    __slots__ = ("user", "session_id", "sequence", "tracking_time_s", "send_time_s", "method", "root_position", "root_orientation", "joint_angles", "segment_positions", "segment_orientations", "left_foot", "right_foot", "com_tracked", "com_body", "zmp", "support_polygon", "plan", "metrics")
+    __slots__ = ("user", "session_id", "sequence", "tracking_time_s", "send_time_s", "method", "root_position", "root_orientation", "joint_angles", "segment_positions", "segment_orientations", "left_foot", "right_foot", "com_tracked", "com_body", "zmp", "support_polygon", "plan", "metrics", "sample_time_s")
     class MetricsEntry(_message.Message):
         __slots__ = ("key", "value")
         KEY_FIELD_NUMBER: _ClassVar[int]
@@ -107,6 +107,7 @@ class AvatarState(_message.Message):
     SUPPORT_POLYGON_FIELD_NUMBER: _ClassVar[int]
     PLAN_FIELD_NUMBER: _ClassVar[int]
     METRICS_FIELD_NUMBER: _ClassVar[int]
+    SAMPLE_TIME_S_FIELD_NUMBER: _ClassVar[int]
     user: str
     session_id: str
     sequence: int
@@ -126,7 +127,8 @@ class AvatarState(_message.Message):
     support_polygon: _containers.RepeatedScalarFieldContainer[float]
     plan: StepPlan
     metrics: _containers.ScalarMap[str, float]
-    def __init__(self, user: _Optional[str] = ..., session_id: _Optional[str] = ..., sequence: _Optional[int] = ..., tracking_time_s: _Optional[float] = ..., send_time_s: _Optional[float] = ..., method: _Optional[_Union[Method, str]] = ..., root_position: _Optional[_Iterable[float]] = ..., root_orientation: _Optional[_Iterable[float]] = ..., joint_angles: _Optional[_Iterable[float]] = ..., segment_positions: _Optional[_Iterable[float]] = ..., segment_orientations: _Optional[_Iterable[float]] = ..., left_foot: _Optional[_Union[FootState, _Mapping]] = ..., right_foot: _Optional[_Union[FootState, _Mapping]] = ..., com_tracked: _Optional[_Iterable[float]] = ..., com_body: _Optional[_Iterable[float]] = ..., zmp: _Optional[_Iterable[float]] = ..., support_polygon: _Optional[_Iterable[float]] = ..., plan: _Optional[_Union[StepPlan, _Mapping]] = ..., metrics: _Optional[_Mapping[str, float]] = ...) -> None: ...
+    sample_time_s: float
+    def __init__(self, user: _Optional[str] = ..., session_id: _Optional[str] = ..., sequence: _Optional[int] = ..., tracking_time_s: _Optional[float] = ..., send_time_s: _Optional[float] = ..., method: _Optional[_Union[Method, str]] = ..., root_position: _Optional[_Iterable[float]] = ..., root_orientation: _Optional[_Iterable[float]] = ..., joint_angles: _Optional[_Iterable[float]] = ..., segment_positions: _Optional[_Iterable[float]] = ..., segment_orientations: _Optional[_Iterable[float]] = ..., left_foot: _Optional[_Union[FootState, _Mapping]] = ..., right_foot: _Optional[_Union[FootState, _Mapping]] = ..., com_tracked: _Optional[_Iterable[float]] = ..., com_body: _Optional[_Iterable[float]] = ..., zmp: _Optional[_Iterable[float]] = ..., support_polygon: _Optional[_Iterable[float]] = ..., plan: _Optional[_Union[StepPlan, _Mapping]] = ..., metrics: _Optional[_Mapping[str, float]] = ..., sample_time_s: _Optional[float] = ...) -> None: ...
 
 class Skeleton(_message.Message):
     __slots__ = ("user", "session_id", "segment_names", "parents", "distal_offsets", "radii", "lengths", "masses", "joint_names", "height_m", "mass_kg", "colour")
@@ -344,7 +346,7 @@ class StepPlanView(_message.Message):
     def __init__(self, status: _Optional[_Union[PlanStatus, str]] = ..., swing_foot: _Optional[_Union[Foot, str]] = ..., landing: _Optional[bytes] = ..., duration_s: _Optional[float] = ..., alpha: _Optional[float] = ..., omega_i: _Optional[float] = ..., region_index: _Optional[int] = ...) -> None: ...
 
 class AvatarStateView(_message.Message):
-    __slots__ = ("user", "session_id", "sequence", "tracking_time_s", "send_time_s", "method", "root_position", "root_orientation", "joint_angles", "segment_positions", "segment_orientations", "left_foot", "right_foot", "com_tracked", "com_body", "zmp", "support_polygon", "plan", "metrics")
+    __slots__ = ("user", "session_id", "sequence", "tracking_time_s", "send_time_s", "method", "root_position", "root_orientation", "joint_angles", "segment_positions", "segment_orientations", "left_foot", "right_foot", "com_tracked", "com_body", "zmp", "support_polygon", "plan", "metrics", "sample_time_s")
     USER_FIELD_NUMBER: _ClassVar[int]
     SESSION_ID_FIELD_NUMBER: _ClassVar[int]
     SEQUENCE_FIELD_NUMBER: _ClassVar[int]
@@ -364,6 +366,7 @@ class AvatarStateView(_message.Message):
     SUPPORT_POLYGON_FIELD_NUMBER: _ClassVar[int]
     PLAN_FIELD_NUMBER: _ClassVar[int]
     METRICS_FIELD_NUMBER: _ClassVar[int]
+    SAMPLE_TIME_S_FIELD_NUMBER: _ClassVar[int]
     user: str
     session_id: str
     sequence: int
@@ -383,7 +386,8 @@ class AvatarStateView(_message.Message):
     support_polygon: bytes
     plan: StepPlanView
     metrics: _containers.RepeatedCompositeFieldContainer[MetricView]
-    def __init__(self, user: _Optional[str] = ..., session_id: _Optional[str] = ..., sequence: _Optional[int] = ..., tracking_time_s: _Optional[float] = ..., send_time_s: _Optional[float] = ..., method: _Optional[_Union[Method, str]] = ..., root_position: _Optional[bytes] = ..., root_orientation: _Optional[bytes] = ..., joint_angles: _Optional[bytes] = ..., segment_positions: _Optional[bytes] = ..., segment_orientations: _Optional[bytes] = ..., left_foot: _Optional[_Union[FootStateView, _Mapping]] = ..., right_foot: _Optional[_Union[FootStateView, _Mapping]] = ..., com_tracked: _Optional[bytes] = ..., com_body: _Optional[bytes] = ..., zmp: _Optional[bytes] = ..., support_polygon: _Optional[bytes] = ..., plan: _Optional[_Union[StepPlanView, _Mapping]] = ..., metrics: _Optional[_Iterable[_Union[MetricView, _Mapping]]] = ...) -> None: ...
+    sample_time_s: float
+    def __init__(self, user: _Optional[str] = ..., session_id: _Optional[str] = ..., sequence: _Optional[int] = ..., tracking_time_s: _Optional[float] = ..., send_time_s: _Optional[float] = ..., method: _Optional[_Union[Method, str]] = ..., root_position: _Optional[bytes] = ..., root_orientation: _Optional[bytes] = ..., joint_angles: _Optional[bytes] = ..., segment_positions: _Optional[bytes] = ..., segment_orientations: _Optional[bytes] = ..., left_foot: _Optional[_Union[FootStateView, _Mapping]] = ..., right_foot: _Optional[_Union[FootStateView, _Mapping]] = ..., com_tracked: _Optional[bytes] = ..., com_body: _Optional[bytes] = ..., zmp: _Optional[bytes] = ..., support_polygon: _Optional[bytes] = ..., plan: _Optional[_Union[StepPlanView, _Mapping]] = ..., metrics: _Optional[_Iterable[_Union[MetricView, _Mapping]]] = ..., sample_time_s: _Optional[float] = ...) -> None: ...
 
 class MetricView(_message.Message):
     __slots__ = ("key", "value")
