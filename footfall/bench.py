@@ -19,6 +19,10 @@ TARGETS: dict[str, tuple[str, str]] = {
         "footfall.server.bench", "end-to-end latency and loss of N clients through the server"
     ),
     "viewer": ("footfall.viewer.bench", "offscreen rendering frame rate at 1280x720"),
+    "latency": (
+        "footfall.latency_bench",
+        "motion-to-photon: tracking sample to the viewer frame that shows it, per stage",
+    ),
     "soak": (
         "footfall.server.soak",
         "many operators for minutes while clients and the server restart, a client's network "

@@ -8,6 +8,8 @@ here. Shared by ``footfall.server.subscriber`` (live) and ``footfall.server.reco
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from footfall.proto.footfall.v1 import footfall_pb2 as pb
 from footfall.server import codec
 from footfall.state import AvatarState, SceneState, Skeleton
@@ -18,9 +20,17 @@ class SceneAssembler:
 
     States are kept encoded and decoded only when ``scene()`` is asked for,
     once per new state.
+
+    Args:
+        observer: Called with every state of every message and the message's
+            ``server_time_s`` (latency figures); ``None`` for none.
     """
 
-    def __init__(self) -> None:
+    def __init__(
+        self,
+        observer: Callable[[pb.AvatarState | pb.AvatarStateView, float], None] | None = None,
+    ) -> None:
+        self._observer = observer
         self._states: dict[str, pb.AvatarState | pb.AvatarStateView] = {}
         self._skeletons: dict[str, Skeleton] = {}
         self._skeleton_sessions: dict[str, str] = {}
@@ -45,6 +55,9 @@ class SceneAssembler:
             decoded = codec.skeleton_from_proto(skeleton)
             self._skeletons[skeleton.user] = decoded
             self._skeleton_sessions[skeleton.user] = skeleton.session_id
+        if self._observer is not None:
+            for state in message.avatars:
+                self._observer(state, message.server_time_s)
         if message.kind == pb.SCENE_KIND_UPDATE:
             if not self.have_full:
                 return

@@ -20,6 +20,7 @@ import numpy as np
 import zmq
 from google.protobuf.message import DecodeError
 
+from footfall.latency import LatencyTracker
 from footfall.proto.footfall.v1 import footfall_pb2 as pb
 from footfall.server import transport
 
@@ -101,8 +102,13 @@ def end_to_end_latency_ms(
     curve_dir: Path | None = None,
     context: zmq.Context | None = None,
     key_name: str = transport.DEFAULT_VIEWER_KEY,
+    tracker: LatencyTracker | None = None,
 ) -> np.ndarray:
-    """Client send to probe receipt, in ms, of every state seen during ``seconds``."""
+    """Client send to probe receipt, in ms, of every state seen during ``seconds``.
+
+    With ``tracker``, every state is also handed to it (received and "drawn" at
+    once: the per-avatar pipeline stages up to this probe).
+    """
     context = context or zmq.Context.instance()
     socket = context.socket(zmq.SUB)
     socket.setsockopt(zmq.LINGER, 0)
@@ -128,13 +134,30 @@ def end_to_end_latency_ms(
             except DecodeError:
                 continue
             latencies += [(now - state.send_time_s) * 1000.0 for state in message.avatars]
+            if tracker is not None:
+                for state in message.avatars:
+                    tracker.received(
+                        state.user, state.session_id, state.sequence, state.sample_time_s,
+                        state.send_time_s, message.server_time_s, now,
+                    )
+                    tracker.drawn({state.user: state}, now)
     finally:
         socket.close(linger=0)
     return np.asarray(latencies)
 
 
-def report(reply: pb.ProbeReply, latencies_ms: np.ndarray, address: str) -> dict[str, Any]:
-    """The probe's JSON object."""
+_PROBE_STAGES = ("tracking_to_publish", "publish_to_server", "server_to_viewer")
+"""The pipeline stages a probe sees (it draws no frame); the last one ends at the probe."""
+
+
+def report(
+    reply: pb.ProbeReply,
+    latencies_ms: np.ndarray,
+    address: str,
+    stages: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The probe's JSON object (``stages``: ``LatencyTracker.summary()["users"]``)."""
+    stages = stages or {}
     end_to_end: dict[str, Any] = {"samples": int(latencies_ms.size), "p50": None, "p99": None}
     if latencies_ms.size:
         p50, p99 = np.percentile(latencies_ms, [50, 99])
@@ -155,6 +178,11 @@ def report(reply: pb.ProbeReply, latencies_ms: np.ndarray, address: str) -> dict
                 "age_s": round(avatar.age_s, 4),
                 "accepted": avatar.accepted,
                 "has_skeleton": avatar.has_skeleton,
+                "latency_ms": {
+                    name: stages[avatar.user][name]
+                    for name in _PROBE_STAGES
+                    if avatar.user in stages
+                },
             }
             for avatar in reply.avatars
         ],
@@ -186,6 +214,18 @@ def _text(data: dict[str, Any]) -> str:
             f"  accepted {avatar['accepted']}"
             + ("" if avatar["has_skeleton"] else "  (waiting for its skeleton)")
         )
+        stages = avatar["latency_ms"]
+        if stages and stages["publish_to_server"]["samples"]:
+            lines.append(
+                "    latency p50/p99 ms: "
+                + ", ".join(
+                    f"{label} {stages[name]['p50_ms']:.2f}/{stages[name]['p99_ms']:.2f}"
+                    for name, label in zip(
+                        _PROBE_STAGES, ("tracking->publish", "->server", "->probe"), strict=True
+                    )
+                    if stages[name]["samples"]
+                )
+            )
     latency = data["latency_ms"]
     if latency["samples"]:
         lines.append(
@@ -224,11 +264,19 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 1
+    tracker = LatencyTracker()
     latencies = (
-        end_to_end_latency_ms(address, args.seconds, args.curve, key_name=args.key)
+        end_to_end_latency_ms(
+            address, args.seconds, args.curve, key_name=args.key, tracker=tracker
+        )
         if args.seconds
         else None
     )
-    data = report(reply, latencies if latencies is not None else np.zeros(0), address.ingest)
+    data = report(
+        reply,
+        latencies if latencies is not None else np.zeros(0),
+        address.ingest,
+        tracker.summary()["users"],
+    )
     print(json.dumps(data, indent=2) if args.json else _text(data))
     return 0

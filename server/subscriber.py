@@ -20,6 +20,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import zmq
@@ -50,6 +51,8 @@ class SceneSubscriber:
             CPU); by default only the fixed-rate full scenes.
         context: ZeroMQ context (the process-wide instance when ``None``).
         key_name: The viewer pair to present (``footfall keys DIR --viewer NAME``).
+        on_state: Called with every state received, its message's
+            ``server_time_s`` and the wall-clock receipt time (latency figures).
 
     Raises:
         ValueError: For a malformed address or an unusable CURVE folder.
@@ -63,6 +66,7 @@ class SceneSubscriber:
         updates: bool = False,
         context: zmq.Context | None = None,
         key_name: str = transport.DEFAULT_VIEWER_KEY,
+        on_state: Callable[[pb.AvatarStateView, float, float], None] | None = None,
     ) -> None:
         self.address = transport.parse_scene_address(address)
         keys = None if curve_dir is None else transport.load_client_keys(
@@ -85,7 +89,12 @@ class SceneSubscriber:
         except zmq.ZMQError as error:
             self._socket.close(linger=0)
             raise ValueError(f"address: cannot connect to {self.address!r}: {error}") from None
-        self._assembler = SceneAssembler()
+        self._receipt_s = 0.0
+        self._assembler = SceneAssembler(
+            None
+            if on_state is None
+            else lambda state, server_s: on_state(state, server_s, self._receipt_s)  # type: ignore[arg-type]
+        )
         self._last_receipt_s = -1e9
         self._bad_messages = 0
         self.messages = 0
@@ -97,6 +106,7 @@ class SceneSubscriber:
 
     def _handle(self, frames: list[bytes]) -> None:
         self._last_receipt_s = time.monotonic()
+        self._receipt_s = time.time()
         self.messages += 1
         message = pb.SceneStateView()
         try:

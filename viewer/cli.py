@@ -88,6 +88,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="write one PNG (alone: one frame, then exit; with other outputs: the last frame)",
     )
     parser.add_argument("--fps", type=float, default=30.0, help="headless frame rate, frames/s")
+    parser.add_argument(
+        "--latency",
+        type=Path,
+        default=None,
+        metavar="FILE.json",
+        help="headless, live: write motion-to-photon figures (tracking sample to the frame "
+        "that first shows it, per stage and per avatar, ms) to FILE when done",
+    )
     parser.add_argument("--width", type=int, default=1280, help="image or window width, px")
     parser.add_argument("--height", type=int, default=720, help="image or window height, px")
     parser.add_argument(
@@ -123,6 +131,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _fail(message: str) -> int:
     print(f"footfall viewer: {message}", file=sys.stderr)
     return 2
+
+
+def _write_latency(path: Path, tracker: object) -> None:
+    import json
+
+    summary = tracker.summary()  # type: ignore[attr-defined]
+    path.write_text(json.dumps(summary, indent=2) + "\n")
+    total = summary["stages"]["motion_to_photon"]
+    print(
+        f"footfall viewer: motion-to-photon p50 {total['p50_ms']} ms, p99 {total['p99_ms']} ms "
+        f"over {summary['drawn_states']} drawn states; written to {path}",
+        file=sys.stderr,
+    )
 
 
 def _toggles(hide: str) -> OverlayToggles:
@@ -179,6 +200,8 @@ def run(args: argparse.Namespace) -> int:
     if args.video is not None and args.video.suffix.lower() != ".mp4":
         return _fail(f"--video: expected a .mp4 file name, got {args.video}")
     live = args.file is None
+    if args.latency is not None and not (headless and live):
+        return _fail("--latency: only for a headless viewer of a live server (--server)")
     if headless and live and (args.out is not None or args.video is not None):
         if args.frames is None and args.seconds is None:
             return _fail("a live server needs --frames N or --seconds S with --out or --video")
@@ -187,13 +210,15 @@ def run(args: argparse.Namespace) -> int:
             "no display for a window (DISPLAY is not set); render offscreen with "
             "--snapshot FILE.png, --video OUT.mp4 or --out DIR"
         )
+    from footfall.latency import LatencyTracker
     from footfall.viewer.sources import LiveSource, open_file
 
+    tracker = LatencyTracker() if args.latency is not None else None
     try:
         source = (
             open_file(args.file)
             if args.file is not None
-            else LiveSource(args.server, args.curve_dir, args.key)
+            else LiveSource(args.server, args.curve_dir, args.key, tracker=tracker)
         )
     except ValueError as error:
         return _fail(str(error))
@@ -221,9 +246,12 @@ def run(args: argparse.Namespace) -> int:
             except ValueError as error:
                 return _fail(str(error))
             try:
-                return run_headless(source, options, config)
+                status = run_headless(source, options, config)
             except HeadlessError as error:
                 return _fail(str(error))
+            if tracker is not None:
+                _write_latency(args.latency, tracker)
+            return status
         from footfall.viewer.window import WindowOptions, run_window
 
         return run_window(

@@ -295,6 +295,7 @@ def run_headless(
         all (the frames then show the "disconnected" state).
     """
     live = isinstance(source, LiveSource)
+    tracker = source.tracker if isinstance(source, LiveSource) else None
     live_seconds = options.seconds if live and options.frames is None else None
     limit = None if live_seconds is not None else options.frame_limit
     if options.video is not None and (options.width % 2 or options.height % 2):
@@ -383,6 +384,8 @@ def run_headless(
                     now_s=slot * step_s,
                 )
                 image = target.read()
+                if tracker is not None and scene is not None:
+                    tracker.drawn(scene.avatars, time.time())
                 writer.write(image, slot)
                 rendered_times.append(time.monotonic())
                 frame += 1

@@ -22,7 +22,9 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
+from footfall.latency import LatencyTracker
 from footfall.state import SceneState
 
 RESULT_SUFFIX = ".npz"
@@ -36,18 +38,39 @@ class LiveSource:
             of its scene endpoint; None for this machine's default server.
         curve_dir: ``footfall keys`` folder for a CURVE server, or None.
         key_name: The viewer pair of ``curve_dir`` to present.
+        tracker: Told of every state received (motion-to-photon figures).
+
+    The server's update batches are merged too: a state is drawn with the next
+    frame after it reached the server, not after the next full scene.
     """
 
     live = True
 
     def __init__(
-        self, server: str | None = None, curve_dir: Path | None = None, key_name: str = "viewer"
+        self,
+        server: str | None = None,
+        curve_dir: Path | None = None,
+        key_name: str = "viewer",
+        tracker: LatencyTracker | None = None,
     ):
         from footfall.server.subscriber import (
             SceneSubscriber,  # imported here: ZeroMQ only when live
         )
 
-        self._subscriber = SceneSubscriber(server, curve_dir, key_name=key_name)
+        on_state = None
+        if tracker is not None:
+            received = tracker.received
+
+            def on_state(state: Any, server_time_s: float, receipt_s: float) -> None:
+                received(
+                    state.user, state.session_id, state.sequence, state.sample_time_s,
+                    state.send_time_s, server_time_s, receipt_s,
+                )
+
+        self.tracker = tracker
+        self._subscriber = SceneSubscriber(
+            server, curve_dir, key_name=key_name, updates=True, on_state=on_state
+        )
         self.name = self._subscriber.address
         self.latest: SceneState | None = None
 
