@@ -59,6 +59,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "garbage, wrong message types and extra frames while the clients stream (default 0)",
     )
     parser.add_argument(
+        "--hostile-target",
+        choices=("server", "sink"),
+        default="server",
+        help="where the flood goes: the server, or a separate process that reads and "
+        "discards it (the same load on the machine without the server's share of it: "
+        "tells the server's own fairness from CPU contention)",
+    )
+    parser.add_argument(
         "--server-nice",
         type=int,
         default=0,
@@ -346,6 +354,28 @@ def _flood(
     context.term()
 
 
+def _sink(port: int, stop_at: float) -> None:
+    """A ROUTER that reads and discards everything until ``stop_at`` (``--hostile-target sink``)."""
+    import zmq
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent()
+    context = zmq.Context()
+    socket = context.socket(zmq.ROUTER)
+    socket.setsockopt(zmq.LINGER, 0)
+    socket.bind(f"tcp://127.0.0.1:{port}")
+    noblock = int(zmq.NOBLOCK)
+    while time.time() < stop_at:
+        if socket.poll(50, zmq.POLLIN):
+            for _ in range(1000):
+                try:
+                    socket.recv(noblock)
+                except zmq.Again:
+                    break
+    socket.close(linger=0)
+    context.term()
+
+
 def _wait_listening(port: int, server: subprocess.Popen, timeout_s: float) -> None:
     """Wait until the server accepts TCP connections on ``port``.
 
@@ -498,11 +528,18 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
             generators.append(process)
             pipes.append(receiver)
         hostile_pipes = []
+        flood_at = f"tcp://127.0.0.1:{base}"
+        if args.hostile and args.hostile_target == "sink":
+            sink_port = _free_base_port()
+            sink = fork.Process(target=_sink, args=(sink_port, stop_at + 1.0), daemon=True)
+            sink.start()
+            generators.append(sink)
+            flood_at = f"tcp://127.0.0.1:{sink_port}"
         for _ in range(args.hostile):
             receiver, sender = fork.Pipe(duplex=False)
             process = fork.Process(
                 target=_flood,
-                args=(f"tcp://127.0.0.1:{base}", measure_from - 0.5, stop_at, sender),
+                args=(flood_at, measure_from - 0.5, stop_at, sender),
                 daemon=True,
             )
             process.start()
@@ -645,6 +682,7 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
             else None
         ),
         "hostile_connections": args.hostile,
+        "hostile_target": args.hostile_target if args.hostile else None,
         "hostile_sent": sum(report["hostile_sent"] for report in hostile_reports),
         "server_rejected": dict(probe.rejected) if probe is not None else None,
         "server_accepted": probe.accepted if probe is not None else None,

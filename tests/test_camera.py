@@ -185,10 +185,29 @@ def test_director_jumps_first_then_smooths_then_follows():
     assert 0.5 < second.target[0] < 10.5  # moved part of the way only
     for _ in range(100):
         camera = director.update(far, 16 / 9, 0.1)
-    assert camera.target[0] == pytest.approx(10.5, abs=1e-3)
+    # it rests once within settle_fraction of the framing
+    assert abs(camera.target[0] - 10.5) <= director.settle_fraction * camera.distance_m
     for _ in range(100):
         camera = director.update(far[:1], 16 / 9, 0.1, follow=True)
-    assert camera.distance_m == pytest.approx(director.follow_distance_m, rel=1e-3)
+    assert camera.distance_m == pytest.approx(
+        director.follow_distance_m, rel=2 * director.settle_fraction
+    )
     assert director.update(None, 16 / 9, 0.1) == camera
     with pytest.raises(ValueError, match=r"^dt_s: expected >= 0, got -1.0$"):
         director.update(far, 1.0, -1.0)
+
+
+def test_a_camera_at_rest_holds_still_for_small_motions_and_moves_for_large_ones():
+    director = CameraDirector(time_constant_s=0.5)
+    points = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.7]])
+    rest = director.update(points, 16 / 9, 0.1)
+    shift = 0.5 * director.hold_fraction * rest.distance_m  # inside the dead zone
+    for _ in range(20):
+        assert director.update(points + [shift, 0.0, 0.0], 16 / 9, 0.1) == rest
+    far = points + [2.0 * director.hold_fraction * rest.distance_m, 0.0, 0.0]
+    moved = director.update(far, 16 / 9, 0.1)
+    assert moved.target[0] > rest.target[0]
+    for _ in range(200):
+        camera = director.update(far, 16 / 9, 0.1)
+    assert director.update(far, 16 / 9, 0.1) == camera  # settled: still again
+    assert CameraDirector(hold_fraction=0.0, settle_fraction=0.0).hold_fraction == 0.0

@@ -253,6 +253,23 @@ def test_bench_network_floods_from_hostile_connections_and_counts_them(tmp_path)
     assert rejected["flood"] > 0 and rejected["malformed"] > 0  # over budget, and within it
     assert data["lost"] == 0  # the two clients lost nothing to the flood
     assert "1 flooding connections" in result.stderr
+    assert data["server_to_viewer_ms_p99"] >= 0 and data["server_updates_received"] > 0
+    assert 0 <= data["server_cpu_io_thread_fraction"] <= data["server_cpu_fraction"]
+
+
+def test_a_flood_sent_to_a_sink_loads_the_machine_not_the_server(tmp_path):
+    out = tmp_path / "bench.json"
+    result = subprocess.run(
+        [sys.executable, "-m", "footfall.cli", "bench", "network", "--clients", "2", "--rate",
+         "20", "--seconds", "1", "--warmup", "0.5", "--hostile", "1", "--hostile-target",
+         "sink", "--json", str(out)],
+        cwd=REPO, capture_output=True, text=True, timeout=120,
+    )
+    assert result.returncode == 0, result.stderr
+    data = json.loads(out.read_text())
+    assert data["hostile_target"] == "sink" and data["hostile_sent"] > 1000
+    assert not data["server_rejected"]  # none of it reached the server
+    assert data["lost"] == 0
 
 
 def test_a_one_minute_soak_with_faults_loses_nothing_outside_its_outages(tmp_path):

@@ -267,16 +267,27 @@ class CameraDirector:
     alike, so that avatars joining or leaving do not make the view jump. The
     first update with points jumps straight to the framing.
 
+    A camera at rest stays put while the framing it would move to is within
+    ``hold_fraction`` of it (target offset and distance change, relative to
+    the distance): the renderer then reuses its floor picture, the costliest
+    pass of a frame on a software renderer. Once it moves, it moves until it
+    is within ``settle_fraction`` of the framing, and rests there.
+
     Attributes:
         camera: The current camera (its angles and lens are kept).
         time_constant_s: Smoothing time constant, s (0: no smoothing).
         follow_distance_m: Distance kept while following one avatar, m.
+        hold_fraction: Dead zone of a camera at rest (0: always move).
+        settle_fraction: How close a moving camera comes before it rests.
     """
 
     camera: Camera = Camera()
     time_constant_s: float = 0.6
     follow_distance_m: float = 4.0
+    hold_fraction: float = 0.12
+    settle_fraction: float = 0.01
     _framed: bool = False
+    _moving: bool = False
 
     def update(
         self, points: np.ndarray | None, aspect: float, dt_s: float, follow: bool = False
@@ -308,6 +319,13 @@ class CameraDirector:
             self.camera = goal
             self._framed = True
             return self.camera
+        gap = self._gap(goal)
+        if not self._moving and gap <= self.hold_fraction:
+            return self.camera  # at rest within the dead zone
+        if gap <= self.settle_fraction:
+            self._moving = False
+            return self.camera
+        self._moving = True
         gain = 1.0 - math.exp(-dt_s / self.time_constant_s)
         distance = self.camera.distance_m + gain * (goal.distance_m - self.camera.distance_m)
         self.camera = replace(
@@ -315,3 +333,9 @@ class CameraDirector:
             distance_m=distance,
         )
         return self.camera
+
+    def _gap(self, goal: Camera) -> float:
+        """How far ``goal`` is from the current camera, relative to its distance."""
+        distance = self.camera.distance_m
+        offset = float(np.linalg.norm(np.subtract(goal.target, self.camera.target)))
+        return max(offset / distance, abs(goal.distance_m / distance - 1.0))
