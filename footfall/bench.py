@@ -18,6 +18,10 @@ TARGETS: dict[str, tuple[str, str]] = {
     "network": (
         "footfall.server.bench", "end-to-end latency and loss of N clients through the server"
     ),
+    "relay": (
+        "footfall.server.relay_bench",
+        "many viewers behind relays: scenes lost, and the master's CPU against one viewer",
+    ),
     "viewer": ("footfall.viewer.bench", "offscreen rendering frame rate at 1280x720"),
     "latency": (
         "footfall.latency_bench",

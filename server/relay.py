@@ -67,7 +67,7 @@ class RelayConfig:
     port: int = transport.DEFAULT_PORT + 10
     curve_dir: Path | None = None
     key_name: str = transport.DEFAULT_VIEWER_KEY
-    high_water_mark: int = 1000
+    high_water_mark: int = 100
 
     def __post_init__(self) -> None:
         """Check the port and queue length; ValueError names the parameter."""

@@ -60,9 +60,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--high-water-mark",
         type=int,
-        default=1000,
+        default=100,
         metavar="N",
-        help="messages queued per viewer before that viewer loses scenes",
+        help="messages queued per viewer before that viewer loses scenes (a full scene of "
+        "64 avatars is ~130 kB: a slow viewer costs the relay at most N of them)",
     )
     parser.add_argument(
         "--stats-every",

@@ -105,3 +105,35 @@ def test_bad_relay_options_are_refused_with_one_line(tmp_path, processes):
         process = processes.start("relay", *args, name=f"bad-{len(args)}-{args[0]}")
         assert process.wait(timeout=30) == 2
         assert message in processes.log(process)
+
+
+def test_bench_relay_counts_every_viewers_scenes(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path / "relay.json"
+    result = subprocess.run(
+        [sys.executable, "-m", "footfall.cli", "bench", "relay", "--operators", "4",
+         "--viewers", "6", "--relays", "2", "--viewer-processes", "2", "--seconds", "2",
+         "--json", str(out)],
+        capture_output=True, text=True, timeout=180,
+    )
+    assert result.returncode == 0, result.stderr
+    data = json.loads(out.read_text())
+    direct, relayed = data["one_viewer_on_the_master"], data["viewers_behind_relays"]
+    assert direct["viewers_reporting"] == 1 and relayed["viewers_reporting"] == 6
+    assert relayed["scenes_seen_per_viewer_min"] >= 60  # 2 s of 60 Hz full scenes, each viewer
+    assert relayed["scenes_lost"] == 0 and len(relayed["relay_cpu_fractions"]) == 2
+    assert data["master_cpu_ratio"] > 0
+
+
+def test_a_scene_sequence_is_read_from_its_first_bytes():
+    from footfall.proto.footfall.v1 import footfall_pb2 as pb
+    from footfall.server.relay_bench import _lost, _sequence
+
+    for sequence in (0, 1, 300, 2**40):
+        payload = pb.SceneState(server_time_s=1.5, sequence=sequence).SerializeToString()
+        assert _sequence(payload) == (sequence if sequence else None)  # 0 is not on the wire
+    assert _sequence(b"\x00garbage") is None
+    assert _lost([5, 6, 8, 8, 9]) == (1, 4) and _lost([]) == (0, 0)
