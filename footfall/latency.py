@@ -37,8 +37,11 @@ STAGES = (
 
 
 class _Drawn(Protocol):
-    session_id: str
-    sequence: int
+    @property
+    def session_id(self) -> str: ...
+
+    @property
+    def sequence(self) -> int: ...
 
 
 def percentiles(values_ms: np.ndarray) -> dict[str, float | int]:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Callable
+from types import ModuleType
 from typing import NamedTuple
 
 from google.protobuf.message import DecodeError
@@ -29,6 +30,7 @@ from footfall.server.validation import (
     check_state_structure,
 )
 
+_kernel: ModuleType | None
 try:
     from footfall.server import _ingest as _kernel
 except ImportError:  # pragma: no cover - built without a C compiler
