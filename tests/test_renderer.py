@@ -326,3 +326,25 @@ def test_hostile_numbers_do_not_break_a_frame(ctx, target, value):
     assert report.avatars == 2 and ctx.error == "GL_NO_ERROR"
     assert target.read().shape == (HEIGHT, WIDTH, 3)
     renderer.release()
+
+
+def test_a_crowd_thins_its_overlays_and_names_the_nearest(ctx, target):
+    scene = synthetic_scene(12, 0.5, 3)
+    camera = framing(Camera(), scene_points(scene), target.size[0] / target.size[1])
+    full = Renderer(ctx, RendererConfig(crowd_avatars=100))
+    thin = Renderer(ctx, RendererConfig(crowd_avatars=12, crowd_labels=3))
+    for renderer in (full, thin):  # a few frames: footprints and plans accumulate
+        for k in range(5):
+            report = renderer.render(
+                target.framebuffer, synthetic_scene(12, 0.5 + 0.2 * k, 3), camera,
+                toggles=replace(OverlayToggles(), hud=False),
+            )  # fmt: skip
+        if renderer is full:
+            full_report = report
+    assert report.avatars == full_report.avatars == 12  # every body is still drawn
+    assert report.ground_vertices < full_report.ground_vertices  # fewer markings
+    assert full_report.text_quads == 12 and report.text_quads == 3  # names: the nearest three
+    with pytest.raises(ValueError, match="crowd_avatars"):
+        RendererConfig(crowd_avatars=0)
+    full.release()
+    thin.release()

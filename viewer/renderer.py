@@ -18,7 +18,8 @@ creates a context itself.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from collections.abc import Iterable
+from dataclasses import dataclass, field, replace
 from typing import cast
 
 import moderngl
@@ -208,6 +209,11 @@ class RendererConfig:
         hud_refresh_s: The HUD text changes at most this often, s (its
             strings are rasterized again only when they change).
         light_direction: Direction toward the key light, world frame.
+        crowd_avatars: From this many avatars in a scene on, the overlays
+            thin out (level of detail): no footprints, planned landings or
+            CoM marks, and names over the ``crowd_labels`` avatars nearest
+            the camera only. The bodies, support polygons and ZMPs stay.
+        crowd_labels: Names shown in a crowd.
     """
 
     mesh: str = "capsule"
@@ -219,8 +225,15 @@ class RendererConfig:
     font_size_px: int = 15
     hud_refresh_s: float = 0.5
     light_direction: tuple[float, float, float] = (0.35, -0.45, 0.82)
+    crowd_avatars: int = 32
+    crowd_labels: int = 16
 
     def __post_init__(self) -> None:
+        if self.crowd_avatars < 1 or self.crowd_labels < 0:
+            raise ValueError(
+                f"crowd_avatars, crowd_labels: expected >= 1 and >= 0, got "
+                f"{self.crowd_avatars}, {self.crowd_labels}"
+            )
         if self.mesh not in MESHES:
             raise ValueError(f"mesh: expected one of {', '.join(MESHES)}, got {self.mesh!r}")
         if self.floor_half_size_m <= 0.0:
@@ -453,6 +466,9 @@ class Renderer:
             What was drawn.
         """
         toggles = toggles or OverlayToggles()
+        crowd = scene is not None and len(scene.avatars) >= self.config.crowd_avatars
+        if crowd:
+            toggles = replace(toggles, footprints=False, plan=False, com=False)
         ctx = self.ctx
         width, height = framebuffer.size
         framebuffer.use()
@@ -494,7 +510,8 @@ class Renderer:
                 framebuffer.use()
 
         quads = self._text_quads(
-            scene, instances, colours, view_projection, width, height, toggles, status, now_s
+            scene, instances, colours, view_projection, width, height, toggles, status, now_s,
+            self.config.crowd_labels if crowd else None,
         )
         if len(quads):
             self._upload_atlas()
@@ -607,6 +624,7 @@ class Renderer:
         toggles: OverlayToggles,
         status: ViewerStatus | None,
         now_s: float,
+        most_labels: int | None = None,
     ) -> np.ndarray:
         rows: list[tuple[float, ...]] = []
         atlas = self.atlas
@@ -616,7 +634,13 @@ class Renderer:
         if toggles.names and scene is not None and instances.users:
             anchors = label_anchors(instances)
             pixels, in_front = project_to_pixels(view_projection, anchors, width, height)
-            for k, user in enumerate(instances.users):
+            order: Iterable[int] = range(len(instances.users))
+            if most_labels is not None:  # a crowd: the names nearest the camera
+                depth = np.c_[anchors, np.ones(len(anchors))] @ view_projection[3]  # clip w
+                depth = np.where(in_front, depth, np.inf)
+                order = sorted(np.argsort(depth, kind="stable")[:most_labels].tolist())
+            for k in order:
+                user = instances.users[k]
                 x, y = pixels[k]
                 if in_front[k] and -200 < x < width + 200 and -50 < y < height + 50:
                     rgb = colours.get(user, (1.0, 1.0, 1.0))
