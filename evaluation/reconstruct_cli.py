@@ -69,6 +69,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--user", default="operator", help="user name stored in the result")
     parser.add_argument("--bvh", metavar="OUT.bvh", help="also write the body motion as BVH")
     parser.add_argument(
+        "--gltf",
+        metavar="OUT.glb",
+        help="also write a skinned, animated body as binary glTF 2.0 (Blender, Unity, three.js)",
+    )
+    parser.add_argument(
         "--plots",
         metavar="DIR",
         help="also draw the run as footfall eval does: ZMP against the contact area, "
@@ -112,6 +117,8 @@ def run(args: argparse.Namespace) -> int:
             from footfall.client.bvh_export import write_bvh
         except ModuleNotFoundError:
             return _fail("--bvh: this build has no footfall.client.bvh_export")
+    if args.gltf and Path(args.gltf).suffix.lower() != ".glb":
+        return _fail(f"--gltf: expected a .glb file name, got {args.gltf!r}")
     try:
         source = open_source(args.input, rate_hz=args.rate, seed=args.seed)
         try:
@@ -150,6 +157,10 @@ def run(args: argparse.Namespace) -> int:
         path.write_text(text + "\n")
     if args.bvh:
         write_bvh(args.bvh, result.skeleton, result.poses, 1.0 / args.rate)
+    if args.gltf:
+        from footfall.client.gltf_export import write_gltf
+
+        write_gltf(args.gltf, result.skeleton, result.poses, 1.0 / args.rate)
     if args.plots:
         from footfall.evaluation.eval_plots import plot_run
 
