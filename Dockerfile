@@ -73,7 +73,7 @@ COPY --from=build /wheels /wheels
 RUN pip install --quiet --no-deps /wheels/*.whl \
     && rm -rf /wheels \
     && python -c "from footfall.solver.backends.fast import COMPILED; assert COMPILED, 'no compiled solver kernel'" \
-    && python -c "from footfall.solver.planner import ALPHA_TABLE_COMPILED as A, VERTICAL_RANGE_COMPILED as V; from footfall.client.body.kinematics import KINEMATICS_COMPILED as K; assert A and V and K, 'a compiled planner or body kernel is missing'" \
+    && python -c "from footfall.solver.planner import ALPHA_TABLE_COMPILED as A, VERTICAL_RANGE_COMPILED as V; from footfall.client.body.kinematics import KINEMATICS_COMPILED as K; from footfall.server.ingest import SCREEN_COMPILED as S; assert A and V and K and S, 'a compiled planner, body or ingest kernel is missing'" \
     && python -c "import importlib.util as u; s = [n for n in ('client', 'evaluation', 'proto', 'server', 'solver', 'viewer') if u.find_spec(n)]; assert not s, f'top-level packages besides footfall: {s}'" \
     && footfall --help >/dev/null
 USER footfall

@@ -28,6 +28,7 @@ CAN_BUILD = (shutil.which("cc") or shutil.which("gcc")) is not None and (
         ("footfall.solver.planner", "VERTICAL_RANGE_COMPILED"),
         ("footfall.client.body.kinematics", "KINEMATICS_COMPILED"),
         ("footfall.client.body.analytic", "ANALYTIC_COMPILED"),
+        ("footfall.server.ingest", "SCREEN_COMPILED"),
     ],
 )
 def test_the_compiled_kernel_is_built(module: str, flag: str) -> None:

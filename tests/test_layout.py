@@ -190,4 +190,4 @@ def test_wheel_installs_one_top_level_name(tmp_path):
     ):
         assert expected in names
     kernels = [name for name in names if name.endswith(".so")]
-    assert len(kernels) == 5 and all(name.startswith("footfall/") for name in kernels), kernels
+    assert len(kernels) == 6 and all(name.startswith("footfall/") for name in kernels), kernels
