@@ -107,6 +107,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="footfall keys folder with server.key and the client pair (none: no CURVE)",
     )
     parser.add_argument(
+        "--vmc",
+        default=None,
+        metavar="HOST:PORT",
+        help="also send every tick's humanoid bones over the VMC protocol (OSC over UDP) "
+        "to a receiver: VSeeFace, Warudo, EVMC4U in Unity, VMC4B in Blender (port 39539)",
+    )
+    parser.add_argument(
         "--key",
         default=None,
         metavar="NAME",
@@ -241,8 +248,13 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if written:
         logger.info("wrote the body profile to %s", written)
+    vmc = None
     try:
         avatar = Avatar(config)
+        if args.vmc is not None:
+            from footfall.client.vmc import VmcSender, parse_target
+
+            vmc = VmcSender(*parse_target(args.vmc), avatar.skeleton)
         publisher = Publisher(
             address, avatar.skeleton, args.curve, key_name=args.key or config.user
         )
@@ -289,6 +301,8 @@ def run(args: argparse.Namespace) -> int:
                 publisher.heartbeat()  # still alive (once a state went out)
                 continue
             publisher.publish(state)
+            if vmc is not None:
+                vmc.send(state.segment_positions, state.segment_orientations, state.tracking_time_s)
             ticks += 1
             now = time.monotonic()
             if args.seconds is not None and now - started >= args.seconds:
@@ -305,6 +319,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         publisher.close()
         source.close()
+        if vmc is not None:
+            vmc.close()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     logger.info(

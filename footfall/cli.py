@@ -45,6 +45,9 @@ COMMANDS: dict[str, Command] = {
     "relay": Command(
         "footfall.server.relay_cli", "republish a server's scene to many viewers (chainable)"
     ),
+    "vmc": Command(
+        "footfall.client.vmc_cli", "send one avatar of a running scene over the VMC protocol"
+    ),
     "probe": Command("footfall.server.probe_cli", "print what a running server sees"),
     "keys": Command("footfall.server.keys_cli", "make CURVE certificates for server and clients"),
     "replay": Command("footfall.server.replay_cli", "publish a scene recording again in real time"),
