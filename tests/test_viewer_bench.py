@@ -36,3 +36,14 @@ def test_bench_refuses_bad_numbers(capsys):
         assert capsys.readouterr().err.strip() == (
             f"footfall bench viewer: --seconds: expected 0 < seconds <= 3600, got {float(seconds)}"
         )
+
+
+def test_compare_renders_with_and_without_the_crowd_level_of_detail(tmp_path, capsys):
+    out = tmp_path / "viewer.json"
+    arguments = ["bench", "viewer", "--avatars", "40", "--seconds", "0.6", "--width", "160",
+                 "--height", "96", "--compare", "--json", str(out)]  # fmt: skip
+    assert main(arguments) == 0
+    compare = json.loads(out.read_text())["compare"]
+    assert compare["fps"] > 0 and compare["fps_without_lod"] > 0
+    assert compare["ratio"] == compare["fps"] / compare["fps_without_lod"]
+    assert "every overlay" in capsys.readouterr().out

@@ -21,6 +21,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -43,7 +44,47 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="turn the camera a little every frame (the floor is then redrawn every frame)",
     )
+    parser.add_argument(
+        "--compare",
+        action="store_true",
+        help="also render the same frames without the crowd level of detail (every overlay "
+        "for every avatar, as before it), interleaved in one run, and report the ratio",
+    )
     parser.add_argument("--json", type=Path, default=None, metavar="OUT", help="write results here")
+
+
+def _compare(
+    ctx: Any, target: Any, scenes: list[Any], camera: Any, args: argparse.Namespace
+) -> dict[str, float]:
+    """Frames per second with and without the crowd level of detail, interleaved in blocks."""
+    from footfall.viewer.overlays import OverlayToggles, ViewerStatus
+    from footfall.viewer.renderer import Renderer, RendererConfig
+
+    renderers = {
+        "fps": Renderer(ctx, RendererConfig(mesh=args.mesh)),
+        "fps_without_lod": Renderer(ctx, RendererConfig(mesh=args.mesh, crowd_avatars=10**9)),
+    }
+    toggles = OverlayToggles()
+    status = ViewerStatus(source="bench", fps=0.0, scene_age_s=0.0)
+    frames = dict.fromkeys(renderers, 0)
+    spent = dict.fromkeys(renderers, 0.0)
+    block = max(args.seconds / 10.0, 0.2)
+    deadline = time.perf_counter() + args.seconds
+    while time.perf_counter() < deadline:
+        for name, renderer in renderers.items():  # A, B, A, B, ...: the same machine state
+            start = time.perf_counter()
+            while time.perf_counter() - start < block:
+                renderer.render(
+                    target.framebuffer, scenes[frames[name] % len(scenes)], camera,
+                    toggles=toggles, status=status, now_s=time.perf_counter(),
+                )  # fmt: skip
+                ctx.finish()
+                frames[name] += 1
+            spent[name] += time.perf_counter() - start
+    for renderer in renderers.values():
+        renderer.release()
+    rates = {name: frames[name] / spent[name] for name in renderers}
+    return {**rates, "ratio": rates["fps"] / rates["fps_without_lod"]}
 
 
 def _fail(message: str) -> int:
@@ -147,6 +188,13 @@ def run(args: argparse.Namespace) -> int:
         f"CPU {result['cpu_ms_per_frame']:.2f} ms/frame, {result['gl_renderer']}"
         + (f", target {target_fps:.0f} FPS" if target_fps else "")
     )
+    if args.compare:
+        result["compare"] = _compare(ctx, target, scenes, camera, args)
+        compare = result["compare"]
+        print(
+            f"same run, interleaved: crowd level of detail {compare['fps']:.1f} FPS, every "
+            f"overlay {compare['fps_without_lod']:.1f} FPS: {compare['ratio']:.2f}x"
+        )
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(result, indent=2) + "\n")
