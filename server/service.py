@@ -53,6 +53,12 @@ _DRAIN_LIMIT = 256
 _FLOOD = Verdict("flood", "more messages than one connection may send; dropped unread")
 _BUDGET_IDLE_S = 10.0
 """Connections silent this long are forgotten by the ingest budget."""
+_FLOOD_RUN = 16
+"""A drain stops after this many over-budget messages in a row: the ROUTER
+fair-queues its connections, so what is left is mostly flood, and reading it
+now would cost the server the time it owes the other connections (their next
+messages come first at the next wake-up, the flood stays queued in ZeroMQ
+and, once its queue is full, in the flooder's TCP connection)."""
 
 _NOBLOCK = int(zmq.NOBLOCK)
 _SNDMORE = int(zmq.SNDMORE)
@@ -212,7 +218,9 @@ class MasterServer:
             self._speakers = {key.decode(): name for key, name in keys.operators.items()}
         self.ingest = self._socket(zmq.ROUTER, keys, transport.CLIENTS_DOMAIN)
         self.ingest.setsockopt(zmq.MAXMSGSIZE, transport.TRANSPORT_MAX_MESSAGE_BYTES)
-        self.ingest.setsockopt(zmq.RCVHWM, 100_000)
+        # per connection: a flood left queued (see _FLOOD_RUN) stops at 1000 messages and
+        # then waits in its own TCP connection; a client at 100 Hz queues 10 s in that room
+        self.ingest.setsockopt(zmq.RCVHWM, 1000)
         self.ingest.setsockopt(zmq.SNDHWM, 100)
         self.publisher = self._socket(zmq.XPUB, keys, transport.VIEWERS_DOMAIN)
         self.publisher.setsockopt(zmq.SNDHWM, config.viewer_high_water_mark)
@@ -431,6 +439,7 @@ class MasterServer:
         allow, drain_s = self.budget.allow, time.monotonic()
         fast_screen, largest = self._fast_screen, self.config.max_message_bytes
         avatars, scene, latency = self.scene.avatars, self.scene, self.latency
+        flood_run = 0
         for _ in range(_DRAIN_LIMIT):
             # recv_multipart without its socket-option calls: a ROUTER message is
             # the identity and at least one frame; each frame says if more follow
@@ -448,7 +457,11 @@ class MasterServer:
             if not allow(identity, drain_s):  # beyond its budget: dropped before parsing
                 if identity not in self._flooders:  # counted by the budget, logged once
                     self._note_flooder(identity)
+                flood_run += 1
+                if flood_run >= _FLOOD_RUN:
+                    break  # only floods left: the rest waits (fair-queued) for the next wake
                 continue
+            flood_run = 0
             wall_s = time.time()
             try:
                 payload = frames[1]

@@ -390,9 +390,9 @@ def _drained(messages, compiled):
     master = MasterServer(ServerConfig(port=free_base_port()), context=context)
     if not compiled:
         master._fast_screen = None
+    socket = context.socket(zmq.DEALER)
     try:
         master.ingest.bind("inproc://drained")
-        socket = context.socket(zmq.DEALER)
         socket.connect("inproc://drained")
         for message in messages:
             socket.send_multipart(message if isinstance(message, list) else [message])
@@ -403,13 +403,13 @@ def _drained(messages, compiled):
             master._drain_ingest(forwarded)
             if len(forwarded) == count and not master.ingest.poll(0, zmq.POLLIN):
                 break
-        socket.close(linger=0)
         return (
             dict(master.rejections.counts),
             master.accepted,
             [pb.AvatarState.FromString(state) for state in forwarded],
         )
     finally:
+        socket.close(linger=0)
         master.close()
         context.term()
 
@@ -443,3 +443,32 @@ def test_the_compiled_and_python_ingest_paths_give_the_same_answers():
         "stale_sequence": 1, "not_finite": 1, "bad_shape": 1, "user_taken": 1,
         "malformed": 1, "multipart": 1,
     }
+
+
+def test_a_drain_leaves_a_flood_queued_and_serves_the_others_first():
+    import footfall.server.service as service
+
+    context = zmq.Context()
+    config = ServerConfig(port=free_base_port(), connection_rate_hz=1.0, connection_burst=1.0)
+    master = MasterServer(config, context=context)
+    flooder, operator = context.socket(zmq.DEALER), context.socket(zmq.DEALER)
+    try:
+        master.ingest.bind("inproc://flood")
+        for socket in (flooder, operator):
+            socket.connect("inproc://flood")
+        for _ in range(200):
+            flooder.send(b"\xff garbage")
+        operator.send(client_message(skeleton=make_skeleton(), user="ann", session="s-a"))
+        time.sleep(0.1)
+        master._drain_ingest([])
+        first = master.budget.dropped
+        assert first <= service._FLOOD_RUN + 1  # it stopped reading the flood ...
+        assert "ann" in master.scene.avatars  # ... and the operator was served anyway
+        for _ in range(100):
+            master._drain_ingest([])
+        assert master.budget.dropped == 199  # every flood message counted in the end
+    finally:
+        for socket in (flooder, operator):
+            socket.close(linger=0)
+        master.close()
+        context.term()
