@@ -52,7 +52,9 @@ COMMANDS: dict[str, Command] = {
     "keys": Command("footfall.server.keys_cli", "make CURVE certificates for server and clients"),
     "replay": Command("footfall.server.replay_cli", "publish a scene recording again in real time"),
     "demo": Command("footfall.demo", "server, three operators and a viewer on this machine"),
-    "bench": Command("footfall.bench", "measure solver, planner, client, network, latency, relay or viewer speed"),
+    "bench": Command(
+        "footfall.bench", "measure solver, planner, client, network, latency, relay or viewer speed"
+    ),
 }
 
 
