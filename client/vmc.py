@@ -62,7 +62,7 @@ WORLD_TO_UNITY = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]])
 _BUNDLE = b"#bundle\x00" + struct.pack(">Q", 1)  # time tag 1: immediately
 
 
-def _template(address: str, *leading: object) -> bytes:
+def _template(address: str, *leading: str | int) -> bytes:
     """An OSC message's bytes up to its float arguments (which follow, big-endian)."""
     builder = osc_message_builder.OscMessageBuilder(address=address)
     for value in leading:
