@@ -18,9 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -72,16 +70,6 @@ def _start(arguments: list[str], log: Path) -> subprocess.Popen:
     )
 
 
-def _stop(process: subprocess.Popen) -> None:
-    if process.poll() is None:
-        process.send_signal(signal.SIGTERM)
-        try:
-            process.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait(timeout=5)
-
-
 def _wait_for_avatars(base: int, count: int, timeout_s: float) -> None:
     from footfall.server import transport
     from footfall.server.probe_cli import query
@@ -102,8 +90,6 @@ def measure(count: int, args: argparse.Namespace, folder: Path) -> dict[str, Any
 
     base = network._free_base_port()
     processes: list[subprocess.Popen] = []
-    generators: list[Any] = []
-    pipes = []
     try:
         server = _start(["server", "--port", str(base), "--quiet"], folder / "server.log")
         processes.append(server)
@@ -118,51 +104,28 @@ def measure(count: int, args: argparse.Namespace, folder: Path) -> dict[str, Any
         )  # fmt: skip
         others = [f"bench-{k:03d}" for k in range(1, count)]
         start_at = time.time() + 0.5
-        stop_at = start_at + args.seconds + 120.0
-        fork = multiprocessing.get_context("fork")
-        for share in (others[0::2], others[1::2]):
-            if not share:
-                continue
-            receiver, sender = fork.Pipe(duplex=False)
-            phases = [(k + 0.5) / len(share) for k in range(len(share))]
-            process = fork.Process(
-                target=network._generate,
-                args=(f"tcp://127.0.0.1:{base}", share, phases, args.rate, 21, start_at,
-                      stop_at, sender),
-                daemon=True,
+        with network.LoadGenerators(
+            f"tcp://127.0.0.1:{base}", others, args.rate, start_at, start_at + args.seconds + 120
+        ):
+            _wait_for_avatars(base, count, timeout_s=120.0)
+            report = folder / f"latency-{count}.json"
+            viewer = _start(
+                ["viewer", "--server", f"127.0.0.1:{base}", "--headless",
+                 "--seconds", f"{args.seconds:g}", "--fps", f"{args.fps:g}", "--samples", "0",
+                 "--width", str(args.width), "--height", str(args.height), "--wait", "30",
+                 "--snapshot", str(folder / f"last-{count}.png"), "--latency", str(report)],
+                folder / "viewer.log",
             )  # fmt: skip
-            process.start()
-            generators.append(process)
-            pipes.append(receiver)
-        _wait_for_avatars(base, count, timeout_s=120.0)
-        report = folder / f"latency-{count}.json"
-        viewer = _start(
-            ["viewer", "--server", f"127.0.0.1:{base}", "--headless",
-             "--seconds", f"{args.seconds:g}", "--fps", f"{args.fps:g}", "--samples", "0",
-             "--width", str(args.width), "--height", str(args.height), "--wait", "30",
-             "--snapshot", str(folder / f"last-{count}.png"), "--latency", str(report)],
-            folder / "viewer.log",
-        )  # fmt: skip
-        processes.append(viewer)
-        status = viewer.wait(timeout=args.seconds + 180.0)
+            processes.append(viewer)
+            status = viewer.wait(timeout=args.seconds + 180.0)
         if status != 0 or not report.exists():
             log = (folder / "viewer.log").read_text(errors="replace")[-2000:]
             raise RuntimeError(f"the viewer exited {status}: {log}")
         summary = json.loads(report.read_text())
         frames = _frames(folder / "viewer.log")
     finally:
-        for process in generators:
-            if process.pid is not None and process.is_alive():
-                os.kill(process.pid, signal.SIGTERM)
-        for pipe in pipes:  # the generators report what they sent before they exit
-            if pipe.poll(10.0):
-                pipe.recv()
-        for process in generators:
-            process.join(timeout=5)
-            if process.is_alive():
-                process.kill()
         for process in reversed(processes):
-            _stop(process)
+            network.stop_process(process)
     return {
         "operators": count,
         "drawn_states": summary["drawn_states"],

@@ -354,6 +354,78 @@ def _flood(
     context.term()
 
 
+class LoadGenerators:
+    """Operators simulated by ``_generate`` processes, for benchmarks that need a loaded server.
+
+    A context manager: the processes start on entry (sending from
+    ``start_at`` to ``stop_at``, wall clock) and are stopped (SIGTERM), their
+    reports read and the processes reaped on exit.
+
+    Args:
+        ingest: The server's ingest endpoint.
+        users: One user name per simulated operator.
+        rate_hz: States per operator per second.
+        start_at: Wall-clock time of the first sends, s.
+        stop_at: Wall-clock time after which they stop by themselves, s.
+        processes: Generator processes the operators are shared among.
+    """
+
+    def __init__(
+        self,
+        ingest: str,
+        users: list[str],
+        rate_hz: float,
+        start_at: float,
+        stop_at: float,
+        processes: int = 2,
+    ) -> None:
+        self._arguments = (ingest, users, rate_hz, start_at, stop_at, processes)
+        self._processes: list[Any] = []
+        self._pipes: list[Connection] = []
+
+    def __enter__(self) -> LoadGenerators:
+        ingest, users, rate_hz, start_at, stop_at, processes = self._arguments
+        fork = multiprocessing.get_context("fork")
+        for g in range(processes):
+            share = users[g::processes]
+            if not share:
+                continue
+            receiver, sender = fork.Pipe(duplex=False)
+            phases = [(k + 0.5) / len(share) for k in range(len(share))]
+            process = fork.Process(
+                target=_generate,
+                args=(ingest, share, phases, rate_hz, 21, start_at, stop_at, sender),
+                daemon=True,
+            )
+            process.start()
+            self._processes.append(process)
+            self._pipes.append(receiver)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for process in self._processes:
+            if process.pid is not None and process.is_alive():
+                os.kill(process.pid, signal.SIGTERM)
+        for pipe in self._pipes:  # they report what they sent before they exit
+            if pipe.poll(10.0):
+                pipe.recv()
+        for process in self._processes:
+            process.join(timeout=5)
+            if process.is_alive():
+                process.kill()
+
+
+def stop_process(process: subprocess.Popen) -> None:
+    """SIGTERM, then SIGKILL after 10 s; reaped either way."""
+    if process.poll() is None:
+        process.send_signal(signal.SIGTERM)
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait(timeout=5)
+
+
 def _sink(port: int, stop_at: float) -> None:
     """A ROUTER that reads and discards everything until ``stop_at`` (``--hostile-target sink``)."""
     import zmq

@@ -165,65 +165,34 @@ def measure(args: argparse.Namespace, folder: Path) -> dict[str, Any]:
         started.append(process)
         return process
 
-    generators, pipes = [], []
     try:
         server = start(["server", "--port", str(base), "--quiet"], "server")
         network._wait_listening(base + 2, server, timeout_s=120.0)
         users = [f"bench-{k:03d}" for k in range(args.operators)]
-        fork = multiprocessing.get_context("fork")
         start_at = time.time() + 0.5
-        stop_at = start_at + 2 * args.seconds + 60.0
-        for g in range(2):
-            share = users[g::2]
-            if not share:
-                continue
-            receiver, sender = fork.Pipe(duplex=False)
-            phases = [(k + 0.5) / len(share) for k in range(len(share))]
-            generator = fork.Process(
-                target=network._generate,
-                args=(f"tcp://127.0.0.1:{base}", share, phases, 100.0, 21, start_at,
-                      stop_at, sender),
-                daemon=True,
-            )  # fmt: skip
-            generator.start()
-            generators.append(generator)
-            pipes.append(receiver)
-        time.sleep(2.0)
-        master = transport.ServerAddress("127.0.0.1", base)
-        direct = _watch_run([master.scene], 1, args.seconds, server.pid, [])
-        relays, endpoints = [], []
-        for k in range(args.relays):
-            port = network._free_base_port()
-            relays.append(
-                start(["relay", "--server", f"127.0.0.1:{base}", "--port", str(port),
-                       "--quiet"], f"relay-{k}")
-            )  # fmt: skip
-            endpoints.append(transport.ServerAddress("127.0.0.1", port).scene)
-        for relay in relays:
-            network._wait_listening(int(endpoints[relays.index(relay)].rsplit(":", 1)[1]),
-                                    relay, timeout_s=60.0)  # fmt: skip
-        spread = [endpoints[k % len(endpoints)] for k in range(args.viewers)]
-        relayed = _watch_run(
-            spread, args.viewer_processes, args.seconds, server.pid, [r.pid for r in relays]
-        )
+        with network.LoadGenerators(
+            f"tcp://127.0.0.1:{base}", users, 100.0, start_at, start_at + 2 * args.seconds + 60
+        ):
+            time.sleep(2.0)
+            master = transport.ServerAddress("127.0.0.1", base)
+            direct = _watch_run([master.scene], 1, args.seconds, server.pid, [])
+            relays, ports = [], []
+            for k in range(args.relays):
+                ports.append(network._free_base_port())
+                relays.append(
+                    start(["relay", "--server", f"127.0.0.1:{base}", "--port", str(ports[-1]),
+                           "--quiet"], f"relay-{k}")
+                )  # fmt: skip
+            for relay, port in zip(relays, ports, strict=True):
+                network._wait_listening(port + transport.SCENE_PORT_OFFSET, relay, 60.0)
+            endpoints = [transport.ServerAddress("127.0.0.1", port).scene for port in ports]
+            spread = [endpoints[k % len(endpoints)] for k in range(args.viewers)]
+            relayed = _watch_run(
+                spread, args.viewer_processes, args.seconds, server.pid, [r.pid for r in relays]
+            )
     finally:
-        for generator in generators:
-            if generator.pid is not None and generator.is_alive():
-                os.kill(generator.pid, signal.SIGTERM)
-        for pipe in pipes:
-            if pipe.poll(10.0):
-                pipe.recv()
-        for generator in generators:
-            generator.join(timeout=5)
-            if generator.is_alive():
-                generator.kill()
         for process in reversed(started):
-            if process.poll() is None:
-                process.send_signal(signal.SIGTERM)
-                try:
-                    process.wait(timeout=10)
-                except subprocess.TimeoutExpired:
-                    process.kill()
+            network.stop_process(process)
     ratio = relayed["master_cpu_fraction"] / max(direct["master_cpu_fraction"], 1e-9)
     return {
         "operators": args.operators,
