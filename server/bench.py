@@ -692,13 +692,7 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
             process.join(timeout=5)
             if process.is_alive():
                 process.kill()
-        if server.poll() is None:
-            server.send_signal(signal.SIGTERM)
-            try:
-                server.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                server.kill()
-                server.wait(timeout=5)
+        stop_process(server)
     if len(reports) != args.generators:
         raise RuntimeError("a load generator did not report")
     measured_sent = 0
