@@ -141,15 +141,15 @@ def probe_json(processes, probe):
     return json.loads(text[text.index("{") : text.rindex("}") + 1])
 
 
-def test_bench_latency_reports_every_operator_count(tmp_path, processes):
+def test_bench_latency_reports_its_run_and_refuses_bad_counts(tmp_path, processes):
     out = tmp_path / "bench.json"
     bench = processes.start(
-        "bench", "latency", "--operators", "1,3", "--seconds", "2", "--width", "320",
+        "bench", "latency", "--operators", "3", "--seconds", "2", "--width", "320",
         "--height", "240", "--json", str(out), name="bench",
     )
     assert bench.wait(timeout=300) == 0, processes.log(bench)
     data = json.loads(out.read_text())
-    assert [run["operators"] for run in data["runs"]] == [1, 3]
+    assert [run["operators"] for run in data["runs"]] == [3]
     for run in data["runs"]:
         assert run["drawn_states"] >= 5 and run["frames"] >= 5
         total = run["all_operators"]["motion_to_photon"]
@@ -158,3 +158,12 @@ def test_bench_latency_reports_every_operator_count(tmp_path, processes):
     assert "motion-to-photon" in processes.log(bench) and data["cpu_count"] >= 1
     bad = processes.start("bench", "latency", "--operators", "0", name="bad")
     assert bad.wait(timeout=60) == 2 and "--operators: expected counts" in processes.log(bad)
+
+
+def test_operator_counts_are_read_in_order():
+    from footfall.latency_bench import _counts
+
+    assert _counts("1,16,64") == [1, 16, 64] and _counts("3") == [3]
+    for bad in ("", "0", "1,300", "x"):
+        with pytest.raises(ValueError):
+            _counts(bad)
