@@ -131,3 +131,13 @@ def feet_under_hips(
         xy = hip + rng.uniform(-0.12, 0.12) * heading + sign * rng.uniform(0.0, 0.08) * left
         feet.append(FootState(np.array([xy[0], xy[1], 0.0]), yaw + rng.uniform(-0.25, 0.25), True))
     return feet[0], feet[1]
+
+
+def random_solved_poses(body: Body, count: int, seed: int) -> list:
+    """``count`` solved poses of random upper bodies with the feet under the hips (export tests)."""
+    rng = np.random.default_rng(seed)
+    poses = []
+    for _ in range(count):
+        state = body.kinematics.forward(random_upper_body_q(body.model, rng))
+        poses.append(body.solve(targets_from_state(body, state, feet_under_hips(body, state, rng))))
+    return poses

@@ -1,7 +1,7 @@
 import bvhio
 import numpy as np
 import pytest
-from body_poses import feet_under_hips, random_upper_body_q, targets_from_state
+from body_poses import random_solved_poses
 
 from footfall.client.body import Body
 from footfall.client.bvh_export import JOINT_CHANNELS, ROOT_CHANNELS, WORLD_TO_BVH, write_bvh
@@ -10,13 +10,7 @@ from footfall.client.bvh_export import JOINT_CHANNELS, ROOT_CHANNELS, WORLD_TO_B
 @pytest.fixture(scope="module")
 def run():
     body = Body()
-    rng = np.random.default_rng(8)
-    poses = []
-    for _ in range(6):
-        q = random_upper_body_q(body.model, rng)
-        state = body.kinematics.forward(q)
-        poses.append(body.solve(targets_from_state(body, state, feet_under_hips(body, state, rng))))
-    return body, poses
+    return body, random_solved_poses(body, 6, 8)
 
 
 def read_positions(path, names):

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 import pytest
-from body_poses import feet_under_hips, random_upper_body_q, targets_from_state
+from body_poses import random_solved_poses
 
 from footfall.client.body import Body
 from footfall.client.gltf_export import WORLD_TO_GLTF, write_gltf
@@ -17,13 +17,7 @@ pygltflib = pytest.importorskip("pygltflib")
 @pytest.fixture(scope="module")
 def run():
     body = Body()
-    rng = np.random.default_rng(11)
-    poses = []
-    for _ in range(12):
-        q = random_upper_body_q(body.model, rng)
-        state = body.kinematics.forward(q)
-        poses.append(body.solve(targets_from_state(body, state, feet_under_hips(body, state, rng))))
-    return body, poses
+    return body, random_solved_poses(body, 12, 11)
 
 
 def accessor(gltf, index):
