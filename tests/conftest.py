@@ -23,3 +23,12 @@ def shared_data() -> Path:
     if not path.is_dir():
         pytest.skip(f"shared reference data not found at {path} (set FOOTFALL_SHARED_DATA)")
     return path
+
+
+@pytest.fixture
+def processes(tmp_path):
+    """``footfall`` subprocesses of one test, logged under ``tmp_path``, all stopped after it."""
+    from network_helpers import Processes
+
+    with Processes(tmp_path) as group:
+        yield group

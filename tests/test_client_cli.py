@@ -4,18 +4,12 @@ import re
 import signal
 
 import pytest
-from network_helpers import Processes, free_base_port, wait_for
+from network_helpers import free_base_port, wait_for
 
 from footfall.server import transport
 from footfall.server.probe_cli import query
 
 SOURCE = "synthetic:figure8?duration=600"
-
-
-@pytest.fixture
-def processes(tmp_path):
-    with Processes(tmp_path) as group:
-        yield group
 
 
 def test_client_runs_without_a_server_joins_when_it_starts_and_stops_on_sigterm(processes):

@@ -4,20 +4,13 @@ import shutil
 import signal
 import time
 
-import pytest
-from network_helpers import Processes, free_base_port, wait_for
+from network_helpers import free_base_port, wait_for
 
 from footfall.server import transport
 from footfall.server.probe_cli import query
 from footfall.server.subscriber import SceneSubscriber
 
 SOURCE = "synthetic:standing?duration=600"
-
-
-@pytest.fixture
-def processes(tmp_path):
-    with Processes(tmp_path) as group:
-        yield group
 
 
 def test_keys_command_makes_server_client_and_allow_list(tmp_path, processes):

@@ -5,7 +5,7 @@ import math
 from types import SimpleNamespace
 
 import pytest
-from network_helpers import Processes, free_base_port, wait_for
+from network_helpers import free_base_port, wait_for
 
 from footfall.latency import STAGES, LatencyTracker, percentiles
 
@@ -74,12 +74,6 @@ def test_a_new_session_starts_its_sequence_again_and_users_are_apart():
 def test_percentiles_of_nothing_are_empty_not_zero():
     empty = percentiles(__import__("numpy").zeros(0))
     assert empty["samples"] == 0 and math.isnan(empty["p99_ms"])
-
-
-@pytest.fixture
-def processes(tmp_path):
-    with Processes(tmp_path) as group:
-        yield group
 
 
 def test_a_headless_viewer_times_what_it_draws_and_the_probe_per_avatar(tmp_path, processes):

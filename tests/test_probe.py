@@ -8,18 +8,12 @@ import signal
 
 import pytest
 from avatar_factory import make_skeleton, make_state
-from network_helpers import Processes, free_base_port, wait_for
+from network_helpers import free_base_port, wait_for
 
 from footfall.client.publisher import Publisher
 from footfall.proto.footfall.v1 import footfall_pb2 as pb
 from footfall.server import codec, probe_cli, transport
 from footfall.server.probe_cli import query
-
-
-@pytest.fixture
-def processes(tmp_path):
-    with Processes(tmp_path) as group:
-        yield group
 
 
 def test_probe_reports_avatars_rates_latency_and_rejections(processes):

@@ -5,19 +5,13 @@ import warnings
 import pytest
 import zmq
 from avatar_factory import make_skeleton, make_state
-from network_helpers import Processes, free_base_port, wait_for
+from network_helpers import free_base_port, wait_for
 
 from footfall.proto.footfall.v1 import footfall_pb2 as pb
 from footfall.server import transport, wire
 from footfall.server.assembly import SceneAssembler
 from footfall.server.recording import SceneRecorder, read_header, read_scene_messages, read_scenes
 from footfall.state import SceneState
-
-
-@pytest.fixture
-def processes(tmp_path):
-    with Processes(tmp_path) as group:
-        yield group
 
 
 def scenes(count=30, start=1000.0):

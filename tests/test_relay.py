@@ -2,19 +2,12 @@
 
 import signal
 
-import pytest
-from network_helpers import Processes, free_base_port, wait_for
+from network_helpers import free_base_port, wait_for
 
 from footfall.server import transport
 from footfall.server.subscriber import SceneSubscriber
 
 SOURCE = "synthetic:standing?duration=600"
-
-
-@pytest.fixture
-def processes(tmp_path):
-    with Processes(tmp_path) as group:
-        yield group
 
 
 def _scene_with(viewer, user):

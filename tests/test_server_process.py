@@ -4,9 +4,8 @@ import signal
 import socket
 import time
 
-import pytest
 import zmq
-from network_helpers import Processes, free_base_port, wait_for
+from network_helpers import free_base_port, wait_for
 
 from footfall.proto.footfall.v1 import footfall_pb2 as pb
 from footfall.server import transport
@@ -16,12 +15,6 @@ from footfall.server.subscriber import SceneSubscriber
 
 SOURCE = "synthetic:standing?duration=600"
 STARTUP_S = 60.0  # bound on a loaded 2-core machine, not a timing claim
-
-
-@pytest.fixture
-def processes(tmp_path):
-    with Processes(tmp_path) as group:
-        yield group
 
 
 def start_server(processes, base, *extra, name="server"):

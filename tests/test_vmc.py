@@ -5,8 +5,8 @@ import time
 
 import numpy as np
 import pytest
-from body_poses import feet_under_hips, random_upper_body_q, targets_from_state
-from network_helpers import Processes, free_base_port, wait_for
+from body_poses import random_solved_poses, random_upper_body_q
+from network_helpers import free_base_port, wait_for
 from pythonosc.dispatcher import Dispatcher
 from pythonosc.osc_bundle import OscBundle
 from pythonosc.osc_server import BlockingOSCUDPServer
@@ -76,13 +76,9 @@ def rebuild(skeleton, bones):
 
 def test_a_receiver_rebuilds_the_avatar_within_a_centimetre(receiver):
     body = Body()
-    rng = np.random.default_rng(5)
     sender = VmcSender("127.0.0.1", receiver.port, body.skeleton)
     try:
-        for _ in range(5):
-            q = random_upper_body_q(body.model, rng)
-            state = body.kinematics.forward(q)
-            pose = body.solve(targets_from_state(body, state, feet_under_hips(body, state, rng)))
+        for pose in random_solved_poses(body, 5, 5):
             receiver.bones.clear()
             assert sender.send(pose.segment_positions, pose.segment_orientations, 1.0)
             wait_for(lambda: len(receiver.bones) == len(HUMAN_BONES), 5, "every bone")
@@ -119,12 +115,6 @@ def test_bad_targets_are_refused():
     assert parse_target("[::1]:39539") == ("::1", 39539)
     with pytest.raises(ValueError, match="port"):
         VmcSender("127.0.0.1", 70000, Body().skeleton)
-
-
-@pytest.fixture
-def processes(tmp_path):
-    with Processes(tmp_path) as group:
-        yield group
 
 
 def test_a_client_and_the_bridge_stream_at_the_tick_rate(processes, receiver):
