@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 
 from footfall.client.options import add_balance_arguments, add_body_arguments
 from footfall.client.tracking import TrackingFrame
+from footfall.lifecycle import log_to_stderr
 from footfall.server import transport
 from footfall.state import METHODS
 
@@ -204,11 +205,7 @@ def _calibrate(
 
 def run(args: argparse.Namespace) -> int:
     """Run the avatar until stopped; 0 on a clean stop, 2 on bad options or source."""
-    logging.basicConfig(
-        level=logging.WARNING if args.quiet else logging.INFO,
-        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
-        stream=sys.stderr,
-    )
+    log_to_stderr(args.quiet)
     from footfall.client import body_options
     from footfall.client.avatar import Avatar
     from footfall.client.publisher import Publisher

@@ -5,13 +5,11 @@ from __future__ import annotations
 import argparse
 import logging
 import math
-import signal
 import sys
-import threading
 import time
 from pathlib import Path
-from types import FrameType
 
+from footfall.lifecycle import log_to_stderr, stop_on_signals
 from footfall.server import transport
 
 logger = logging.getLogger("footfall.vmc")
@@ -49,11 +47,7 @@ def run(args: argparse.Namespace) -> int:
     from footfall.client.vmc import VmcSender, parse_target
     from footfall.server.subscriber import SceneSubscriber
 
-    logging.basicConfig(
-        level=logging.WARNING if args.quiet else logging.INFO,
-        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
-        stream=sys.stderr,
-    )
+    log_to_stderr(args.quiet)
     try:
         if args.seconds is not None and not 0 < args.seconds < math.inf:
             raise ValueError(f"--seconds: expected a finite value > 0, got {args.seconds}")
@@ -62,13 +56,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as error:
         print(f"footfall vmc: {error}", file=sys.stderr)
         return 2
-    stop = threading.Event()
-
-    def on_signal(signum: int, frame: FrameType | None) -> None:
-        stop.set()
-
-    signal.signal(signal.SIGTERM, on_signal)
-    signal.signal(signal.SIGINT, on_signal)
+    stop = stop_on_signals()
     sender: VmcSender | None = None
     last: tuple[str, int] | None = None
     started = time.monotonic()

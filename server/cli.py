@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
 import sys
 from pathlib import Path
-from types import FrameType
 
 import zmq
 
+from footfall.lifecycle import log_to_stderr, stop_on_signals
 from footfall.server import transport
 
 
@@ -57,11 +56,7 @@ def run(args: argparse.Namespace) -> int:
     """Serve until interrupted; 0 on a clean stop, 2 on bad options, 1 if a port is busy."""
     from footfall.server.service import MasterServer, ServerConfig
 
-    logging.basicConfig(
-        level=logging.WARNING if args.quiet else logging.INFO,
-        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
-        stream=sys.stderr,
-    )
+    log_to_stderr(args.quiet)
     log = logging.getLogger("footfall.server")
     try:
         config = ServerConfig(
@@ -85,11 +80,7 @@ def run(args: argparse.Namespace) -> int:
         )
         return 1
 
-    def stop(signum: int, frame: FrameType | None) -> None:
-        server.stop_event.set()
-
-    signal.signal(signal.SIGTERM, stop)
-    signal.signal(signal.SIGINT, stop)
+    stop_on_signals(server.stop_event)
     address = transport.ServerAddress(args.bind, args.port)
     log.info(
         "listening: clients %s, viewers %s, probe %s; scene %.0f Hz, timeout %.2f s",

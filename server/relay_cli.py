@@ -4,14 +4,12 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
 import sys
-import threading
 from pathlib import Path
-from types import FrameType
 
 import zmq
 
+from footfall.lifecycle import log_to_stderr, stop_on_signals
 from footfall.server import transport
 
 DEFAULT_RELAY_PORT = transport.DEFAULT_PORT + 10
@@ -79,11 +77,7 @@ def run(args: argparse.Namespace) -> int:
     """Relay until interrupted; 0 on a clean stop, 2 on bad options, 1 if the port is busy."""
     from footfall.server.relay import Relay, RelayConfig
 
-    logging.basicConfig(
-        level=logging.WARNING if args.quiet else logging.INFO,
-        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
-        stream=sys.stderr,
-    )
+    log_to_stderr(args.quiet)
     log = logging.getLogger("footfall.relay")
     if not args.stats_every >= 0:
         print("footfall relay: --stats-every: expected seconds >= 0", file=sys.stderr)
@@ -108,13 +102,7 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 1
-    stop = threading.Event()
-
-    def on_signal(signum: int, frame: FrameType | None) -> None:
-        stop.set()
-
-    signal.signal(signal.SIGTERM, on_signal)
-    signal.signal(signal.SIGINT, on_signal)
+    stop = stop_on_signals()
     relay.start()
     log.info("relaying %s to viewers on %s%s", upstream.scene, relay.endpoint,
              ", CURVE on both sides" if args.curve else "")

@@ -10,15 +10,13 @@ from __future__ import annotations
 
 import argparse
 import logging
-import signal
 import sys
-import threading
 import time
 from pathlib import Path
-from types import FrameType
 
 import zmq
 
+from footfall.lifecycle import log_to_stderr, stop_on_signals
 from footfall.proto.footfall.v1 import footfall_pb2 as pb
 from footfall.server import transport
 from footfall.server.recording import read_header, read_scene_messages
@@ -91,9 +89,7 @@ class Replayer:
 
 def run(args: argparse.Namespace) -> int:
     """Replay; 0 at the end (or on Ctrl-C), 2 for a bad file or option, 1 if the port is busy."""
-    logging.basicConfig(
-        level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s"
-    )
+    log_to_stderr()
     try:
         if not (args.speed > 0):
             raise ValueError(f"--speed: expected > 0, got {args.speed}")
@@ -104,13 +100,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as error:
         print(f"footfall replay: {error}", file=sys.stderr)
         return 2
-    stop = threading.Event()
-
-    def on_signal(signum: int, frame: FrameType | None) -> None:
-        stop.set()
-
-    signal.signal(signal.SIGTERM, on_signal)
-    signal.signal(signal.SIGINT, on_signal)
+    stop = stop_on_signals()
     socket: zmq.Socket = zmq.Context.instance().socket(zmq.XPUB)
     socket.setsockopt(zmq.LINGER, 0)
     socket.setsockopt(zmq.SNDHWM, 32)
