@@ -44,6 +44,17 @@ class _Drawn(Protocol):
     def sequence(self) -> int: ...
 
 
+class _Received(_Drawn, Protocol):
+    @property
+    def user(self) -> str: ...
+
+    @property
+    def sample_time_s(self) -> float: ...
+
+    @property
+    def send_time_s(self) -> float: ...
+
+
 def percentiles(values_ms: np.ndarray) -> dict[str, float | int]:
     """``samples``, ``p50_ms``, ``p99_ms``, ``max_ms`` of a 1-D array (NaN when empty)."""
     if values_ms.size == 0:
@@ -93,6 +104,13 @@ class LatencyTracker:
         self._pending[user] = (
             session_id, sequence, sample_time_s, send_time_s, server_time_s, receipt_s
         )
+
+    def observe(self, state: _Received, server_time_s: float, receipt_s: float) -> None:
+        """``received`` for a state message (an ``AvatarState`` or its view) as it arrived."""
+        self.received(
+            state.user, state.session_id, state.sequence, state.sample_time_s,
+            state.send_time_s, server_time_s, receipt_s,
+        )  # fmt: skip
 
     def drawn(self, avatars: Mapping[str, _Drawn], frame_done_s: float) -> None:
         """A frame that drew ``avatars`` (user -> its state) finished at ``frame_done_s``."""

@@ -136,10 +136,7 @@ def end_to_end_latency_ms(
             latencies += [(now - state.send_time_s) * 1000.0 for state in message.avatars]
             if tracker is not None:
                 for state in message.avatars:
-                    tracker.received(
-                        state.user, state.session_id, state.sequence, state.sample_time_s,
-                        state.send_time_s, message.server_time_s, now,
-                    )
+                    tracker.observe(state, message.server_time_s, now)
                     tracker.drawn({state.user: state}, now)
     finally:
         socket.close(linger=0)

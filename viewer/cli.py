@@ -12,8 +12,12 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from footfall.viewer.overlays import OverlayToggles
+
+if TYPE_CHECKING:
+    from footfall.latency import LatencyTracker
 
 OVERLAYS = tuple(OverlayToggles.__dataclass_fields__)
 
@@ -133,10 +137,10 @@ def _fail(message: str) -> int:
     return 2
 
 
-def _write_latency(path: Path, tracker: object) -> None:
+def _write_latency(path: Path, tracker: LatencyTracker) -> None:
     import json
 
-    summary = tracker.summary()  # type: ignore[attr-defined]
+    summary = tracker.summary()
     path.write_text(json.dumps(summary, indent=2) + "\n")
     total = summary["stages"]["motion_to_photon"]
     print(

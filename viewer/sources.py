@@ -22,7 +22,6 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 from footfall.latency import LatencyTracker
 from footfall.state import SceneState
@@ -57,20 +56,11 @@ class LiveSource:
             SceneSubscriber,  # imported here: ZeroMQ only when live
         )
 
-        on_state = None
-        if tracker is not None:
-            received = tracker.received
-
-            def on_state(state: Any, server_time_s: float, receipt_s: float) -> None:
-                received(
-                    state.user, state.session_id, state.sequence, state.sample_time_s,
-                    state.send_time_s, server_time_s, receipt_s,
-                )
-
         self.tracker = tracker
         self._subscriber = SceneSubscriber(
-            server, curve_dir, key_name=key_name, updates=True, on_state=on_state
-        )
+            server, curve_dir, key_name=key_name, updates=True,
+            on_state=None if tracker is None else tracker.observe,
+        )  # fmt: skip
         self.name = self._subscriber.address
         self.latest: SceneState | None = None
 
