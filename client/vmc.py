@@ -15,8 +15,9 @@ humanoid's normalized pose does. The root carries nothing (origin, identity):
 the hips bone carries the avatar's world pose.
 
 Encoding: every message's address, type tags and bone name are built once
-with python-osc; per frame only the seven floats are packed (python-osc's
-builders take ~2 ms a frame for 22 bones, more than the client's whole tick).
+with python-osc; per frame only the seven floats are packed (building every
+message with python-osc each frame costs more than the client's whole tick,
+docs/experiments.md).
 """
 
 from __future__ import annotations
