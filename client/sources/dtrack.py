@@ -24,54 +24,37 @@ a Y-up room (``(x, y, z) -> (x, -z, y)``). Each body's own axes should be
 calibrated as the part frames of ``footfall.client.tracking`` (x forward, y left,
 z up when the operator stands upright; hands in the palms-down T-pose).
 
-Timing: ``frames()`` ticks at ``rate_hz`` on the wall clock (it always
-paces; a live source has no "as fast as possible"). It waits for the first
-datagram in which the waist is tracked, then at every tick drains the
-socket, repairs every new sample (``SampleRepairer``: DTrack ``ts`` orders
-samples, so repeated or slightly backward timestamps are dropped and
-flagged ``TIME``, while a jump back by more than ``CLOCK_RESET_S`` (tracker
-restarted, midnight wrap) re-bases the time line; untracked bodies and
-jumps are held or extrapolated) and yields the newest pose, extrapolated
-linearly from the last two samples for at most
-``RepairConfig.extrapolate_max_s`` after it arrived. No datagram for
-longer than ``stall_gap_s`` flags ``STALLED`` (the pose is held), longer
-than ``hold_max_s`` also ``LOST``. Frame times start at 0 with the first
-frame and advance by ``1 / rate_hz``.
+Timing, repair, stalls and clock restarts are those of every live source
+(``footfall.client.sources.live``): ``frames()`` ticks at ``rate_hz`` on the
+wall clock, drains the socket every tick, repairs each new sample (DTrack
+``ts`` orders them), extrapolates the newest pose for a bounded time and
+flags ``STALLED`` / ``LOST`` when datagrams stop.
 """
 
 from __future__ import annotations
 
 import re
-import select
-import socket
 import threading
-import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from urllib.parse import parse_qsl, urlsplit
 
 import numpy as np
 
-from footfall.client.sources.repair import FLAG_NAMES, RepairConfig, SampleRepairer, flag_counts
-from footfall.client.sources.rotations import matrix_from_quaternion, quaternion_from_matrix
-from footfall.client.tracking import (
-    PELVIS,
-    TRACKED_PARTS,
-    TRUTH_PARTS,
-    FrameFlag,
-    TrackingFrame,
-    TrackingRecording,
+from footfall.client.sources.live import (
+    BodyPose,
+    LiveSource,
+    TrackerSample,
+    axis_change,
+    bind_udp,
+    body_ids,
+    parse_live_spec,
+    replay,
 )
+from footfall.client.sources.repair import RepairConfig
+from footfall.client.tracking import TrackingRecording
 
 DEFAULT_BODIES: dict[str, int] = {"pelvis": 0, "head": 1, "left_hand": 2, "right_hand": 3}
 """Default DTrack body id of each tracked part."""
-
-MAX_DATAGRAM = 65536
-
-CLOCK_RESET_S = 1.0
-"""A ``ts`` this far behind the last accepted sample is a restarted (or, at
-midnight, wrapped) tracker clock, not a late datagram: the time line is
-continued from there (flagged ``TIME``, counted in ``clock_resets``)."""
 
 _BLOCK = re.compile(r"\[([^\[\]]*)\]")
 
@@ -202,61 +185,20 @@ def send_recording(
     Returns:
         The number of datagrams sent.
     """
-    ids = _body_ids(body_map)
-    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    start = time.monotonic()
-    sent = 0
-    try:
-        for index, time_s in enumerate(recording.times.tolist()):
-            if stop is not None and stop.is_set():
-                break
-            if realtime:
-                delay = start + (time_s - float(recording.times[0])) - time.monotonic()
-                if delay > 0:
-                    if stop is not None:
-                        if stop.wait(delay):
-                            break
-                    else:
-                        time.sleep(delay)
-            bodies = {}
-            for p, part in enumerate(TRACKED_PARTS):
-                position = recording.positions[index, p]
-                q = recording.orientations[index, p]
-                rotation = matrix_from_quaternion(q) if np.isfinite(q).all() else np.eye(3)
-                tracked = bool(np.isfinite(position).all())
-                bodies[ids[part]] = (
-                    1.0 if tracked else -1.0,
-                    position if tracked else np.zeros(3),
-                    rotation,
-                )
-            sender.sendto(format_datagram(index, time_s, bodies), address)
-            sent += 1
-    finally:
-        sender.close()
-    return sent
+    ids = body_ids(body_map, DEFAULT_BODIES)
+    untracked = (-1.0, np.zeros(3), np.eye(3))
+
+    def encode(index: int, time_s: float, poses: dict[str, BodyPose | None]) -> bytes:
+        bodies = {
+            ids[part]: untracked if pose is None else (1.0, pose.position_m, pose.rotation)
+            for part, pose in poses.items()
+        }
+        return format_datagram(index, time_s, bodies)
+
+    return replay(recording, address, encode, realtime=realtime, stop=stop)
 
 
-def _body_ids(body_map: Mapping[str, object] | None) -> dict[str, int]:
-    ids = dict(DEFAULT_BODIES)
-    for part, value in (body_map or {}).items():
-        key = "pelvis" if part == "waist" else part
-        if key not in TRACKED_PARTS:
-            raise ValueError(
-                f"body_map: expected parts among {', '.join(TRACKED_PARTS)} or waist, got {part!r}"
-            )
-        try:
-            body_id = int(str(value))
-        except ValueError:
-            raise ValueError(
-                f"body_map[{part!r}]: expected a body id >= 0, got {value!r}"
-            ) from None
-        if body_id < 0:
-            raise ValueError(f"body_map[{part!r}]: expected a body id >= 0, got {value!r}")
-        ids[key] = body_id
-    return ids
-
-
-class DTrackSource:
+class DTrackSource(LiveSource):
     """A ``FrameSource`` reading DTrack2 ASCII datagrams from a UDP socket.
 
     Args:
@@ -270,6 +212,10 @@ class DTrackSource:
             ``frames()`` raises ``TimeoutError`` (``None``: wait until closed).
     """
 
+    SCHEME = "dtrack"
+    DATAGRAM = "DTrack datagram"
+    BODY = "body"
+
     def __init__(
         self,
         host: str = "0.0.0.0",
@@ -281,41 +227,14 @@ class DTrackSource:
         up: str = "z",
         wait_timeout_s: float | None = None,
     ) -> None:
-        if not (np.isfinite(rate_hz) and rate_hz > 0):
-            raise ValueError(f"rate_hz: expected a finite value > 0, got {rate_hz!r}")
-        if up not in ("y", "z"):
-            raise ValueError(f"up: expected 'y' or 'z', got {up!r}")
-        if wait_timeout_s is not None and not 0.0 <= wait_timeout_s < np.inf:
-            raise ValueError(
-                f"wait: expected a finite number of seconds >= 0, got {wait_timeout_s!r}"
-            )
-        self._ids = _body_ids(body_map)
-        self._rate_hz = float(rate_hz)
-        self._repair = repair or RepairConfig()
-        self._axis_change = (
-            np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
-            if up == "y"
-            else np.eye(3)
+        super().__init__(
+            lambda: bind_udp(self.SCHEME, host, port),
+            body_ids=body_ids(body_map, DEFAULT_BODIES),
+            rate_hz=rate_hz,
+            repair=repair,
+            room_from_tracker=axis_change(up),
+            wait_timeout_s=wait_timeout_s,
         )
-        self._wait_timeout_s = wait_timeout_s
-        self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        try:
-            self._socket.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            self._socket.bind((host, port))
-        except OSError as error:
-            self._socket.close()
-            raise ValueError(f"dtrack://{host}:{port}: cannot listen there ({error})") from None
-        self._socket.setblocking(False)
-        self._closed = False
-        self._repairer = SampleRepairer(self._repair)
-        self._counts = {"datagrams": 0, "malformed": 0, "clock_resets": 0}
-        self._time_offset = 0.0
-        self._flag_totals = flag_counts(np.zeros(0, dtype=np.int64))
-        self._latest: tuple[np.ndarray, np.ndarray] | None = None
-        self._previous_position: np.ndarray | None = None
-        self._sample_times = (np.nan, np.nan)
-        self._arrival = -np.inf
-        self._pending_flags = 0
 
     @classmethod
     def from_spec(
@@ -331,190 +250,22 @@ class DTrackSource:
         Raises:
             ValueError: On a malformed address or option.
         """
-        parts = urlsplit(spec)
-        try:
-            port = parts.port
-        except ValueError:
-            port = None
-        if parts.scheme != "dtrack" or not parts.hostname or port is None:
-            raise ValueError(f"spec: expected dtrack://HOST:PORT, got {spec!r}")
-        query = dict(parse_qsl(parts.query, keep_blank_values=True))
-        up = query.pop("up", "z")
-        wait = query.pop("wait", None)
-        mapping: dict[str, object] = dict(query)
-        mapping.update(body_map or {})
-        try:
-            wait_s = None if wait is None else float(wait)
-        except ValueError:
-            raise ValueError(f"wait: expected a number of seconds, got {wait!r}") from None
+        parsed = parse_live_spec(spec, cls.SCHEME)
         return cls(
-            parts.hostname,
-            port,
+            parsed.host,
+            parsed.port,
             rate_hz=rate_hz,
-            body_map=mapping,
+            body_map={**parsed.body_map, **(body_map or {})},
             repair=repair,
-            up=up,
-            wait_timeout_s=wait_s,
+            up=parsed.up or "z",
+            wait_timeout_s=parsed.wait_timeout_s,
         )
 
-    @property
-    def name(self) -> str:
-        """``dtrack://HOST:PORT`` of the socket."""
-        host, port = self.address
-        return f"dtrack://{host}:{port}"
-
-    @property
-    def address(self) -> tuple[str, int]:
-        """The bound (host, port)."""
-        host, port = self._socket.getsockname()[:2]
-        return str(host), int(port)
-
-    @property
-    def rate_hz(self) -> float:
-        """Tick rate, in Hz."""
-        return self._rate_hz
-
-    @property
-    def stats(self) -> dict[str, int]:
-        """Counters: frames and repairs by kind, datagrams, malformed, clock resets, drops."""
-        stats = dict(self._flag_totals)
-        stats.update(self._counts)
-        stats["dropped_samples"] = self._repairer.counters.dropped
-        return stats
-
-    def recording(self) -> None:
-        """A live source has no whole recording."""
-        return None
-
-    def close(self) -> None:
-        """Close the socket; a running ``frames()`` ends at its next tick."""
-        self._closed = True
-        self._socket.close()
-
-    def _ingest(self, data: bytes, arrival: float) -> None:
-        self._counts["datagrams"] += 1
-        try:
-            frame = parse_datagram(data)
-        except ValueError:
-            self._counts["malformed"] += 1
-            return
-        positions = np.full((len(TRACKED_PARTS), 3), np.nan)
-        orientations = np.full((len(TRACKED_PARTS), 4), np.nan)
-        for p, part in enumerate(TRACKED_PARTS):
-            body = frame.bodies.get(self._ids[part])
-            if body is None or body.quality < 0:
-                continue
-            positions[p] = self._axis_change @ body.position_m
-            orientations[p] = quaternion_from_matrix(self._axis_change @ body.rotation)
-        raw_time = frame.timestamp_s if np.isfinite(frame.timestamp_s) else arrival
-        if self._latest is None and not np.isfinite(positions[PELVIS]).all():
-            return  # wait for a first sample with the waist
-        sample_time = raw_time + self._time_offset
-        last_time = self._repairer.last_time
-        if np.isfinite(last_time) and sample_time < last_time - CLOCK_RESET_S:
-            # The tracker's clock restarted (or ts wrapped at midnight): continue the time line.
-            period = self._sample_times[1] - self._sample_times[0]
-            if not (np.isfinite(period) and period > 0):
-                period = 1.0 / self._rate_hz
-            self._time_offset = last_time + period - raw_time
-            sample_time = raw_time + self._time_offset
-            self._pending_flags |= FrameFlag.TIME
-            self._counts["clock_resets"] += 1
-        result = self._repairer.push(sample_time, positions, orientations)
-        if result is None:
-            self._pending_flags |= self._repairer.take_pending_flags()
-            return
-        repaired_positions, repaired_orientations, flags = result
-        self._pending_flags |= flags
-        self._previous_position = None if self._latest is None else self._latest[0]
-        self._sample_times = (self._sample_times[1], sample_time)
-        self._latest = (repaired_positions, repaired_orientations)
-        self._arrival = arrival
-
-    def _drain(self, timeout_s: float) -> None:
-        deadline = time.monotonic() + max(timeout_s, 0.0)
-        while not self._closed:
-            remaining = deadline - time.monotonic()
-            try:
-                readable, _, _ = select.select([self._socket], [], [], max(remaining, 0.0))
-            except (OSError, ValueError):
-                return
-            if not readable:
-                return
-            while True:
-                try:
-                    data = self._socket.recv(MAX_DATAGRAM)
-                except (BlockingIOError, InterruptedError):
-                    break
-                except OSError:
-                    return
-                self._ingest(data, time.monotonic())
-            if remaining <= 0:
-                return
-
-    def _frame(self, now: float, time_s: float) -> TrackingFrame:
-        if self._latest is None:
-            raise RuntimeError("DTrackSource._frame before the first sample")
-        positions, orientations = self._latest
-        config = self._repair
-        flags = self._pending_flags
-        self._pending_flags = 0
-        since = now - self._arrival
-        positions = positions.copy()
-        previous = self._previous_position
-        period = self._sample_times[1] - self._sample_times[0]
-        if previous is not None and np.isfinite(period) and 0 < period <= config.stall_gap_s:
-            horizon = min(since, config.extrapolate_max_s)
-            with np.errstate(invalid="ignore"):
-                positions += (positions - previous) / period * horizon
-        if since > config.stall_gap_s:
-            flags |= FrameFlag.STALLED
-        if since > config.hold_max_s:
-            flags |= FrameFlag.LOST
-        self._flag_totals["frames"] += 1
-        if flags:
-            self._flag_totals["bad_frames"] += 1
-        for bit, name in FLAG_NAMES.items():
-            if flags & bit:
-                self._flag_totals[name] += 1
-        return TrackingFrame(
-            time_s,
-            positions,
-            orientations.copy(),
-            np.full((len(TRUTH_PARTS), 3), np.nan),
-            flags,
-        )
-
-    def frames(self) -> Iterator[TrackingFrame]:
-        """Frames at ``rate_hz`` on the wall clock, from the first datagram with the waist.
-
-        Raises:
-            TimeoutError: When no usable datagram came within ``wait_timeout_s``.
-        """
-        started = time.monotonic()
-        while self._latest is None:
-            if self._closed:
-                return
-            if (
-                self._wait_timeout_s is not None
-                and time.monotonic() - started > self._wait_timeout_s
-            ):
-                raise TimeoutError(
-                    f"{self.name}: no DTrack datagram with the waist (body "
-                    f"{self._ids['pelvis']}) within {self._wait_timeout_s} s"
-                )
-            self._drain(0.05)
-        period = 1.0 / self._rate_hz
-        start = time.monotonic()
-        tick = 0
-        while not self._closed:
-            due = start + tick * period
-            now = time.monotonic()
-            if now - due > period:  # the consumer fell behind: skip the missed ticks
-                tick = int((now - start) / period)
-                due = start + tick * period
-            self._drain(due - now)
-            if self._closed:
-                return
-            yield self._frame(time.monotonic(), tick * period)
-            tick += 1
+    def _decode(self, data: bytes) -> TrackerSample:
+        frame = parse_datagram(data)
+        poses = {
+            body_id: BodyPose(body.position_m, body.rotation)
+            for body_id, body in frame.bodies.items()
+            if body.quality >= 0
+        }
+        return TrackerSample(frame.timestamp_s, poses)
