@@ -25,7 +25,7 @@ from footfall.client.profile import (
 )
 from footfall.client.tracking import TrackingFrame
 
-LIVE_SCHEMES: tuple[str, ...] = ("dtrack://",)
+LIVE_SCHEMES: tuple[str, ...] = ("dtrack://", "natnet://")
 """Sources whose trackers are worn VR kit (``VR_TRACKERS`` offsets by default)."""
 
 

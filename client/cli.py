@@ -1,7 +1,7 @@
 """``footfall client``: one operator's avatar, computed here and published to a server.
 
 Reads a tracking source (``footfall.client.sources.open_source``: a file, a synthetic
-motion or a ``dtrack://`` listen address) at the tick rate, runs
+motion or a ``dtrack://`` or ``natnet://`` listen address) at the tick rate, runs
 ``footfall.client.avatar.Avatar`` on every frame and publishes every state with
 ``footfall.client.publisher.Publisher``. The server may come and go: states are
 dropped while it is away, the avatar keeps going, and the publisher
@@ -82,7 +82,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--source",
         required=True,
         help="tracking: a .csv/.bvh/.c3d file, a synthetic motion (figure8, standing, ...,"
-        " synthetic:NAME?duration=60) or dtrack://HOST:PORT to listen on",
+        " synthetic:NAME?duration=60), dtrack://HOST:PORT to listen on (ART DTrack2) or"
+        " natnet://HOST[:PORT]?waist=ID&head=ID&left_hand=ID&right_hand=ID (OptiTrack Motive;"
+        " HOST a multicast group such as Motive's 239.255.42.99 or a listen address, PORT"
+        " default 1511, Motive's Y-up room by default, up=z for a Z-up one)",
     )
     parser.add_argument(
         "--method", choices=METHODS, default="cps", help="balance controller (SPEC §4)"

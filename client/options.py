@@ -139,8 +139,8 @@ def add_body_arguments(parser: argparse.ArgumentParser, when: str, save: bool = 
             default=None,
             metavar="X,Y,Z",
             help=f"{what}, m (default: 0,0,0 for recordings, whose columns are the joints; "
-            f"the VR figure for dtrack:// live tracking; a negative first figure needs the = "
-            f"form, --{name}-offset=-0.1,0,0)",
+            f"the VR figure for dtrack:// and natnet:// live tracking; a negative first figure "
+            f"needs the = form, --{name}-offset=-0.1,0,0)",
         )
     group.add_argument(
         "--mass", type=float, default=None, metavar="KG", help="body mass, kg (default 70)"

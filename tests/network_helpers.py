@@ -8,9 +8,10 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol, TypeVar
 
 import pytest
 
@@ -99,3 +100,43 @@ def wait_for(
             return value
         time.sleep(step_s)
     pytest.fail(f"timed out after {timeout_s} s waiting for {what}")
+
+
+class _Closable(Protocol):
+    def close(self) -> None: ...
+
+
+SourceT = TypeVar("SourceT", bound=_Closable)
+
+
+@contextmanager
+def with_udp_sender(source: SourceT) -> Iterator[tuple[SourceT, socket.socket]]:
+    """A live source and a UDP socket to send it datagrams; both closed at the end."""
+    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        yield source, sender
+    finally:
+        sender.close()
+        source.close()
+
+
+def frames_until_lost(source: Any, limit: int = 200) -> list[Any]:
+    """A live source's frames up to the first one flagged ``LOST`` (at most ``limit``).
+
+    Fails the test unless the last is ``LOST`` and ``STALLED`` and the first
+    ``STALLED`` one is not yet ``LOST`` (a stall is flagged before the loss).
+    """
+    from footfall.client.tracking import FrameFlag
+
+    seen = []
+    for frame in source.frames():
+        seen.append(frame)
+        if frame.flags & FrameFlag.LOST or len(seen) >= limit:
+            break
+    flags = [frame.flags for frame in seen]
+    if not (flags[-1] & FrameFlag.LOST and flags[-1] & FrameFlag.STALLED):
+        pytest.fail(f"no frame flagged LOST and STALLED in {len(seen)} frames: {flags}")
+    first_stalled = next(k for k, f in enumerate(flags) if f & FrameFlag.STALLED)
+    if flags[first_stalled] & FrameFlag.LOST:
+        pytest.fail(f"LOST without a STALLED frame before it: {flags}")
+    return seen

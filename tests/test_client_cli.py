@@ -62,6 +62,7 @@ def test_ctrl_c_stops_the_client_cleanly(processes):
         (("--source", "figure8", "--height", "auto", "--calibration-s", "0"),
          "--calibration-s: expected 0.3..60 s, got 0.0"),
         (("--source", "figure8", "--curve", "/nonexistent"), "curve: expected the key file"),
+        (("--source", "natnet://127.0.0.1:0?waist=1"), "missing head, left_hand, right_hand"),
     ],
 )
 def test_bad_input_exits_2_with_a_message(capsys, arguments, message):

@@ -8,6 +8,7 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
+from network_helpers import frames_until_lost, with_udp_sender
 
 from footfall.client.sources import load_recording, open_source
 from footfall.client.sources.dtrack import (
@@ -43,12 +44,8 @@ def live() -> Iterator[tuple[DTrackSource, socket.socket]]:
         repair=RepairConfig(stall_gap_s=0.1, hold_max_s=0.3, extrapolate_max_s=0.05),
         wait_timeout_s=5.0,
     )
-    sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        yield source, sender
-    finally:
-        sender.close()
-        source.close()
+    with with_udp_sender(source) as pair:
+        yield pair
 
 
 def test_parse_reads_6d_skips_other_lines_and_is_column_wise() -> None:
@@ -128,16 +125,9 @@ def test_live_frames_repair_untracked_jump_and_time(
 def test_stalled_stream_is_held_then_lost(live: tuple[DTrackSource, socket.socket]) -> None:
     source, sender = live
     sender.sendto(format_datagram(1, 0.0, _bodies(0.2)), source.address)
-    seen = []
-    for frame in source.frames():
-        seen.append(frame)
+    seen = frames_until_lost(source)
+    for frame in seen:
         np.testing.assert_allclose(frame.positions[PELVIS], [0.2, 0.0, 1.0])
-        if frame.flags & FrameFlag.LOST or len(seen) >= 200:
-            break
-    flags = [frame.flags for frame in seen]
-    assert flags[-1] & FrameFlag.LOST and flags[-1] & FrameFlag.STALLED
-    first_stalled = next(k for k, f in enumerate(flags) if f & FrameFlag.STALLED)
-    assert not flags[first_stalled] & FrameFlag.LOST
     assert source.stats["lost"] >= 1 and source.stats["stalled"] > source.stats["lost"] - 1
     times = [frame.time_s for frame in seen]
     assert all(b > a for a, b in zip(times, times[1:], strict=False))

@@ -14,11 +14,14 @@ spec                                           source
 ``squat``, ``synthetic:figure8?speed=1.2``     ``footfall.client.sources.synthetic``
 ``dtrack://0.0.0.0:5000``                      live ART DTrack2 ASCII over UDP,
                                                ``footfall.client.sources.dtrack``
+``natnet://239.255.42.99?waist=1&head=2&...``  live OptiTrack NatNet over UDP,
+                                               ``footfall.client.sources.natnet``
 =============================================  ===============================
 
 ``body_map`` maps the tracked parts (``head``, ``left_hand``, ``right_hand``,
 ``pelvis``; ``waist`` is accepted for ``pelvis``) to BVH joint names, C3D
-marker names or DTrack body ids; each module documents its default table.
+marker names, DTrack body ids or Motive rigid-body ids; each module documents
+its default table.
 """
 
 from __future__ import annotations
@@ -58,7 +61,7 @@ def _describe() -> str:
     return (
         "a .csv, .bvh or .c3d file, a synthetic motion ("
         + ", ".join(SYNTHETIC_MOTIONS)
-        + ", or synthetic:NAME?key=value) or dtrack://HOST:PORT"
+        + ", or synthetic:NAME?key=value), dtrack://HOST:PORT or natnet://HOST[:PORT]?waist=ID&..."
     )
 
 
@@ -84,7 +87,8 @@ def open_source(
         realtime: Pace file and synthetic frames to the wall clock (a live
             source is always paced by its tick).
         seed: Seed of synthetic motions.
-        body_map: Part name to BVH joint / C3D marker / DTrack body id.
+        body_map: Part name to BVH joint / C3D marker / DTrack body id / Motive
+            rigid-body id.
         repair: Thresholds of the repair rules.
 
     Returns:
@@ -103,6 +107,10 @@ def open_source(
         from footfall.client.sources.dtrack import DTrackSource
 
         return DTrackSource.from_spec(spec, rate_hz=rate_hz, body_map=body_map, repair=repair)
+    if spec.startswith("natnet://"):
+        from footfall.client.sources.natnet import NatNetSource
+
+        return NatNetSource.from_spec(spec, rate_hz=rate_hz, body_map=body_map, repair=repair)
     name, _, query = spec.partition("?")
     motion = name[len("synthetic:") :] if name.startswith("synthetic:") else name
     if motion in SYNTHETIC_MOTIONS or name.startswith("synthetic:"):

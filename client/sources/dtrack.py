@@ -47,7 +47,6 @@ from footfall.client.sources.live import (
     axis_change,
     bind_udp,
     body_ids,
-    parse_live_spec,
     replay,
 )
 from footfall.client.sources.repair import RepairConfig
@@ -72,6 +71,11 @@ class DTrackBody:
     quality: float
     position_m: np.ndarray
     rotation: np.ndarray
+
+    @property
+    def tracked(self) -> bool:
+        """Whether DTrack tracked it (quality >= 0)."""
+        return self.quality >= 0
 
 
 @dataclass(frozen=True)
@@ -201,6 +205,9 @@ def send_recording(
 class DTrackSource(LiveSource):
     """A ``FrameSource`` reading DTrack2 ASCII datagrams from a UDP socket.
 
+    ``DTrackSource.from_spec("dtrack://HOST:PORT[?head=1&left_hand=2&right_hand=3&waist=0&up=z&wait=S]")``
+    opens one from a spec.
+
     Args:
         host: Address to listen on.
         port: UDP port (0: ephemeral).
@@ -236,36 +243,6 @@ class DTrackSource(LiveSource):
             wait_timeout_s=wait_timeout_s,
         )
 
-    @classmethod
-    def from_spec(
-        cls,
-        spec: str,
-        *,
-        rate_hz: float = 100.0,
-        body_map: Mapping[str, object] | None = None,
-        repair: RepairConfig | None = None,
-    ) -> DTrackSource:
-        """Open ``dtrack://HOST:PORT[?head=1&left_hand=2&right_hand=3&waist=0&up=z&wait=S]``.
-
-        Raises:
-            ValueError: On a malformed address or option.
-        """
-        parsed = parse_live_spec(spec, cls.SCHEME)
-        return cls(
-            parsed.host,
-            parsed.port,
-            rate_hz=rate_hz,
-            body_map={**parsed.body_map, **(body_map or {})},
-            repair=repair,
-            up=parsed.up or "z",
-            wait_timeout_s=parsed.wait_timeout_s,
-        )
-
     def _decode(self, data: bytes) -> TrackerSample:
         frame = parse_datagram(data)
-        poses = {
-            body_id: BodyPose(body.position_m, body.rotation)
-            for body_id, body in frame.bodies.items()
-            if body.quality >= 0
-        }
-        return TrackerSample(frame.timestamp_s, poses)
+        return TrackerSample.of_bodies(frame.timestamp_s, frame.bodies)

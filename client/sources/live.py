@@ -34,7 +34,7 @@ import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import ClassVar, Protocol, Self
 from urllib.parse import parse_qsl, urlsplit
 
 import numpy as np
@@ -74,6 +74,25 @@ class BodyPose:
     rotation: np.ndarray
 
 
+class TrackerBody(Protocol):
+    """A body of a tracker's frame as its parser gives it, in the tracker's room frame."""
+
+    @property
+    def tracked(self) -> bool:
+        """Whether the tracker tracked it in this frame."""
+        ...
+
+    @property
+    def position_m(self) -> np.ndarray:
+        """``(3,)`` position, in m."""
+        ...
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """``(3, 3)`` rotation matrix, body frame to the tracker's room."""
+        ...
+
+
 @dataclass(frozen=True)
 class TrackerSample:
     """What a live source takes from one datagram.
@@ -86,6 +105,16 @@ class TrackerSample:
 
     timestamp_s: float
     poses: Mapping[int, BodyPose] = field(default_factory=dict)
+
+    @classmethod
+    def of_bodies(cls, timestamp_s: float, bodies: Mapping[int, TrackerBody]) -> TrackerSample:
+        """The sample of a frame's bodies by id: the tracked ones' poses."""
+        poses = {
+            body_id: BodyPose(body.position_m, body.rotation)
+            for body_id, body in bodies.items()
+            if body.tracked
+        }
+        return cls(timestamp_s, poses)
 
 
 @dataclass(frozen=True)
@@ -144,9 +173,14 @@ def parse_live_spec(
 
 
 def body_ids(
-    body_map: Mapping[str, object] | None, defaults: Mapping[str, int] | None = None
+    body_map: Mapping[str, object] | None,
+    defaults: Mapping[str, int] | None = None,
+    *,
+    id_name: str = "body id",
 ) -> dict[str, int]:
     """The body id of every tracked part: ``body_map`` (``waist`` for pelvis) over ``defaults``.
+
+    ``id_name`` names the ids in the message of a part left without one.
 
     Raises:
         ValueError: On an unknown part, an id that is no integer >= 0, or a
@@ -171,7 +205,7 @@ def body_ids(
     missing = [("waist" if part == "pelvis" else part) for part in TRACKED_PARTS if part not in ids]
     if missing:
         raise ValueError(
-            "body_map: expected a body id for waist, head, left_hand and right_hand, "
+            f"body_map: expected a {id_name} for each of head, left_hand, right_hand and waist, "
             f"missing {', '.join(missing)}"
         )
     return ids
@@ -277,6 +311,10 @@ class LiveSource(ABC):
 
     SCHEME: ClassVar[str] = ""
     """The spec's scheme, as in ``name``."""
+    DEFAULT_PORT: ClassVar[int | None] = None
+    """The port of a spec that gives none (``None``: a spec must give it)."""
+    OPTION_KEYS: ClassVar[tuple[str, ...]] = ()
+    """The tracker's own options of the spec, passed to the constructor by name."""
     DATAGRAM: ClassVar[str] = "datagram"
     """What one datagram is called in messages."""
     BODY: ClassVar[str] = "body"
@@ -316,6 +354,47 @@ class LiveSource(ABC):
         self._sample_times = (np.nan, np.nan)
         self._arrival = -np.inf
         self._pending_flags = 0
+
+    @classmethod
+    def from_spec(
+        cls,
+        spec: str,
+        *,
+        rate_hz: float = 100.0,
+        body_map: Mapping[str, object] | None = None,
+        repair: RepairConfig | None = None,
+    ) -> Self:
+        """Open ``SCHEME://HOST:PORT?key=value&...`` (``parse_live_spec``).
+
+        The query's body ids, with ``body_map`` over them; ``up``, ``wait`` and the
+        ``OPTION_KEYS`` (after ``_spec_options``) go to the subclass's
+        constructor, which takes ``(host, port, *, body_map, rate_hz, repair,
+        wait_timeout_s, up, ...)``.
+
+        Raises:
+            ValueError: On a malformed address or option.
+        """
+        parsed = parse_live_spec(
+            spec, cls.SCHEME, default_port=cls.DEFAULT_PORT, option_keys=cls.OPTION_KEYS
+        )
+        options = cls._spec_options(parsed.options)
+        if parsed.up is not None:
+            options["up"] = parsed.up
+        open_source: Callable[..., Self] = cls
+        return open_source(
+            parsed.host,
+            parsed.port,
+            body_map={**parsed.body_map, **(body_map or {})},
+            rate_hz=rate_hz,
+            repair=repair,
+            wait_timeout_s=parsed.wait_timeout_s,
+            **options,
+        )
+
+    @classmethod
+    def _spec_options(cls, options: dict[str, str]) -> dict[str, object]:
+        """Constructor arguments from the spec's ``OPTION_KEYS`` (as given, by default)."""
+        return dict(options)
 
     @abstractmethod
     def _decode(self, data: bytes) -> TrackerSample | None:
