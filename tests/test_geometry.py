@@ -1,3 +1,5 @@
+import colorsys
+import zlib
 from dataclasses import replace
 
 import numpy as np
@@ -127,6 +129,159 @@ def test_user_colours_are_distinct_and_keep_skeleton_colours_when_free():
     colours = user_colours(synthetic_scene(3, 0.0))
     assert colours["user01"] == PALETTE[1]
     assert user_colours(synthetic_scene(3, 5.0)) == colours  # stable
+
+
+def plain_generated_colour(index):
+    """The generated hue number ``index`` of the plain rules."""
+    hue = (0.13 + 0.618033988749895 * index) % 1.0
+    return colorsys.hsv_to_rgb(hue, 0.65 + 0.25 * (index % 2), 0.85)
+
+
+def reference_user_colours(scene):
+    """``user_colours`` as it was before it was made fast: the rules, written plainly.
+
+    Cubic in the users (every candidate scans every colour taken); the fast one
+    must give exactly these colours.
+    """
+    taken = []
+    colours = {}
+
+    def free(candidate):
+        return all(
+            max(abs(a - b) for a, b in zip(candidate, other, strict=True)) > 0.08 for other in taken
+        )
+
+    for user in sorted(scene.avatars):
+        skeleton = scene.skeletons.get(user)
+        chosen = None
+        if skeleton is not None:
+            own = (float(skeleton.colour[0]), float(skeleton.colour[1]), float(skeleton.colour[2]))
+            if free(own):
+                chosen = own
+        if chosen is None:
+            start = zlib.crc32(user.encode("utf-8")) % len(PALETTE)
+            for k in range(len(PALETTE)):
+                if free(PALETTE[(start + k) % len(PALETTE)]):
+                    chosen = PALETTE[(start + k) % len(PALETTE)]
+                    break
+        index = 0
+        while chosen is None:
+            if free(plain_generated_colour(index)) or index > 4 * len(scene.avatars):
+                chosen = plain_generated_colour(index)
+            index += 1
+        taken.append(chosen)
+        colours[user] = chosen
+    return colours
+
+
+NAME_LETTERS = "abcdefgxyz0123456789_-.éüß山"
+CLASHING = {
+    "uniform": 1,
+    "same": 1,
+    "near": 1,
+    "threshold": 1,
+    "palette": 1,
+    "generated": 1,
+    "grid": 1,
+}
+"""Kinds of skeleton colour and their weights in a crowded colour space (searches give up)."""
+HUES = {"generated": 3, "same": 2, "palette": 1}
+"""The same with the generated hues taken first: the hue search gives up for many users."""
+SPREAD = {"spaced": 18, "same": 0.5, "near": 0.5, "threshold": 0.5, "palette": 0.5}
+"""The same in a spread-out one: most users keep their colours, a few search (the plain rules
+are cubic in the users that search, so only these scenes have hundreds of users)."""
+
+
+def random_name(rng):
+    return "".join(rng.choice(list(NAME_LETTERS), size=int(rng.integers(1, 9))))
+
+
+def random_colour(rng, kind, earlier, users, spaced):
+    """A skeleton colour of a kind: often the same as, or close to, a colour that is taken."""
+    if kind in ("same", "near", "threshold") and not earlier:
+        kind = "uniform"
+    if kind == "uniform":
+        colour = rng.uniform(0.0, 1.0, 3)
+    elif kind == "spaced":  # grid points 0.09 apart, each used once: never clash
+        colour = np.array(spaced.pop()) * 0.09
+    elif kind == "same":
+        colour = np.array(earlier[rng.integers(len(earlier))])
+    elif kind == "near":
+        colour = np.array(earlier[rng.integers(len(earlier))]) + rng.uniform(-0.1, 0.1, 3)
+    elif kind == "threshold":  # one channel off by the separation, give or take a rounding
+        colour = np.array(earlier[rng.integers(len(earlier))])
+        colour[rng.integers(3)] += rng.choice([-1.0, 1.0]) * rng.choice(
+            [0.08, 0.08 + 1e-12, 0.0799]
+        )
+    elif kind == "palette":
+        colour = np.array(PALETTE[rng.integers(len(PALETTE))]) + rng.choice([0.0, 0.05, 0.081])
+    elif kind == "generated":  # the hues the search tries: blocks it, up to giving up
+        colour = np.array(plain_generated_colour(int(rng.integers(4 * users + 2))))
+    else:  # on a grid of 0.04: differences of 0.08 that round either way
+        colour = rng.integers(0, 26, 3) * 0.04
+    return tuple(float(channel) for channel in np.clip(colour, 0.0, 1.0))
+
+
+def random_scene(seed, sizes, kinds):
+    """A scene of ``sizes`` (low, high) users with random names and skeleton colours.
+
+    Only the users and the skeleton colours matter to ``user_colours``: every
+    avatar is one synthetic figure's, every skeleton one figure's recoloured.
+    One user in ten has no skeleton.
+    """
+    rng = np.random.default_rng(seed)
+    template = synthetic_scene(1, 0.0)
+    avatar, skeleton = template.avatars["user00"], template.skeletons["user00"]
+    size = int(rng.integers(*sizes))
+    names = set()
+    while len(names) < size:
+        names.add(random_name(rng))
+    grid = np.stack(np.meshgrid(*[np.arange(12)] * 3), axis=-1).reshape(-1, 3)
+    spaced = [tuple(point) for point in rng.permutation(grid)]
+    weights = np.array(list(kinds.values()), dtype=float)
+    earlier = []
+    skeletons = {}
+    ordered = sorted(names)  # a set's order changes with the string hash seed
+    for name in (ordered[index] for index in rng.permutation(len(ordered))):
+        if rng.uniform() < 0.1:
+            continue
+        kind = rng.choice(list(kinds), p=weights / weights.sum())
+        earlier.append(random_colour(rng, kind, earlier, len(names), spaced))
+        skeletons[name] = replace(skeleton, colour=earlier[-1])
+    return SceneState(0.0, seed, dict.fromkeys(names, avatar), skeletons)
+
+
+@pytest.mark.parametrize(
+    ("seed", "sizes", "kinds"),
+    [(seed, (0, 121), CLASHING) for seed in range(32)]
+    + [(seed, (40, 121), HUES) for seed in range(40, 48)]
+    + [(seed, (200, 301), SPREAD) for seed in range(48, 51)]
+    + [(51, (300, 301), SPREAD)],
+)
+def test_user_colours_are_the_plain_rules_colours(seed, sizes, kinds):
+    scene = random_scene(seed, sizes, kinds)
+    assert user_colours(scene) == reference_user_colours(scene)
+
+
+def test_one_skeleton_colour_for_all_is_spread_until_the_hue_search_gives_up():
+    # Not 256 distinct colours: the rules give up on the hue search at hue 4 N + 1
+    # and every user from then on takes that same hue. 78 colours before that, as
+    # reference_user_colours gives (checked once: it takes seconds at 256 users).
+    scene = synthetic_scene(256, 0.0)
+    grey = {
+        user: replace(skeleton, colour=(0.5, 0.5, 0.5))
+        for user, skeleton in scene.skeletons.items()
+    }
+    colours = user_colours(replace(scene, skeletons=grey))
+    users = sorted(colours)
+    assert colours[users[0]] == (0.5, 0.5, 0.5)
+    assert {colours[user] for user in users[1:13]} == set(PALETTE)
+    spread = np.array([colours[user] for user in users[:78]])
+    gaps = np.abs(spread[:, None] - spread[None]).max(axis=2) + np.eye(len(spread))
+    assert gaps.min() > 0.08
+    gave_up = plain_generated_colour(4 * 256 + 1)
+    assert all(colours[user] == gave_up for user in users[78:])  # 178 users, one colour
+    assert all(colours[user] != gave_up for user in users[:78])
 
 
 def closed_and_outward(mesh):

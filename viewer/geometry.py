@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import colorsys
 import zlib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -101,52 +101,123 @@ class SegmentInstances:
     skipped: tuple[str, ...]
 
 
+COLOUR_SEPARATION = 0.08
+"""Least Chebyshev distance (largest RGB channel difference) between two users' colours."""
+
+
 def _generated_colour(index: int) -> tuple[float, float, float]:
     hue = (0.13 + 0.618033988749895 * index) % 1.0
     red, green, blue = colorsys.hsv_to_rgb(hue, 0.65 + 0.25 * (index % 2), 0.85)
     return (red, green, blue)
 
 
-def user_colours(scene: SceneState) -> dict[str, tuple[float, float, float]]:
-    """One distinct colour per user of the scene.
+@dataclass
+class _TakenColours:
+    """The colours given so far, in a ``(users, 3)`` array filled from the top.
 
-    A user keeps its skeleton's colour unless a user sorted before it already
-    has (nearly) the same colour; then it takes a palette colour chosen by a
-    stable hash of the name, the next free one if taken, then generated hues.
+    Attributes:
+        values: Room for every user's colour; rows ``[:count]`` are given.
+        count: How many colours are given.
+    """
+
+    values: np.ndarray
+    count: int = 0
+
+    def free(self, colour: np.ndarray) -> bool:
+        """Whether ``colour`` (3,) is farther than the separation from every colour given."""
+        if self.count == 0:
+            return True
+        distances = np.abs(self.values[: self.count] - colour).max(axis=1)
+        return bool(distances.min() > COLOUR_SEPARATION)
+
+    def take(self, colour: np.ndarray) -> None:
+        """Record ``colour`` (3,) as given."""
+        self.values[self.count] = colour
+        self.count += 1
+
+
+@dataclass
+class _Candidates:
+    """Colours a user may be given, each with its distance to the nearest colour given.
+
+    The distances are kept up to date as colours are given, so whether a
+    candidate is free is one comparison, not a scan of every colour given.
+
+    Attributes:
+        colours: The candidates, exactly as they are handed out.
+        values: ``(K, 3)`` the same as an array.
+        nearest_taken: ``(K,)`` Chebyshev distance from each candidate to the
+            nearest colour given so far (infinite while none is).
+    """
+
+    colours: Sequence[tuple[float, float, float]]
+    values: np.ndarray
+    nearest_taken: np.ndarray
+
+    @classmethod
+    def of(cls, colours: Sequence[tuple[float, float, float]]) -> _Candidates:
+        """Candidates ``colours`` with no colour given yet."""
+        values = np.array(colours, dtype=float).reshape(-1, 3)
+        return cls(colours, values, np.full(len(colours), np.inf))
+
+    def take(self, colour: np.ndarray) -> None:
+        """Record ``colour`` (3,) as given: it may now be the nearest to some candidates."""
+        distances = np.abs(self.values - colour).max(axis=1)
+        np.minimum(self.nearest_taken, distances, out=self.nearest_taken)
+
+    def first_free(self, start: int = 0) -> int | None:
+        """Index of the first free candidate from ``start`` on (wrapping round), or None."""
+        order = (start + np.arange(len(self.colours))) % max(len(self.colours), 1)
+        free = self.nearest_taken[order] > COLOUR_SEPARATION
+        return int(order[np.argmax(free)]) if free.any() else None
+
+
+def _skeleton_colour(skeleton: Skeleton | None) -> tuple[float, float, float] | None:
+    if skeleton is None:
+        return None
+    return (float(skeleton.colour[0]), float(skeleton.colour[1]), float(skeleton.colour[2]))
+
+
+def user_colours(scene: SceneState) -> dict[str, tuple[float, float, float]]:
+    """One colour per user of the scene: distinct while free colours last.
+
+    Users are served in sorted order. A user keeps its skeleton's colour if it
+    is free (farther than ``COLOUR_SEPARATION`` from every colour given
+    before); else it takes the first free palette colour, starting from one
+    chosen by a stable hash of the name; else the first free generated hue.
+    The hue search gives up at hue ``4 N + 1`` for N users and takes that hue
+    even though it is not free, so every user that gives up shares it.
+
+    Each candidate keeps its distance to the nearest colour given, so a user
+    costs time linear in the users and the candidates rather than their
+    product: the renderer calls this whenever a user joins or leaves.
 
     Args:
         scene: The scene; users without a skeleton get a palette colour.
+            Skeleton colours are finite (the server refuses others).
 
     Returns:
         RGB in [0, 1] by user name.
     """
-    taken: list[tuple[float, float, float]] = []
+    users = sorted(scene.avatars)
+    given = _TakenColours(np.empty((len(users), 3)))
+    palette = _Candidates.of(PALETTE)
+    generated = _Candidates.of([_generated_colour(index) for index in range(4 * len(users) + 2)])
     colours: dict[str, tuple[float, float, float]] = {}
-
-    def free(candidate: tuple[float, float, float]) -> bool:
-        return all(
-            max(abs(a - b) for a, b in zip(candidate, other, strict=True)) > 0.08 for other in taken
-        )
-
-    for user in sorted(scene.avatars):
-        skeleton = scene.skeletons.get(user)
-        chosen: tuple[float, float, float] | None = None
-        if skeleton is not None:
-            own = (float(skeleton.colour[0]), float(skeleton.colour[1]), float(skeleton.colour[2]))
-            if free(own):
-                chosen = own
+    for user in users:
+        chosen = _skeleton_colour(scene.skeletons.get(user))
+        if chosen is not None and not given.free(np.array(chosen)):
+            chosen = None
         if chosen is None:
-            start = zlib.crc32(user.encode("utf-8")) % len(PALETTE)
-            for k in range(len(PALETTE)):
-                if free(PALETTE[(start + k) % len(PALETTE)]):
-                    chosen = PALETTE[(start + k) % len(PALETTE)]
-                    break
-        index = 0
-        while chosen is None:
-            if free(_generated_colour(index)) or index > 4 * len(scene.avatars):
-                chosen = _generated_colour(index)
-            index += 1
-        taken.append(chosen)
+            index = palette.first_free(zlib.crc32(user.encode("utf-8")) % len(PALETTE))
+            chosen = None if index is None else palette.colours[index]
+        if chosen is None:
+            index = generated.first_free()
+            chosen = generated.colours[-1 if index is None else index]  # the last: giving up
+        value = np.array(chosen)
+        given.take(value)
+        palette.take(value)
+        generated.take(value)
         colours[user] = chosen
     return colours
 
