@@ -1,5 +1,7 @@
 import json
 
+import pytest
+
 from footfall.cli import main
 
 
@@ -23,7 +25,13 @@ def test_bench_writes_the_frame_rate_as_json(tmp_path, capsys):
     assert result["fps"] > 0 and result["frames"] >= 1
     assert result["gl_error"] == "GL_NO_ERROR"
     assert result["ground_vertices"] > 0 and result["text_quads"] > 0  # all overlays on
-    assert "3 avatars (57 segments" in capsys.readouterr().out
+    assert result["first_frame_render_ms"] > 0 and result["first_frame_scene_ms"] > 0
+    assert result["first_frame_ms"] == pytest.approx(
+        result["first_frame_scene_ms"] + result["first_frame_render_ms"]
+    )
+    out = capsys.readouterr().out
+    assert "3 avatars (57 segments" in out
+    assert f"first frame {result['first_frame_ms']:.1f} ms" in out
 
 
 def test_bench_refuses_bad_numbers(capsys):

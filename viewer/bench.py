@@ -11,7 +11,10 @@ the viewer's, not the scene generator's.
 Reported: frames per second (wall clock), milliseconds per frame (mean and
 95th percentile), and the process CPU time per frame (Python plus the Mesa
 llvmpipe worker threads, which is less sensitive to other processes on a
-shared machine than the wall clock).
+shared machine than the wall clock). Also the first frame, which the
+warm-up leaves out of those: the first scene made, then drawn by a new
+renderer (user colours assigned, buffers sized), as a viewer does when it
+starts or when a user joins or leaves.
 """
 
 from __future__ import annotations
@@ -21,9 +24,18 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:  # imported where used: moderngl and the renderer only when rendering
+    import moderngl
+
+    from footfall.state import SceneState
+    from footfall.viewer.camera import Camera
+    from footfall.viewer.headless import OffscreenTarget
+    from footfall.viewer.overlays import OverlayToggles, ViewerStatus
+    from footfall.viewer.renderer import FrameReport, Renderer
 
 TARGETS_FPS = {16: 120.0, 64: 60.0}
 """The issue's goals on this machine's software renderer, by avatar count."""
@@ -53,6 +65,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", type=Path, default=None, metavar="OUT", help="write results here")
 
 
+def _draw(
+    renderer: Renderer,
+    ctx: moderngl.Context,
+    target: OffscreenTarget,
+    scene: SceneState,
+    camera: Camera,
+    toggles: OverlayToggles,
+    status: ViewerStatus,
+) -> tuple[FrameReport, float]:
+    """Draw one frame and wait for the GPU: the renderer's report and the wall-clock time, s."""
+    start = time.perf_counter()
+    report = renderer.render(
+        target.framebuffer, scene, camera, toggles=toggles, status=status, now_s=start
+    )
+    ctx.finish()
+    return report, time.perf_counter() - start
+
+
 def _compare(
     ctx: Any, target: Any, scenes: list[Any], camera: Any, args: argparse.Namespace
 ) -> dict[str, float]:
@@ -66,6 +96,9 @@ def _compare(
     }
     toggles = OverlayToggles()
     status = ViewerStatus(source="bench", fps=0.0, scene_age_s=0.0)
+    for renderer in renderers.values():  # warm up, as the main run does: first frames left out
+        for scene in scenes[:3]:
+            _draw(renderer, ctx, target, scene, camera, toggles, status)
     frames = dict.fromkeys(renderers, 0)
     spent = dict.fromkeys(renderers, 0.0)
     block = max(args.seconds / 10.0, 0.2)
@@ -74,11 +107,8 @@ def _compare(
         for name, renderer in renderers.items():  # A, B, A, B, ...: the same machine state
             start = time.perf_counter()
             while time.perf_counter() - start < block:
-                renderer.render(
-                    target.framebuffer, scenes[frames[name] % len(scenes)], camera,
-                    toggles=toggles, status=status, now_s=time.perf_counter(),
-                )  # fmt: skip
-                ctx.finish()
+                scene = scenes[frames[name] % len(scenes)]
+                _draw(renderer, ctx, target, scene, camera, toggles, status)
                 frames[name] += 1
             spent[name] += time.perf_counter() - start
     for renderer in renderers.values():
@@ -108,7 +138,10 @@ def run(args: argparse.Namespace) -> int:
 
     period = 60
     print(f"making {period} scenes of {args.avatars} avatars ...", file=sys.stderr)
-    scenes = [synthetic_scene(args.avatars, k / 30.0, k) for k in range(period)]
+    scene_start = time.perf_counter()
+    scenes = [synthetic_scene(args.avatars, 0.0, 0)]
+    first_scene_s = time.perf_counter() - scene_start
+    scenes += [synthetic_scene(args.avatars, k / 30.0, k) for k in range(1, period)]
     try:
         ctx = standalone_context()
     except HeadlessError as error:
@@ -122,16 +155,11 @@ def run(args: argparse.Namespace) -> int:
     camera = framing(Camera(), np.concatenate(points) if points else np.zeros((0, 3)), aspect)
     toggles = OverlayToggles()
     status = ViewerStatus(source="bench", fps=0.0, scene_age_s=0.0)
-    for k in range(10):  # warm up: shaders compiled, atlas filled, buffers sized
-        renderer.render(
-            target.framebuffer,
-            scenes[k % period],
-            camera,
-            toggles=toggles,
-            status=status,
-            now_s=time.perf_counter(),
-        )
-        ctx.finish()
+    # the first frame assigns the colours and makes every buffer; then warm up:
+    # shaders compiled, atlas filled, buffers sized
+    _, first_render_s = _draw(renderer, ctx, target, scenes[0], camera, toggles, status)
+    for k in range(1, 10):
+        _draw(renderer, ctx, target, scenes[k % period], camera, toggles, status)
     times: list[float] = []
     report = None
     print(f"rendering {args.width}x{args.height} for {args.seconds:g} s ...", file=sys.stderr)
@@ -143,17 +171,10 @@ def run(args: argparse.Namespace) -> int:
             camera = camera.orbit(0.002, 0.0)
         fps = len(times) / max(time.perf_counter() - start, 1e-9)
         status = ViewerStatus(source="bench", fps=fps, scene_age_s=0.0)
-        frame_start = time.perf_counter()
-        report = renderer.render(
-            target.framebuffer,
-            scenes[index % period],
-            camera,
-            toggles=toggles,
-            status=status,
-            now_s=frame_start,
+        report, frame_s = _draw(
+            renderer, ctx, target, scenes[index % period], camera, toggles, status
         )
-        ctx.finish()
-        times.append(time.perf_counter() - frame_start)
+        times.append(frame_s)
     elapsed = time.perf_counter() - start
     cpu = time.process_time() - cpu_start
     gl_error = ctx.error
@@ -166,6 +187,9 @@ def run(args: argparse.Namespace) -> int:
         "frame_ms_mean": float(frame_ms.mean()),
         "frame_ms_p95": float(np.percentile(frame_ms, 95)),
         "cpu_ms_per_frame": 1000.0 * cpu / len(times),
+        "first_frame_ms": 1000.0 * (first_scene_s + first_render_s),
+        "first_frame_scene_ms": 1000.0 * first_scene_s,
+        "first_frame_render_ms": 1000.0 * first_render_s,
         "width": args.width,
         "height": args.height,
         "mesh": args.mesh,
@@ -187,6 +211,11 @@ def run(args: argparse.Namespace) -> int:
         f"{result['frame_ms_mean']:.2f} ms/frame (p95 {result['frame_ms_p95']:.2f}), "
         f"CPU {result['cpu_ms_per_frame']:.2f} ms/frame, {result['gl_renderer']}"
         + (f", target {target_fps:.0f} FPS" if target_fps else "")
+    )
+    print(
+        f"first frame {result['first_frame_ms']:.1f} ms: scene made "
+        f"{result['first_frame_scene_ms']:.1f} ms, drawn by a new renderer "
+        f"{result['first_frame_render_ms']:.1f} ms"
     )
     if args.compare:
         result["compare"] = _compare(ctx, target, scenes, camera, args)
