@@ -111,28 +111,38 @@ def _generated_colour(index: int) -> tuple[float, float, float]:
     return (red, green, blue)
 
 
+def _chebyshev_distances(channels: np.ndarray, colour: np.ndarray) -> np.ndarray:
+    """``(K,)`` largest channel difference between colours ``channels`` (3, K) and ``colour`` (3,).
+
+    Channels first: three element-wise maxima are much faster than a
+    reduction along an axis of length 3, and give the same values.
+    """
+    red, green, blue = np.abs(channels - colour[:, None])
+    return np.maximum(np.maximum(red, green), blue)
+
+
 @dataclass
 class _TakenColours:
-    """The colours given so far, in a ``(users, 3)`` array filled from the top.
+    """The colours given so far, in a ``(3, users)`` array filled from the left.
 
     Attributes:
-        values: Room for every user's colour; rows ``[:count]`` are given.
+        channels: Room for every user's colour; columns ``[:count]`` are given.
         count: How many colours are given.
     """
 
-    values: np.ndarray
+    channels: np.ndarray
     count: int = 0
 
     def free(self, colour: np.ndarray) -> bool:
         """Whether ``colour`` (3,) is farther than the separation from every colour given."""
         if self.count == 0:
             return True
-        distances = np.abs(self.values[: self.count] - colour).max(axis=1)
+        distances = _chebyshev_distances(self.channels[:, : self.count], colour)
         return bool(distances.min() > COLOUR_SEPARATION)
 
     def take(self, colour: np.ndarray) -> None:
         """Record ``colour`` (3,) as given."""
-        self.values[self.count] = colour
+        self.channels[:, self.count] = colour
         self.count += 1
 
 
@@ -145,24 +155,24 @@ class _Candidates:
 
     Attributes:
         colours: The candidates, exactly as they are handed out.
-        values: ``(K, 3)`` the same as an array.
+        channels: ``(3, K)`` the same as an array, channels first.
         nearest_taken: ``(K,)`` Chebyshev distance from each candidate to the
             nearest colour given so far (infinite while none is).
     """
 
     colours: Sequence[tuple[float, float, float]]
-    values: np.ndarray
+    channels: np.ndarray
     nearest_taken: np.ndarray
 
     @classmethod
     def of(cls, colours: Sequence[tuple[float, float, float]]) -> _Candidates:
         """Candidates ``colours`` with no colour given yet."""
-        values = np.array(colours, dtype=float).reshape(-1, 3)
-        return cls(colours, values, np.full(len(colours), np.inf))
+        channels = np.array(colours, dtype=float).reshape(-1, 3).T.copy()
+        return cls(colours, channels, np.full(len(colours), np.inf))
 
     def take(self, colour: np.ndarray) -> None:
         """Record ``colour`` (3,) as given: it may now be the nearest to some candidates."""
-        distances = np.abs(self.values - colour).max(axis=1)
+        distances = _chebyshev_distances(self.channels, colour)
         np.minimum(self.nearest_taken, distances, out=self.nearest_taken)
 
     def first_free(self, start: int = 0) -> int | None:
@@ -200,7 +210,7 @@ def user_colours(scene: SceneState) -> dict[str, tuple[float, float, float]]:
         RGB in [0, 1] by user name.
     """
     users = sorted(scene.avatars)
-    given = _TakenColours(np.empty((len(users), 3)))
+    given = _TakenColours(np.empty((3, len(users))))
     palette = _Candidates.of(PALETTE)
     generated = _Candidates.of([_generated_colour(index) for index in range(4 * len(users) + 2)])
     colours: dict[str, tuple[float, float, float]] = {}
