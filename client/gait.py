@@ -173,7 +173,7 @@ class GaitConfig:
         rhythm: How the ``"rhythm"`` landing rule reads the operator's heel
             strikes from the waist height (``footfall.client.rhythm``).
         sway_speed_mps: With the ``"rhythm"`` rule, the sideways CoM speed (waist
-            heading frame) above which the sway picks the foot to lift,
+            heading frame, at the heel strike) above which the sway picks the foot to lift,
             against the alternation when they disagree, in m/s.
         retime_swing: Whether each tick's plan may move a swing's landing time
             (inside the bounds fixed at lift-off); ``False`` keeps the time
@@ -433,6 +433,8 @@ class Gait:
         self._repeated_foot = False
         """Whether the last lift-off was the foot that had just landed (a re-sync)."""
         self._landed_foot = -1
+        self._landing_sway_mps = 0.0
+        """Sideways CoM speed (waist heading frame) at the last heel strike, in m/s."""
         self._phase = "standing"
         self._time_s = math.nan
         self._stance = LEFT
@@ -591,15 +593,17 @@ class Gait:
             return landing
         return np.array([x, y, landing[2]])
 
-    def _swing_by_sway(self, swing: int, com_velocity: np.ndarray, heading: float) -> int:
+    def _swing_by_sway(self, swing: int) -> int:
         """The foot to lift next by the trunk's sway, ``swing`` when the sway is unclear.
 
         After a heel strike the CoM sways toward the new stance foot (sideways
         in the waist heading frame), so the foot on the other side lifts. Where
         the alternation disagrees, the avatar's stance was the wrong foot:
         following the sway puts its feet back in step with the operator's.
+        The sway is read at the heel strike itself: by the lift-off of a fast
+        or turning walk the sideways velocity may already have reversed.
         """
-        lateral = -math.sin(heading) * com_velocity[0] + math.cos(heading) * com_velocity[1]
+        lateral = self._landing_sway_mps
         if abs(lateral) < self.config.sway_speed_mps:
             return swing
         return RIGHT if lateral > 0.0 else LEFT
@@ -638,7 +642,7 @@ class Gait:
             # the trunk times the steps; one re-sync at a time: a second same-foot
             # step in a row is no phase error but a sway biased by a turn
             if self._rhythm_active and self._zmp_quiet is False and not self._repeated_foot:
-                swing = self._swing_by_sway(swing, com_velocity, heading)
+                swing = self._swing_by_sway(swing)
         stance = 1 - swing
         self._stance = stance
         state = (com_position, com_velocity, zmp, heading)
@@ -854,6 +858,7 @@ class Gait:
             self._phase = "double_support"
             self._stance = swing
             self._landed_foot = swing
+            self._landing_sway_mps = _lateral(com_velocity, heading)
             self._swing = -1
             self._double_support_start_s = time_s
             fraction = self.config.double_support_fraction
@@ -1100,6 +1105,11 @@ def _folded(waist: np.ndarray, body: np.ndarray, whole_body: np.ndarray) -> bool
         (waist[0] - whole_body[0]) * (body[0] - whole_body[0])
         + (waist[1] - whole_body[1]) * (body[1] - whole_body[1])
     ) < 0.0
+
+
+def _lateral(velocity: np.ndarray, heading: float) -> float:
+    """The leftward component of a horizontal ``velocity`` in the ``heading`` frame, in m/s."""
+    return -math.sin(heading) * float(velocity[0]) + math.cos(heading) * float(velocity[1])
 
 
 def _folding(waist_velocity: np.ndarray, body_velocity: np.ndarray) -> bool:

@@ -16,19 +16,22 @@ SPEED = 1.2  # m/s
 
 
 def walker(ticks: int, noisy_zmp: bool, sway_sign: float = 1.0, seed: int = 0,
-           sway_bias: float = 0.0):
+           sway_bias: float = 0.0, sway_mps: float = 0.12, sway_lead_s: float = 0.0):
     """Tracked-waist states of a walker: bobbing, swaying, with a ZMP noisy or quiet.
 
     The waist is lowest at t = 0.3 + k * PERIOD (the heel strikes); it sways
     toward the left foot (+y) after the strikes k = 0, 2, 4, ... when
-    ``sway_sign`` is +1.
+    ``sway_sign`` is +1. As a pendulum's, the sideways velocity is largest at
+    the strikes and zero at mid-stance; ``sway_lead_s`` moves the sway that
+    much earlier, so that it reverses soon after each strike (a fast walk).
     """
     rng = np.random.default_rng(seed)
     for tick in range(ticks):
         t = tick * DT
         phase = 2.0 * math.pi * (t - 0.3) / PERIOD
         z = 0.95 - 0.02 * math.cos(phase)
-        lateral_velocity = sway_sign * 0.12 * math.sin(phase / 2.0) + sway_bias
+        sway_phase = 0.5 * phase + math.pi * sway_lead_s / PERIOD
+        lateral_velocity = sway_sign * sway_mps * math.cos(sway_phase) + sway_bias
         com = np.array([SPEED * t, 0.0, z])
         velocity = np.array([SPEED, lateral_velocity, 0.0])
         if noisy_zmp:  # a trunk's ZMP: never still
@@ -86,6 +89,22 @@ def test_the_sway_puts_the_landing_foot_on_the_operators_side(sway_sign):
         # after strike k the waist sways toward the left (+y) when sway_sign * (-1)^k > 0
         toward_left = sway_sign * (1 if k % 2 == 0 else -1) > 0
         assert foot == (LEFT if toward_left else RIGHT), (t, foot)
+
+
+def test_the_sway_is_read_at_the_heel_strike_not_at_the_lift_off():
+    """A fast walk's sideways velocity reverses between the strike and the lift-off.
+
+    ``pymo_figure8_walk`` (about 2 m/s): read at each lift-off, the sway named
+    the foot that had just landed, every other step a wasted re-sync.
+    """
+    landed = landings(gait(), 500, noisy_zmp=True, sway_mps=0.3, sway_lead_s=0.22)
+    later = [(t, foot) for t, foot in landed if t > 2.0]
+    assert len(later) >= 3
+    for t, foot in later:
+        k = round((t - 0.3) / PERIOD)
+        assert foot == (LEFT if k % 2 == 0 else RIGHT), (t, foot)
+    feet = [foot for _, foot in later]
+    assert all(a != b for a, b in zip(feet, feet[1:], strict=False))
 
 
 def test_the_planner_gets_the_step_period_only_while_the_trunk_times_the_steps():
