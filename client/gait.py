@@ -51,9 +51,10 @@ tracked CoM state, the measured ZMP and the waist heading, asks a planner
   its stance (``closing_stagger_m``): a rear foot left behind steps beside
   the front one, as a walker's last step does.
 
-The first step from standing lifts the foot farthest from the ZMP. Feet yaw
-follows the waist heading: a swinging foot turns to the heading it lands
-with; a foot in contact never moves or turns (no skating).
+The first step from standing lifts the foot farthest from the ZMP advanced by
+ċ/ω (where the weight is headed). Feet yaw follows the waist heading: a
+swinging foot turns to the heading it lands with; a foot in contact never
+moves or turns (no skating).
 
 Frames and units: world frame, SI units (m, s, rad), z up. Foot positions are
 the centres of the soles on the ground; foot index 0 is the left foot and 1
@@ -78,6 +79,7 @@ from footfall.solver.polygons import (
     sole_polygon,
 )
 from footfall.solver.step_plan import PlannerInput, StepPlan
+from footfall.solver.zmp import STANDARD_GRAVITY
 from footfall.state import FootState
 
 LEFT, RIGHT = 0, 1
@@ -85,6 +87,8 @@ PHASES: tuple[str, ...] = ("standing", "swing", "double_support")
 _TIME_TOLERANCE_S = 1e-9
 _TRANSFER_LINE_MIN_SPEED_MPS = 0.3
 """Low-passed ZMP velocity below which its direction is not trusted, in m/s."""
+_LOWEST_PENDULUM_M = 0.1
+"""Smallest CoM height above the ground a capture point is taken at, in m."""
 REFERENCE_HEIGHT_M = 1.75
 """Body height the default lengths of ``GaitConfig`` are given for, in m."""
 
@@ -635,7 +639,13 @@ class Gait:
     ) -> None:
         feet = self._require_feet()
         if self._phase == "standing":
-            distances = [float(np.hypot(*(foot.position[:2] - zmp))) for foot in feet]
+            # the foot farthest from where the weight is headed lifts: the ZMP advanced by
+            # the capture point's velocity term. Before a first step the CoM moves onto the
+            # stance foot while the ZMP pushes off the other one
+            height = max(float(com_position[2]) - self.config.ground_z, _LOWEST_PENDULUM_M)
+            omega = math.sqrt(STANDARD_GRAVITY / height)
+            headed = zmp + com_velocity[:2] / omega
+            distances = [float(np.hypot(*(foot.position[:2] - headed))) for foot in feet]
             swing = int(np.argmax(distances))
         else:
             swing = 1 - self._stance

@@ -113,10 +113,25 @@ def test_stands_still_while_captured():
     assert np.allclose(np.ptp(hull, axis=0), [0.25, 0.26])
 
 
-def test_first_step_lifts_the_foot_farthest_from_the_zmp():
+@pytest.mark.parametrize(
+    ("com_y", "velocity_y", "zmp_y"),
+    [
+        (-0.06, 0.0, -0.08),  # weight shifted onto the right foot, quasi-statically
+        (0.0, -0.3, 0.05),  # moving onto the right foot, the ZMP pushing off the left one
+    ],
+)
+def test_first_step_lifts_the_foot_farthest_from_where_the_weight_heads(com_y, velocity_y, zmp_y):
+    """Before a first step the CoM moves onto the stance foot, the ZMP toward the other."""
     planner = FakePlanner(step_ahead())
     gait = Gait(GaitConfig(), planner)
-    state = gait.update(0.0, np.array([0.0, 0.0, 0.9]), np.zeros(3), np.array([0.0, -0.08]), 0.0)
+    gait.update(0.0, np.array([0.0, 0.0, 0.9]), np.zeros(3), np.zeros(2), 0.0)  # feet placed
+    for tick in range(1, 100):
+        state = gait.update(
+            tick * DT, np.array([0.0, com_y, 0.9]), np.array([0.0, velocity_y, 0.0]),
+            np.array([0.0, zmp_y]), 0.0,
+        )
+        if state.phase != "standing":
+            break
     assert state.phase == "swing"
     assert state.swing_foot == LEFT
     assert not state.feet[LEFT].in_contact and state.feet[RIGHT].in_contact
