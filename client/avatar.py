@@ -229,7 +229,7 @@ class Avatar:
             # a steady-gait landing keeps the planner's own (the SPEC's) inner edge
             walking_lateral_inner_m=PlannerConfig().lateral_inner_m * self.config.height_m / 1.75,
             **(
-                {"step_alpha_min": TRANSFER_STEP_ALPHA_MIN}
+                {"step_alpha_min": TRANSFER_STEP_ALPHA_MIN, "alpha_choice": "capture"}
                 if landing_rule in ("transfer", "rhythm")  # a gait, not t_c, times the landing
                 else {}
             ),
@@ -278,6 +278,7 @@ class Avatar:
         self._last_heading = 0.0
         self._inside_ticks = 0
         self._fallback_ticks = 0
+        self._two_step_ticks = 0
         self.last_gait: GaitState | None = None
         self.last_pose: BodyPose | None = None
         self.last_timing = TickTiming()
@@ -424,6 +425,8 @@ class Avatar:
             )
             if plan.status == "fallback":
                 self._fallback_ticks += 1
+            elif plan.steps_to_capture > 1:
+                self._two_step_ticks += 1
         orientation = np.asarray(frame.orientations[PELVIS], dtype=float)
         if not np.all(np.isfinite(orientation)):
             half = 0.5 * self._last_heading
@@ -455,6 +458,7 @@ class Avatar:
                 "steps": float(gait.steps),
                 "contact_stability": self._inside_ticks / ticks,
                 "infeasible_fraction": self._fallback_ticks / ticks,
+                "two_step_fraction": self._two_step_ticks / ticks,
                 "upper_body_error_max_m": float(pose.upper_body_error_max_m),
             },
         )

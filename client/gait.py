@@ -842,7 +842,7 @@ class Gait:
             self._landing = self._landing_point(plan, feet[stance], swing, heading)
             if not due and self.config.retime_swing and not rhythm_rule:
                 landing_time = self._bounded_landing_time(time_s, plan)
-                if plan.status == "fallback":
+                if plan.status == "fallback" or plan.steps_to_capture > 1:
                     # a fallback's duration is a guess, not a timing: it only hastens
                     landing_time = min(landing_time, self._landing_time_s)
                 self._landing_time_s = landing_time
@@ -987,8 +987,12 @@ class Gait:
         polygon = self._hull((0, 1)) if both else self._sole(stance)
         trunk_timed = self._rhythm_active and self._zmp_quiet is False
         ahead = math.nan
-        if trunk_timed and self._phase == "swing" and math.isfinite(self._landing_time_s):
-            ahead = max(self._landing_time_s - self._now_s, 0.0)
+        # a swing lands by its bounded landing time; a step not lifted yet takes the shortest swing
+        left = self.config.step_min_s
+        if self._phase == "swing" and math.isfinite(self._landing_time_s):
+            left = max(self._landing_time_s - self._now_s, 0.0)
+            if trunk_timed:
+                ahead = left
         return PlannerInput(
             com_position=com_position,
             com_velocity=com_velocity,
@@ -1002,6 +1006,7 @@ class Gait:
             # (not the ZMP) times the steps
             step_period_s=self.rhythm.period_s if trunk_timed else math.nan,
             time_to_contact_s=ahead,
+            swing_time_left_s=left,
         )
 
     def _sole(self, index: int) -> np.ndarray:

@@ -9,6 +9,7 @@ reference estimator).
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -99,5 +100,10 @@ def reconstruct(
         poses=poses,
         timings=timings,
         trace=trace,
-        metrics=compute_metrics(trace),
+        metrics=_with_live_metrics(compute_metrics(trace), states),
     )
+
+
+def _with_live_metrics(metrics: dict[str, float], states: list[AvatarState]) -> dict[str, float]:
+    """The run's metrics and the share of ticks planned as the first of two steps to capture."""
+    return {**metrics, "two_step_fraction": states[-1].metrics.get("two_step_fraction", math.nan)}

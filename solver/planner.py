@@ -59,6 +59,7 @@ from footfall.solver.polygons import (
     nearest_in_vertices,
     project_inside_halfplanes,
     shrunk_vertices,
+    sole_halfplanes,
 )
 from footfall.solver.step_plan import PlannerInput, StepPlan
 from footfall.solver.timing import SwitchTimer, partition_from_delta, uniform_partition
@@ -675,6 +676,25 @@ class PlannerConfig:
         alpha_candidates: Candidate α per tick for the step search.
         capture_candidates: Candidate α per tick for the captured test.
         fallback_duration_s: Duration given to a fallback step, in s.
+        free_initial_zmp: Whether r_i may be chosen inside the support polygon
+            (``cps`` only): when the measured ZMP admits no area, each vertex
+            of the margin-shrunk support is tried as r_i, and the one that
+            admits the smallest area (the nearest to the measured ZMP among
+            equals) starts the plan. The CoP may be anywhere under the soles;
+            pinned, the landing lies on the ray from r_i through the capture
+            point, which early in single support points beside the stance
+            foot (``docs/method.md`` §3, D20).
+        two_step: Whether a step no area admits is still ``feasible`` when the
+            next step's capture problem, from the sole it lands on, has a
+            solution (``cps`` only; ``docs/method.md`` §3b, D21). It lands
+            where the fallback would (ξ + o projected into R_K), with
+            ``steps_to_capture`` 2; the next step's areas keep the SPEC's
+            inner edge (``walking_lateral_inner_m``), since it checks
+            balance, not where the avatar's feet go.
+        alpha_choice: Which optimal α candidate plans the step: ``"period"``
+            (SPEC §4: t_c nearest ``target_period_s``) or ``"capture"`` (the
+            largest α, whose landing is nearest the capture point: for a
+            gait, not t_c, timing the landing).
         backend: Capture-problem backend (``footfall.solver.capture_problem``).
         regions: Optional custom reachable areas (left swing foot, heading
             frame, around the support centre), each a tuple of ``(x, y)``
@@ -709,6 +729,9 @@ class PlannerConfig:
     alpha_candidates: int = 8
     capture_candidates: int = 2
     fallback_duration_s: float = 0.35
+    free_initial_zmp: bool = False
+    two_step: bool = True
+    alpha_choice: str = "period"
     backend: str = "fast"
     regions: tuple[tuple[tuple[float, float], ...], ...] | None = field(default=None)
 
@@ -736,6 +759,11 @@ class PlannerConfig:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                 raise ValueError(f"{name}: expected a finite number >= 0, got {value!r}")
+        if self.alpha_choice not in ALPHA_CHOICES:
+            raise ValueError(
+                f"alpha_choice: expected one of {', '.join(ALPHA_CHOICES)}, "
+                f"got {self.alpha_choice!r}"
+            )
         if self.h_min >= self.h_max:
             raise ValueError(f"h_min: expected less than h_max={self.h_max}, got {self.h_min}")
         if not 0.0 < self.alpha_min < self.alpha_max < 1.0:
@@ -866,6 +894,7 @@ class _Tick:
     z_f: float
     support_normals: np.ndarray
     support_offsets: np.ndarray
+    support_vertices: np.ndarray
     region_normals: np.ndarray
     region_offsets: np.ndarray
     omega_low: float
@@ -875,6 +904,12 @@ class _Tick:
     swing_side: int
     landing_offset: np.ndarray
     walking: bool
+    at_touchdown: bool = False
+    """Whether the CoM state is the one predicted for the swing's touchdown (D19)."""
+    swing_time_left_s: float = math.nan
+    """Time until the planned step lands (``PlannerInput.swing_time_left_s``), in s."""
+    support_yaw: float = math.nan
+    """Yaw of the stance foot (``PlannerInput.support_yaw``), in rad."""
 
 
 @dataclass(frozen=True)
@@ -887,12 +922,17 @@ class _Candidates:
     omega_low: np.ndarray
     omega_high: np.ndarray
     intervals: np.ndarray
+    step_zmp_initial: np.ndarray | None = None
+    """The step's r_i when it is not the tick's (``PlannerConfig.free_initial_zmp``)."""
 
     @classmethod
     def none(cls) -> _Candidates:
         empty = np.zeros(0)
         return cls(-1, 0, empty, empty, empty, np.zeros((0, 2)))
 
+
+ALPHA_CHOICES: tuple[str, ...] = ("period", "capture")
+"""``PlannerConfig.alpha_choice`` values."""
 
 OMEGA_RANGE_SHRINK = 1e-4
 """Inward margin on the vertically feasible ω_i range, in 1/s (sampling error)."""
@@ -1028,7 +1068,10 @@ class Planner:
             omega_low = max(omega_low, self.omega_min) + OMEGA_RANGE_SHRINK
             omega_high = min(omega_high, self.omega_max) - OMEGA_RANGE_SHRINK
         ahead = float(planner_input.time_to_contact_s)
-        if ahead > 0.0 and math.isfinite(ahead) and self.config.method != "capture-point":
+        at_touchdown = (
+            ahead > 0.0 and math.isfinite(ahead) and self.config.method != "capture-point"
+        )
+        if at_touchdown:
             # plan the step for the touchdown: the pendulum's state when the foot lands
             omega = math.sqrt(self.config.g / z_f)
             position_xy, velocity_xy = pendulum_ahead(
@@ -1055,6 +1098,7 @@ class Planner:
             z_f=z_f,
             support_normals=support_normals,
             support_offsets=support_offsets,
+            support_vertices=shrunk,
             region_normals=region_normals,
             region_offsets=region_offsets - self.config.region_margin_m,
             omega_low=omega_low,
@@ -1064,6 +1108,9 @@ class Planner:
             swing_side=side,
             landing_offset=offset,
             walking=walking,
+            at_touchdown=at_touchdown,
+            swing_time_left_s=float(planner_input.swing_time_left_s),
+            support_yaw=float(planner_input.support_yaw),
         )
 
     def _walking_offset(
@@ -1181,6 +1228,14 @@ class Planner:
             hits = np.flatnonzero(admits[1:])
             level = int(hits[0]) if hits.size else -1
             captured = bool(admits[0])
+        step_zmp_initial: np.ndarray | None = None
+        if level < 0 and not fixed and self.config.free_initial_zmp:
+            freed = self._free_initial_zmp(tick, rows)
+            if freed is not None:
+                step_zmp_initial, level, step_rows, step_lower, step_upper = freed
+                u, v, w = u.copy(), v.copy(), w.copy()
+                u[1 + level], v[1 + level], w[1 + level] = step_rows
+                lower[1 + level], upper[1 + level] = step_lower, step_upper
 
         def spread(row: int, number: int) -> np.ndarray:
             if fixed:
@@ -1202,7 +1257,54 @@ class Planner:
         return _Candidates(
             level=level, capture_count=capture_alphas.size, alphas=alphas,
             omega_low=low, omega_high=high, intervals=intervals,
+            step_zmp_initial=step_zmp_initial,
         )
+
+    def _free_initial_zmp(
+        self, tick: _Tick, rows: int
+    ) -> tuple[np.ndarray, int, tuple[np.ndarray, ...], np.ndarray, np.ndarray] | None:
+        """r_i chosen among the shrunk support's vertices, for a tick the measured one cannot plan.
+
+        Returns:
+            ``None`` when no vertex admits an area either; else the chosen r_i
+            ``(2,)`` in m, the smallest admitting level, that level's rows
+            ``(u, v, w)`` (each ``(rows,)``, padded and with the ω rows as in
+            ``_candidates``) and its α table rows ``(lower, upper)``, clipped.
+        """
+        vertices = tick.support_vertices
+        if vertices.shape[0] == 0:
+            return None
+        levels = self.regions.levels
+        # (vertex, level, edge) coefficients of every area for every candidate r_i
+        u_edges = np.einsum("kmj,vj->vkm", tick.region_normals, vertices) - (
+            tick.region_normals @ tick.com_position[:2]
+        )[None]
+        v_edges = u_edges + (tick.region_normals @ tick.com_position[:2])[None] - (
+            tick.region_offsets[None]
+        )
+        w_edges = np.broadcast_to(tick.region_normals @ tick.com_velocity[:2], u_edges.shape)
+        count, width = vertices.shape[0] * levels, u_edges.shape[-1]
+        u = np.zeros((count, rows))
+        v = np.zeros_like(u)
+        w = np.full_like(u, -1.0)
+        u[:, :width] = u_edges.reshape(count, width)
+        v[:, :width] = v_edges.reshape(count, width)
+        w[:, :width] = w_edges.reshape(count, width)
+        u[:, -2], w[:, -2] = 1.0, tick.omega_low
+        u[:, -1], w[:, -1] = -1.0, -tick.omega_high
+        lower, upper = _alpha_table_rows(u, v, w)
+        lower = np.maximum(lower, self.config.step_alpha_min)
+        upper = np.minimum(upper, self.config.alpha_max)
+        admits = (upper > lower).any(axis=-1).reshape(vertices.shape[0], levels)
+        if not admits.any():
+            return None
+        first = np.where(admits.any(axis=1), np.argmax(admits, axis=1), levels)
+        level = int(first.min())
+        tied = np.flatnonzero(first == level)
+        distances = np.hypot(*(vertices[tied] - tick.zmp_initial).T)
+        chosen = int(tied[int(np.argmin(distances))])
+        row = chosen * levels + level
+        return vertices[chosen].copy(), level, (u[row], v[row], w[row]), lower[row], upper[row]
 
     def _solve(
         self, tick: _Tick, lower: np.ndarray, upper: np.ndarray
@@ -1249,6 +1351,8 @@ class Planner:
         optimal = solution.optimal[count:]
         omega_i = solution.omega_i[count:]
         phi = solution.phi[count:]
+        if candidates.step_zmp_initial is not None:
+            tick = replace(tick, zmp_initial=candidates.step_zmp_initial)
         targets = final_zmp(
             tick.zmp_initial, tick.com_position, tick.com_velocity, step_alphas,
             np.where(optimal, omega_i, 1.0),
@@ -1270,7 +1374,10 @@ class Planner:
                 tick,
             )
             return self._details(plan, tick, phi[k], step_alphas, times, intervals)
-        k = int(np.argmin(gap))
+        if self.config.alpha_choice == "capture":  # the largest α: nearest the capture point
+            k = int(np.flatnonzero(finite)[np.argmax(step_alphas[finite])])
+        else:
+            k = int(np.argmin(gap))
         plan = self._make_plan(
             "feasible", targets[k] + tick.landing_offset, float(times[k]),
             float(step_alphas[k]), float(omega_i[k]), level, tick,
@@ -1294,7 +1401,11 @@ class Planner:
         )
 
     def _fallback(self, tick: _Tick) -> StepPlan:
-        """Step toward the capture point as far as the fallback area allows."""
+        """Step toward the capture point as far as the fallback area allows.
+
+        With ``two_step`` the step is ``feasible`` (two steps to capture) when
+        the next step, from the sole this one lands on, has a capture plan.
+        """
         omega = math.sqrt(self.config.g / tick.z_f)
         target = capture_point(tick.com_position, tick.com_velocity, omega) + tick.landing_offset
         normals, offsets = self._fallback_halfplanes(tick)
@@ -1305,9 +1416,78 @@ class Planner:
             projected = project_inside_halfplanes(normals, offsets, target)
         landing = projected if projected is not None else target
         last = self.regions.levels - 1
-        return self._make_plan(
-            "fallback", landing, self.config.fallback_duration_s, 1.0, omega, last, tick
+        status = "fallback"
+        if self.config.two_step and self.config.method == "cps" and self._next_step_plans(
+            tick, landing
+        ):
+            status = "feasible"
+        plan = self._make_plan(
+            status, landing, self.config.fallback_duration_s, 1.0, omega, last, tick
         )
+        return replace(plan, steps_to_capture=2) if status == "feasible" else plan
+
+    def _next_step_plans(self, tick: _Tick, landing: np.ndarray) -> bool:
+        """Whether the step after one landing at ``landing`` (2,) has a capture plan.
+
+        The same α table as SPEC §4 steps 1-3, for the landed sole and the
+        next step's largest area only.
+
+        SPEC §4 steps 1-4 from the CoM state at the touchdown (the tick's own
+        when it plans for the touchdown; else the pendulum's after the
+        input's ``swing_time_left_s``, or ``fallback_duration_s`` when unknown,
+        with the ZMP held at r_i, moved into the stance sole when the support
+        is both soles: the swing's ZMP is on its stance foot) with the support the
+        landed sole (the waist heading's yaw), its centre as r_i, and the
+        other foot's areas around it.
+        """
+        config = self.config
+        if tick.omega_low > tick.omega_high or tick.z_bar <= 0.0 or self._solver is None:
+            return False  # vertically uncapturable (or no CoM above the contact)
+        position, velocity = tick.com_position, tick.com_velocity
+        left = tick.swing_time_left_s
+        if not tick.at_touchdown and left != 0.0:
+            left = left if math.isfinite(left) and left > 0.0 else config.fallback_duration_s
+            omega = math.sqrt(config.g / tick.z_f)
+            yaw = tick.support_yaw if math.isfinite(tick.support_yaw) else tick.heading
+            stance_normals, stance_offsets = sole_halfplanes(
+                tick.support_centre, yaw, config.sole_length_m, config.sole_width_m
+            )
+            zmp = tick.zmp_initial
+            if not np.all(stance_normals @ zmp <= stance_offsets):
+                inside = project_inside_halfplanes(stance_normals, stance_offsets, zmp, 0.0)
+                zmp = zmp if inside is None else inside
+            position_xy, velocity_xy = pendulum_ahead(position[:2], velocity[:2], zmp, omega, left)
+            position = np.array([position_xy[0], position_xy[1], position[2]])
+            velocity = np.array([velocity_xy[0], velocity_xy[1], velocity[2]])
+        # rows of the landed sole (the captured test) and of the next step's largest area
+        # (the areas nest: if any admits an α, it does); an admitted α is a solvable
+        # capture problem, since the ω rows are the vertically solvable range (D1)
+        sole_normals, sole_offsets = sole_halfplanes(
+            landing, tick.heading, config.sole_length_m, config.sole_width_m
+        )
+        area_normals, area_offsets = self.walking_regions.in_world(
+            landing, tick.heading, -tick.swing_side
+        )
+        initial = np.asarray(landing, dtype=float)[:2]
+        edges = max(sole_normals.shape[0], area_normals.shape[1])
+        u = np.zeros((2, edges + 2))
+        v = np.zeros_like(u)
+        w = np.full_like(u, -1.0)
+        for row, normals, offsets in (
+            (0, sole_normals, sole_offsets - config.support_margin_m),
+            (1, area_normals[-1], area_offsets[-1] - config.region_margin_m),
+        ):
+            count = normals.shape[0]
+            u[row, :count], v[row, :count], w[row, :count] = region_coefficients(
+                normals, offsets, initial, position, velocity
+            )
+        u[:, -2], w[:, -2] = 1.0, tick.omega_low
+        u[:, -1], w[:, -1] = -1.0, -tick.omega_high
+        lower, upper = _alpha_table_rows(u, v, w)
+        floor = np.array([[config.alpha_min], [config.step_alpha_min]])
+        lower = np.maximum(lower, floor)
+        upper = np.minimum(upper, config.alpha_max)
+        return bool((upper > lower).any())
 
     def _make_plan(
         self,

@@ -522,3 +522,25 @@ def sole_polygon(centre: np.ndarray, yaw: float, length: float, width: float) ->
     cosine, sine = np.cos(yaw), np.sin(yaw)
     rotation = np.array([[cosine, -sine], [sine, cosine]])
     return np.asarray(middle + local @ rotation.T)
+
+
+def sole_halfplanes(
+    centre: np.ndarray, yaw: float, length: float, width: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``halfplanes(sole_polygon(...))`` in closed form, for a hot path (no validation).
+
+    Args:
+        centre: ``(2,)`` sole centre, horizontal, in m.
+        yaw: Heading of the sole's long axis about z, in rad.
+        length: Sole length along the heading, in m.
+        width: Sole width across the heading, in m.
+
+    Returns:
+        ``(4, 2)`` outward unit normals (right, front, left, rear edge, in the
+        order of ``halfplanes`` on ``sole_polygon``'s vertices) and ``(4,)``
+        offsets, in m.
+    """
+    cosine, sine = math.cos(yaw), math.sin(yaw)
+    normals = np.array([[sine, -cosine], [cosine, sine], [-sine, cosine], [-cosine, -sine]])
+    half = np.array([0.5 * width, 0.5 * length, 0.5 * width, 0.5 * length])
+    return normals, normals @ np.asarray(centre, dtype=float)[:2] + half

@@ -45,6 +45,11 @@ class PlannerInput:
         time_to_contact_s: Time from now to the swing's landing when the
             operator's rhythm fixes it, in s; NaN otherwise. ``cps`` then plans
             from the state the pendulum reaches by then (the ZMP held at r_i).
+        swing_time_left_s: The gait's estimate of the time until the step being
+            planned lands, in s (the swing's bounded landing time, or the
+            shortest swing before a lift-off); NaN when unknown. A step planned
+            as the first of two to capture (``PlannerConfig.two_step``) checks
+            the next one from the pendulum's state by then.
     """
 
     com_position: np.ndarray
@@ -57,6 +62,7 @@ class PlannerInput:
     support_yaw: float = math.nan
     step_period_s: float = math.nan
     time_to_contact_s: float = math.nan
+    swing_time_left_s: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -66,8 +72,9 @@ class StepPlan:
     Attributes:
         status: ``"captured"`` when the CoM can be captured inside the current
             support polygon (no step needed), ``"feasible"`` when a step into a
-            reachable area R_k keeps the pendulum capturable, ``"fallback"``
-            when even R_K admits no solution and the landing point is the
+            reachable area R_k keeps the pendulum capturable (in this step,
+            or in the next one: ``steps_to_capture``), ``"fallback"`` when
+            no area admits a solution and the landing point is the
             unconstrained final ZMP clipped to R_K (not guaranteed balanced).
         landing: ``(3,)`` landing point of the swing sole centre (the final
             ZMP r_f on the ground), world frame, in m. For ``captured``, r_f
@@ -78,6 +85,9 @@ class StepPlan:
         region_index: Index k of the reachable area R_k used; ``-1`` for the
             current support polygon (``captured``).
         zmp_initial: ``(2,)`` start ZMP r_i after projection into the support.
+        steps_to_capture: 1 when this step's capture problem is solved (SPEC
+            §4), 2 for a ``feasible`` step after which the next step's capture
+            problem is (its duration is then the fallback's, not a t_c).
     """
 
     status: str
@@ -87,3 +97,4 @@ class StepPlan:
     omega_i: float
     region_index: int
     zmp_initial: np.ndarray
+    steps_to_capture: int = 1

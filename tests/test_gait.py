@@ -745,3 +745,30 @@ def test_a_bend_held_still_keeps_the_body_standing():
     leaning = ComState(np.array([-0.4, 0.0, 0.7]), np.zeros(3), np.zeros(2))
     gait = standing_gait(GaitConfig(), off_the_soles_steps)
     assert gait.update(0.0, behind, np.zeros(3), ON_RIGHT, 0.0, leaning, whole).phase == "swing"
+
+
+@pytest.mark.parametrize(("steps_to_capture", "postponed"), [(1, True), (2, False)])
+def test_a_two_step_plans_duration_only_hastens_the_landing(steps_to_capture, postponed):
+    """The first of two steps to capture has no t_c: its duration is the fallback's guess."""
+
+    class Planner:
+        def __init__(self) -> None:
+            self.calls = 0
+
+        def plan(self, planner_input: PlannerInput) -> StepPlan:
+            polygon = planner_input.support_polygon
+            one_sole = float(np.ptp(polygon[:, 1])) < 0.15  # not the hull of both
+            self.calls += one_sole
+            landing = planner_input.support_centre + np.array([0.3, 0.2, 0.0])
+            later = self.calls > 1  # after the lift-off every plan asks for more time
+            return StepPlan(
+                status="feasible", landing=landing, duration_s=0.45 if later else 0.35,
+                alpha=0.9, omega_i=3.0, region_index=0,
+                zmp_initial=np.asarray(planner_input.zmp, dtype=float),
+                steps_to_capture=1 if not later else steps_to_capture,
+            )
+
+    gait = Gait(GaitConfig(), Planner())
+    states = run(gait, 100, zmp=lambda t: np.array([0.0, -0.08]))
+    landing = next(k for k, state in enumerate(states) if state.landed)
+    assert (landing > 40) is postponed, landing

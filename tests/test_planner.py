@@ -396,8 +396,14 @@ def simulate(details: PlanDetails, state: PlannerInput, horizon: float = 4.0) ->
     return np.concatenate((position, velocity))
 
 
-FEASIBLE_SEEDS = [seed for seed in range(200) if PLANNER.plan(walking_state(seed)).status
-                  == "feasible"][:40]
+def _solved_here(plan: object) -> bool:
+    """A plan whose own capture problem is solved (not one of two steps to capture)."""
+    return plan.status == "feasible" and plan.steps_to_capture == 1  # type: ignore[attr-defined]
+
+
+FEASIBLE_SEEDS = [seed for seed in range(200) if _solved_here(PLANNER.plan(walking_state(seed)))][
+    :40
+]
 
 
 def test_random_walking_states_give_mostly_feasible_plans() -> None:
@@ -523,7 +529,7 @@ def crossing_state(lateral_velocity: float, com_across_m: float = 0.02) -> Plann
 def test_a_fallback_crosses_over_the_support_foot_as_far_as_crossover_m(
     method: str, lateral_velocity: float, expected_y: float
 ) -> None:
-    config = PlannerConfig(method=method)
+    config = PlannerConfig(method=method, two_step=False)
     plan = Planner(config).plan(crossing_state(lateral_velocity))
     assert plan.status == "fallback"
     assert plan.landing[0] == pytest.approx(config.leg_length_m - config.region_margin_m)
@@ -542,7 +548,9 @@ def test_a_fallback_crosses_over_the_support_foot_as_far_as_crossover_m(
 def test_a_fallback_keeps_to_the_largest_area_otherwise(
     method: str, crossover_m: float | None, com_across_m: float, speed_mps: float
 ) -> None:
-    config = PlannerConfig(method=method, crossover_m=crossover_m, crossover_speed_mps=speed_mps)
+    config = PlannerConfig(
+        method=method, crossover_m=crossover_m, crossover_speed_mps=speed_mps, two_step=False
+    )
     plan = Planner(config).plan(crossing_state(-0.6, com_across_m))
     assert plan.status == "fallback"
     inner = -0.1 + config.lateral_inner_m + config.region_margin_m
@@ -770,6 +778,7 @@ def test_a_time_to_contact_plans_from_the_pendulums_state_at_touchdown(seed):
         state,
         com_position=np.array([*position, state.com_position[2]]),
         com_velocity=np.array([*velocity, state.com_velocity[2]]),
+        swing_time_left_s=0.0,  # that state is the touchdown's
     )
     expected = PLANNER.plan(predicted)
     assert plain.status == expected.status
@@ -804,7 +813,7 @@ def test_a_step_period_lands_feasible_steps_inside_the_areas():
 
 def test_a_fallback_with_a_step_period_lands_inside_the_largest_area():
     """The fallback's ξ + o is projected into R_K itself, not into R_K shifted by o."""
-    planner = Planner(PlannerConfig(crossover_m=None))
+    planner = Planner(PlannerConfig(crossover_m=None, two_step=False))
     fallbacks = 0
     for seed, plan, normals, offsets in _plans_with_a_step_period(planner, range(40), "fallback"):
         fallbacks += 1
@@ -824,3 +833,114 @@ def test_a_steady_gait_landing_uses_the_walking_inner_edge():
     with pytest.raises(ValueError, match="^walking_lateral_inner_m: expected a finite value"):
         replace(config, walking_lateral_inner_m=-0.1)
     assert PlannerConfig.for_body(2.1, walking_lateral_inner_m=0.05).walking_lateral_inner_m == 0.05
+
+
+# --- two steps to capture, a free r_i, the α nearest the capture point ---------
+
+
+def _single_step_only(**fields: object) -> Planner:
+    return Planner(PlannerConfig(two_step=False, **fields))  # type: ignore[arg-type]
+
+
+def _lateral_dead_band_state(seed: int) -> PlannerInput:
+    """Early single support of a narrow gait: the capture point just beside the stance line."""
+    rng = np.random.default_rng(seed)
+    foot = np.array([0.0, -0.05, 0.0])
+    return PlannerInput(
+        com_position=np.array([rng.uniform(-0.05, 0.05), -0.03, 0.92]),
+        com_velocity=np.array([rng.uniform(0.9, 1.4), rng.uniform(-0.05, 0.05), 0.0]),
+        zmp=foot[:2] + rng.uniform(-0.05, 0.05, 2),
+        support_polygon=sole_polygon(foot[:2], 0.0, 0.25, 0.10),
+        support_centre=foot,
+        heading=0.0,
+        swing_side=1,
+        step_period_s=0.55,
+        swing_time_left_s=0.2,
+    )
+
+
+def test_a_step_no_area_admits_is_feasible_when_the_next_step_captures() -> None:
+    """Two steps to capture: the fallback's landing, and from its sole the next step plans."""
+    single = _single_step_only()
+    two_steps = 0
+    for seed in range(60):
+        state = _lateral_dead_band_state(seed)
+        alone = single.plan(state)
+        plan = PLANNER.plan(state)
+        if alone.status != "fallback":  # a step the capture problem plans is unchanged
+            assert (plan.status, plan.steps_to_capture) == (alone.status, 1)
+            np.testing.assert_array_equal(plan.landing, alone.landing)
+            continue
+        if plan.status == "fallback":
+            continue
+        two_steps += 1
+        assert plan.status == "feasible" and plan.steps_to_capture == 2
+        np.testing.assert_array_equal(plan.landing, alone.landing)
+        assert plan.duration_s == CONFIG.fallback_duration_s
+        # the next step, planned on its own from the landed sole with the state the
+        # pendulum reaches by the touchdown (the ZMP held at r_i), captures in one step
+        from footfall.solver.zmp import pendulum_ahead
+
+        landed = plan.landing.copy()
+        landed[2] = state.support_centre[2]
+        position, velocity = pendulum_ahead(
+            state.com_position[:2], state.com_velocity[:2], plan.zmp_initial,
+            math.sqrt(G / (state.com_position[2] - state.support_centre[2])),
+            state.swing_time_left_s,
+        )
+        after = replace(
+            state, support_polygon=sole_polygon(landed[:2], 0.0, 0.25, 0.10),
+            com_position=np.array([*position, state.com_position[2]]),
+            com_velocity=np.array([*velocity, state.com_velocity[2]]),
+            support_centre=landed, zmp=landed[:2], swing_side=-1, step_period_s=math.nan,
+        )
+        following = single.plan(after)
+        assert following.status in ("feasible", "captured")
+    assert two_steps >= 10
+
+
+def test_two_steps_do_not_rescue_a_state_the_next_step_cannot_capture() -> None:
+    state = replace(
+        _lateral_dead_band_state(0), com_velocity=np.array([5.0, 0.0, 0.0]), step_period_s=math.nan
+    )
+    assert PLANNER.plan(state).status == "fallback"
+    assert PLANNER.plan(state).steps_to_capture == 1
+
+
+def test_a_free_initial_zmp_plans_from_a_vertex_of_the_support() -> None:
+    """r_i at a vertex of the shrunk support, where the measured ZMP admits no area."""
+    pinned = _single_step_only(step_alpha_min=0.5)
+    free = _single_step_only(step_alpha_min=0.5, free_initial_zmp=True)
+    rescued = 0
+    for seed in range(40):
+        # no steady-gait shift: the CoM comes to rest over the landing itself
+        state = replace(_lateral_dead_band_state(seed), step_period_s=math.nan)
+        if pinned.plan(state).status != "fallback":
+            continue
+        details = free.plan_details(state)
+        plan = details.plan
+        if plan.status != "feasible":
+            continue
+        rescued += 1
+        corners = sole_polygon(state.support_centre[:2], 0.0, 0.25 - 0.02, 0.10 - 0.02)
+        assert np.min(np.linalg.norm(corners - plan.zmp_initial, axis=1)) < 1e-9
+        end = simulate(details, state)
+        assert np.abs(end[:2] - plan.landing[:2]).max() < 1e-3
+        assert np.abs(end[3:]).max() < 1e-3
+    assert rescued >= 5
+
+
+def test_the_capture_choice_takes_the_largest_optimal_alpha() -> None:
+    planner = Planner(PlannerConfig(alpha_choice="capture"))
+    chosen = 0
+    for seed in FEASIBLE_SEEDS[:20]:
+        details = planner.plan_details(walking_state(seed))
+        if details.plan.status != "feasible":
+            continue
+        times = details.candidate_switch_time
+        finite = np.isfinite(times)
+        assert details.plan.alpha == pytest.approx(details.candidate_alpha[finite].max())
+        chosen += 1
+    assert chosen >= 10
+    with pytest.raises(ValueError, match="^alpha_choice: expected one of period, capture"):
+        PlannerConfig(alpha_choice="nearest")

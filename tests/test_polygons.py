@@ -16,6 +16,7 @@ from footfall.solver.polygons import (
     polygons_overlap,
     project_inside,
     segment_exit_fraction,
+    sole_halfplanes,
     sole_polygon,
 )
 
@@ -286,3 +287,12 @@ def test_plain_float_polygon_paths_equal_the_array_paths():
             assert np.array_equal(_nearest_on_boundary_plain(polygon, point),
                                   _nearest_on_boundary_numpy(polygon, point))
     assert none_count > 0  # a shrink that makes an edge vanish was among them
+
+
+@pytest.mark.parametrize("yaw", [0.0, 0.7, -2.5, math.pi])
+def test_sole_halfplanes_are_the_halfplanes_of_the_sole_polygon(yaw):
+    centre = np.array([0.3, -1.2])
+    normals, offsets = halfplanes(sole_polygon(centre, yaw, 0.25, 0.10))
+    fast_normals, fast_offsets = sole_halfplanes(centre, yaw, 0.25, 0.10)
+    np.testing.assert_allclose(fast_normals, normals, atol=1e-12)
+    np.testing.assert_allclose(fast_offsets, offsets, atol=1e-12)
