@@ -252,3 +252,19 @@ def test_a_recorded_scoop_over_planted_feet_takes_few_steps(shared_data):
     metrics = reconstruct(recording.frames(), AvatarConfig()).metrics
     assert metrics["truth_steps"] == 1
     assert metrics["steps"] <= 3
+
+
+def test_the_live_metrics_count_fallback_and_two_step_ticks_apart(walk):
+    """``two_step_fraction``: the ticks whose plan is the first of two steps to capture."""
+    avatar = Avatar(AvatarConfig(method="cps"))
+    fallback = two_steps = 0
+    for frame in walk:
+        state = avatar.step(frame)
+        plan = avatar.last_gait.plan if avatar.last_gait is not None else None
+        if plan is not None:
+            fallback += plan.status == "fallback"
+            two_steps += plan.status == "feasible" and plan.steps_to_capture == 2
+    ticks = len(walk)
+    assert two_steps > 0
+    assert state.metrics["two_step_fraction"] == pytest.approx(two_steps / ticks)
+    assert state.metrics["infeasible_fraction"] == pytest.approx(fallback / ticks)
