@@ -199,3 +199,19 @@ def test_side_axes_are_unit_segment_frame_axes_across_the_segment():
     avatar = scene.avatars["user00"]
     thigh = 11  # distal along -z of its frame: the side is the frame's x axis
     assert np.allclose(side[thigh], matrix(avatar.segment_orientations[thigh])[:, 0], atol=1e-5)
+
+
+def test_rows_carry_their_segment_and_its_unit_orientation_past_dropped_rows():
+    scene = synthetic_scene(2, 0.3)
+    avatar = scene.avatars["user00"]
+    positions = avatar.segment_positions.copy()
+    positions[3] = np.nan  # user00's neck is dropped
+    orientations = 2.0 * avatar.segment_orientations  # not unit: rows are normalized
+    broken = replace(avatar, segment_positions=positions, segment_orientations=orientations)
+    scene = replace(scene, avatars={**scene.avatars, "user00": broken})
+    instances = segment_instances(scene, user_colours(scene))
+    assert instances.counts == (18, 19)
+    assert instances.segments.tolist() == [k for k in range(19) if k != 3] + list(range(19))
+    assert np.allclose(instances.orientations[:3], avatar.segment_orientations[:3])
+    assert np.allclose(instances.orientations[3], avatar.segment_orientations[4])
+    assert np.allclose(instances.orientations[18:], scene.avatars["user01"].segment_orientations)

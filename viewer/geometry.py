@@ -15,7 +15,7 @@ from __future__ import annotations
 import colorsys
 import zlib
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -93,12 +93,17 @@ class SegmentInstances:
         counts: Number of rows of each user's block.
         skipped: Users whose avatar state did not match their skeleton (or had
             no skeleton) and were not drawn.
+        orientations: ``(N, 4)`` unit quaternions ``(w, x, y, z)`` of each
+            row's segment, segment frame to world frame.
+        segments: ``(N,)`` index of each row's segment in its user's skeleton.
     """
 
     data: np.ndarray
     users: tuple[str, ...]
     counts: tuple[int, ...]
     skipped: tuple[str, ...]
+    orientations: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    segments: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
 
 
 def _generated_colour(index: int) -> tuple[float, float, float]:
@@ -265,12 +270,15 @@ def segment_instances(
     data[:, 6] = np.concatenate(radii)
     data[:, 7:10] = np.concatenate(rgb)
     data[:, 10:13] = rotate_vectors(quaternion, np.concatenate(sides))
+    segments = np.arange(len(data)) - np.repeat(np.cumsum(counts) - counts, counts)
     finite = np.isfinite(data).all(axis=1)
     if not finite.all():
         block = np.repeat(np.arange(len(counts)), counts)
         counts = [int(n) for n in np.bincount(block[finite], minlength=len(counts))]
-        data = data[finite]
-    return SegmentInstances(data, tuple(users), tuple(counts), tuple(skipped))
+        data, quaternion, segments = data[finite], quaternion[finite], segments[finite]
+    return SegmentInstances(
+        data, tuple(users), tuple(counts), tuple(skipped), quaternion, segments
+    )
 
 
 @dataclass(frozen=True)
