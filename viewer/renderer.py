@@ -45,6 +45,7 @@ from footfall.viewer.overlays import (
     hud_lines,
     label_anchors,
 )
+from footfall.viewer.stream_buffer import StreamBuffer
 from footfall.viewer.text import TextAtlas
 
 MESHES = ("capsule", "box")
@@ -318,24 +319,6 @@ def _uniform(program: moderngl.Program, name: str) -> moderngl.Uniform:
     return cast(moderngl.Uniform, program[name])
 
 
-class _StreamBuffer:
-    """A GL buffer rewritten every frame (orphaned, then written in place)."""
-
-    def __init__(self, ctx: moderngl.Context, initial_bytes: int):
-        self.capacity = max(64, initial_bytes)
-        self.buffer = ctx.buffer(reserve=self.capacity, dynamic=True)
-
-    def upload(self, data: np.ndarray) -> bool:
-        """Write ``data``; True when the buffer had to grow (its VAO stays valid)."""
-        grown = data.nbytes > self.capacity
-        if grown:
-            self.capacity = max(data.nbytes, 2 * self.capacity)
-        self.buffer.orphan(self.capacity)
-        if data.nbytes:
-            self.buffer.write(np.ascontiguousarray(data, dtype=np.float32))
-        return grown
-
-
 class Renderer:
     """Draws scenes with a camera into a framebuffer of a moderngl context.
 
@@ -367,7 +350,7 @@ class Renderer:
         _uniform(self._body_program, "light_direction").value = tuple(light / np.linalg.norm(light))
         self._mesh_vertices = ctx.buffer(mesh.vertices.astype(np.float32).tobytes())
         self._mesh_indices = ctx.buffer(mesh.indices.astype(np.int32).tobytes())
-        self._instances = _StreamBuffer(ctx, 64 * 20 * INSTANCE_FLOATS * 4)
+        self._instances = StreamBuffer(ctx, 64 * 20 * INSTANCE_FLOATS * 4)
         self._body_vao = ctx.vertex_array(
             self._body_program,
             [
@@ -389,12 +372,12 @@ class Renderer:
         self._floor_vao = ctx.vertex_array(
             self._floor_program, [(ctx.buffer(square.tobytes()), "2f", "in_position")]
         )
-        self._ground = _StreamBuffer(ctx, 64 * 600 * GROUND_FLOATS * 4)
+        self._ground = StreamBuffer(ctx, 64 * 600 * GROUND_FLOATS * 4)
         self._ground_vao = ctx.vertex_array(
             self._ground_program, [(self._ground.buffer, "3f 4f", "in_position", "in_colour")]
         )
         corners = np.array([[0, 0], [1, 0], [0, 1], [1, 1]], np.float32)
-        self._text = _StreamBuffer(ctx, 256 * TEXT_FLOATS * 4)
+        self._text = StreamBuffer(ctx, 256 * TEXT_FLOATS * 4)
         self._text_vao = ctx.vertex_array(
             self._text_program,
             [
