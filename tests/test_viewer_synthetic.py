@@ -33,6 +33,18 @@ def test_scene_avatars_are_plausible():
         assert avatar.plan.swing_foot in ("left", "right")
 
 
+def test_the_balls_of_the_feet_reach_the_floor_in_stance():
+    scene = synthetic_scene(6, 0.9)
+    lowest = []
+    for user, avatar in scene.avatars.items():
+        skeleton = scene.skeletons[user]
+        for foot in (13, 17):
+            ball = avatar.segment_positions[foot + 1]  # the toes start at the ball
+            lowest.append(ball[2] / skeleton.height_m)
+    assert min(lowest) == pytest.approx(0.0, abs=0.015)  # the body's bob: 1.2 % of height
+    assert max(lowest) < 0.2  # the swing foot's ball stays low
+
+
 def test_scenes_are_deterministic_and_validated():
     first, second = synthetic_scene(2, 0.5), synthetic_scene(2, 0.5)
     assert np.array_equal(
