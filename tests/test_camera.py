@@ -14,6 +14,7 @@ from footfall.viewer.camera import (
     look_at,
     perspective,
     project_to_pixels,
+    projected_heights_px,
 )
 
 WIDTH, HEIGHT = 640, 360
@@ -79,6 +80,23 @@ def test_points_behind_the_camera_are_flagged():
         camera.view_projection(WIDTH / HEIGHT), np.array([behind]), WIDTH, HEIGHT
     )
     assert not in_front[0]
+
+
+def test_projected_heights_match_the_pixels_of_an_upright_pole_at_the_centre():
+    camera = Camera(target=(1.0, 2.0, 0.9), elevation_rad=0.0, distance_m=6.0)
+    view_projection = camera.view_projection(WIDTH / HEIGHT)
+    base = np.asarray(camera.target)
+    ends, _ = project_to_pixels(view_projection, np.array([base - [0, 0, 0.5], base + [0, 0, 0.5]]),
+                                WIDTH, HEIGHT)  # fmt: skip
+    heights = projected_heights_px(view_projection, np.array([base, base]), np.array([1.0, 2.0]),
+                                   HEIGHT)  # fmt: skip
+    assert heights[0] == pytest.approx(ends[0, 1] - ends[1, 1], rel=1e-9)
+    assert heights[1] == pytest.approx(2.0 * heights[0])
+    twice = np.array([2 * base - camera.eye])
+    farther = projected_heights_px(view_projection, twice, np.array([1.0]), HEIGHT)
+    assert farther[0] == pytest.approx(0.5 * heights[0])  # twice as far: half as tall
+    behind = camera.eye + (camera.eye - base)
+    assert projected_heights_px(view_projection, np.array([behind]), np.ones(1), HEIGHT)[0] == 0
 
 
 def test_up_is_up_in_pixels():

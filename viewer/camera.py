@@ -108,6 +108,33 @@ def project_to_pixels(
     return pixels, in_front
 
 
+def projected_heights_px(
+    view_projection: np.ndarray, points: np.ndarray, heights_m: np.ndarray, height: int
+) -> np.ndarray:
+    """How tall upright objects of ``heights_m`` at ``points`` look on screen, px.
+
+    The perspective scale at each point's depth (the clip ``w``) times its
+    height: ``0.5 * height * |row 1 of view_projection[:3, :3]| * heights_m / w``
+    (the row's norm is the projection's y focal factor, the view being a
+    rotation). Exact at the image centre, an estimate elsewhere.
+
+    Args:
+        view_projection: ``(4, 4)`` projection @ view.
+        points: ``(N, 3)`` world points, m.
+        heights_m: ``(N,)`` object heights, m.
+        height: Image height, px.
+
+    Returns:
+        ``(N,)`` heights, px; 0 for points behind the camera.
+    """
+    points = np.atleast_2d(np.asarray(points, dtype=float))
+    w = np.concatenate((points, np.ones((len(points), 1))), axis=1) @ view_projection[3]
+    focal_px = 0.5 * height * float(np.linalg.norm(view_projection[1, :3]))
+    in_front = w > 1e-9
+    scale = focal_px / np.where(in_front, w, 1.0)
+    return np.where(in_front, scale * np.asarray(heights_m, float), 0.0)
+
+
 @dataclass(frozen=True)
 class Camera:
     """An orbit camera around a target point.
