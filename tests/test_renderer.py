@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from footfall.state import SceneState, Skeleton
+from footfall.viewer.body_mesh import DETAIL_LEVELS
 from footfall.viewer.camera import Camera, framing, project_to_pixels
-from footfall.viewer.geometry import scene_points, segment_instances
+from footfall.viewer.geometry import rotate_vectors, scene_points, segment_instances
 from footfall.viewer.headless import OffscreenTarget, standalone_context
 from footfall.viewer.overlays import OverlayToggles, ViewerStatus, label_anchors
 from footfall.viewer.renderer import Renderer, RendererConfig, separate_labels
@@ -291,6 +292,52 @@ def test_box_mesh_and_mesh_validation(ctx, target):
     renderer.release()
     with pytest.raises(ValueError, match=r"^mesh: expected one of capsule, box, got 'sphere'$"):
         RendererConfig(mesh="sphere")
+    with pytest.raises(ValueError, match=r"^body: expected one of mesh, boxes, got 'skin'$"):
+        RendererConfig(body="skin")
+    renderer = Renderer(ctx)
+    with pytest.raises(ValueError, match=r"^body: expected one of mesh, boxes, got 'skin'$"):
+        renderer.render(target.framebuffer, scene, camera, body="skin")
+    renderer.release()
+    coarse = DETAIL_LEVELS[0]
+    for levels in ((), (replace(coarse, min_height_px=5.0),), (coarse, coarse)):
+        with pytest.raises(ValueError, match=r"^body_levels: expected min_height_px increasing"):
+            RendererConfig(body_levels=levels)
+
+
+def point_on(avatar, segment, local):
+    """A point given in a segment's frame, in the world frame."""
+    return avatar.segment_positions[segment] + rotate_vectors(
+        avatar.segment_orientations[segment], np.asarray(local, float)
+    )
+
+
+def test_mesh_and_box_views_draw_each_avatar_where_its_segments_are(ctx, target):
+    users = ("red", "blue", "magenta")
+    scene = scene_of(users, [(-1.2, 0.0), (0.0, 0.0), (1.2, 0.0)])
+    camera = camera_for(scene)
+    renderer = Renderer(ctx)  # the mesh body by default
+    images = {}
+    for body in ("mesh", "boxes"):
+        report = renderer.render(target.framebuffer, scene, camera, toggles=BARE, body=body)
+        assert (report.body, report.parts, report.segments) == (
+            body, 60 if body == "mesh" else 0, 57,  # 19 segments' parts and hair, each
+        )  # fmt: skip
+        images[body] = target.read()
+        for user in users:
+            chest = pixels_of(camera, scene.avatars[user].segment_positions[2])[0]
+            assert window(hue_mask(images[body], COLOURS[user]), chest, 4).sum() >= 10, (body, user)
+    assert ctx.error == "GL_NO_ERROR"
+    skeleton = scene.skeletons["blue"]
+    avatar = scene.avatars["blue"]
+    head = pixels_of(camera, point_on(avatar, 4, 0.5 * skeleton.distal_offsets[4]))[0]
+    foot = pixels_of(camera, point_on(avatar, 13, (0.3 * skeleton.distal_offsets[13][0], 0, 0)))[0]
+    face_or_hair = np.median(window(images["mesh"], head, 1).reshape(-1, 3), axis=0)
+    assert face_or_hair[0] > face_or_hair[2], face_or_hair  # skin or hair: not the user's blue
+    assert window(hue_mask(images["mesh"], COLOURS["blue"]), head, 1).sum() == 0
+    assert window(hue_mask(images["boxes"], COLOURS["blue"]), head, 1).sum() >= 5
+    shoe = np.median(window(images["mesh"], foot, 1).reshape(-1, 3), axis=0)
+    assert shoe.max() < 110 and shoe.mean() < 80, shoe  # dark shoes (the boxes: bright blue)
+    renderer.release()
 
 
 def test_overlapping_labels_are_stacked_and_apart_ones_kept():

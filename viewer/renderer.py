@@ -4,8 +4,11 @@ Built once per GL context; every frame only updates buffers in place and
 issues a handful of draws:
 
 1. the floor, one quad with a grid computed in the fragment shader;
-2. every segment of every avatar in ONE instanced draw of a shared mesh (a
-   low-poly capsule or a box stretched between the segment's end points);
+2. the bodies: by default the humanoid mesh body, every part of every avatar
+   in one instanced draw per unit mesh (limb, head and torso, foot, toes) and
+   level of detail (``footfall.viewer.body_pass``); or the debug view, every
+   segment in ONE instanced draw of a shared mesh (a low-poly capsule or a box
+   stretched between the segment's end points);
 3. every ground marking of every avatar in one triangle batch (alpha blended);
 4. every label and HUD line in one instanced draw of textured quads, the
    strings cached in a ``footfall.viewer.text.TextAtlas``.
@@ -26,7 +29,10 @@ import moderngl
 import numpy as np
 
 from footfall.state import SceneState
-from footfall.viewer.camera import Camera, project_to_pixels
+from footfall.viewer.body_mesh import DETAIL_LEVELS, DetailLevel, detail_levels
+from footfall.viewer.body_parts import BODIES, BodyCache, body_instances
+from footfall.viewer.body_pass import FRAGMENT_SHADER, BodyPass
+from footfall.viewer.camera import Camera, project_to_pixels, projected_heights_px
 from footfall.viewer.geometry import (
     INSTANCE_FLOATS,
     SegmentInstances,
@@ -49,6 +55,7 @@ from footfall.viewer.stream_buffer import StreamBuffer
 from footfall.viewer.text import TextAtlas
 
 MESHES = ("capsule", "box")
+"""Segment shapes of the debug view."""
 TEXT_FLOATS = 12
 """Floats per text quad: rect x, y, w, h (px), uv (4), RGBA (4)."""
 
@@ -83,22 +90,6 @@ void main() {
     v_colour = i_colour;
     v_world = world;
     gl_Position = view_projection * vec4(world, 1.0);
-}
-"""
-
-_BODY_FRAGMENT = """
-#version 330
-in vec3 v_normal;
-in vec3 v_colour;
-in vec3 v_world;
-uniform vec3 light_direction;
-out vec4 f_colour;
-void main() {
-    vec3 n = normalize(v_normal);
-    float key = max(dot(n, light_direction), 0.0);
-    float sky = 0.5 + 0.5 * n.z;
-    vec3 shade = v_colour * (0.42 + 0.45 * key + 0.18 * sky);
-    f_colour = vec4(min(shade, vec3(1.0)), 1.0);
 }
 """
 
@@ -200,9 +191,13 @@ class RendererConfig:
     """How the renderer draws.
 
     Attributes:
-        mesh: Segment shape, one of ``MESHES``.
+        body: How avatars are drawn, one of ``BODIES`` (``render`` can override it).
+        mesh: Segment shape of the ``boxes`` view, one of ``MESHES``.
         capsule_sides: Vertices around a capsule.
         capsule_rings: Latitude rings per capsule cap.
+        body_levels: Detail levels of the mesh body: each avatar is drawn with
+            the finest level whose ``min_height_px`` its projected height
+            reaches (sorted, the first at 0 px).
         background: Clear colour (sky), RGB in [0, 1].
         floor_z_m: Height of the floor, m.
         floor_half_size_m: Half the side of the floor square, m.
@@ -217,9 +212,11 @@ class RendererConfig:
         crowd_labels: Names shown in a crowd.
     """
 
+    body: str = "mesh"
     mesh: str = "capsule"
     capsule_sides: int = 6
     capsule_rings: int = 1
+    body_levels: tuple[DetailLevel, ...] = DETAIL_LEVELS
     background: tuple[float, float, float] = (0.86, 0.89, 0.93)
     floor_z_m: float = 0.0
     floor_half_size_m: float = 60.0
@@ -237,6 +234,13 @@ class RendererConfig:
             )
         if self.mesh not in MESHES:
             raise ValueError(f"mesh: expected one of {', '.join(MESHES)}, got {self.mesh!r}")
+        if self.body not in BODIES:
+            raise ValueError(f"body: expected one of {', '.join(BODIES)}, got {self.body!r}")
+        thresholds = [level.min_height_px for level in self.body_levels]
+        if not thresholds or thresholds[0] != 0.0 or thresholds != sorted(set(thresholds)):
+            raise ValueError(
+                f"body_levels: expected min_height_px increasing from 0, got {thresholds}"
+            )
         if self.floor_half_size_m <= 0.0:
             raise ValueError(f"floor_half_size_m: expected > 0, got {self.floor_half_size_m}")
         if self.hud_refresh_s < 0.0:
@@ -248,13 +252,15 @@ class FrameReport:
     """What one ``Renderer.render`` call drew.
 
     Attributes:
-        segments: Segment instances drawn.
+        segments: Segments of the avatars drawn.
         avatars: Avatars drawn.
         skipped: Users not drawn (state and skeleton disagree).
         ground_vertices: Ground overlay vertices drawn.
         text_quads: Text and HUD quads drawn.
         zmp_inside: Whether each avatar's ZMP is in its support polygon, by user.
         colours: RGB of each user.
+        body: How the avatars were drawn (one of ``BODIES``).
+        parts: Mesh body parts drawn (0 in the ``boxes`` view).
     """
 
     segments: int
@@ -264,6 +270,8 @@ class FrameReport:
     text_quads: int
     zmp_inside: dict[str, bool] = field(default_factory=dict)
     colours: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    body: str = "mesh"
+    parts: int = 0
 
 
 MAX_SEPARATED_LABELS = 16
@@ -338,7 +346,9 @@ class Renderer:
             else box_mesh()
         )
         self.mesh_triangles = len(mesh.indices)
-        self._body_program = ctx.program(vertex_shader=_BODY_VERTEX, fragment_shader=_BODY_FRAGMENT)
+        self._body_program = ctx.program(
+            vertex_shader=_BODY_VERTEX, fragment_shader=FRAGMENT_SHADER
+        )
         self._floor_program = ctx.program(
             vertex_shader=_FLOOR_VERTEX, fragment_shader=_FLOOR_FRAGMENT
         )
@@ -346,6 +356,8 @@ class Renderer:
             vertex_shader=_GROUND_VERTEX, fragment_shader=_GROUND_FRAGMENT
         )
         self._text_program = ctx.program(vertex_shader=_TEXT_VERTEX, fragment_shader=_TEXT_FRAGMENT)
+        self._body_pass = BodyPass(ctx, self.config.light_direction, self.config.body_levels)
+        self._body_cache = BodyCache()
         light = np.asarray(self.config.light_direction, float)
         _uniform(self._body_program, "light_direction").value = tuple(light / np.linalg.norm(light))
         self._mesh_vertices = ctx.buffer(mesh.vertices.astype(np.float32).tobytes())
@@ -434,6 +446,7 @@ class Renderer:
         toggles: OverlayToggles | None = None,
         status: ViewerStatus | None = None,
         now_s: float = 0.0,
+        body: str | None = None,
     ) -> FrameReport:
         """Clear ``framebuffer`` and draw one frame of ``scene`` seen by ``camera``.
 
@@ -444,10 +457,14 @@ class Renderer:
             toggles: Overlays to draw (all by default).
             status: What the HUD says about the viewer; None for no HUD text.
             now_s: Clock for the HUD refresh, s (any monotonic time base).
+            body: How to draw the avatars, one of ``BODIES``; None for the config's.
 
         Returns:
             What was drawn.
         """
+        body = self.config.body if body is None else body
+        if body not in BODIES:
+            raise ValueError(f"body: expected one of {', '.join(BODIES)}, got {body!r}")
         toggles = toggles or OverlayToggles()
         crowd = scene is not None and len(scene.avatars) >= self.config.crowd_avatars
         if crowd:
@@ -469,9 +486,24 @@ class Renderer:
             if scene is not None
             else SegmentInstances(np.zeros((0, INSTANCE_FLOATS), np.float32), (), (), ())
         )
-        if len(instances.data):
+        parts = 0
+        anchors = label_anchors(instances)
+        if len(instances.data) and body == "mesh" and scene is not None:
+            heights_m = [scene.skeletons[user].height_m for user in instances.users]
+            heights_px = projected_heights_px(
+                view_projection, anchors, np.asarray(heights_m), height
+            )
+            levels = self.config.body_levels
+            rows = body_instances(
+                scene, instances, colours, self._body_cache,
+                detail_levels(heights_px, levels), len(levels),
+            )  # fmt: skip
+            self._body_pass.draw(rows, vp_bytes, camera.eye)
+            parts = rows.parts
+        elif len(instances.data):
             self._instances.upload(instances.data)
             _uniform(self._body_program, "view_projection").write(vp_bytes)
+            _uniform(self._body_program, "eye").value = tuple(float(v) for v in camera.eye)
             self._body_vao.render(moderngl.TRIANGLES, instances=len(instances.data))
 
         ground_vertices = 0
@@ -493,8 +525,8 @@ class Renderer:
                 framebuffer.use()
 
         quads = self._text_quads(
-            scene, instances, colours, view_projection, width, height, toggles, status, now_s,
-            self.config.crowd_labels if crowd else None,
+            scene, instances, anchors, colours, view_projection, width, height, toggles, status,
+            now_s, self.config.crowd_labels if crowd else None,
         )
         if len(quads):
             self._upload_atlas()
@@ -516,6 +548,8 @@ class Renderer:
             text_quads=len(quads),
             zmp_inside=zmp_inside,
             colours=dict(colours),
+            body=body,
+            parts=parts,
         )
 
     def _draw_background(
@@ -600,6 +634,7 @@ class Renderer:
         self,
         scene: SceneState | None,
         instances: SegmentInstances,
+        anchors: np.ndarray,
         colours: dict[str, tuple[float, float, float]],
         view_projection: np.ndarray,
         width: int,
@@ -615,7 +650,6 @@ class Renderer:
         # which would invalidate rectangles taken earlier in the same frame.
         labels: list[tuple[str, float, float, tuple[float, float, float]]] = []
         if toggles.names and scene is not None and instances.users:
-            anchors = label_anchors(instances)
             pixels, in_front = project_to_pixels(view_projection, anchors, width, height)
             order: Iterable[int] = range(len(instances.users))
             if most_labels is not None:  # a crowd: the names nearest the camera
@@ -686,4 +720,5 @@ class Renderer:
             self._atlas_texture,
         ):
             resource.release()
+        self._body_pass.release()
         self._release_background()

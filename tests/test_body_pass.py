@@ -1,0 +1,106 @@
+"""The mesh body's GL pass on a real EGL context: its vertex shader against the numpy twin."""
+
+import moderngl
+import numpy as np
+import pytest
+
+from footfall.viewer.body_mesh import (
+    AXIS_X,
+    AXIS_Z,
+    DETAIL_LEVELS,
+    END,
+    MESH_KINDS,
+    SCALE_END,
+    SCALE_START,
+    SHAPE_FLOATS,
+    START,
+    shaped_vertices,
+    unit_meshes,
+)
+from footfall.viewer.body_parts import BODY_INSTANCE_FLOATS, BodyInstances
+from footfall.viewer.body_pass import VERTEX_SHADER, BodyPass
+from footfall.viewer.headless import OffscreenTarget, standalone_context
+
+
+@pytest.fixture(scope="module")
+def ctx():
+    context = standalone_context()
+    yield context
+    context.release()
+
+
+def random_shapes(count, seed):
+    rng = np.random.default_rng(seed)
+    rows = np.zeros((count, SHAPE_FLOATS))
+    for row in rows:
+        axes, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+        axes *= np.sign(np.linalg.det(axes))  # right-handed
+        start = rng.normal(scale=2.0, size=3)
+        row[START], row[END] = start, start + rng.uniform(0.0, 0.5) * axes[:, 2]
+        row[SCALE_START], row[SCALE_END] = rng.uniform(0.01, 0.2, 3), rng.uniform(0.01, 0.2, 3)
+        row[AXIS_X], row[AXIS_Z] = axes[:, 0], axes[:, 2]
+    return rows
+
+
+@pytest.mark.parametrize("level", range(len(DETAIL_LEVELS)))
+def test_the_vertex_shader_places_vertices_and_normals_as_the_numpy_twin(ctx, level):
+    target = OffscreenTarget(ctx, 16, 16)  # EGL has no default framebuffer to draw into
+    target.framebuffer.use()
+    program = ctx.program(vertex_shader=VERTEX_SHADER, varyings=["v_world", "v_normal"])
+    program["view_projection"].write(np.eye(4, dtype=np.float32).tobytes())
+    for kind, mesh in zip(MESH_KINDS, unit_meshes(DETAIL_LEVELS[level].detail), strict=True):
+        shapes = random_shapes(5, seed=level * 10 + len(kind))
+        rows = np.column_stack((shapes, np.full((len(shapes), 3), 0.5))).astype(np.float32)
+        vertices = ctx.buffer(mesh.vertices.astype(np.float32).tobytes())
+        instances = ctx.buffer(rows.tobytes())
+        vao = ctx.vertex_array(
+            program,
+            [
+                (vertices, "3f 1f 3f", "in_local", "in_t", "in_normal"),
+                (instances, "3f 3f 3f 3f 3f 3f 3x4/i", "i_start", "i_end", "i_scale_start",
+                 "i_scale_end", "i_axis_x", "i_axis_z"),  # the colour is not captured
+            ],
+        )  # fmt: skip
+        out = ctx.buffer(reserve=len(shapes) * len(mesh.vertices) * 6 * 4)
+        vao.transform(out, moderngl.POINTS, vertices=len(mesh.vertices), instances=len(shapes))
+        captured = np.frombuffer(out.read(), np.float32).reshape(len(shapes), -1, 6)
+        positions, normals = shaped_vertices(mesh, shapes)
+        assert np.allclose(captured[..., 0:3], positions, atol=2e-5), kind
+        gl_normals = captured[..., 3:6] / np.linalg.norm(captured[..., 3:6], axis=2, keepdims=True)
+        assert np.allclose(gl_normals, normals, atol=2e-4), kind
+        for resource in (vao, vertices, instances, out):
+            resource.release()
+    program.release()
+    target.release()
+    assert ctx.error == "GL_NO_ERROR"
+
+
+def test_the_pass_draws_every_level_and_refuses_a_wrong_level_count(ctx):
+    target = OffscreenTarget(ctx, 64, 64)
+    target.framebuffer.use()
+    target.framebuffer.clear(0.0, 0.0, 0.0, 1.0)
+    body_pass = BodyPass(ctx, (0.3, -0.4, 0.8))
+    levels = len(DETAIL_LEVELS)
+    assert [body_pass.triangles(level)["limb"] for level in range(levels)] == [16, 24, 80, 168]
+    row = np.zeros(BODY_INSTANCE_FLOATS, np.float32)
+    row[START], row[END] = (0.0, 0.0, -0.2), (0.0, 0.0, 0.2)
+    row[SCALE_START], row[SCALE_END] = (0.3,) * 3, (0.3,) * 3
+    row[AXIS_X], row[AXIS_Z] = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)  # the axis along y, across view
+    row[18:21] = (0.0, 0.8, 0.0)
+    rows = tuple(
+        tuple(row[None] if (kind, level) == (0, 2) else np.zeros((0, 21), np.float32)
+              for kind in range(4))
+        for level in range(levels)
+    )  # fmt: skip
+    instances = BodyInstances(rows)
+    eye = np.array([0.0, 0.0, 5.0])
+    body_pass.draw(instances, np.eye(4, dtype=np.float32).tobytes(), eye)
+    image = target.read().astype(int)
+    centre = image[32, 32]
+    assert centre[1] > 100 and centre[0] < 40 and centre[2] < 40  # lit green in the middle
+    assert (image[2, 2] == 0).all()  # nothing in the corner
+    with pytest.raises(ValueError, match=r"^instances: expected 4 detail levels, got 1$"):
+        body_pass.draw(BodyInstances((rows[2],)), b"", eye)
+    body_pass.release()
+    target.release()
+    assert ctx.error == "GL_NO_ERROR"
