@@ -18,6 +18,16 @@ def test_overlay_keys_toggle_their_overlay_twice_back():
     assert set(KEYS) >= {"F", "A", "S", "SPACE", "LEFT", "RIGHT", "ESCAPE", "Q"}
 
 
+def test_b_switches_the_body_between_mesh_and_boxes():
+    controls = ViewerControls()
+    assert controls.body == "mesh" and "B" in KEYS
+    controls.key("B")
+    assert controls.body == "boxes" and controls.toggles == ViewerControls().toggles
+    controls.key("B")
+    assert controls.body == "mesh"
+    assert ViewerControls(body="boxes").body == "boxes"
+
+
 def test_f_cycles_through_users_then_back_to_all_and_a_frames_all():
     controls = ViewerControls()
     users = ["cleo", "ada", "ben"]

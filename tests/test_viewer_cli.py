@@ -131,8 +131,25 @@ def test_help_explains(capsys):
         "--snapshot",
         "--follow",
         "--hide",
+        "--body {mesh,boxes}",
     ):
         assert option in text
+    assert "B body (mesh or boxes)" in " ".join(text.split())
+
+
+def test_body_option_draws_the_mesh_or_the_boxes(recording, tmp_path, capsys):
+    images = {}
+    for body in ("mesh", "boxes"):
+        snapshot = tmp_path / f"{body}.png"
+        arguments = [str(recording), "--snapshot", str(snapshot), "--start", "1.5", *SMALL]
+        assert main(["viewer", *arguments, "--body", body, "--hide", "names,hud"]) == 0
+        images[body] = np.asarray(Image.open(snapshot)).astype(int)
+    changed = np.abs(images["mesh"] - images["boxes"]).max(axis=2) > 40
+    assert 20 < changed.sum() < 0.2 * changed.size  # the bodies differ, the rest is the same
+    with pytest.raises(SystemExit) as exit_info:
+        main(["viewer", str(recording), "--snapshot", str(tmp_path / "x.png"), "--body", "skin"])
+    assert exit_info.value.code == 2
+    assert "invalid choice: 'skin'" in capsys.readouterr().err
 
 
 def test_snapshots_of_a_recording_and_of_a_result(recording, tmp_path):

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from footfall.viewer.body_parts import BODIES
 from footfall.viewer.overlays import OverlayToggles
 
 if TYPE_CHECKING:
@@ -26,8 +27,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``footfall viewer``."""
     parser.description = (
         "Show every avatar of a live server's scene, of a scene recording (footfall "
-        "server --record) or of a reconstruct result (.npz): segments shaded in one "
-        "colour per user, floor grid, support polygons (green while the ZMP is inside, "
+        "server --record) or of a reconstruct result (.npz): a humanoid body per avatar "
+        "(shirt in the user's colour, trousers a darker shade, skin, shoes; --body boxes "
+        "shows the segments instead), floor grid, support polygons (green while the ZMP is inside, "
         "red outside), the measured ZMP, CoM projection, footprints of the last steps, "
         "planned landing points, names and a HUD. Opens a window, or renders offscreen "
         "with --headless / --out / --video / --snapshot."
@@ -35,7 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.epilog = (
         "Window: left drag orbits, right (or middle) drag pans, the wheel zooms; F follows "
         "the next avatar (then all again), A frames all avatars, G grid, P support polygons, "
-        "T footprints, L planned landings, Z ZMP, C CoM, N names, H HUD, S saves a snapshot, "
+        "T footprints, L planned landings, Z ZMP, C CoM, N names, H HUD, B body (mesh or "
+        "boxes), S saves a snapshot, "
         "Space pauses a file, Left/Right seek it by 5 s, Esc or Q quits."
     )
     parser.add_argument(
@@ -106,7 +109,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--samples", type=int, default=4, help="multisampling samples (0: none, faster)"
     )
     parser.add_argument(
-        "--mesh", choices=("capsule", "box"), default="capsule", help="segment shape"
+        "--body",
+        choices=BODIES,
+        default="mesh",
+        help="how avatars are drawn: mesh (a humanoid body made from the skeleton's segment "
+        "lengths and radii) or boxes (the debug view: every segment as --mesh)",
+    )
+    parser.add_argument(
+        "--mesh",
+        choices=("capsule", "box"),
+        default="capsule",
+        help="segment shape of --body boxes",
     )
     parser.add_argument("--follow", default=None, metavar="USER", help="camera follows USER")
     parser.add_argument(
@@ -189,7 +202,7 @@ def run(args: argparse.Namespace) -> int:
         toggles = _toggles(args.hide)
     except ValueError as error:
         return _fail(str(error))
-    config = RendererConfig(mesh=args.mesh)
+    config = RendererConfig(body=args.body, mesh=args.mesh)
     headless = args.headless or any(
         output is not None for output in (args.out, args.video, args.snapshot)
     )

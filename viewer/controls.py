@@ -9,8 +9,9 @@ Mouse: left drag orbits, right (or middle) drag pans, the wheel zooms.
 Keys: ``F`` follow the next avatar (after the last: all again), ``A`` frame
 all avatars again, ``G`` grid, ``P`` support polygons, ``T`` footprints,
 ``L`` planned landing points, ``Z`` ZMP, ``C`` CoM projections, ``N`` names,
-``H`` HUD, ``S`` snapshot, ``SPACE`` pause a file, ``LEFT`` / ``RIGHT`` seek a
-file by ``SEEK_S``, ``ESCAPE`` or ``Q`` quit.
+``H`` HUD, ``B`` the body (humanoid mesh or debug boxes), ``S`` snapshot,
+``SPACE`` pause a file, ``LEFT`` / ``RIGHT`` seek a file by ``SEEK_S``,
+``ESCAPE`` or ``Q`` quit.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from footfall.state import SceneState
+from footfall.viewer.body_parts import BODIES
 from footfall.viewer.camera import Camera, CameraDirector
 from footfall.viewer.geometry import scene_points
 from footfall.viewer.overlays import OverlayToggles
@@ -40,7 +42,9 @@ OVERLAY_KEYS = {
     "H": "hud",
 }
 """Key -> overlay it toggles."""
-KEYS = (*OVERLAY_KEYS, "F", "A", "S", "SPACE", "LEFT", "RIGHT", "ESCAPE", "Q")
+BODY_KEY = "B"
+"""Key that switches the body between the mesh and the boxes."""
+KEYS = (*OVERLAY_KEYS, BODY_KEY, "F", "A", "S", "SPACE", "LEFT", "RIGHT", "ESCAPE", "Q")
 """Every key name ``ViewerControls.key`` understands."""
 
 
@@ -51,6 +55,7 @@ class ViewerControls:
     Attributes:
         director: Camera and its smooth framing.
         toggles: Overlays shown.
+        body: How avatars are drawn, one of ``footfall.viewer.body_parts.BODIES``.
         follow: User followed by the camera, or None for all avatars.
         auto_frame: Whether the camera keeps every avatar framed (until the
             user orbits, pans or zooms).
@@ -62,6 +67,7 @@ class ViewerControls:
 
     director: CameraDirector = field(default_factory=CameraDirector)
     toggles: OverlayToggles = field(default_factory=OverlayToggles)
+    body: str = "mesh"
     follow: str | None = None
     auto_frame: bool = True
     paused: bool = False
@@ -78,6 +84,8 @@ class ViewerControls:
         """
         if name in OVERLAY_KEYS:
             self.toggles = self.toggles.toggled(OVERLAY_KEYS[name])
+        elif name == BODY_KEY:
+            self.body = BODIES[(BODIES.index(self.body) + 1) % len(BODIES)]
         elif name in ("ESCAPE", "Q"):
             self.quit = True
         elif name == "F":

@@ -77,7 +77,10 @@ class ViewerWindow:
         self.ctx = self.window.ctx
         self.renderer = Renderer(self.ctx, config)
         self.controls = ViewerControls(
-            toggles=options.toggles, follow=options.follow, playback_s=options.start_s
+            toggles=options.toggles,
+            body=self.renderer.config.body,
+            follow=options.follow,
+            playback_s=options.start_s,
         )
         self.frame_times: list[float] = []
         self._status = ViewerStatus(source=source.name)
@@ -121,6 +124,7 @@ class ViewerWindow:
                 toggles=self.controls.toggles,
                 status=self._status,
                 now_s=time.monotonic(),
+                body=self.controls.body,
             )
             image = target.read()
         finally:
@@ -160,7 +164,13 @@ class ViewerWindow:
         width, height = self.window.buffer_size
         camera = controls.camera_for(scene, width / max(height, 1), dt_s)
         self.renderer.render(
-            self.window.fbo, scene, camera, toggles=controls.toggles, status=status, now_s=now
+            self.window.fbo,
+            scene,
+            camera,
+            toggles=controls.toggles,
+            status=status,
+            now_s=now,
+            body=controls.body,
         )
         if controls.snapshot:
             controls.snapshot = False
