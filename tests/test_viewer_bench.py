@@ -47,3 +47,19 @@ def test_compare_renders_with_and_without_the_crowd_level_of_detail(tmp_path, ca
     assert compare["fps"] > 0 and compare["fps_without_lod"] > 0
     assert compare["ratio"] == compare["fps"] / compare["fps_without_lod"]
     assert "every overlay" in capsys.readouterr().out
+
+
+def test_compare_body_renders_the_mesh_and_the_boxes_interleaved(tmp_path, capsys):
+    out = tmp_path / "viewer.json"
+    arguments = ["bench", "viewer", "--avatars", "4", "--seconds", "0.6", "--width", "160",
+                 "--height", "96", "--body", "boxes", "--compare-body"]  # fmt: skip
+    arguments += ["--json", str(out)]
+    assert main(arguments) == 0
+    result = json.loads(out.read_text())
+    assert result["body"] == "boxes"
+    bodies = result["compare_body"]
+    for body in ("mesh", "boxes"):
+        assert 0 < bodies[f"{body}_min"] <= bodies[body] <= bodies[f"{body}_max"]
+    assert bodies["ratio"] == bodies["mesh"] / bodies["boxes"]
+    printed = capsys.readouterr().out
+    assert "boxes: capsule segments" in printed and "same run, interleaved: mesh " in printed

@@ -1,7 +1,8 @@
 """``footfall bench viewer``: offscreen frame rate at 1280x720 with all overlays.
 
-Renders a synthetic scene of N walking stick figures (``footfall.viewer.synthetic``,
-19 segments each) through the real renderer into an offscreen EGL
+Renders a synthetic scene of N walking figures (``footfall.viewer.synthetic``,
+19 segments each; the mesh body by default, ``--body boxes`` for the debug
+view) through the real renderer into an offscreen EGL
 framebuffer, every overlay on (grid, support polygons, footprints, plan,
 ZMP, CoM, names, HUD), a new scene every frame (so every buffer is rewritten
 each frame, as with a live server), and waits for the GPU (``ctx.finish``)
@@ -11,7 +12,10 @@ the viewer's, not the scene generator's.
 Reported: frames per second (wall clock), milliseconds per frame (mean and
 95th percentile), and the process CPU time per frame (Python plus the Mesa
 llvmpipe worker threads, which is less sensitive to other processes on a
-shared machine than the wall clock).
+shared machine than the wall clock). ``--compare`` and ``--compare-body``
+render the same frames with two renderers in alternating blocks (A, B, A, B,
+...), so that both see the same state of a shared machine, and report each
+one's frame rate, its spread over the blocks and the ratio.
 """
 
 from __future__ import annotations
@@ -20,10 +24,13 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from footfall.viewer.body_parts import BODIES
 
 TARGETS_FPS = {16: 120.0, 64: 60.0}
 """The issue's goals on this machine's software renderer, by avatar count."""
@@ -36,7 +43,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--width", type=int, default=1280, help="framebuffer width, px")
     parser.add_argument("--height", type=int, default=720, help="framebuffer height, px")
     parser.add_argument(
-        "--mesh", choices=("capsule", "box"), default="capsule", help="segment shape"
+        "--body",
+        choices=BODIES,
+        default="mesh",
+        help="how avatars are drawn: the humanoid mesh, or the debug view (--mesh segments)",
+    )
+    parser.add_argument(
+        "--mesh",
+        choices=("capsule", "box"),
+        default="capsule",
+        help="segment shape of --body boxes",
     )
     parser.add_argument("--samples", type=int, default=0, help="multisampling samples (0: none)")
     parser.add_argument(
@@ -50,29 +66,39 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="also render the same frames without the crowd level of detail (every overlay "
         "for every avatar, as before it), interleaved in one run, and report the ratio",
     )
+    parser.add_argument(
+        "--compare-body",
+        action="store_true",
+        help="also render the same frames with the mesh body and with the boxes, "
+        "interleaved in one run, and report both frame rates and their ratio",
+    )
     parser.add_argument("--json", type=Path, default=None, metavar="OUT", help="write results here")
 
 
-def _compare(
-    ctx: Any, target: Any, scenes: list[Any], camera: Any, args: argparse.Namespace
+def _interleaved(
+    ctx: Any, target: Any, scenes: list[Any], camera: Any, seconds: float, configs: dict[str, Any]
 ) -> dict[str, float]:
-    """Frames per second with and without the crowd level of detail, interleaved in blocks."""
-    from footfall.viewer.overlays import OverlayToggles, ViewerStatus
-    from footfall.viewer.renderer import Renderer, RendererConfig
+    """Frames per second of one renderer per config, rendered in alternating blocks.
 
-    renderers = {
-        "fps": Renderer(ctx, RendererConfig(mesh=args.mesh)),
-        "fps_without_lod": Renderer(ctx, RendererConfig(mesh=args.mesh, crowd_avatars=10**9)),
-    }
+    Returns:
+        By config name: the frame rate over all its blocks, and under
+        ``NAME_min`` / ``NAME_max`` the slowest and fastest block's.
+    """
+    from footfall.viewer.overlays import OverlayToggles, ViewerStatus
+    from footfall.viewer.renderer import Renderer
+
+    renderers = {name: Renderer(ctx, config) for name, config in configs.items()}
     toggles = OverlayToggles()
     status = ViewerStatus(source="bench", fps=0.0, scene_age_s=0.0)
     frames = dict.fromkeys(renderers, 0)
     spent = dict.fromkeys(renderers, 0.0)
-    block = max(args.seconds / 10.0, 0.2)
-    deadline = time.perf_counter() + args.seconds
+    blocks: dict[str, list[float]] = {name: [] for name in renderers}
+    block = max(seconds / 10.0, 0.2)
+    deadline = time.perf_counter() + seconds
     while time.perf_counter() < deadline:
         for name, renderer in renderers.items():  # A, B, A, B, ...: the same machine state
             start = time.perf_counter()
+            first = frames[name]
             while time.perf_counter() - start < block:
                 renderer.render(
                     target.framebuffer, scenes[frames[name] % len(scenes)], camera,
@@ -80,11 +106,47 @@ def _compare(
                 )  # fmt: skip
                 ctx.finish()
                 frames[name] += 1
-            spent[name] += time.perf_counter() - start
+            took = time.perf_counter() - start
+            spent[name] += took
+            blocks[name].append((frames[name] - first) / took)
     for renderer in renderers.values():
         renderer.release()
-    rates = {name: frames[name] / spent[name] for name in renderers}
+    rates: dict[str, float] = {}
+    for name in renderers:
+        rates[name] = frames[name] / spent[name]
+        rates[f"{name}_min"], rates[f"{name}_max"] = min(blocks[name]), max(blocks[name])
+    return rates
+
+
+def _compare(
+    ctx: Any, target: Any, scenes: list[Any], camera: Any, args: argparse.Namespace
+) -> dict[str, float]:
+    """Frames per second with and without the crowd level of detail, interleaved in blocks."""
+    from footfall.viewer.renderer import RendererConfig
+
+    config = RendererConfig(mesh=args.mesh, body=args.body)
+    rates = _interleaved(
+        ctx, target, scenes, camera, args.seconds,
+        {"fps": config, "fps_without_lod": replace(config, crowd_avatars=10**9)},
+    )  # fmt: skip
     return {**rates, "ratio": rates["fps"] / rates["fps_without_lod"]}
+
+
+def _compare_body(
+    ctx: Any, target: Any, scenes: list[Any], camera: Any, args: argparse.Namespace
+) -> dict[str, float]:
+    """Frames per second of the mesh body and of the boxes, interleaved in blocks."""
+    from footfall.viewer.renderer import RendererConfig
+
+    rates = _interleaved(
+        ctx, target, scenes, camera, args.seconds,
+        {body: RendererConfig(mesh=args.mesh, body=body) for body in BODIES},
+    )  # fmt: skip
+    return {**rates, "ratio": rates["mesh"] / rates["boxes"]}
+
+
+def _drawn(args: argparse.Namespace) -> str:
+    return "mesh body" if args.body == "mesh" else f"boxes: {args.mesh} segments"
 
 
 def _fail(message: str) -> int:
@@ -114,7 +176,7 @@ def run(args: argparse.Namespace) -> int:
     except HeadlessError as error:
         return _fail(str(error))
     target = OffscreenTarget(ctx, args.width, args.height, samples=args.samples)
-    renderer = Renderer(ctx, RendererConfig(mesh=args.mesh))
+    renderer = Renderer(ctx, RendererConfig(mesh=args.mesh, body=args.body))
     aspect = args.width / args.height
     points = [
         scene.avatars[user].segment_positions for scene in scenes[:1] for user in scene.avatars
@@ -168,6 +230,7 @@ def run(args: argparse.Namespace) -> int:
         "cpu_ms_per_frame": 1000.0 * cpu / len(times),
         "width": args.width,
         "height": args.height,
+        "body": args.body,
         "mesh": args.mesh,
         "samples": args.samples,
         "orbit": bool(args.orbit),
@@ -183,7 +246,7 @@ def run(args: argparse.Namespace) -> int:
         result["meets_target"] = bool(result["fps"] >= target_fps)
     print(
         f"viewer {args.width}x{args.height}, {args.avatars} avatars ({result['segments']} segments,"
-        f" mesh {args.mesh}), all overlays: {result['fps']:.1f} FPS, "
+        f" {_drawn(args)}), all overlays: {result['fps']:.1f} FPS, "
         f"{result['frame_ms_mean']:.2f} ms/frame (p95 {result['frame_ms_p95']:.2f}), "
         f"CPU {result['cpu_ms_per_frame']:.2f} ms/frame, {result['gl_renderer']}"
         + (f", target {target_fps:.0f} FPS" if target_fps else "")
@@ -194,6 +257,18 @@ def run(args: argparse.Namespace) -> int:
         print(
             f"same run, interleaved: crowd level of detail {compare['fps']:.1f} FPS, every "
             f"overlay {compare['fps_without_lod']:.1f} FPS: {compare['ratio']:.2f}x"
+        )
+    if args.compare_body:
+        result["compare_body"] = _compare_body(ctx, target, scenes, camera, args)
+        bodies = result["compare_body"]
+        print(
+            "same run, interleaved: "
+            + ", ".join(
+                f"{body} {bodies[body]:.1f} FPS (blocks {bodies[f'{body}_min']:.1f}-"
+                f"{bodies[f'{body}_max']:.1f})"
+                for body in ("mesh", "boxes")
+            )
+            + f": {bodies['ratio']:.2f}x"
         )
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
