@@ -93,8 +93,8 @@ class DetailLevel:
 
 
 DETAIL_LEVELS: tuple[DetailLevel, ...] = (
-    DetailLevel(0.0, BodyDetail(4, 1, 6, 1, 2)),
-    DetailLevel(60.0, BodyDetail(6, 1, 8, 2, 3)),
+    DetailLevel(0.0, BodyDetail(4, 1, 6, 2, 2)),
+    DetailLevel(90.0, BodyDetail(6, 1, 8, 2, 3)),
     DetailLevel(120.0, BodyDetail()),
     DetailLevel(360.0, BodyDetail(14, 3, 20, 6, 10)),
 )

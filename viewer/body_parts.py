@@ -358,13 +358,14 @@ class _UserBody:
     colour: tuple[float, float, float]
     parts: BodyParts
     fixed: np.ndarray  # (P, SHAPE_FLOATS + 3) float32: shape and colour
+    key: bytes  # _arrays_key of the skeleton
 
 
 def _draws_alike(body: _UserBody, skeleton: Skeleton) -> bool:
     """Whether ``skeleton`` makes the parts of ``body`` (its skeleton, or one with equal arrays)."""
     cached = body.skeleton
     return cached is skeleton or (
-        _arrays_key(cached) == _arrays_key(skeleton)
+        body.key == _arrays_key(skeleton)
         and cached.segment_names == skeleton.segment_names
         and tuple(cached.parents) == tuple(skeleton.parents)
     )
@@ -466,7 +467,8 @@ def body_instances(
         if body is None or body.colour != colours[user] or not _draws_alike(body, skeleton):
             parts = body_parts(skeleton)
             fixed = np.column_stack((parts.shapes, part_colours(parts, colours[user])))
-            body = _UserBody(skeleton, colours[user], parts, fixed.astype(np.float32))
+            key = _arrays_key(skeleton)
+            body = _UserBody(skeleton, colours[user], parts, fixed.astype(np.float32), key)
             cache.bodies[user] = body
         bodies.append(body)
     layout = cache.layout(bodies)
