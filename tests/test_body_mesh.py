@@ -177,8 +177,8 @@ SIDES = r"^sides, rings: expected >= 3 and >= 1, got "
 @pytest.mark.parametrize(
     ("fields", "message"),
     [
-        ({"limb_sides": 2}, SIDES + r"limb 2, 2 and round 14, 4$"),
-        ({"round_rings": 0}, SIDES + r"limb 10, 2 and round 14, 0$"),
+        ({"limb_sides": 2}, SIDES + r"limb 2, 2 and round 12, 3$"),
+        ({"round_rings": 0}, SIDES + r"limb 6, 2 and round 12, 0$"),
         ({"around": 1}, r"^around: expected >= 2, got 1$"),
     ],
 )

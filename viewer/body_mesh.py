@@ -63,11 +63,11 @@ class BodyDetail:
         around: Segments of a foot's or toes' cross-section arch (>= 2).
     """
 
-    limb_sides: int = 10
+    limb_sides: int = 6
     limb_rings: int = 2
-    round_sides: int = 14
-    round_rings: int = 4
-    around: int = 7
+    round_sides: int = 12
+    round_rings: int = 3
+    around: int = 4
 
     def __post_init__(self) -> None:
         if min(self.limb_sides, self.round_sides) < 3 or min(self.limb_rings, self.round_rings) < 1:
