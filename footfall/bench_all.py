@@ -67,8 +67,8 @@ HEADLINES: tuple[Headline, ...] = (
              "≤ 5 ms", lambda v: v <= 5.0),
     Headline("network", "server fan-in 64 × 100 Hz: server CPU", "server_cpu_fraction", "core",
              "", None),
-    Headline("viewer", "viewer 1280×720, 16 avatars, software rendering", "fps", "FPS",
-             "≥ 120 FPS", lambda v: v >= 120.0, 1),
+    Headline("viewer", "viewer 1280×720, 16 avatars, mesh body, software rendering", "fps",
+             "FPS", "≥ 100 FPS", lambda v: v >= 100.0, 1),
 )
 
 

@@ -34,12 +34,15 @@ def test_markdown_names_the_machine_the_goals_and_the_failures():
         "machine": {**machine(), "cpu": "Test CPU"},
         "load_average_1min_end": 0.5,
         "seconds": 12.0,
-        "headlines": headline_rows({"viewer": {"fps": 100.0}}),
+        "headlines": headline_rows({"viewer": {"fps": 99.0}}),
         "failed": {"network": "RuntimeError: exit status 2"},
     }
     text = markdown(document)
     assert "Test CPU" in text and "by `footfall bench all`" in text
-    row = "| viewer 1280×720, 16 avatars, software rendering | 100.0 FPS | ≥ 120 FPS | **no** |"
+    row = (
+        "| viewer 1280×720, 16 avatars, mesh body, software rendering | 99.0 FPS | ≥ 100 FPS "
+        "| **no** |"
+    )
     assert row in text
     assert "| `footfall bench network` | failed: RuntimeError: exit status 2 |" in text
 

@@ -56,10 +56,23 @@ def test_compare_body_renders_the_mesh_and_the_boxes_interleaved(tmp_path, capsy
     arguments += ["--json", str(out)]
     assert main(arguments) == 0
     result = json.loads(out.read_text())
-    assert result["body"] == "boxes"
+    assert result["body"] == "boxes" and "target_fps" not in result  # no goal for 4 avatars
     bodies = result["compare_body"]
     for body in ("mesh", "boxes"):
         assert 0 < bodies[f"{body}_min"] <= bodies[body] <= bodies[f"{body}_max"]
     assert bodies["ratio"] == bodies["mesh"] / bodies["boxes"]
     printed = capsys.readouterr().out
     assert "boxes: capsule segments" in printed and "same run, interleaved: mesh " in printed
+
+
+def test_the_goal_follows_the_body(monkeypatch, tmp_path):
+    from footfall.viewer import bench
+
+    monkeypatch.setattr(bench, "TARGETS_FPS", {"mesh": {2: 1e9}, "boxes": {2: 1.0}})
+    for body, met in (("mesh", False), ("boxes", True)):
+        out = tmp_path / f"{body}.json"
+        arguments = ["bench", "viewer", "--avatars", "2", "--seconds", "0.2", "--width", "64",
+                     "--height", "64", "--body", body, "--json", str(out)]  # fmt: skip
+        assert main(arguments) == 0
+        result = json.loads(out.read_text())
+        assert result["meets_target"] is met and result["target_fps"] == (1e9 if not met else 1.0)

@@ -32,8 +32,8 @@ import numpy as np
 
 from footfall.viewer.body_parts import BODIES
 
-TARGETS_FPS = {16: 120.0, 64: 60.0}
-"""The issue's goals on this machine's software renderer, by avatar count."""
+TARGETS_FPS = {"mesh": {16: 100.0, 64: 60.0}, "boxes": {16: 120.0, 64: 60.0}}
+"""The issues' goals on this machine's software renderer, by body and avatar count."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -240,7 +240,7 @@ def run(args: argparse.Namespace) -> int:
         "gl_renderer": ctx.info.get("GL_RENDERER", ""),
         "gl_error": gl_error,
     }
-    target_fps = TARGETS_FPS.get(args.avatars)
+    target_fps = TARGETS_FPS[args.body].get(args.avatars)
     if target_fps is not None:
         result["target_fps"] = target_fps
         result["meets_target"] = bool(result["fps"] >= target_fps)
