@@ -140,3 +140,13 @@ def frames_until_lost(source: Any, limit: int = 200) -> list[Any]:
     if flags[first_stalled] & FrameFlag.LOST:
         pytest.fail(f"LOST without a STALLED frame before it: {flags}")
     return seen
+
+
+def interruptible() -> None:
+    """``preexec_fn`` for a child that must see Ctrl-C: SIGINT at its default disposition.
+
+    A shell without job control starts background commands with SIGINT
+    ignored, and a Python started so never raises KeyboardInterrupt: a suite
+    launched as ``cmd &`` from a script would see Ctrl-C tests hang.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

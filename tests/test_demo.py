@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from network_helpers import interruptible
 
 from footfall import demo
 from footfall.cli import main
@@ -330,6 +331,7 @@ def test_a_stopped_demo_leaves_no_process_behind(tmp_path, signal_number):
         text=True,
         cwd=tmp_path,
         start_new_session=True,
+        preexec_fn=interruptible,
     )
     assert demo_process.stdout is not None
     lines: list[str] = []

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from network_helpers import interruptible
 
 from footfall.processes import (
     ChildExited,
@@ -198,6 +199,7 @@ def start_parent() -> tuple[subprocess.Popen[str], int]:
         text=True,
         cwd=REPO_ROOT,
         start_new_session=True,
+        preexec_fn=interruptible,
     )
     assert parent.stdout is not None
     line = parent.stdout.readline()
