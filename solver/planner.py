@@ -683,10 +683,10 @@ class PlannerConfig:
             equals) starts the plan. The CoP may be anywhere under the soles;
             pinned, the landing lies on the ray from r_i through the capture
             point, which early in single support points beside the stance
-            foot (``docs/method.md`` §3, D20).
+            foot (``docs/method.md`` §3b).
         two_step: Whether a step no area admits is still ``feasible`` when the
             next step's capture problem, from the sole it lands on, has a
-            solution (``cps`` only; ``docs/method.md`` §3b, D21). It lands
+            solution (``cps`` only; ``docs/method.md`` §3b, D22). It lands
             where the fallback would (ξ + o projected into R_K), with
             ``steps_to_capture`` 2; the next step's areas keep the SPEC's
             inner edge (``walking_lateral_inner_m``), since it checks
