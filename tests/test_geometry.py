@@ -141,7 +141,8 @@ def reference_user_colours(scene):
     """``user_colours`` as it was before it was made fast: the rules, written plainly.
 
     Cubic in the users (every candidate scans every colour taken); the fast one
-    must give exactly these colours.
+    must give exactly these colours. A crowd (no generated hue free) takes the
+    generated hue farthest from every colour taken.
     """
     taken = []
     colours = {}
@@ -164,11 +165,18 @@ def reference_user_colours(scene):
                 if free(PALETTE[(start + k) % len(PALETTE)]):
                     chosen = PALETTE[(start + k) % len(PALETTE)]
                     break
-        index = 0
-        while chosen is None:
-            if free(plain_generated_colour(index)) or index > 4 * len(scene.avatars):
-                chosen = plain_generated_colour(index)
-            index += 1
+        hues = [plain_generated_colour(index) for index in range(4 * len(scene.avatars) + 2)]
+        if chosen is None:
+            chosen = next((hue for hue in hues if free(hue)), None)
+        if chosen is None:
+
+            def nearest(candidate):
+                return min(
+                    max(abs(a - b) for a, b in zip(candidate, other, strict=True))
+                    for other in taken
+                )
+
+            chosen = max(hues, key=nearest)  # the first of the farthest
         taken.append(chosen)
         colours[user] = chosen
     return colours
@@ -263,10 +271,10 @@ def test_user_colours_are_the_plain_rules_colours(seed, sizes, kinds):
     assert user_colours(scene) == reference_user_colours(scene)
 
 
-def test_one_skeleton_colour_for_all_is_spread_until_the_hue_search_gives_up():
-    # Not 256 distinct colours: the rules give up on the hue search at hue 4 N + 1
-    # and every user from then on takes that same hue. 78 colours before that, as
-    # reference_user_colours gives (checked once: it takes seconds at 256 users).
+def test_one_skeleton_colour_for_all_gives_a_crowd_distinct_colours():
+    # 78 colours farther apart than the separation, as reference_user_colours
+    # gives (checked once: it takes seconds at 256 users); then, no hue free,
+    # each user takes the hue farthest from every colour given: none shared.
     scene = synthetic_scene(256, 0.0)
     grey = {
         user: replace(skeleton, colour=(0.5, 0.5, 0.5))
@@ -279,9 +287,10 @@ def test_one_skeleton_colour_for_all_is_spread_until_the_hue_search_gives_up():
     spread = np.array([colours[user] for user in users[:78]])
     gaps = np.abs(spread[:, None] - spread[None]).max(axis=2) + np.eye(len(spread))
     assert gaps.min() > 0.08
-    gave_up = plain_generated_colour(4 * 256 + 1)
-    assert all(colours[user] == gave_up for user in users[78:])  # 178 users, one colour
-    assert all(colours[user] != gave_up for user in users[:78])
+    everyone = np.array([colours[user] for user in users])
+    gaps = np.abs(everyone[:, None] - everyone[None]).max(axis=2) + np.eye(len(everyone))
+    assert gaps.min() > 0.0  # 256 distinct colours
+    assert len(set(colours.values())) == 256
 
 
 def closed_and_outward(mesh):

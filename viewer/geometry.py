@@ -200,8 +200,10 @@ def user_colours(scene: SceneState) -> dict[str, tuple[float, float, float]]:
     is free (farther than ``COLOUR_SEPARATION`` from every colour given
     before); else it takes the first free palette colour, starting from one
     chosen by a stable hash of the name; else the first free generated hue.
-    The hue search gives up at hue ``4 N + 1`` for N users and takes that hue
-    even though it is not free, so every user that gives up shares it.
+    When none of the 4 N + 2 generated hues (N users) is free, a crowd, the
+    user takes the one farthest from every colour given (the first among
+    equals): crowds get colours closer than the separation, but not one
+    shared colour.
 
     Each candidate keeps its distance to the nearest colour given, so a user
     costs time linear in the users and the candidates rather than their
@@ -228,7 +230,9 @@ def user_colours(scene: SceneState) -> dict[str, tuple[float, float, float]]:
             chosen = None if index is None else palette.colours[index]
         if chosen is None:
             index = generated.first_free()
-            chosen = generated.colours[-1 if index is None else index]  # the last: giving up
+            if index is None:  # a crowd: the least crowded hue
+                index = int(np.argmax(generated.nearest_taken))
+            chosen = generated.colours[index]
         value = np.array(chosen)
         given.take(value)
         palette.take(value)
