@@ -676,14 +676,6 @@ class PlannerConfig:
         alpha_candidates: Candidate α per tick for the step search.
         capture_candidates: Candidate α per tick for the captured test.
         fallback_duration_s: Duration given to a fallback step, in s.
-        free_initial_zmp: Whether r_i may be chosen inside the support polygon
-            (``cps`` only): when the measured ZMP admits no area, each vertex
-            of the margin-shrunk support is tried as r_i, and the one that
-            admits the smallest area (the nearest to the measured ZMP among
-            equals) starts the plan. The CoP may be anywhere under the soles;
-            pinned, the landing lies on the ray from r_i through the capture
-            point, which early in single support points beside the stance
-            foot (``docs/method.md`` §3b).
         two_step: Whether a step no area admits is still ``feasible`` when the
             next step's capture problem, from the sole it lands on, has a
             solution (``cps`` only; ``docs/method.md`` §3b, D22). It lands
@@ -729,7 +721,6 @@ class PlannerConfig:
     alpha_candidates: int = 8
     capture_candidates: int = 2
     fallback_duration_s: float = 0.35
-    free_initial_zmp: bool = False
     two_step: bool = True
     alpha_choice: str = "period"
     backend: str = "fast"
@@ -894,7 +885,6 @@ class _Tick:
     z_f: float
     support_normals: np.ndarray
     support_offsets: np.ndarray
-    support_vertices: np.ndarray
     region_normals: np.ndarray
     region_offsets: np.ndarray
     omega_low: float
@@ -922,8 +912,6 @@ class _Candidates:
     omega_low: np.ndarray
     omega_high: np.ndarray
     intervals: np.ndarray
-    step_zmp_initial: np.ndarray | None = None
-    """The step's r_i when it is not the tick's (``PlannerConfig.free_initial_zmp``)."""
 
     @classmethod
     def none(cls) -> _Candidates:
@@ -933,6 +921,17 @@ class _Candidates:
 
 ALPHA_CHOICES: tuple[str, ...] = ("period", "capture")
 """``PlannerConfig.alpha_choice`` values."""
+
+def _ahead(
+    position: np.ndarray, velocity: np.ndarray, zmp: np.ndarray, omega: float, duration_s: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``pendulum_ahead`` on ``(3,)`` CoM states: the height and its rate kept, in m and m/s."""
+    position_xy, velocity_xy = pendulum_ahead(position[:2], velocity[:2], zmp, omega, duration_s)
+    return (
+        np.array([position_xy[0], position_xy[1], position[2]]),
+        np.array([velocity_xy[0], velocity_xy[1], velocity[2]]),
+    )
+
 
 OMEGA_RANGE_SHRINK = 1e-4
 """Inward margin on the vertically feasible ω_i range, in 1/s (sampling error)."""
@@ -962,12 +961,15 @@ class Planner:
         self.walking_regions, self.walking_fallback_area = self.regions, self.fallback_area
         """The same for a steady-gait landing (``walking_lateral_inner_m``)."""
         inner = self.config.walking_lateral_inner_m
+        walking = vertices
         if inner is not None and self.config.regions is None:
             walking = default_regions(replace(self.config, lateral_inner_m=inner))
             self.walking_regions = RegionFamily.from_vertices(walking)
             self.walking_fallback_area = RegionFamily.from_vertices(
                 (walking[-1] if crossover is None else crossover_area(walking[-1], crossover),)
             )
+        self.next_step_area = RegionFamily.from_vertices((walking[-1],))
+        """The largest area with the SPEC's inner edge: where a next step may land (§3b)."""
         self.delta = uniform_partition(self.config.n)
         self.grid = partition_from_delta(self.delta)
         self.grid.setflags(write=False)  # shared by every PlanDetails
@@ -1073,12 +1075,9 @@ class Planner:
         )
         if at_touchdown:
             # plan the step for the touchdown: the pendulum's state when the foot lands
-            omega = math.sqrt(self.config.g / z_f)
-            position_xy, velocity_xy = pendulum_ahead(
-                position[:2], velocity[:2], initial, omega, ahead
+            position, velocity = _ahead(
+                position, velocity, initial, math.sqrt(self.config.g / z_f), ahead
             )
-            position = np.array([position_xy[0], position_xy[1], position[2]])
-            velocity = np.array([velocity_xy[0], velocity_xy[1], velocity[2]])
         offset = self._walking_offset(
             velocity, z_f, float(heading), side, float(planner_input.step_period_s)
         )
@@ -1098,7 +1097,6 @@ class Planner:
             z_f=z_f,
             support_normals=support_normals,
             support_offsets=support_offsets,
-            support_vertices=shrunk,
             region_normals=region_normals,
             region_offsets=region_offsets - self.config.region_margin_m,
             omega_low=omega_low,
@@ -1228,14 +1226,6 @@ class Planner:
             hits = np.flatnonzero(admits[1:])
             level = int(hits[0]) if hits.size else -1
             captured = bool(admits[0])
-        step_zmp_initial: np.ndarray | None = None
-        if level < 0 and not fixed and self.config.free_initial_zmp:
-            freed = self._free_initial_zmp(tick, rows)
-            if freed is not None:
-                step_zmp_initial, level, step_rows, step_lower, step_upper = freed
-                u, v, w = u.copy(), v.copy(), w.copy()
-                u[1 + level], v[1 + level], w[1 + level] = step_rows
-                lower[1 + level], upper[1 + level] = step_lower, step_upper
 
         def spread(row: int, number: int) -> np.ndarray:
             if fixed:
@@ -1257,54 +1247,7 @@ class Planner:
         return _Candidates(
             level=level, capture_count=capture_alphas.size, alphas=alphas,
             omega_low=low, omega_high=high, intervals=intervals,
-            step_zmp_initial=step_zmp_initial,
         )
-
-    def _free_initial_zmp(
-        self, tick: _Tick, rows: int
-    ) -> tuple[np.ndarray, int, tuple[np.ndarray, ...], np.ndarray, np.ndarray] | None:
-        """r_i chosen among the shrunk support's vertices, for a tick the measured one cannot plan.
-
-        Returns:
-            ``None`` when no vertex admits an area either; else the chosen r_i
-            ``(2,)`` in m, the smallest admitting level, that level's rows
-            ``(u, v, w)`` (each ``(rows,)``, padded and with the ω rows as in
-            ``_candidates``) and its α table rows ``(lower, upper)``, clipped.
-        """
-        vertices = tick.support_vertices
-        if vertices.shape[0] == 0:
-            return None
-        levels = self.regions.levels
-        # (vertex, level, edge) coefficients of every area for every candidate r_i
-        u_edges = np.einsum("kmj,vj->vkm", tick.region_normals, vertices) - (
-            tick.region_normals @ tick.com_position[:2]
-        )[None]
-        v_edges = u_edges + (tick.region_normals @ tick.com_position[:2])[None] - (
-            tick.region_offsets[None]
-        )
-        w_edges = np.broadcast_to(tick.region_normals @ tick.com_velocity[:2], u_edges.shape)
-        count, width = vertices.shape[0] * levels, u_edges.shape[-1]
-        u = np.zeros((count, rows))
-        v = np.zeros_like(u)
-        w = np.full_like(u, -1.0)
-        u[:, :width] = u_edges.reshape(count, width)
-        v[:, :width] = v_edges.reshape(count, width)
-        w[:, :width] = w_edges.reshape(count, width)
-        u[:, -2], w[:, -2] = 1.0, tick.omega_low
-        u[:, -1], w[:, -1] = -1.0, -tick.omega_high
-        lower, upper = _alpha_table_rows(u, v, w)
-        lower = np.maximum(lower, self.config.step_alpha_min)
-        upper = np.minimum(upper, self.config.alpha_max)
-        admits = (upper > lower).any(axis=-1).reshape(vertices.shape[0], levels)
-        if not admits.any():
-            return None
-        first = np.where(admits.any(axis=1), np.argmax(admits, axis=1), levels)
-        level = int(first.min())
-        tied = np.flatnonzero(first == level)
-        distances = np.hypot(*(vertices[tied] - tick.zmp_initial).T)
-        chosen = int(tied[int(np.argmin(distances))])
-        row = chosen * levels + level
-        return vertices[chosen].copy(), level, (u[row], v[row], w[row]), lower[row], upper[row]
 
     def _solve(
         self, tick: _Tick, lower: np.ndarray, upper: np.ndarray
@@ -1351,8 +1294,6 @@ class Planner:
         optimal = solution.optimal[count:]
         omega_i = solution.omega_i[count:]
         phi = solution.phi[count:]
-        if candidates.step_zmp_initial is not None:
-            tick = replace(tick, zmp_initial=candidates.step_zmp_initial)
         targets = final_zmp(
             tick.zmp_initial, tick.com_position, tick.com_velocity, step_alphas,
             np.where(optimal, omega_i, 1.0),
@@ -1429,16 +1370,13 @@ class Planner:
     def _next_step_plans(self, tick: _Tick, landing: np.ndarray) -> bool:
         """Whether the step after one landing at ``landing`` (2,) has a capture plan.
 
-        The same α table as SPEC §4 steps 1-3, for the landed sole and the
-        next step's largest area only.
-
-        SPEC §4 steps 1-4 from the CoM state at the touchdown (the tick's own
-        when it plans for the touchdown; else the pendulum's after the
-        input's ``swing_time_left_s``, or ``fallback_duration_s`` when unknown,
-        with the ZMP held at r_i, moved into the stance sole when the support
-        is both soles: the swing's ZMP is on its stance foot) with the support the
-        landed sole (the waist heading's yaw), its centre as r_i, and the
-        other foot's areas around it.
+        SPEC §4 steps 1-3 (the α table) for the landed sole (the waist
+        heading's yaw, its centre as r_i) and the other foot's largest area
+        around it, from the CoM state at the touchdown: the tick's own when it
+        plans for the touchdown, else the pendulum's after the input's
+        ``swing_time_left_s`` (``fallback_duration_s`` when unknown) with the
+        ZMP held at r_i, moved into the stance sole when the support is both
+        soles (the swing's ZMP is on its stance foot).
         """
         config = self.config
         if tick.omega_low > tick.omega_high or tick.z_bar <= 0.0 or self._solver is None:
@@ -1447,7 +1385,6 @@ class Planner:
         left = tick.swing_time_left_s
         if not tick.at_touchdown and left != 0.0:
             left = left if math.isfinite(left) and left > 0.0 else config.fallback_duration_s
-            omega = math.sqrt(config.g / tick.z_f)
             yaw = tick.support_yaw if math.isfinite(tick.support_yaw) else tick.heading
             stance_normals, stance_offsets = sole_halfplanes(
                 tick.support_centre, yaw, config.sole_length_m, config.sole_width_m
@@ -1456,16 +1393,16 @@ class Planner:
             if not np.all(stance_normals @ zmp <= stance_offsets):
                 inside = project_inside_halfplanes(stance_normals, stance_offsets, zmp, 0.0)
                 zmp = zmp if inside is None else inside
-            position_xy, velocity_xy = pendulum_ahead(position[:2], velocity[:2], zmp, omega, left)
-            position = np.array([position_xy[0], position_xy[1], position[2]])
-            velocity = np.array([velocity_xy[0], velocity_xy[1], velocity[2]])
+            position, velocity = _ahead(
+                position, velocity, zmp, math.sqrt(config.g / tick.z_f), left
+            )
         # rows of the landed sole (the captured test) and of the next step's largest area
         # (the areas nest: if any admits an α, it does); an admitted α is a solvable
         # capture problem, since the ω rows are the vertically solvable range (D1)
         sole_normals, sole_offsets = sole_halfplanes(
             landing, tick.heading, config.sole_length_m, config.sole_width_m
         )
-        area_normals, area_offsets = self.walking_regions.in_world(
+        area_normals, area_offsets = self.next_step_area.in_world(
             landing, tick.heading, -tick.swing_side
         )
         initial = np.asarray(landing, dtype=float)[:2]

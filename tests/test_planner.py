@@ -835,7 +835,7 @@ def test_a_steady_gait_landing_uses_the_walking_inner_edge():
     assert PlannerConfig.for_body(2.1, walking_lateral_inner_m=0.05).walking_lateral_inner_m == 0.05
 
 
-# --- two steps to capture, a free r_i, the α nearest the capture point ---------
+# --- two steps to capture, the α nearest the capture point ---------------------
 
 
 def _single_step_only(**fields: object) -> Planner:
@@ -905,29 +905,6 @@ def test_two_steps_do_not_rescue_a_state_the_next_step_cannot_capture() -> None:
     )
     assert PLANNER.plan(state).status == "fallback"
     assert PLANNER.plan(state).steps_to_capture == 1
-
-
-def test_a_free_initial_zmp_plans_from_a_vertex_of_the_support() -> None:
-    """r_i at a vertex of the shrunk support, where the measured ZMP admits no area."""
-    pinned = _single_step_only(step_alpha_min=0.5)
-    free = _single_step_only(step_alpha_min=0.5, free_initial_zmp=True)
-    rescued = 0
-    for seed in range(40):
-        # no steady-gait shift: the CoM comes to rest over the landing itself
-        state = replace(_lateral_dead_band_state(seed), step_period_s=math.nan)
-        if pinned.plan(state).status != "fallback":
-            continue
-        details = free.plan_details(state)
-        plan = details.plan
-        if plan.status != "feasible":
-            continue
-        rescued += 1
-        corners = sole_polygon(state.support_centre[:2], 0.0, 0.25 - 0.02, 0.10 - 0.02)
-        assert np.min(np.linalg.norm(corners - plan.zmp_initial, axis=1)) < 1e-9
-        end = simulate(details, state)
-        assert np.abs(end[:2] - plan.landing[:2]).max() < 1e-3
-        assert np.abs(end[3:]).max() < 1e-3
-    assert rescued >= 5
 
 
 def test_the_capture_choice_takes_the_largest_optimal_alpha() -> None:
