@@ -85,6 +85,10 @@ from footfall.state import FootState
 LEFT, RIGHT = 0, 1
 PHASES: tuple[str, ...] = ("standing", "swing", "double_support")
 _TIME_TOLERANCE_S = 1e-9
+BALL_AHEAD_SHARE = 0.22
+"""Where a sole rolled onto its ball supports: from this far ahead of its centre to its toe,
+in sole lengths (the metatarsal heads at 72 % of the foot from the heel, as the body's
+skeleton has them)."""
 _TRANSFER_LINE_MIN_SPEED_MPS = 0.3
 """Low-passed ZMP velocity below which its direction is not trusted, in m/s."""
 _LOWEST_PENDULUM_M = 0.1
@@ -186,6 +190,16 @@ class GaitConfig:
         closing_walk_steps: Transfer-timed landings in a row (a walk) before
             a stance is closed, so that a spurious step or two while
             standing closes nothing (and does not chain into more).
+        push_off_rad: Heel rise of the trailing sole at the end of a walking
+            double support, in rad; 0 keeps soles flat. A walker's trailing
+            foot is in pre-swing from the other foot's heel strike to its
+            own toe-off: on its ball, heel up, bearing weight but not flat.
+            The rise grows linearly over the double support's planned
+            length (``FootState.roll_rad``; the body turns the sole about
+            its ball).
+        push_off_release_s: Time a raised heel takes to come back flat once
+            the push-off ends (after the toe-off, in the swing, or when the
+            avatar stands instead), in s.
     """
 
     sole_length_m: float = 0.25
@@ -213,6 +227,8 @@ class GaitConfig:
     retime_swing: bool = True
     rhythm: RhythmConfig = field(default_factory=RhythmConfig)
     sway_speed_mps: float = 0.05
+    push_off_rad: float = math.radians(30.0)
+    push_off_release_s: float = 0.1
 
     def __post_init__(self) -> None:
         positive = (
@@ -237,8 +253,8 @@ class GaitConfig:
                 raise ValueError(f"{name}: expected a finite value > 0, got {value}")
         for name in (
             "double_support_min_s", "double_support_max_s", "weight_margin_m", "step_delay_s",
-            "hover_height_m", "walking_speed_mps", "transfer_line_reach_m", "sole_clearance_m",
-            "closing_stagger_m",
+            "push_off_rad", "push_off_release_s", "hover_height_m", "walking_speed_mps",
+            "transfer_line_reach_m", "sole_clearance_m", "closing_stagger_m",
         ):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
@@ -406,8 +422,10 @@ class _Foot:
     in_contact: bool = True
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
-    def state(self) -> FootState:
-        return FootState(self.position.copy(), float(self.yaw), bool(self.in_contact))
+    def state(self, roll_rad: float = 0.0) -> FootState:
+        return FootState(
+            self.position.copy(), float(self.yaw), bool(self.in_contact), float(roll_rad)
+        )
 
 
 class Gait:
@@ -458,11 +476,14 @@ class Gait:
         self._walking_landings = 0
         self._closing = False
         self._standing_since_s = -math.inf
+        self._rolls = [0.0, 0.0]
+        """Each sole's heel rise (``GaitConfig.push_off_rad``) at the last tick, in rad."""
+        self._roll_time_s = math.nan
         self._last_plan: StepPlan | None = None
         self._sole_cache: dict[
-            int, tuple[tuple[float, float, float], tuple[np.ndarray, np.ndarray, np.ndarray]]
+            int, tuple[tuple[float, float, float, float], tuple[np.ndarray, np.ndarray, np.ndarray]]
         ] = {}
-        self._hull_cache: tuple[tuple[tuple[float, float, float], ...], np.ndarray] | None = None
+        self._hull_cache: tuple[tuple[tuple[float, ...], ...], np.ndarray] | None = None
 
     @property
     def phase(self) -> str:
@@ -1013,15 +1034,25 @@ class Gait:
         return self._sole_halfplanes(index)[0]
 
     def _sole_halfplanes(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The sole of a foot and its half-planes, rebuilt only when the foot moved."""
+        """The sole of a foot and its half-planes, rebuilt only when the foot moved.
+
+        A sole pushing off (heel up, ``GaitConfig.push_off_rad``) bears weight
+        on its ball only: its front, from ``BALL_AHEAD_SHARE`` of its length
+        ahead of the centre to the toe.
+        """
         foot = self._require_feet()[index]
-        key = (float(foot.position[0]), float(foot.position[1]), float(foot.yaw))
+        on_ball = self._rolls[index] > 0.0
+        key = (float(foot.position[0]), float(foot.position[1]), float(foot.yaw), float(on_ball))
         cached = self._sole_cache.get(index)
         if cached is not None and cached[0] == key:
             return cached[1]
-        polygon = sole_polygon(
-            foot.position[:2], foot.yaw, self.config.sole_length_m, self.config.sole_width_m
-        )
+        length, centre = self.config.sole_length_m, foot.position[:2]
+        if on_ball:
+            share = 0.5 - BALL_AHEAD_SHARE
+            ahead = (BALL_AHEAD_SHARE + 0.5 * share) * length
+            centre = centre + ahead * np.array([math.cos(foot.yaw), math.sin(foot.yaw)])
+            length = share * length
+        polygon = sole_polygon(centre, foot.yaw, length, self.config.sole_width_m)
         normals, offsets = halfplanes(polygon)
         for array in (polygon, normals, offsets):
             array.setflags(write=False)  # shared by the states of every tick it lasts
@@ -1035,7 +1066,10 @@ class Gait:
             return self._sole(indices[0])
         feet = self._require_feet()
         key = tuple(
-            (float(feet[i].position[0]), float(feet[i].position[1]), float(feet[i].yaw))
+            (
+                float(feet[i].position[0]), float(feet[i].position[1]), float(feet[i].yaw),
+                float(self._rolls[i] > 0.0),
+            )
             for i in indices
         )
         if self._hull_cache is not None and self._hull_cache[0] == key:
@@ -1050,13 +1084,43 @@ class Gait:
             raise RuntimeError("the gait has no feet before its first update")
         return self._feet
 
+    def _push_off(self, time_s: float) -> tuple[float, float]:
+        """Each sole's heel rise at ``time_s``, in rad (``GaitConfig.push_off_rad``).
+
+        The trailing foot of a walking double support (the one that did not
+        just land) rises linearly over the double support's planned length;
+        a heel no longer pushing off comes down at ``push_off_rad`` per
+        ``push_off_release_s``.
+        """
+        config = self.config
+        commands = [0.0, 0.0]
+        if (
+            config.push_off_rad > 0.0
+            and self._phase == "double_support"
+            and self._walking_landings > 0
+            and self._landed_foot in (LEFT, RIGHT)
+        ):
+            elapsed = time_s - self._double_support_start_s
+            share = min(max(elapsed / max(self._double_support_s, _TIME_TOLERANCE_S), 0.0), 1.0)
+            commands[1 - self._landed_foot] = config.push_off_rad * share
+        step = math.inf
+        if math.isfinite(self._roll_time_s) and config.push_off_release_s > 0.0:
+            step = config.push_off_rad * (time_s - self._roll_time_s) / config.push_off_release_s
+        self._roll_time_s = time_s
+        for index in (0, 1):
+            previous = self._rolls[index]
+            command = commands[index]
+            self._rolls[index] = command if command >= previous else max(command, previous - step)
+        return self._rolls[0], self._rolls[1]
+
     def _state(self, time_s: float, landed: bool) -> GaitState:
         feet = self._require_feet()
         in_contact = tuple(index for index in (0, 1) if feet[index].in_contact)
+        rolls = self._push_off(time_s)
         return GaitState(
             time_s=time_s,
             phase=self._phase,
-            feet=(feet[0].state(), feet[1].state()),
+            feet=(feet[0].state(rolls[0]), feet[1].state(rolls[1])),
             foot_velocities=np.vstack([feet[0].velocity, feet[1].velocity]),
             support_polygon=self._hull(in_contact),
             plan=self._last_plan,

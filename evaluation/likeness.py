@@ -38,10 +38,11 @@ def _check(name: str, array: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
 
 
 def phase_agreement(avatar_contact: np.ndarray, recorded_flat: np.ndarray) -> float:
-    """Fraction of foot-ticks whose avatar contact state equals the recorded foot-flat state.
+    """Fraction of foot-ticks whose avatar foot-flat state equals the recorded one.
 
     Args:
-        avatar_contact: ``(T, 2)`` whether each avatar sole bears weight.
+        avatar_contact: ``(T, 2)`` whether each avatar sole is flat on the ground
+            (``Trace.feet_flat``: bearing weight and not rolled onto ball or heel).
         recorded_flat: ``(T, 2)`` whether each recorded foot is flat on the ground.
 
     Returns:

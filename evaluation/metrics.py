@@ -72,6 +72,8 @@ class Trace:
         ankle_positions: ``(T, 2, 3)`` the avatar's ankle joints (origins of
             its foot segments), left then right, world frame, in m; ``None``
             when the run has no body.
+        feet_roll: ``(T, 2)`` each sole's pitch off the flat in the pose
+            (``FootState.roll_rad``), in rad; ``None``: flat whenever down.
     """
 
     times: np.ndarray
@@ -90,6 +92,7 @@ class Trace:
     sole_length_m: float = 0.25
     sole_width_m: float = 0.10
     ankle_positions: np.ndarray | None = None
+    feet_roll: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         count = len(self.times)
@@ -132,6 +135,17 @@ class Trace:
             raise ValueError(
                 f"support_polygons: expected {count} polygons, got {len(self.support_polygons)}"
             )
+        if self.feet_roll is not None and np.shape(self.feet_roll) != (count, 2):
+            raise ValueError(
+                f"feet_roll: expected shape {(count, 2)}, got {np.shape(self.feet_roll)}"
+            )
+
+    @property
+    def feet_flat(self) -> np.ndarray:
+        """``(T, 2)`` whether each sole is flat on the ground: down and not rolled."""
+        if self.feet_roll is None:
+            return np.asarray(self.feet_contact, dtype=bool)
+        return np.asarray(self.feet_contact, dtype=bool) & (np.asarray(self.feet_roll) == 0.0)
 
     @property
     def has_truth(self) -> bool:
@@ -188,6 +202,9 @@ class Trace:
             ).reshape(count, 2),
             feet_contact=np.array(
                 [[foot.in_contact for foot in state.feet] for state in states], dtype=bool
+            ).reshape(count, 2),
+            feet_roll=np.array(
+                [[foot.roll_rad for foot in state.feet] for state in states], dtype=float
             ).reshape(count, 2),
             support_polygons=tuple(np.asarray(state.support_polygon) for state in states),
             plan_statuses=np.array([state.plan.status for state in states], dtype=object),
@@ -552,7 +569,7 @@ def compute_metrics(trace: Trace) -> dict[str, float]:
                 "timing_error_mean_s": timing_abs,
                 "timing_error_signed_mean_s": timing_signed,
                 "matched_fraction": len(pairs) / len(truth_steps) if truth_steps else math.nan,
-                "phase_agreement": phase_agreement(trace.feet_contact, flats)
+                "phase_agreement": phase_agreement(trace.feet_flat, flats)
                 if both_recorded
                 else math.nan,
                 "cadence_ratio": cadence(landings.tolist()) / truth_cadence

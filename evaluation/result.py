@@ -114,6 +114,7 @@ def save_result(
             ),
             "feet_yaw": np.array([[f.yaw for f in s.feet] for s in states], dtype=float),
             "feet_contact": np.array([[f.in_contact for f in s.feet] for s in states], bool),
+            "feet_roll_rad": np.array([[f.roll_rad for f in s.feet] for s in states], float),
             "com_tracked": _stack([s.com_tracked for s in states], (3,)),
             "com_body": _stack([s.com_body for s in states], (3,)),
             "zmp": _stack([s.zmp for s in states], (3,)),

@@ -61,11 +61,18 @@ class FootState:
         position: ``(3,)`` centre of the sole on the ground, world frame, in m.
         yaw: Heading of the foot about world z, in rad.
         in_contact: Whether the sole bears weight (a swinging foot does not).
+        roll_rad: Pitch of the sole off the flat, in rad: > 0 rolled onto its
+            ball (heel up: a push-off), < 0 onto its heel (toes up), 0 flat.
+            A sole in contact and rolled bears weight but is not flat on the
+            ground. It is the gait's (the pre-swing push-off), as position and
+            yaw are: the body may roll a sole its leg cannot reach flat
+            further, and the pose shows it.
     """
 
     position: np.ndarray
     yaw: float
     in_contact: bool
+    roll_rad: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -163,6 +163,7 @@ static int finite_scalar(double x) { return fabs(x) <= SCALAR_BOUND; }
 typedef struct {
     span_t position;
     double yaw;
+    double roll;
 } foot_t;
 
 static int read_foot(span_t bytes, foot_t *foot)
@@ -173,6 +174,7 @@ static int read_foot(span_t bytes, foot_t *foot)
     foot->position.data = NULL;
     foot->position.size = 0;
     foot->yaw = 0.0;
+    foot->roll = 0.0;
     while (r.p < r.end) {
         if (!read_tag(&r, &number, &wire) || !first_time(&seen, number)) {
             return 0;
@@ -183,6 +185,8 @@ static int read_foot(span_t bytes, foot_t *foot)
             if (!read_double(&r, &foot->yaw)) return 0;
         } else if (number == 3 && wire == WIRE_VARINT) {
             if (!read_varint(&r, &ignored)) return 0;
+        } else if (number == 4 && wire == WIRE_FIXED64) {
+            if (!read_double(&r, &foot->roll)) return 0;
         } else {
             return 0;
         }
@@ -315,12 +319,13 @@ static PyObject *screen(const uint8_t *payload, Py_ssize_t size, const limits_t 
         }
     }
     double scalars[] = {tracking_time_s, send_time_s, plan.alpha, plan.omega_i, left.yaw,
-                        right.yaw, sample_time_s};
+                        right.yaw, left.roll, right.roll, sample_time_s};
     for (size_t k = 0; k < sizeof(scalars) / sizeof(scalars[0]); ++k) {
         if (!finite_scalar(scalars[k])) Py_RETURN_NONE;
     }
     double duration = plan.duration_s;
     if (fabs(left.yaw) > limits->max_angle || fabs(right.yaw) > limits->max_angle ||
+        fabs(left.roll) > limits->max_angle || fabs(right.roll) > limits->max_angle ||
         !(send_time_s > 0.0) || !((duration >= 0.0 && duration <= 1e3) || duration == INFINITY) ||
         !(sample_time_s >= 0.0) ||
         fabs(plan.omega_i) > 1e3 || fabs(plan.alpha) > 1e3 ||

@@ -93,6 +93,7 @@ def foot_to_proto(foot: FootState, message: pb.FootState) -> None:
     message.position[:] = _flat(foot.position)
     message.yaw = float(foot.yaw)
     message.in_contact = bool(foot.in_contact)
+    message.roll = float(foot.roll_rad)
 
 
 def foot_from_proto(message: pb.FootState, name: str = "foot") -> FootState:
@@ -101,6 +102,7 @@ def foot_from_proto(message: pb.FootState, name: str = "foot") -> FootState:
         position=_array(message.position, f"{name}.position", (3,)),
         yaw=float(message.yaw),
         in_contact=bool(message.in_contact),
+        roll_rad=float(message.roll),
     )
 
 
@@ -247,11 +249,13 @@ def state_from_view(view: pb.AvatarStateView) -> AvatarState:
                 _raw(left.position, "left_foot.position", (3,)),
                 float(left.yaw),
                 bool(left.in_contact),
+                float(left.roll),
             ),
             FootState(
                 _raw(right.position, "right_foot.position", (3,)),
                 float(right.yaw),
                 bool(right.in_contact),
+                float(right.roll),
             ),
         ),
         com_tracked=_raw(view.com_tracked, "com_tracked", (3,)),

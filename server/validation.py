@@ -235,17 +235,19 @@ def check_state_structure(
     if joint_count is not None and joints != joint_count:
         return Verdict("bad_shape", f"{joints} joint angles, the skeleton has {joint_count}")
     left_yaw, right_yaw = left.yaw, right.yaw
+    left_roll, right_roll = left.roll, right.roll
     duration = plan.duration_s  # +inf: no contact switch planned (captured)
     send_time_s, sample_time_s = state.send_time_s, state.sample_time_s
     alpha, omega_i = plan.alpha, plan.omega_i
     scalars = (
-        state.tracking_time_s, send_time_s, alpha, omega_i, left_yaw, right_yaw, sample_time_s
+        state.tracking_time_s, send_time_s, alpha, omega_i, left_yaw, right_yaw, left_roll,
+        right_roll, sample_time_s,
     )
     if not math.isfinite(sum(scalars)) or math.isnan(duration):
-        return Verdict("not_finite", "a time, foot yaw or plan scalar holds NaN or infinity")
+        return Verdict("not_finite", "a time, foot angle or plan scalar holds NaN or infinity")
     angle = limits.max_abs_angle_rad
-    if abs(left_yaw) > angle or abs(right_yaw) > angle:
-        return Verdict("absurd_value", f"foot yaw exceeds +-{angle:g}")
+    if max(abs(left_yaw), abs(right_yaw), abs(left_roll), abs(right_roll)) > angle:
+        return Verdict("absurd_value", f"foot yaw or roll exceeds +-{angle:g}")
     if send_time_s <= 0.0 or not (0.0 <= duration <= 1e3 or duration == math.inf):
         return Verdict("absurd_value", "send_time_s or plan.duration_s out of range")
     if sample_time_s < 0.0:

@@ -71,7 +71,9 @@ def make_state(
     root = np.array([np.cos(t), np.sin(t), 0.95])
     quaternions = rng.normal(size=(count, 4))
     quaternions /= np.linalg.norm(quaternions, axis=1, keepdims=True)
-    left = FootState(position=root * [1, 1, 0] + [0, 0.1, 0], yaw=0.1, in_contact=True)
+    left = FootState(
+        position=root * [1, 1, 0] + [0, 0.1, 0], yaw=0.1, in_contact=True, roll_rad=0.25
+    )
     right = FootState(
         position=root * [1, 1, 0] + [0, -0.1, 0], yaw=-0.1, in_contact=sequence % 2 == 0
     )

@@ -231,6 +231,28 @@ def test_a_stance_foot_far_behind_rolls_onto_its_ball_and_one_far_ahead_onto_its
     assert pose.errors["waist"] < 1e-9
 
 
+@pytest.mark.parametrize("in_contact", [True, False])
+def test_a_foot_asking_for_a_heel_rise_turns_about_its_ball_by_that_angle(body, in_contact):
+    body.reset()
+    targets = standing_targets(body)
+    flat = body.solve(targets)
+    flat_state = body.kinematics.forward(flat.joint_angles)
+    body.reset()
+    left = targets.left_foot
+    pushing = FootState(left.position.copy(), left.yaw, in_contact, math.radians(20.0))
+    pose = body.solve(BodyTargets(**{**targets.__dict__, "left_foot": pushing}))  # type: ignore[arg-type]
+    state = body.kinematics.forward(pose.joint_angles)
+    toes, foot = INDEX["left_toes"], INDEX["left_foot"]
+    # heel up by the angle asked (the foot's nose points down), ball where it stood, toes flat
+    pitch = math.asin(-float(state.rotations[foot][2, 0]))
+    assert pitch == pytest.approx(math.radians(20.0), abs=2e-3)
+    assert np.allclose(state.positions[toes], flat_state.positions[toes], atol=2e-3)
+    assert abs(state.rotations[toes][2, 0]) < 0.02
+    assert pose.errors["left_foot"] < 1e-3
+    # the other foot asked for nothing and stays flat
+    assert abs(state.rotations[INDEX["right_foot"]][2, 0]) < 1e-6
+
+
 def test_swing_foot_out_of_reach_is_reported_not_forced(body):
     body.reset()
     targets = standing_targets(body)

@@ -30,7 +30,9 @@ def assert_states_equal(a, b):
         assert getattr(a, name).shape == getattr(b, name).shape, name
     for foot_a, foot_b in zip(a.feet, b.feet, strict=True):
         np.testing.assert_array_equal(foot_a.position, foot_b.position)
-        assert (foot_a.yaw, foot_a.in_contact) == (foot_b.yaw, foot_b.in_contact)
+        assert (foot_a.yaw, foot_a.in_contact, foot_a.roll_rad) == (
+            foot_b.yaw, foot_b.in_contact, foot_b.roll_rad
+        )
     pa, pb_ = a.plan, b.plan
     assert (pa.status, pa.swing_foot, pa.duration_s, pa.alpha, pa.omega_i, pa.region_index) == (
         pb_.status,

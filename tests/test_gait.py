@@ -772,3 +772,46 @@ def test_a_two_step_plans_duration_only_hastens_the_landing(steps_to_capture, po
     states = run(gait, 100, zmp=lambda t: np.array([0.0, -0.08]))
     landing = next(k for k, state in enumerate(states) if state.landed)
     assert (landing > 40) is postponed, landing
+
+
+def test_the_trailing_sole_of_a_walking_double_support_pushes_off_on_its_ball():
+    config = GaitConfig(double_support_max_s=0.4)
+
+    def zmp(time_s: float) -> np.ndarray:  # the weight moves onto the landed left foot
+        start, end = np.array([0.0, -0.1]), np.array([0.3, 0.02])
+        return start + min(max((time_s - 0.65) / 0.1, 0.0), 1.0) * (end - start)
+
+    states = run(Gait(config, stepper(0.3, 0.45)), 140, zmp=zmp, velocity=WALKING)
+    landing = next(k for k, state in enumerate(states) if state.landed)
+    lift = next(k for k in range(landing, 140) if states[k].phase == "swing")
+    rolls = np.array([[foot.roll_rad for foot in state.feet] for state in states])
+    assert np.all(rolls[:landing] == 0.0)  # nothing pushes off before a walking landing
+    assert np.all(rolls[landing:lift, LEFT] == 0.0)  # the landed foot is flat
+    trailing = rolls[landing:lift, RIGHT]
+    assert np.all(np.diff(trailing) >= 0.0) and trailing[-1] > 0.0
+    assert trailing[-1] <= config.push_off_rad + 1e-12
+    # on its ball, the trailing sole supports with its front only: the hull lost the heel
+    behind = states[lift - 1].feet[RIGHT].position[0] - 0.5 * config.sole_length_m
+    assert states[lift - 1].support_polygon[:, 0].min() > behind + 0.1 * config.sole_length_m
+    # lifted, the heel comes back flat within the release time
+    release = round(config.push_off_release_s / DT) + 1
+    assert rolls[lift + release, RIGHT] == 0.0
+    assert np.all(np.diff(rolls[lift - 1 : lift + release + 1, RIGHT]) <= 0.0)
+
+
+def test_no_push_off_when_switched_off_or_outside_a_walk():
+    def zmp(time_s: float) -> np.ndarray:
+        start, end = np.array([0.0, -0.1]), np.array([0.3, 0.02])
+        return start + min(max((time_s - 0.65) / 0.1, 0.0), 1.0) * (end - start)
+
+    off = run(Gait(GaitConfig(push_off_rad=0.0), stepper(0.3, 0.45)), 140, zmp=zmp,
+              velocity=WALKING)
+    slow = run(Gait(GaitConfig(), stepper(0.3, 0.45)), 140, zmp=zmp)  # no walking speed
+    for states in (off, slow):
+        assert all(foot.roll_rad == 0.0 for state in states for foot in state.feet)
+
+
+@pytest.mark.parametrize("field", ["push_off_rad", "push_off_release_s"])
+def test_push_off_settings_are_validated(field):
+    with pytest.raises(ValueError, match=field):
+        GaitConfig(**{field: -0.1})

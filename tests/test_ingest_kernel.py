@@ -122,6 +122,7 @@ def test_values_at_the_bounds_agree_or_go_to_python():
         message = codec.state_to_proto(make_state("ann", 3))
         message.joint_angles[0] = angle
         message.left_foot.yaw = angle
+        message.right_foot.roll = -angle
         agrees(payload_of(message), limits)
 
 

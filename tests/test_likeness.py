@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -116,6 +117,23 @@ def test_the_same_feet_a_tenth_of_a_second_late():
     assert metrics["phase_agreement"] == pytest.approx(0.8, abs=0.02)
     assert metrics["foot_position_error_mean_m"] > 0.05
     assert metrics["cadence_ratio"] == pytest.approx(1.0)
+
+
+def test_phase_agreement_counts_a_sole_rolled_onto_its_ball_as_not_flat():
+    # the avatar's feet down all the time, except that the recorded feet are flat only
+    # where the avatar's are not rolled: agreement comes from the roll alone
+    trace = avatar_as_recorded()
+    flat = trace.feet_contact.copy()
+    down = np.ones_like(flat)
+    roll = np.where(flat, 0.0, 0.3)
+    rolled = dataclasses.replace(trace, feet_contact=down, feet_roll=roll)
+    assert np.array_equal(rolled.feet_flat, flat)
+    assert compute_metrics(rolled)["phase_agreement"] == 1.0
+    assert compute_metrics(dataclasses.replace(trace, feet_contact=down))[
+        "phase_agreement"
+    ] == pytest.approx(float(np.mean(flat)))
+    with pytest.raises(ValueError, match="feet_roll"):
+        dataclasses.replace(trace, feet_roll=np.zeros((3, 2)))
 
 
 def test_early_steps_have_a_negative_signed_timing_error():

@@ -76,6 +76,8 @@ STATE_CASES = [
     ("negative sample time", _set("sample_time_s", -1.0), "absurd_value"),
     ("NaN tracking time", _set("tracking_time_s", math.nan), "not_finite"),
     ("NaN plan duration", _set("plan.duration_s", math.nan), "not_finite"),
+    ("NaN foot roll", _set("right_foot.roll", math.nan), "not_finite"),
+    ("foot roll 1e9 rad", _set("left_foot.roll", 1e9), "absurd_value"),
     ("NaN metric", lambda m: m.metrics.__setitem__("x", math.nan), "not_finite"),
     ("position 1e6 m away", _set("com_body[2]", 1e6), "absurd_value"),
     ("joint angle 1e9 rad", _set("joint_angles[3]", 1e9), "absurd_value"),

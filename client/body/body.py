@@ -623,16 +623,18 @@ class Body:
         return scalar.matmul(turn, rotation)
 
     def _rolled(self, goals: _Goals, targets: BodyTargets) -> _Goals:
-        """The goals with every stance sole out of its leg's reach rolled onto heel or ball.
+        """The goals with soles rolled onto heel or ball: out of reach, or pushing off.
 
         A flat stance sole farther from its hip than the straight leg reaches is
         turned about its ball (heel up, behind the hip: push-off) or its heel
         (toes up, ahead of it: heel strike) by the least angle that brings the
         ankle in reach, within ``HEEL_RISE_MAX_RAD`` and ``TOE_RISE_MAX_RAD``;
-        the rolling point stays where the gait put it, on the ground, and the
-        toes stay flat behind a raised heel (``self._toe_angles``). The pelvis
-        stays on the tracked waist (trackers first); what the roll cannot
-        absorb shows as a foot error.
+        a sole whose foot asks for a heel rise (``FootState.roll_rad``: the
+        gait's pre-swing, and its release in the swing) turns about its ball
+        by at least that much. The rolling point stays where the gait put it
+        and the toes stay flat behind a raised heel (``self._toe_angles``).
+        The pelvis stays on the tracked waist (trackers first); what the roll
+        cannot absorb shows as a foot error.
         """
         self._toe_angles = [0.0, 0.0]
         rotation = self._pelvis_rotation
@@ -642,31 +644,35 @@ class Body:
         soles, rotations = list(goals.soles), list(goals.foot_rotations)
         changed = False
         for side in range(2):
-            if not feet[side].in_contact:
-                continue
-            hip = scalar.add(waist, scalar.apply(rotation, self._hip_tuples[side]))
+            asked = min(max(float(feet[side].roll_rad), 0.0), HEEL_RISE_MAX_RAD)
             flat = rotations[side]
             ankle = scalar.sub(soles[side], scalar.apply(flat, self._sole_tuples[side]))
-            if math.dist(ankle, hip) <= reach:
+            hip = scalar.add(waist, scalar.apply(rotation, self._hip_tuples[side]))
+            beyond = feet[side].in_contact and math.dist(ankle, hip) > reach
+            if not beyond and asked == 0.0:
                 continue
-            ahead = scalar.dot(scalar.sub(ankle, hip), scalar.column(flat, 0)) > 0.0
+            ahead = beyond and scalar.dot(scalar.sub(ankle, hip), scalar.column(flat, 0)) > 0.0
             pivot_local = self._heel_local if ahead else self._ball_local
             pivot = scalar.add(
                 soles[side],
                 scalar.apply(flat, scalar.sub(pivot_local, self._sole_tuples[side])),
             )
             sign, limit = (-1.0, TOE_RISE_MAX_RAD) if ahead else (1.0, HEEL_RISE_MAX_RAD)
-            theta = _roll_angle(
-                scalar.sub(pivot, hip), scalar.sub(ankle, pivot), scalar.column(flat, 1),
-                sign, reach, limit,
-            )  # fmt: skip
+            theta = 0.0
+            if beyond:
+                theta = _roll_angle(
+                    scalar.sub(pivot, hip), scalar.sub(ankle, pivot), scalar.column(flat, 1),
+                    sign, reach, limit,
+                )  # fmt: skip
+            if not ahead:
+                theta = max(theta, asked)
             rotations[side] = scalar.matmul(flat, scalar.axis_rotation(1, sign * theta))
             soles[side] = scalar.add(
                 pivot,
                 scalar.apply(rotations[side], scalar.sub(self._sole_tuples[side], pivot_local)),
             )
             if not ahead:
-                self._toe_angles[side] = theta  # the toes stay flat on the ground
+                self._toe_angles[side] = theta  # the toes stay flat behind the heel
             changed = True
         if not changed:
             return goals

@@ -52,14 +52,16 @@ SCENE_KIND_FULL: SceneKind
 SCENE_KIND_UPDATE: SceneKind
 
 class FootState(_message.Message):
-    __slots__ = ("position", "yaw", "in_contact")
+    __slots__ = ("position", "yaw", "in_contact", "roll")
     POSITION_FIELD_NUMBER: _ClassVar[int]
     YAW_FIELD_NUMBER: _ClassVar[int]
     IN_CONTACT_FIELD_NUMBER: _ClassVar[int]
+    ROLL_FIELD_NUMBER: _ClassVar[int]
     position: _containers.RepeatedScalarFieldContainer[float]
     yaw: float
     in_contact: bool
-    def __init__(self, position: _Optional[_Iterable[float]] = ..., yaw: _Optional[float] = ..., in_contact: _Optional[bool] = ...) -> None: ...
+    roll: float
+    def __init__(self, position: _Optional[_Iterable[float]] = ..., yaw: _Optional[float] = ..., in_contact: _Optional[bool] = ..., roll: _Optional[float] = ...) -> None: ...
 
 class StepPlan(_message.Message):
     __slots__ = ("status", "swing_foot", "landing", "duration_s", "alpha", "omega_i", "region_index")
@@ -318,14 +320,16 @@ class ControlReply(_message.Message):
     def __init__(self, probe: _Optional[_Union[ProbeReply, _Mapping]] = ..., rejection: _Optional[_Union[Rejection, _Mapping]] = ...) -> None: ...
 
 class FootStateView(_message.Message):
-    __slots__ = ("position", "yaw", "in_contact")
+    __slots__ = ("position", "yaw", "in_contact", "roll")
     POSITION_FIELD_NUMBER: _ClassVar[int]
     YAW_FIELD_NUMBER: _ClassVar[int]
     IN_CONTACT_FIELD_NUMBER: _ClassVar[int]
+    ROLL_FIELD_NUMBER: _ClassVar[int]
     position: bytes
     yaw: float
     in_contact: bool
-    def __init__(self, position: _Optional[bytes] = ..., yaw: _Optional[float] = ..., in_contact: _Optional[bool] = ...) -> None: ...
+    roll: float
+    def __init__(self, position: _Optional[bytes] = ..., yaw: _Optional[float] = ..., in_contact: _Optional[bool] = ..., roll: _Optional[float] = ...) -> None: ...
 
 class StepPlanView(_message.Message):
     __slots__ = ("status", "swing_foot", "landing", "duration_s", "alpha", "omega_i", "region_index")
