@@ -44,6 +44,17 @@ and its lateral acceleration adds the rest, r = c - c̈/λ), and the planner put
 r_f on the inner edge of the smallest area, so soles set 0.04 m apart leave it
 outside for most of the single support. 0.12 m between sole centres is a human
 step width. The sweep that chose it: docs/experiments.md, ``LATERAL_INNER_M``."""
+FORWARD_REACH_RATIO = 1.24
+"""Forward (and backward) reach of the largest reachable area, in leg lengths.
+
+The planner's default is one leg length; a fast walker's steps are longer
+(1.0 m at 1.9 m/s for a 0.86 m leg in ``pymo_figure8_walk``: 1.16 legs) and
+the trailing foot on its ball and the leading one on its heel lengthen the
+reach of two straight legs. ``AREA_LEVELS`` keeps the growth per level (0.055 m
+for a 1.75 m body) as with 16 levels over one leg. Measurements:
+docs/experiments.md, fifth session."""
+AREA_LEVELS = 20
+"""Number of reachable areas with ``FORWARD_REACH_RATIO`` (16 over one leg length)."""
 TRANSFER_STEP_ALPHA_MIN = 0.85
 """Smallest α of a step plan while the gait lands on the ZMP's transfer (``PlannerConfig``).
 
@@ -226,6 +237,8 @@ class Avatar:
             self.config.height_m,
             method="capture-point" if procedural else self.config.method,
             lateral_inner_m=LATERAL_INNER_M * self.config.height_m / 1.75,
+            levels=AREA_LEVELS,
+            forward_reach_ratio=FORWARD_REACH_RATIO,
             # a steady-gait landing keeps the planner's own (the SPEC's) inner edge
             walking_lateral_inner_m=PlannerConfig().lateral_inner_m * self.config.height_m / 1.75,
             **(

@@ -268,3 +268,36 @@ def test_the_live_metrics_count_fallback_and_two_step_ticks_apart(walk):
     assert two_steps > 0
     assert state.metrics["two_step_fraction"] == pytest.approx(two_steps / ticks)
     assert state.metrics["infeasible_fraction"] == pytest.approx(fallback / ticks)
+
+
+@pytest.mark.parametrize("height_m", [1.55, 1.75, 1.95])
+def test_the_avatars_areas_reach_a_fast_walkers_step_and_grow_as_the_planners_do(height_m):
+    from footfall.client.avatar import FORWARD_REACH_RATIO
+    from footfall.solver.planner import Planner, PlannerConfig, default_regions
+    from footfall.solver.step_plan import PlannerInput
+
+    config = Avatar(AvatarConfig(height_m=height_m)).planner_config
+    spec = PlannerConfig.for_body(height_m)
+    ours, theirs = default_regions(config), default_regions(spec)
+    reach = [float(area[:, 0].max()) for area in ours]
+    assert reach[-1] == pytest.approx(FORWARD_REACH_RATIO * config.leg_length_m)
+    # the same forward growth per level as the planner's 16 levels over one leg
+    growth = np.diff([float(area[:, 0].max()) for area in theirs])
+    assert np.allclose(np.diff(reach), growth[0], rtol=0.01)
+    # a walker whose capture point is 1.15 legs ahead lands there, not a leg ahead
+    leg = config.leg_length_m
+    omega = math.sqrt(9.81 / (0.55 * height_m))
+    ahead = 1.15 * leg
+    planner_input = PlannerInput(
+        com_position=np.array([0.3 * leg, 0.0, 0.55 * height_m]),
+        com_velocity=np.array([(ahead - 0.3 * leg) * omega, 0.0, 0.0]),
+        zmp=np.zeros(2),
+        support_polygon=np.array([[-0.12, -0.05], [0.12, -0.05], [0.12, 0.05], [-0.12, 0.05]]),
+        support_centre=np.zeros(3),
+        heading=0.0,
+        swing_side=1,
+    )
+    landing = Planner(config).plan(planner_input).landing
+    clipped = Planner(spec).plan(planner_input).landing
+    assert landing[0] == pytest.approx(ahead, abs=0.05 * leg)
+    assert clipped[0] <= leg + 1e-9
