@@ -12,9 +12,10 @@ from footfall.viewer.body_mesh import (
     AXIS_Z,
     END,
     MESH_KINDS,
+    ORIENTATION,
+    ORIGIN,
     SCALE_END,
     SCALE_START,
-    START,
     shaped_vertices,
     unit_meshes,
 )
@@ -63,11 +64,11 @@ def world_parts(scene):
     """Every part's world vertices and normals, by (user, segment name)."""
     colours = {user: skeleton.colour for user, skeleton in scene.skeletons.items()}
     instances = segment_instances(scene, colours)
-    rows = body_instances(scene, instances, colours).rows[0]
+    drawn = body_instances(scene, instances, colours)
     out = {}
     for kind, mesh in enumerate(MESHES):
-        positions, normals = shaped_vertices(mesh, rows[kind][:, :18])
-        out[kind] = (positions, normals)
+        shapes, motions = drawn.shapes[0][kind], drawn.motions[0][kind]
+        out[kind] = shaped_vertices(mesh, shapes[:, :18], motions)
     return out
 
 
@@ -214,23 +215,44 @@ def synthetic(count=2, time_s=0.4):
     return scene, colours
 
 
-def test_instances_are_the_parts_turned_and_moved_with_their_segments():
+def test_instances_are_the_parts_with_the_motions_of_their_segments():
     scene, colours = synthetic()
     instances = segment_instances(scene, colours)
-    rows = body_instances(scene, instances, colours).rows[0]
-    assert [len(rows[kind]) for kind in range(len(MESH_KINDS))] == [22, 10, 4, 4]  # hair: round
+    drawn = body_instances(scene, instances, colours)
+    shapes, motions = drawn.shapes[0], drawn.motions[0]
+    assert [len(shapes[kind]) for kind in range(len(MESH_KINDS))] == [22, 10, 4, 4]  # hair: round
+    assert [len(rows) for rows in motions] == [len(rows) for rows in shapes]
     user = "user01"
     avatar, parts = scene.avatars[user], body_parts(scene.skeletons[user])
     thigh = 11
-    expected = parts.shapes[own_part(parts, thigh)]
     limbs = parts.segments[parts.meshes == LIMB].tolist()
-    mine = rows[LIMB][len(limbs) + limbs.index(thigh)]  # user01's rows come after user00's
+    mine = len(limbs) + limbs.index(thigh)  # user01's rows come after user00's
+    assert np.allclose(shapes[LIMB][mine, :18], parts.shapes[own_part(parts, thigh)])
+    assert np.allclose(
+        shapes[LIMB][mine, 18:21], part_colours(parts, colours[user])[own_part(parts, thigh)]
+    )
     origin, rotation = avatar.segment_positions[thigh], avatar.segment_orientations[thigh]
-    assert np.allclose(mine[START], origin + rotate_vectors(rotation, expected[START]), atol=1e-5)
-    assert np.allclose(mine[END], origin + rotate_vectors(rotation, expected[END]), atol=1e-5)
-    assert np.allclose(mine[AXIS_Z], rotate_vectors(rotation, expected[AXIS_Z]), atol=1e-6)
-    assert np.allclose(mine[SCALE_START], expected[SCALE_START])
-    assert np.allclose(mine[18:21], part_colours(parts, colours[user])[own_part(parts, thigh)])
+    assert np.allclose(motions[LIMB][mine, ORIGIN], origin, atol=1e-6)
+    assert np.allclose(motions[LIMB][mine, ORIENTATION], rotation, atol=1e-6)
+    world, _ = shaped_vertices(MESHES[LIMB], shapes[LIMB][mine, :18], motions[LIMB][mine])
+    local, _ = shaped_vertices(MESHES[LIMB], shapes[LIMB][mine, :18])
+    assert np.allclose(world[0], origin + rotate_vectors(rotation[None], local[0]), atol=1e-5)
+
+
+def test_the_draw_order_is_kept_while_avatars_segments_and_levels_stay():
+    scene, colours = synthetic(3)
+    cache = BodyCache()
+    levels = np.array([0, 1, 0])
+    first = body_instances(scene, segment_instances(scene, colours), colours, cache, levels, 2)
+    later = synthetic_scene(3, 0.9)  # the same skeletons' avatars, moved on
+    instances = segment_instances(later, colours)
+    again = body_instances(later, instances, colours, cache, levels, 2)
+    assert all(a is b for level, other in zip(first.shapes, again.shapes, strict=True)
+               for a, b in zip(level, other, strict=True))  # fmt: skip
+    assert not np.allclose(first.motions[0][LIMB], again.motions[0][LIMB])
+    moved = body_instances(later, instances, colours, cache, np.array([1, 1, 0]), 2)
+    assert moved.shapes[1][LIMB] is not again.shapes[1][LIMB]
+    assert [len(rows) for rows in moved.shapes[1]] == [2 * len(r) for r in again.shapes[1]]
 
 
 def test_levels_split_the_avatars_and_broken_segments_lose_their_part():
@@ -242,10 +264,11 @@ def test_levels_split_the_avatars_and_broken_segments_lose_their_part():
         scene, avatars={**scene.avatars, "user01": replace(avatar, segment_positions=positions)}
     )
     instances = segment_instances(broken, colours)
-    rows = body_instances(broken, instances, colours, None, np.array([0, 2, 0]), 3).rows
-    assert [sum(len(r) for r in level) for level in rows] == [40, 0, 18]
-    assert len(rows[2][ROUND]) == 3  # pelvis, abdomen, chest: no head, no hair
-    assert all(np.isfinite(r).all() for level in rows for r in level)
+    drawn = body_instances(broken, instances, colours, None, np.array([0, 2, 0]), 3)
+    assert [sum(len(r) for r in level) for level in drawn.shapes] == [40, 0, 18]
+    assert len(drawn.shapes[2][ROUND]) == 3  # pelvis, abdomen, chest: no head, no hair
+    assert all(np.isfinite(r).all() for level in drawn.shapes for r in level)
+    assert all(np.isfinite(r).all() for level in drawn.motions for r in level)
     with pytest.raises(ValueError, match=r"^levels: expected \(3,\), got \(2,\)$"):
         body_instances(broken, instances, colours, None, np.array([0, 1]), 3)
 

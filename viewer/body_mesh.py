@@ -6,7 +6,9 @@ at its equator into two hemispheres; coarse, its caps are mostly hidden in
 the joints), a ``round`` capsule (finer, for head and torso), a ``foot``
 (heel to ball) and the ``toes`` (ball to tip). Each instance stretches its
 mesh into a part with a *shape*: two centres, a scale at each, and the part's
-axes. ``shaped_vertices`` is the vertex shader's arithmetic in numpy, the
+axes, in the frame of the segment the part is attached to; the instance's
+*motion* (the segment's origin and orientation) then turns and moves it into
+the world. ``shaped_vertices`` is the vertex shader's arithmetic in numpy, the
 reference the tests check both the shapes and the shader against.
 
 Mesh frame: a vertex row is ``local (3), t (1), normal (3)``. For the capsules,
@@ -17,8 +19,7 @@ the tip of the toes), with a short rounded overlap past the joint between
 them, y to the left, z up from the sole (z = 0); every vertex has ``t = 0``.
 Triangles are counter-clockwise seen from outside.
 
-Shape (a row of ``SHAPE_FLOATS``, m, in one frame: a segment's for
-``body_parts``, the world's once ``body_parts.body_instances`` has placed it):
+Shape (a row of ``SHAPE_FLOATS``, m, in its segment's frame):
 ``start`` (3) and ``end`` (3) centres, ``scale_start`` (3) and ``scale_end``
 (3) along the part's axes, ``axis_x`` (3) and ``axis_z`` (3) unit and
 perpendicular (``axis_y = axis_z x axis_x``). A vertex lands at
@@ -26,6 +27,11 @@ perpendicular (``axis_y = axis_z x axis_x``). A vertex lands at
 normal is ``axes @ (normal / scale)``, the inverse transpose of that scaling,
 and on the seam of a tapered limb (``local.z == 0``) it leans along the axis by
 the taper's slope. ``end - start`` runs along ``axis_z``.
+
+Motion (a row of ``MOTION_FLOATS``): the segment's ``origin`` (3), world
+frame, m, and ``orientation`` (4), a unit quaternion ``(w, x, y, z)`` from the
+segment frame to the world frame. A vertex of the segment frame lands at
+``origin + orientation * vertex`` and its normal turns with the orientation.
 """
 
 from __future__ import annotations
@@ -34,14 +40,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footfall.viewer.geometry import Mesh, capsule_mesh
+from footfall.viewer.geometry import Mesh, capsule_mesh, rotate_vectors
 
 MESH_KINDS: tuple[str, ...] = ("limb", "round", "foot", "toes")
-"""The unit meshes, in the order of ``BodyInstances.rows``."""
+"""The unit meshes, in the order of ``BodyInstances.shapes``."""
 SHAPE_FLOATS = 18
 """Floats of a shape: start (3), end (3), scale_start (3), scale_end (3), axis_x (3), axis_z (3)."""
 START, END, SCALE_START, SCALE_END, AXIS_X, AXIS_Z = (slice(k, k + 3) for k in range(0, 18, 3))
 """Column slices of a shape row."""
+MOTION_FLOATS = 7
+"""Floats of a motion: origin (3), orientation (4, a unit quaternion ``w, x, y, z``)."""
+ORIGIN, ORIENTATION = slice(0, 3), slice(3, 7)
+"""Column slices of a motion row."""
 
 FOOT_BALL_HEIGHT = 0.42
 """Height of the foot mesh's top at the ball (x = 1), in units of its height scale."""
@@ -282,19 +292,30 @@ def unit_meshes(detail: BodyDetail | None = None) -> tuple[Mesh, ...]:
     )
 
 
-def shaped_vertices(mesh: Mesh, shapes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Where the vertex shader puts a mesh's vertices for each shape, in the segment frame.
+def shaped_vertices(
+    mesh: Mesh, shapes: np.ndarray, motions: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where the vertex shader puts a mesh's vertices for each shape and motion.
 
     Args:
         mesh: A unit mesh (``MESH_KINDS``).
         shapes: ``(P, SHAPE_FLOATS)`` shapes (the module docstring's layout), m.
+        motions: ``(P, MOTION_FLOATS)`` motions of their segments; None: the
+            vertices stay in the segment frames.
 
     Returns:
-        ``(P, V, 3)`` positions, m, and ``(P, V, 3)`` unit normals, segment frame.
+        ``(P, V, 3)`` positions, m, and ``(P, V, 3)`` unit normals, world frame
+        (segment frame without ``motions``).
     """
     shapes = np.atleast_2d(np.asarray(shapes, float))
     if shapes.shape[1] != SHAPE_FLOATS:
         raise ValueError(f"shapes: expected (P, {SHAPE_FLOATS}), got {shapes.shape}")
+    if motions is not None:
+        motions = np.atleast_2d(np.asarray(motions, float))
+        if motions.shape != (len(shapes), MOTION_FLOATS):
+            raise ValueError(
+                f"motions: expected ({len(shapes)}, {MOTION_FLOATS}), got {motions.shape}"
+            )
     local = mesh.vertices[:, 0:3].astype(float)
     t = mesh.vertices[:, 3:4].astype(float)
     normal = mesh.vertices[:, 4:7].astype(float)
@@ -313,4 +334,8 @@ def shaped_vertices(mesh: Mesh, shapes: np.ndarray) -> tuple[np.ndarray, np.ndar
     shaped[:, :, 2] += np.where(seam, lean, 0.0)
     normals = np.einsum("pij,pvj->pvi", axes, shaped)
     normals /= np.linalg.norm(normals, axis=2, keepdims=True)
+    if motions is not None:
+        orientation = motions[:, None, ORIENTATION]
+        positions = motions[:, None, ORIGIN] + rotate_vectors(orientation, positions)
+        normals = rotate_vectors(orientation, normals)
     return positions, normals

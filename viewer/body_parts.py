@@ -22,9 +22,10 @@ segments (pelvis-abdomen-thorax, clavicle-upper arm-forearm, thigh-shank) are
 taken to start at their parent's distal end, and the sole to lie at the height
 of the foot's distal end (the ball), as in Footfall's skeletons.
 
-``body_instances`` places every part of every avatar of a scene, one row per
-part (its shape turned and moved with its segment into the world frame), split
-by mesh kind and detail level for one instanced draw each.
+``body_instances`` lists every part of every avatar of a scene, one row per
+part (its shape in its segment's frame) and the motion of its segment (the
+vertex shader turns and moves the shape with it), split by mesh kind and detail
+level for one instanced draw each.
 """
 
 from __future__ import annotations
@@ -41,6 +42,9 @@ from footfall.viewer.body_mesh import (
     END,
     FOOT_BALL_HEIGHT,
     MESH_KINDS,
+    MOTION_FLOATS,
+    ORIENTATION,
+    ORIGIN,
     SCALE_END,
     SCALE_START,
     SHAPE_FLOATS,
@@ -332,24 +336,34 @@ class BodyInstances:
     """Every part of every avatar of a scene, ready to upload.
 
     Attributes:
-        rows: ``rows[level][mesh]``: per detail level, one
+        shapes: ``shapes[level][mesh]``: per detail level, one
             ``(P, BODY_INSTANCE_FLOATS)`` float32 array per mesh of
-            ``MESH_KINDS``: the part's shape in the world frame (18, m:
-            ``footfall.viewer.body_mesh``), RGB (3).
+            ``MESH_KINDS``: the part's shape in its segment's frame (18, m:
+            ``footfall.viewer.body_mesh``), RGB (3). The same array objects
+            from frame to frame while the avatars drawn, their skeletons,
+            colours and levels stay, so that a pass uploads them only then.
+        motions: ``motions[level][mesh]``: ``(P, MOTION_FLOATS)`` float32, the
+            motion of each part's segment (``footfall.viewer.body_mesh``):
+            origin, world frame, m, and orientation.
     """
 
-    rows: tuple[tuple[np.ndarray, ...], ...]
+    shapes: tuple[tuple[np.ndarray, ...], ...]
+    motions: tuple[tuple[np.ndarray, ...], ...]
 
     @property
     def parts(self) -> int:
         """Parts in all."""
-        return sum(len(rows) for level in self.rows for rows in level)
+        return sum(len(rows) for level in self.shapes for rows in level)
 
 
 def empty_body_instances(levels: int = 1) -> BodyInstances:
     """No parts, at ``levels`` detail levels."""
-    empty = np.zeros((0, BODY_INSTANCE_FLOATS), np.float32)
-    return BodyInstances(tuple(tuple(empty for _ in MESH_KINDS) for _ in range(levels)))
+    shapes = np.zeros((0, BODY_INSTANCE_FLOATS), np.float32)
+    motions = np.zeros((0, MOTION_FLOATS), np.float32)
+    return BodyInstances(
+        tuple(tuple(shapes for _ in MESH_KINDS) for _ in range(levels)),
+        tuple(tuple(motions for _ in MESH_KINDS) for _ in range(levels)),
+    )
 
 
 @dataclass(frozen=True)
@@ -387,6 +401,50 @@ class _Layout:
     meshes: np.ndarray  # (P,) mesh of each part
 
 
+@dataclass(frozen=True)
+class _Placement:
+    """Which parts a frame draws, in draw order, and the segment row each one moves with."""
+
+    layout: _Layout
+    key: tuple[object, ...]  # segment rows (users' counts, segments) and levels
+    rows: np.ndarray  # (D,) row of ``SegmentInstances`` of each part drawn, in draw order
+    bounds: tuple[tuple[tuple[int, int], ...], ...]  # [level][mesh]: (first, end) in ``rows``
+    shapes: tuple[tuple[np.ndarray, ...], ...]  # BodyInstances.shapes
+
+
+def _placement(
+    layout: _Layout, instances: SegmentInstances, levels: np.ndarray, level_count: int
+) -> _Placement:
+    """The parts of ``layout`` that ``instances`` draws, sorted by detail level and mesh."""
+    stride = int(instances.segments.max()) + 1
+    row_key = np.repeat(np.arange(len(instances.counts)), instances.counts) * stride
+    row_key += instances.segments
+    part_key = layout.users * stride + layout.segments
+    row = np.minimum(np.searchsorted(row_key, part_key), len(row_key) - 1)
+    drawn = (row_key[row] == part_key) & np.isfinite(layout.fixed).all(axis=1)
+    draws = levels[layout.users] * len(MESH_KINDS) + layout.meshes  # (level, mesh) pairs
+    order = np.flatnonzero(drawn)[np.argsort(draws[drawn], kind="stable")]
+    ends = np.cumsum(np.bincount(draws[drawn], minlength=level_count * len(MESH_KINDS)))
+    firsts = np.concatenate(([0], ends[:-1]))
+    pairs = [(int(first), int(end)) for first, end in zip(firsts, ends, strict=True)]
+    bounds = tuple(
+        tuple(pairs[level * len(MESH_KINDS) : (level + 1) * len(MESH_KINDS)])
+        for level in range(level_count)
+    )
+    fixed = layout.fixed[order]
+    return _Placement(
+        layout=layout,
+        key=_placement_key(instances, levels),
+        rows=row[order],
+        bounds=bounds,
+        shapes=tuple(tuple(fixed[first:end] for first, end in level) for level in bounds),
+    )
+
+
+def _placement_key(instances: SegmentInstances, levels: np.ndarray) -> tuple[object, ...]:
+    return (instances.counts, instances.segments.tobytes(), levels.tobytes())
+
+
 @dataclass
 class BodyCache:
     """What ``body_instances`` keeps between frames (one per renderer).
@@ -398,6 +456,7 @@ class BodyCache:
     bodies: dict[str, _UserBody] = field(default_factory=dict)
     _layout_key: tuple[int, ...] = ()
     _layout: _Layout | None = None
+    _placement: _Placement | None = None
 
     def layout(self, bodies: list[_UserBody]) -> _Layout:
         """The concatenated parts of ``bodies``, kept while they stay the same objects."""
@@ -412,22 +471,19 @@ class BodyCache:
             )
         return self._layout
 
-
-_TURNED = np.r_[np.arange(START.start, END.stop), np.arange(AXIS_X.start, AXIS_Z.stop)]
-"""Columns of a shape that turn with the segment: start, end, axis_x, axis_z."""
-
-
-def _rotation_matrices(quaternions: np.ndarray) -> np.ndarray:
-    """``(N, 3, 3)`` rotation matrices of ``(N, 4)`` unit quaternions ``(w, x, y, z)``."""
-    w, x, y, z = quaternions.T
-    return np.stack(
-        (
-            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-        ),
-        axis=1,
-    ).reshape(-1, 3, 3)  # fmt: skip
+    def placement(
+        self, layout: _Layout, instances: SegmentInstances, levels: np.ndarray, level_count: int
+    ) -> _Placement:
+        """The parts drawn in draw order, kept while layout, segment rows and levels stay."""
+        placement = self._placement
+        if (
+            placement is None
+            or placement.layout is not layout
+            or len(placement.bounds) != level_count
+            or placement.key != _placement_key(instances, levels)
+        ):
+            placement = self._placement = _placement(layout, instances, levels, level_count)
+        return placement
 
 
 def body_instances(
@@ -444,10 +500,12 @@ def body_instances(
         scene: The scene (its skeletons).
         instances: Its segment instances (``footfall.viewer.geometry.segment_instances``):
             the avatars drawn, each segment's world origin and orientation; a
-            part whose segment was dropped (non-finite numbers) is dropped too.
+            part whose segment was dropped (non-finite numbers) is dropped too,
+            and so is a part of non-finite shape.
         colours: RGB by user.
         cache: What is kept between frames: each user's parts, rebuilt
-            when the skeleton or colour changes (updated in place).
+            when the skeleton or colour changes, and the draw order of the
+            parts (updated in place).
         levels: ``(U,)`` detail level of each avatar of ``instances.users``
             (``footfall.viewer.body_mesh.detail_levels``); None: all at level 0.
         level_count: Number of detail levels.
@@ -471,30 +529,15 @@ def body_instances(
             body = _UserBody(skeleton, colours[user], parts, fixed.astype(np.float32), key)
             cache.bodies[user] = body
         bodies.append(body)
-    layout = cache.layout(bodies)
-    stride = int(instances.segments.max()) + 1
-    row_key = np.repeat(np.arange(len(bodies)), instances.counts) * stride + instances.segments
-    part_key = layout.users * stride + layout.segments
-    row = np.minimum(np.searchsorted(row_key, part_key), len(row_key) - 1)
-    drawn = row_key[row] == part_key
-    fixed = layout.fixed
-    # start, end, axis_x and axis_z turned with the segment, the points moved with it
-    vectors = fixed[:, _TURNED].reshape(-1, 4, 3)
-    turned = vectors @ _rotation_matrices(instances.orientations[row]).transpose(0, 2, 1)
-    turned[:, 0:2] += instances.data[row, None, 0:3]
-    data = fixed.copy()
-    data[:, _TURNED] = turned.reshape(-1, 12)
-    drawn &= np.isfinite(data).all(axis=1)
     user_levels = np.zeros(len(bodies), np.int64) if levels is None else np.asarray(levels)
     if np.shape(user_levels) != (len(bodies),):
         raise ValueError(f"levels: expected ({len(bodies)},), got {np.shape(user_levels)}")
-    draws = user_levels[layout.users] * len(MESH_KINDS) + layout.meshes  # (level, mesh) pairs
-    order = np.argsort(draws[drawn], kind="stable")
-    counts = np.bincount(draws[drawn], minlength=level_count * len(MESH_KINDS))
-    blocks = np.split(data[drawn][order], np.cumsum(counts)[:-1])
+    placement = cache.placement(cache.layout(bodies), instances, user_levels, level_count)
+    motion = np.empty((len(instances.data), MOTION_FLOATS), np.float32)
+    motion[:, ORIGIN] = instances.data[:, 0:3]
+    motion[:, ORIENTATION] = instances.orientations
+    motions = motion[placement.rows]
     return BodyInstances(
-        tuple(
-            tuple(blocks[level * len(MESH_KINDS) : (level + 1) * len(MESH_KINDS)])
-            for level in range(level_count)
-        )
+        placement.shapes,
+        tuple(tuple(motions[first:end] for first, end in level) for level in placement.bounds),
     )

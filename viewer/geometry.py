@@ -361,9 +361,7 @@ def segment_instances(
         block = np.repeat(np.arange(len(counts)), counts)
         counts = [int(n) for n in np.bincount(block[finite], minlength=len(counts))]
         data, quaternion, segments = data[finite], quaternion[finite], segments[finite]
-    return SegmentInstances(
-        data, tuple(users), tuple(counts), tuple(skipped), quaternion, segments
-    )
+    return SegmentInstances(data, tuple(users), tuple(counts), tuple(skipped), quaternion, segments)
 
 
 @dataclass(frozen=True)

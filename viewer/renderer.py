@@ -525,8 +525,17 @@ class Renderer:
                 framebuffer.use()
 
         quads = self._text_quads(
-            scene, instances, anchors, colours, view_projection, width, height, toggles, status,
-            now_s, self.config.crowd_labels if crowd else None,
+            scene,
+            instances,
+            anchors,
+            colours,
+            view_projection,
+            width,
+            height,
+            toggles,
+            status,
+            now_s,
+            self.config.crowd_labels if crowd else None,
         )
         if len(quads):
             self._upload_atlas()
