@@ -177,9 +177,11 @@ SIDES = r"^sides, rings: expected >= 3 and >= 1, got "
 @pytest.mark.parametrize(
     ("fields", "message"),
     [
-        ({"limb_sides": 2}, SIDES + r"limb 2, 2 and round 12, 3$"),
-        ({"round_rings": 0}, SIDES + r"limb 6, 2 and round 12, 0$"),
+        ({"limb_sides": 2}, SIDES + r"limb 2, 2, round 12, 3 and head 12, 3$"),
+        ({"round_rings": 0}, SIDES + r"limb 6, 2, round 12, 0 and head 12, 3$"),
+        ({"head_sides": 2}, SIDES + r"limb 6, 2, round 12, 3 and head 2, 3$"),
         ({"around": 1}, r"^around: expected >= 2, got 1$"),
+        ({"foot_rounding": 0}, r"^foot_rounding: expected >= 1 or None, got 0$"),
     ],
 )
 def test_detail_validates(fields, message):

@@ -10,6 +10,7 @@ from footfall.state import AvatarState, FootState, SceneState, Skeleton, StepPla
 from footfall.viewer.body_mesh import (
     AXIS_X,
     AXIS_Z,
+    DETAIL_LEVELS,
     END,
     MESH_KINDS,
     ORIENTATION,
@@ -33,7 +34,7 @@ from footfall.viewer.body_parts import (
     part_colours,
     segment_kind,
 )
-from footfall.viewer.geometry import rotate_vectors, segment_instances
+from footfall.viewer.geometry import capsule_mesh, rotate_vectors, segment_instances
 from footfall.viewer.synthetic import stick_figure_skeleton, synthetic_scene
 
 MODEL = build_model(1.75, 70.0)
@@ -220,7 +221,7 @@ def test_instances_are_the_parts_with_the_motions_of_their_segments():
     instances = segment_instances(scene, colours)
     drawn = body_instances(scene, instances, colours)
     shapes, motions = drawn.shapes[0], drawn.motions[0]
-    assert [len(shapes[kind]) for kind in range(len(MESH_KINDS))] == [22, 10, 4, 4]  # hair: round
+    assert [len(shapes[kind]) for kind in range(len(MESH_KINDS))] == [22, 6, 4, 4, 4]  # head, hair
     assert [len(rows) for rows in motions] == [len(rows) for rows in shapes]
     user = "user01"
     avatar, parts = scene.avatars[user], body_parts(scene.skeletons[user])
@@ -293,3 +294,16 @@ def test_the_cache_keeps_parts_until_a_skeleton_or_colour_changes():
     alone = SceneState(0.0, 0, {"user00": grown.avatars["user00"]}, {"user00": taller})
     body_instances(alone, segment_instances(alone, colours), colours, cache)
     assert list(cache.bodies) == ["user00"]
+
+
+def test_each_level_draws_the_figure_in_so_many_triangles():
+    parts = body_parts(stick_figure_skeleton(1.75))
+    per_mesh = np.bincount(parts.meshes, minlength=len(MESH_KINDS))
+    assert per_mesh.tolist() == [11, 3, 2, 2, 2]  # limbs, torso, head and hair, feet, toes
+    triangles = [
+        int(per_mesh @ [len(mesh.indices) for mesh in unit_meshes(level.detail)])
+        for level in DETAIL_LEVELS
+    ]
+    assert triangles == [372, 540, 776, 1488, 5568]
+    boxes = len(capsule_mesh(6, 1).indices) * len(stick_figure_skeleton(1.75).segment_names)
+    assert triangles[0] < boxes == 456  # the debug view's capsules (RendererConfig's defaults)

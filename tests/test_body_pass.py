@@ -92,18 +92,18 @@ def test_the_pass_draws_every_level_and_refuses_a_wrong_level_count(ctx):
     target.framebuffer.clear(0.0, 0.0, 0.0, 1.0)
     body_pass = BodyPass(ctx, (0.3, -0.4, 0.8))
     levels = len(DETAIL_LEVELS)
-    assert [body_pass.triangles(level)["limb"] for level in range(levels)] == [16, 24, 48, 168]
+    assert [body_pass.triangles(level)["limb"] for level in range(levels)] == [12, 20, 24, 48, 168]
     row = np.zeros(BODY_INSTANCE_FLOATS, np.float32)
     row[START], row[END] = (0.0, 0.0, -0.2), (0.0, 0.0, 0.2)
     row[SCALE_START], row[SCALE_END] = (0.3,) * 3, (0.3,) * 3
     row[AXIS_X], row[AXIS_Z] = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)  # the axis along y, across view
     row[18:21] = (0.0, 0.8, 0.0)
     turned = np.array([[0.0, 0.0, 0.0, 0.5, 0.5, 0.5, 0.5]], np.float32)  # z -> x -> y -> z
-    limb = body_pass.meshes[2][0]
+    limb = body_pass.meshes[3][0]
 
     def one_part(part, empty):
         return tuple(
-            tuple(part if (kind, level) == (0, 2) else empty for kind in range(4))
+            tuple(part if (kind, level) == (0, 3) else empty for kind in range(len(MESH_KINDS)))
             for level in range(levels)
         )
 
@@ -124,8 +124,8 @@ def test_the_pass_draws_every_level_and_refuses_a_wrong_level_count(ctx):
             assert abs(pixels.min() - expected[:, axis].min()) < 3.0, (axis, pixels)
             assert abs(pixels.max() + 1.0 - expected[:, axis].max()) < 3.0, (axis, pixels)
         assert np.ptp(expected[:, 0]) > 1.5 * np.ptp(expected[:, 1])  # along x once turned
-    with pytest.raises(ValueError, match=r"^instances: expected 4 detail levels, got 1$"):
-        body_pass.draw(BodyInstances((shapes[2],), (shapes[2],)), b"", eye)
+    with pytest.raises(ValueError, match=r"^instances: expected 5 detail levels, got 1$"):
+        body_pass.draw(BodyInstances((shapes[3],), (shapes[3],)), b"", eye)
     body_pass.release()
     target.release()
     assert ctx.error == "GL_NO_ERROR"

@@ -1,10 +1,11 @@
 """Unit meshes of the humanoid body and how a body part shapes one (no GL).
 
 The mesh body (``footfall.viewer.body_parts``) draws every part as one of
-four shared unit meshes, instanced: a ``limb`` (a capsule: a unit sphere cut
+five shared unit meshes, instanced: a ``limb`` (a capsule: a unit sphere cut
 at its equator into two hemispheres; coarse, its caps are mostly hidden in
-the joints), a ``round`` capsule (finer, for head and torso), a ``foot``
-(heel to ball) and the ``toes`` (ball to tip). Each instance stretches its
+the joints), a ``round`` capsule (finer, for the torso), a ``head`` capsule
+(for head and hair, which stay round when small), a ``foot`` (heel to ball)
+and the ``toes`` (ball to tip). Each instance stretches its
 mesh into a part with a *shape*: two centres, a scale at each, and the part's
 axes, in the frame of the segment the part is attached to; the instance's
 *motion* (the segment's origin and orientation) then turns and moves it into
@@ -42,7 +43,7 @@ import numpy as np
 
 from footfall.viewer.geometry import Mesh, capsule_mesh, rotate_vectors
 
-MESH_KINDS: tuple[str, ...] = ("limb", "round", "foot", "toes")
+MESH_KINDS: tuple[str, ...] = ("limb", "round", "head", "foot", "toes")
 """The unit meshes, in the order of ``BodyInstances.shapes``."""
 SHAPE_FLOATS = 18
 """Floats of a shape: start (3), end (3), scale_start (3), scale_end (3), axis_x (3), axis_z (3)."""
@@ -68,9 +69,13 @@ class BodyDetail:
     Attributes:
         limb_sides: Vertices around a limb capsule (>= 3).
         limb_rings: Latitude rings per limb cap, pole excluded (>= 1).
-        round_sides: Vertices around a head or torso capsule (>= 3).
-        round_rings: Latitude rings per head or torso cap (>= 1).
+        round_sides: Vertices around a torso capsule (>= 3).
+        round_rings: Latitude rings per torso cap (>= 1).
         around: Segments of a foot's or toes' cross-section arch (>= 2).
+        head_sides: Vertices around the head and hair capsule (>= 3).
+        head_rings: Latitude rings per head or hair cap (>= 1).
+        foot_rounding: Cross-sections in each rounded end of a foot or toes
+            (>= 1); None: ``max(2, around // 2)``.
     """
 
     limb_sides: int = 6
@@ -78,15 +83,23 @@ class BodyDetail:
     round_sides: int = 12
     round_rings: int = 3
     around: int = 4
+    head_sides: int = 12
+    head_rings: int = 3
+    foot_rounding: int | None = None
 
     def __post_init__(self) -> None:
-        if min(self.limb_sides, self.round_sides) < 3 or min(self.limb_rings, self.round_rings) < 1:
+        sides = (self.limb_sides, self.round_sides, self.head_sides)
+        rings = (self.limb_rings, self.round_rings, self.head_rings)
+        if min(sides) < 3 or min(rings) < 1:
             raise ValueError(
                 f"sides, rings: expected >= 3 and >= 1, got limb {self.limb_sides}, "
-                f"{self.limb_rings} and round {self.round_sides}, {self.round_rings}"
+                f"{self.limb_rings}, round {self.round_sides}, {self.round_rings} and head "
+                f"{self.head_sides}, {self.head_rings}"
             )
         if self.around < 2:
             raise ValueError(f"around: expected >= 2, got {self.around}")
+        if self.foot_rounding is not None and self.foot_rounding < 1:
+            raise ValueError(f"foot_rounding: expected >= 1 or None, got {self.foot_rounding}")
 
 
 @dataclass(frozen=True)
@@ -103,14 +116,17 @@ class DetailLevel:
 
 
 DETAIL_LEVELS: tuple[DetailLevel, ...] = (
-    DetailLevel(0.0, BodyDetail(4, 1, 6, 2, 2)),
-    DetailLevel(90.0, BodyDetail(6, 1, 8, 2, 3)),
-    DetailLevel(120.0, BodyDetail()),
-    DetailLevel(360.0, BodyDetail(14, 3, 20, 6, 10)),
+    DetailLevel(0.0, BodyDetail(3, 1, 6, 1, 2, head_sides=6, head_rings=2, foot_rounding=1)),
+    DetailLevel(90.0, BodyDetail(5, 1, 8, 1, 3, head_sides=8, head_rings=2, foot_rounding=1)),
+    DetailLevel(120.0, BodyDetail(6, 1, 8, 2, 3, head_sides=10, head_rings=2, foot_rounding=2)),
+    DetailLevel(240.0, BodyDetail()),
+    DetailLevel(360.0, BodyDetail(14, 3, 20, 6, 10, head_sides=20, head_rings=6)),
 )
 """Coarse meshes for small bodies, finer ones for bodies large on screen: the
 number of triangles drawn then follows the screen area bodies cover rather than
-the number of avatars."""
+the number of avatars. Each level looks like the next finer one at its sizes;
+limbs and torso go coarse first (a limb a few pixels wide shows no sides, caps
+hide in the joints), the head keeps two rings per cap (with one it is a diamond)."""
 
 
 def detail_levels(heights_px: np.ndarray, levels: tuple[DetailLevel, ...]) -> np.ndarray:
@@ -201,6 +217,7 @@ def _rounded_loft(
     profile: tuple[np.ndarray, np.ndarray, np.ndarray],
     ends: tuple[tuple[float, float], tuple[float, float]],
     around: int,
+    rounding: int | None = None,
 ) -> Mesh:
     """A loft whose cross-sections shrink toward a pole at each end.
 
@@ -213,14 +230,16 @@ def _rounded_loft(
         around: Segments of each cross-section's arch; the number of stations
             grows with it (each rounding gets ``max(2, around // 2)``, denser
             toward the pole, and the part between them ``max(1, around // 2)``).
+        rounding: Stations of each rounding instead (>= 1).
     """
     control_x, control_width, control_top = profile
     (back_radius, back_z), (front_radius, front_z) = ends
     back, front = float(control_x[0]), float(control_x[-1])
-    rounding = (np.arange(1, max(2, around // 2) + 1) / max(2, around // 2)) ** 2
+    stations = max(2, around // 2) if rounding is None else rounding
+    shrink = (np.arange(1, stations + 1) / stations) ** 2
     middle = np.linspace(back + back_radius, front - front_radius, max(1, around // 2) + 2)
     x = np.unique(
-        np.concatenate((back + back_radius * rounding, middle, front - front_radius * rounding))
+        np.concatenate((back + back_radius * shrink, middle, front - front_radius * shrink))
     )
     half_width = np.interp(x, control_x, control_width)
     top = np.interp(x, control_x, control_top)
@@ -238,7 +257,7 @@ def _rounded_loft(
     )
 
 
-def foot_mesh(around: int = 5) -> Mesh:
+def foot_mesh(around: int = 5, rounding: int | None = None) -> Mesh:
     """The foot from the back of the heel (x = 0) to the ball (x = 1), sole at z = 0.
 
     A shoe-like solid: the heel rounded in plan and at its lower back edge, the
@@ -249,6 +268,7 @@ def foot_mesh(around: int = 5) -> Mesh:
 
     Args:
         around: Segments of each cross-section's arch (>= 2).
+        rounding: Cross-sections of each rounded end (>= 1); None: ``max(2, around // 2)``.
     """
     if around < 2:
         raise ValueError(f"around: expected >= 2, got {around}")
@@ -257,10 +277,10 @@ def foot_mesh(around: int = 5) -> Mesh:
         np.array([0.62, 0.66, 0.74, 0.96, 1.0, 1.0]),
         np.array([0.72, 0.93, 0.98, 0.7, FOOT_BALL_HEIGHT, 0.4]),
     )
-    return _rounded_loft(profile, ((0.12, 0.3), (0.12, 0.2)), around)
+    return _rounded_loft(profile, ((0.12, 0.3), (0.12, 0.2)), around, rounding)
 
 
-def toes_mesh(around: int = 5) -> Mesh:
+def toes_mesh(around: int = 5, rounding: int | None = None) -> Mesh:
     """The toes from the ball (x = 0) to the tip (x = 1), sole at z = 0.
 
     Half-width 1 and height 1 at the ball (the foot mesh's ball, in its
@@ -270,6 +290,7 @@ def toes_mesh(around: int = 5) -> Mesh:
 
     Args:
         around: Segments of each cross-section's arch (>= 2).
+        rounding: Cross-sections of each rounded end (>= 1); None: ``max(2, around // 2)``.
     """
     if around < 2:
         raise ValueError(f"around: expected >= 2, got {around}")
@@ -278,7 +299,7 @@ def toes_mesh(around: int = 5) -> Mesh:
         np.array([1.0, 1.0, 0.9, 0.78]),
         np.array([1.0, 1.0, 0.84, 0.62]),
     )
-    return _rounded_loft(profile, ((0.1, 0.4), (0.5, 0.3)), around)
+    return _rounded_loft(profile, ((0.1, 0.4), (0.5, 0.3)), around, rounding)
 
 
 def unit_meshes(detail: BodyDetail | None = None) -> tuple[Mesh, ...]:
@@ -287,8 +308,9 @@ def unit_meshes(detail: BodyDetail | None = None) -> tuple[Mesh, ...]:
     return (
         capsule_mesh(detail.limb_sides, detail.limb_rings),
         capsule_mesh(detail.round_sides, detail.round_rings),
-        foot_mesh(detail.around),
-        toes_mesh(detail.around),
+        capsule_mesh(detail.head_sides, detail.head_rings),
+        foot_mesh(detail.around, detail.foot_rounding),
+        toes_mesh(detail.around, detail.foot_rounding),
     )
 
 

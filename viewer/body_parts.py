@@ -55,7 +55,9 @@ from footfall.viewer.geometry import SegmentInstances
 BODIES: tuple[str, str] = ("mesh", "boxes")
 """How the viewer draws avatars: this module's mesh body, or the debug view (every
 segment a capsule or box, ``footfall.viewer.geometry``)."""
-LIMB, ROUND, FOOT, TOES = (MESH_KINDS.index(kind) for kind in ("limb", "round", "foot", "toes"))
+LIMB, ROUND, HEAD_MESH, FOOT, TOES = (
+    MESH_KINDS.index(kind) for kind in ("limb", "round", "head", "foot", "toes")
+)
 BODY_INSTANCE_FLOATS = SHAPE_FLOATS + 3
 """Floats per part instance: shape in the world frame (18), colour (3)."""
 
@@ -269,11 +271,11 @@ def body_parts(skeleton: Skeleton) -> BodyParts:
             middle = centre * axis_z + forward * axis_x
             shape = _shape(middle, middle, (depth, width, below), (depth, width, above),
                            axis_x, axis_z)  # fmt: skip
-            mesh = ROUND
+            mesh = HEAD_MESH
             back, lift, grow = (length * f for f in HAIR)
             hair = middle + lift * axis_z - back * axis_x
             size = (depth + grow, width + grow, above + grow)
-            extra = (_shape(hair, hair, size, size, axis_x, axis_z), ROUND, "hair")
+            extra = (_shape(hair, hair, size, size, axis_x, axis_z), HEAD_MESH, "hair")
         elif kind == "hand":
             wrist_width, wrist_thickness, width, thickness, tip = (length * f for f in HAND)
             axis_x = _cross_axis(axis_z)
