@@ -307,3 +307,25 @@ def test_each_level_draws_the_figure_in_so_many_triangles():
     assert triangles == [372, 540, 776, 1488, 5568]
     boxes = len(capsule_mesh(6, 1).indices) * len(stick_figure_skeleton(1.75).segment_names)
     assert triangles[0] < boxes == 456  # the debug view's capsules (RendererConfig's defaults)
+
+
+def test_the_skeleton_cache_of_the_segments_vouches_for_unchanged_arrays():
+    scene, colours = synthetic()
+    cache, skeletons = BodyCache(), {}
+    body_instances(scene, segment_instances(scene, colours, skeletons), colours, cache,
+                   skeletons=skeletons)  # fmt: skip
+    first = dict(cache.bodies)
+    again = synthetic_scene(2, 0.4)  # equal skeletons, new objects
+    assert again.skeletons["user00"] is not scene.skeletons["user00"]
+    body_instances(again, segment_instances(again, colours, skeletons), colours, cache,
+                   skeletons=skeletons)  # fmt: skip
+    assert cache.bodies == first
+    skeleton = again.skeletons["user00"]
+    names = ("root", *skeleton.segment_names[1:])  # the pelvis renamed: other parts
+    other = replace(skeleton, segment_names=names)
+    renamed = replace(again, skeletons={**again.skeletons, "user00": other})
+    body_instances(renamed, segment_instances(renamed, colours, skeletons), colours, cache,
+                   skeletons=skeletons)  # fmt: skip
+    assert cache.bodies["user00"] is not first["user00"]
+    assert cache.bodies["user01"] is first["user01"]
+    assert cache.bodies["user00"].parts.meshes[0] == LIMB  # "root" is a round limb

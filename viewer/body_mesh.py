@@ -131,9 +131,10 @@ hide in the joints), the head keeps two rings per cap (with one it is a diamond)
 
 def detail_levels(heights_px: np.ndarray, levels: tuple[DetailLevel, ...]) -> np.ndarray:
     """``(N,)`` index in ``levels`` (by increasing ``min_height_px``, from 0) of each height, px."""
-    thresholds = np.array([level.min_height_px for level in levels])
-    heights = np.nan_to_num(np.asarray(heights_px, float), nan=0.0)
-    return np.clip(np.searchsorted(thresholds, heights, side="right") - 1, 0, len(levels) - 1)
+    thresholds = [level.min_height_px for level in levels]
+    heights = np.asarray(heights_px, float)
+    heights = np.where(heights > 0.0, heights, 0.0)  # NaN and negative heights: the coarsest
+    return np.maximum(np.searchsorted(thresholds, heights, side="right") - 1, 0)
 
 
 def _loft(

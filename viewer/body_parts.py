@@ -50,7 +50,7 @@ from footfall.viewer.body_mesh import (
     SHAPE_FLOATS,
     START,
 )
-from footfall.viewer.geometry import SegmentInstances
+from footfall.viewer.geometry import SegmentInstances, SkeletonCache
 
 BODIES: tuple[str, str] = ("mesh", "boxes")
 """How the viewer draws avatars: this module's mesh body, or the debug view (every
@@ -375,15 +375,22 @@ class _UserBody:
     parts: BodyParts
     fixed: np.ndarray  # (P, SHAPE_FLOATS + 3) float32: shape and colour
     key: bytes  # _arrays_key of the skeleton
+    arrays: object  # the skeleton's entry in the SkeletonCache of segment_instances, or None
 
 
-def _draws_alike(body: _UserBody, skeleton: Skeleton) -> bool:
-    """Whether ``skeleton`` makes the parts of ``body`` (its skeleton, or one with equal arrays)."""
+def _draws_alike(body: _UserBody, skeleton: Skeleton, arrays: object) -> bool:
+    """Whether ``skeleton`` makes the parts of ``body`` (its skeleton, or one with equal arrays).
+
+    ``arrays`` is the skeleton's entry in the ``SkeletonCache`` that made this
+    frame's segment instances: while it is the entry the body was made with,
+    the skeleton's offsets and radii are those of the body's (that cache
+    checked them), and only names and parents are left to compare.
+    """
     cached = body.skeleton
     return cached is skeleton or (
-        body.key == _arrays_key(skeleton)
+        ((arrays is not None and arrays is body.arrays) or body.key == _arrays_key(skeleton))
         and cached.segment_names == skeleton.segment_names
-        and tuple(cached.parents) == tuple(skeleton.parents)
+        and cached.parents == skeleton.parents
     )
 
 
@@ -495,6 +502,7 @@ def body_instances(
     cache: BodyCache | None = None,
     levels: np.ndarray | None = None,
     level_count: int = 1,
+    skeletons: SkeletonCache | None = None,
 ) -> BodyInstances:
     """The part instances of the avatars that ``instances`` draws.
 
@@ -511,6 +519,9 @@ def body_instances(
         levels: ``(U,)`` detail level of each avatar of ``instances.users``
             (``footfall.viewer.body_mesh.detail_levels``); None: all at level 0.
         level_count: Number of detail levels.
+        skeletons: The cache that ``segment_instances`` made ``instances``
+            with, if any (its entries tell skeletons that did not change at a
+            glance).
 
     Returns:
         The instances, users in the order of ``instances``.
@@ -523,12 +534,15 @@ def body_instances(
     bodies: list[_UserBody] = []
     for user in instances.users:
         skeleton = scene.skeletons[user]
+        arrays = None if skeletons is None else skeletons.get(user)
         body = cache.bodies.get(user)
-        if body is None or body.colour != colours[user] or not _draws_alike(body, skeleton):
+        if body is None or body.colour != colours[user] or not _draws_alike(body, skeleton, arrays):
             parts = body_parts(skeleton)
             fixed = np.column_stack((parts.shapes, part_colours(parts, colours[user])))
-            key = _arrays_key(skeleton)
-            body = _UserBody(skeleton, colours[user], parts, fixed.astype(np.float32), key)
+            body = _UserBody(
+                skeleton, colours[user], parts, fixed.astype(np.float32), _arrays_key(skeleton),
+                arrays,
+            )  # fmt: skip
             cache.bodies[user] = body
         bodies.append(body)
     user_levels = np.zeros(len(bodies), np.int64) if levels is None else np.asarray(levels)
