@@ -29,6 +29,7 @@ from footfall.viewer.body_parts import (
     ROUND,
     TOES,
     BodyCache,
+    BodyDraw,
     body_instances,
     body_parts,
     part_colours,
@@ -67,10 +68,16 @@ def world_parts(scene):
     instances = segment_instances(scene, colours)
     drawn = body_instances(scene, instances, colours)
     out = {}
-    for kind, mesh in enumerate(MESHES):
-        shapes, motions = drawn.shapes[0][kind], drawn.motions[0][kind]
-        out[kind] = shaped_vertices(mesh, shapes[:, :18], motions)
+    for kind, (shapes, motions) in rows_by_mesh(drawn).items():
+        out[kind] = shaped_vertices(MESHES[kind], shapes[:, :18], motions)
     return out
+
+
+def rows_by_mesh(drawn):
+    """The shape and motion rows of every part drawn with each mesh, in row order."""
+    meshes = np.concatenate([np.tile(draw.meshes, draw.bodies) for draw in drawn.draws])
+    return {kind: (drawn.shapes[meshes == kind], drawn.motions[meshes == kind])
+            for kind in range(len(MESH_KINDS))}  # fmt: skip
 
 
 @pytest.mark.parametrize("yaw_rad", [0.0, 0.7])
@@ -219,10 +226,10 @@ def synthetic(count=2, time_s=0.4):
 def test_instances_are_the_parts_with_the_motions_of_their_segments():
     scene, colours = synthetic()
     instances = segment_instances(scene, colours)
-    drawn = body_instances(scene, instances, colours)
-    shapes, motions = drawn.shapes[0], drawn.motions[0]
+    by_mesh = rows_by_mesh(body_instances(scene, instances, colours))
+    shapes, motions = ({kind: rows[k] for kind, rows in by_mesh.items()} for k in (0, 1))
     assert [len(shapes[kind]) for kind in range(len(MESH_KINDS))] == [22, 6, 4, 4, 4]  # head, hair
-    assert [len(rows) for rows in motions] == [len(rows) for rows in shapes]
+    assert [len(motions[kind]) for kind in motions] == [len(shapes[kind]) for kind in shapes]
     user = "user01"
     avatar, parts = scene.avatars[user], body_parts(scene.skeletons[user])
     thigh = 11
@@ -243,17 +250,36 @@ def test_instances_are_the_parts_with_the_motions_of_their_segments():
 def test_the_draw_order_is_kept_while_avatars_segments_and_levels_stay():
     scene, colours = synthetic(3)
     cache = BodyCache()
-    levels = np.array([0, 1, 0])
-    first = body_instances(scene, segment_instances(scene, colours), colours, cache, levels, 2)
+    levels = np.array([1, 0, 1])
+    first = body_instances(scene, segment_instances(scene, colours), colours, cache, levels)
+    meshes = tuple(body_parts(scene.skeletons["user00"]).meshes.tolist())
+    assert first.draws == (BodyDraw(0, meshes, 0, 1), BodyDraw(1, meshes, 20, 2))  # by level
+    assert first.parts == len(first.shapes) == 60
+    user01 = body_parts(scene.skeletons["user01"]).shapes
+    assert np.allclose(first.shapes[0:20, :18], user01)  # the level 0 avatar first
     later = synthetic_scene(3, 0.9)  # the same skeletons' avatars, moved on
     instances = segment_instances(later, colours)
-    again = body_instances(later, instances, colours, cache, levels, 2)
-    assert all(a is b for level, other in zip(first.shapes, again.shapes, strict=True)
-               for a, b in zip(level, other, strict=True))  # fmt: skip
-    assert not np.allclose(first.motions[0][LIMB], again.motions[0][LIMB])
-    moved = body_instances(later, instances, colours, cache, np.array([1, 1, 0]), 2)
-    assert moved.shapes[1][LIMB] is not again.shapes[1][LIMB]
-    assert [len(rows) for rows in moved.shapes[1]] == [2 * len(r) for r in again.shapes[1]]
+    again = body_instances(later, instances, colours, cache, levels)
+    assert again.shapes is first.shapes and again.draws is first.draws
+    assert not np.allclose(first.motions, again.motions)
+    moved = body_instances(later, instances, colours, cache, np.array([1, 1, 0]))
+    assert moved.shapes is not again.shapes
+    assert moved.draws == (BodyDraw(0, meshes, 0, 1), BodyDraw(1, meshes, 20, 2))
+    user02 = body_parts(later.skeletons["user02"]).shapes
+    assert np.allclose(moved.shapes[0:20, :18], user02)
+
+
+def test_avatars_of_other_parts_get_a_draw_of_their_own():
+    scene, colours = synthetic(3)
+    footfall = standing_scene(user="ada")
+    mixed = SceneState(0.0, 0, {**scene.avatars, **footfall.avatars},
+                       {**scene.skeletons, **footfall.skeletons})  # fmt: skip
+    colours = {**colours, "ada": (0.2, 0.45, 0.9)}
+    drawn = body_instances(mixed, segment_instances(mixed, colours), colours)
+    synthetic_meshes = tuple(body_parts(scene.skeletons["user00"]).meshes.tolist())
+    footfall_meshes = tuple(body_parts(SKELETON).meshes.tolist())
+    assert [(draw.meshes, draw.first, draw.bodies) for draw in drawn.draws] == [
+        (footfall_meshes, 0, 1), (synthetic_meshes, len(footfall_meshes), 3)]  # fmt: skip
 
 
 def test_levels_split_the_avatars_and_broken_segments_lose_their_part():
@@ -265,13 +291,15 @@ def test_levels_split_the_avatars_and_broken_segments_lose_their_part():
         scene, avatars={**scene.avatars, "user01": replace(avatar, segment_positions=positions)}
     )
     instances = segment_instances(broken, colours)
-    drawn = body_instances(broken, instances, colours, None, np.array([0, 2, 0]), 3)
-    assert [sum(len(r) for r in level) for level in drawn.shapes] == [40, 0, 18]
-    assert len(drawn.shapes[2][ROUND]) == 3  # pelvis, abdomen, chest: no head, no hair
-    assert all(np.isfinite(r).all() for level in drawn.shapes for r in level)
-    assert all(np.isfinite(r).all() for level in drawn.motions for r in level)
+    drawn = body_instances(broken, instances, colours, None, np.array([0, 2, 0]))
+    meshes = tuple(body_parts(scene.skeletons["user01"]).meshes.tolist())
+    assert drawn.draws == (BodyDraw(0, meshes, 0, 2), BodyDraw(2, meshes, 40, 1))
+    assert drawn.parts == 58 and len(drawn.shapes) == 60
+    empty = ~drawn.shapes.any(axis=1)
+    assert np.flatnonzero(empty).tolist() == [44, 45]  # user01's head and hair: no area
+    assert np.isfinite(drawn.shapes).all() and np.isfinite(drawn.motions).all()
     with pytest.raises(ValueError, match=r"^levels: expected \(3,\), got \(2,\)$"):
-        body_instances(broken, instances, colours, None, np.array([0, 1]), 3)
+        body_instances(broken, instances, colours, None, np.array([0, 1]))
 
 
 def test_the_cache_keeps_parts_until_a_skeleton_or_colour_changes():

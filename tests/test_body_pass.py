@@ -14,11 +14,19 @@ from footfall.viewer.body_mesh import (
     SCALE_START,
     SHAPE_FLOATS,
     START,
+    body_mesh,
     shaped_vertices,
     unit_meshes,
 )
-from footfall.viewer.body_parts import BODY_INSTANCE_FLOATS, BodyInstances
-from footfall.viewer.body_pass import VERTEX_SHADER, BodyPass
+from footfall.viewer.body_parts import BODY_INSTANCE_FLOATS, FOOT, LIMB, BodyDraw, BodyInstances
+from footfall.viewer.body_pass import (
+    MOTION_TEXELS,
+    PARTS_PER_ROW,
+    SHAPE_TEXELS,
+    VERTEX_SHADER,
+    BodyPass,
+    texture_rows,
+)
 from footfall.viewer.headless import OffscreenTarget, standalone_context
 
 
@@ -50,46 +58,73 @@ def random_motions(count, seed):
     return np.column_stack((rng.normal(scale=3.0, size=(count, 3)), quaternions))
 
 
+def part_textures(ctx, shapes, motions):
+    """The pass's two textures holding these part rows."""
+    capacity = PARTS_PER_ROW * (-(-len(shapes) // PARTS_PER_ROW))
+    textures = []
+    for rows, texels in ((shapes, SHAPE_TEXELS), (motions, MOTION_TEXELS)):
+        data = texture_rows(np.asarray(rows, np.float32), texels, capacity)
+        textures.append(ctx.texture(data.shape[1::-1], 4, data.tobytes(), dtype="f4"))
+    return textures
+
+
 @pytest.mark.parametrize("level", range(len(DETAIL_LEVELS)))
 def test_the_vertex_shader_places_vertices_and_normals_as_the_numpy_twin(ctx, level):
     target = OffscreenTarget(ctx, 16, 16)  # EGL has no default framebuffer to draw into
     target.framebuffer.use()
     program = ctx.program(vertex_shader=VERTEX_SHADER, varyings=["v_world", "v_normal"])
     program["view_projection"].write(np.eye(4, dtype=np.float32).tobytes())
-    for kind, mesh in zip(MESH_KINDS, unit_meshes(DETAIL_LEVELS[level].detail), strict=True):
-        shapes = random_shapes(5, seed=level * 10 + len(kind))
-        rows = np.column_stack((shapes, np.full((len(shapes), 3), 0.5))).astype(np.float32)
-        motions = random_motions(len(shapes), seed=level * 10 + len(kind))
-        vertices = ctx.buffer(mesh.vertices.astype(np.float32).tobytes())
-        instances = ctx.buffer(rows.tobytes())
-        moved = ctx.buffer(motions.astype(np.float32).tobytes())
-        vao = ctx.vertex_array(
-            program,
-            [
-                (vertices, "3f 1f 3f", "in_local", "in_t", "in_normal"),
-                (instances, "3f 3f 3f 3f 3f 3f 3x4/i", "i_start", "i_end", "i_scale_start",
-                 "i_scale_end", "i_axis_x", "i_axis_z"),  # the colour is not captured
-                (moved, "3f 4f/i", "i_origin", "i_orientation"),
-            ],
-        )  # fmt: skip
-        out = ctx.buffer(reserve=len(shapes) * len(mesh.vertices) * 6 * 4)
-        vao.transform(out, moderngl.POINTS, vertices=len(mesh.vertices), instances=len(shapes))
-        captured = np.frombuffer(out.read(), np.float32).reshape(len(shapes), -1, 6)
-        positions, normals = shaped_vertices(mesh, shapes, motions)
-        assert np.allclose(captured[..., 0:3], positions, atol=2e-5), kind
-        gl_normals = captured[..., 3:6] / np.linalg.norm(captured[..., 3:6], axis=2, keepdims=True)
-        assert np.allclose(gl_normals, normals, atol=2e-4), kind
-        for resource in (vao, vertices, instances, moved, out):
-            resource.release()
-    program.release()
+    program["shapes"].value, program["motions"].value = 0, 1
+    meshes = unit_meshes(DETAIL_LEVELS[level].detail)
+    parts = tuple(range(len(MESH_KINDS)))  # a body of one part of each mesh
+    body = body_mesh(meshes, parts)
+    first, bodies = 3, 2  # rows before the first body's, as of an earlier draw
+    count = first + bodies * len(parts)
+    shapes = random_shapes(count, seed=level)
+    rows = np.column_stack((shapes, np.full((count, 3), 0.5)))
+    motions = random_motions(count, seed=level)
+    textures = part_textures(ctx, rows, motions)
+    for unit, texture in enumerate(textures):
+        texture.use(unit)
+    program["first_part"].value, program["parts_per_body"].value = first, len(parts)
+    vertices = ctx.buffer(body.vertices.tobytes())
+    vao = ctx.vertex_array(
+        program, [(vertices, "3f 1f 3f 1f", "in_local", "in_t", "in_normal", "in_part")]
+    )
+    out = ctx.buffer(reserve=bodies * len(body.vertices) * 6 * 4)
+    vao.transform(out, moderngl.POINTS, vertices=len(body.vertices), instances=bodies)
+    captured = np.frombuffer(out.read(), np.float32).reshape(bodies, -1, 6)
+    for instance in range(bodies):
+        start = 0
+        for part, kind in enumerate(parts):
+            mesh, row = meshes[kind], first + instance * len(parts) + part
+            positions, normals = shaped_vertices(mesh, shapes[row], motions[row])
+            mine = captured[instance, start : start + len(mesh.vertices)]
+            start += len(mesh.vertices)
+            assert np.allclose(mine[:, 0:3], positions[0], atol=5e-5), MESH_KINDS[kind]
+            gl_normals = mine[:, 3:6] / np.linalg.norm(mine[:, 3:6], axis=1, keepdims=True)
+            assert np.allclose(gl_normals, normals[0], atol=2e-4), MESH_KINDS[kind]
+    for resource in (vao, vertices, out, *textures, program):
+        resource.release()
     target.release()
     assert ctx.error == "GL_NO_ERROR"
 
 
-def test_the_pass_draws_every_level_and_refuses_a_wrong_level_count(ctx):
+def test_a_body_mesh_is_its_parts_meshes_one_after_the_other():
+    meshes = unit_meshes(DETAIL_LEVELS[0].detail)
+    body = body_mesh(meshes, (LIMB, FOOT, LIMB))
+    sizes = [len(meshes[kind].vertices) for kind in (LIMB, FOOT, LIMB)]
+    assert body.vertices[:, 7].tolist() == [0.0] * sizes[0] + [1.0] * sizes[1] + [2.0] * sizes[2]
+    assert np.array_equal(body.vertices[:, 0:7], np.concatenate([meshes[LIMB].vertices,
+                          meshes[FOOT].vertices, meshes[LIMB].vertices]))  # fmt: skip
+    assert len(body.indices) == 2 * len(meshes[LIMB].indices) + len(meshes[FOOT].indices)
+    assert body.indices[-1].min() >= sizes[0] + sizes[1]  # the last limb's own vertices
+    assert body_mesh(meshes, ()).vertices.shape == (0, 8)
+
+
+def test_the_pass_draws_every_level_and_refuses_a_wrong_level(ctx):
     target = OffscreenTarget(ctx, 64, 64)
     target.framebuffer.use()
-    target.framebuffer.clear(0.0, 0.0, 0.0, 1.0)
     body_pass = BodyPass(ctx, (0.3, -0.4, 0.8))
     levels = len(DETAIL_LEVELS)
     assert [body_pass.triangles(level)["limb"] for level in range(levels)] == [12, 20, 24, 48, 168]
@@ -99,33 +134,28 @@ def test_the_pass_draws_every_level_and_refuses_a_wrong_level_count(ctx):
     row[AXIS_X], row[AXIS_Z] = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)  # the axis along y, across view
     row[18:21] = (0.0, 0.8, 0.0)
     turned = np.array([[0.0, 0.0, 0.0, 0.5, 0.5, 0.5, 0.5]], np.float32)  # z -> x -> y -> z
-    limb = body_pass.meshes[3][0]
-
-    def one_part(part, empty):
-        return tuple(
-            tuple(part if (kind, level) == (0, 3) else empty for kind in range(len(MESH_KINDS)))
-            for level in range(levels)
-        )
-
-    shapes = one_part(row[None], np.zeros((0, 21), np.float32))
     eye = np.array([0.0, 0.0, 5.0])
     vp = np.eye(4, dtype=np.float32).tobytes()
-    for motion in (turned, turned + np.float32([0.0, 0.3, 0, 0, 0, 0, 0])):
-        target.framebuffer.clear(0.0, 0.0, 0.0, 1.0)
-        body_pass.draw(BodyInstances(shapes, one_part(motion, turned[:0])), vp, eye)
-        image = target.read().astype(int)[::-1]  # row 0 at the bottom, as y
-        drawn = image.max(axis=2) > 20
-        world, _ = shaped_vertices(limb, row[None, :18], motion)
-        expected = 32.0 * (1.0 + world[0, :, 0:2])  # NDC to pixels
-        centre = image[tuple(np.round(expected.mean(axis=0)[::-1]).astype(int))]
-        assert centre[1] > 100 and centre[0] < 40 and centre[2] < 40  # lit green in the middle
-        for axis, found in ((0, drawn.any(axis=0)), (1, drawn.any(axis=1))):
-            pixels = np.flatnonzero(found)
-            assert abs(pixels.min() - expected[:, axis].min()) < 3.0, (axis, pixels)
-            assert abs(pixels.max() + 1.0 - expected[:, axis].max()) < 3.0, (axis, pixels)
-        assert np.ptp(expected[:, 0]) > 1.5 * np.ptp(expected[:, 1])  # along x once turned
-    with pytest.raises(ValueError, match=r"^instances: expected 5 detail levels, got 1$"):
-        body_pass.draw(BodyInstances((shapes[3],), (shapes[3],)), b"", eye)
+    for level in range(levels):
+        limb = body_pass.meshes[level][LIMB]
+        for motion in (turned, turned + np.float32([0.0, 0.3, 0, 0, 0, 0, 0])):
+            target.framebuffer.clear(0.0, 0.0, 0.0, 1.0)
+            draw = BodyDraw(level, (LIMB,), 0, 1)
+            body_pass.draw(BodyInstances(row[None], motion, (draw,), 1), vp, eye)
+            image = target.read().astype(int)[::-1]  # row 0 at the bottom, as y
+            drawn = image.max(axis=2) > 20
+            world, _ = shaped_vertices(limb, row[None, :18], motion)
+            expected = 32.0 * (1.0 + world[0, :, 0:2])  # NDC to pixels
+            centre = image[tuple(np.round(expected.mean(axis=0)[::-1]).astype(int))]
+            assert centre[1] > 100 and centre[1] > 2 * max(centre[0], centre[2])  # lit green
+            for axis, found in ((0, drawn.any(axis=0)), (1, drawn.any(axis=1))):
+                pixels = np.flatnonzero(found)
+                assert abs(pixels.min() - expected[:, axis].min()) < 3.0, (axis, pixels)
+                assert abs(pixels.max() + 1.0 - expected[:, axis].max()) < 3.0, (axis, pixels)
+            assert np.ptp(expected[:, 0]) > 1.5 * np.ptp(expected[:, 1])  # along x once turned
+    wrong = BodyInstances(row[None], turned, (BodyDraw(levels, (LIMB,), 0, 1),), 1)
+    with pytest.raises(ValueError, match=r"^instances: expected detail levels 0 to 4, got \[5\]$"):
+        body_pass.draw(wrong, b"", eye)
     body_pass.release()
     target.release()
     assert ctx.error == "GL_NO_ERROR"

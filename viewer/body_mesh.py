@@ -315,6 +315,28 @@ def unit_meshes(detail: BodyDetail | None = None) -> tuple[Mesh, ...]:
     )
 
 
+def body_mesh(meshes: tuple[Mesh, ...], parts: tuple[int, ...]) -> Mesh:
+    """The unit meshes of a body's parts one after the other, each vertex tagged with its part.
+
+    Args:
+        meshes: The unit meshes, by ``MESH_KINDS``.
+        parts: Mesh of each part, in part order.
+
+    Returns:
+        ``(V, 8)`` vertices: the unit mesh's row (``local``, ``t``, ``normal``)
+        and the part's index; the triangles of every part.
+    """
+    rows, triangles, first = [], [], 0
+    for part, kind in enumerate(parts):
+        mesh = meshes[kind]
+        rows.append(np.column_stack((mesh.vertices, np.full(len(mesh.vertices), float(part)))))
+        triangles.append(mesh.indices + first)
+        first += len(mesh.vertices)
+    if not rows:
+        return Mesh(np.zeros((0, 8), np.float32), np.zeros((0, 3), np.int32))
+    return Mesh(np.concatenate(rows).astype(np.float32), np.concatenate(triangles).astype(np.int32))
+
+
 def shaped_vertices(
     mesh: Mesh, shapes: np.ndarray, motions: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:

@@ -24,8 +24,8 @@ of the foot's distal end (the ball), as in Footfall's skeletons.
 
 ``body_instances`` lists every part of every avatar of a scene, one row per
 part (its shape in its segment's frame) and the motion of its segment (the
-vertex shader turns and moves the shape with it), split by mesh kind and detail
-level for one instanced draw each.
+vertex shader turns and moves the shape with it), avatars sorted by detail
+level and set of parts: one instanced draw, one instance per avatar, for each.
 """
 
 from __future__ import annotations
@@ -334,37 +334,55 @@ def part_colours(parts: BodyParts, colour: tuple[float, float, float]) -> np.nda
 
 
 @dataclass(frozen=True)
-class BodyInstances:
-    """Every part of every avatar of a scene, ready to upload.
+class BodyDraw:
+    """One instanced draw of the mesh body: avatars of one detail level and one set of parts.
 
     Attributes:
-        shapes: ``shapes[level][mesh]``: per detail level, one
-            ``(P, BODY_INSTANCE_FLOATS)`` float32 array per mesh of
-            ``MESH_KINDS``: the part's shape in its segment's frame (18, m:
-            ``footfall.viewer.body_mesh``), RGB (3). The same array objects
-            from frame to frame while the avatars drawn, their skeletons,
-            colours and levels stay, so that a pass uploads them only then.
-        motions: ``motions[level][mesh]``: ``(P, MOTION_FLOATS)`` float32, the
-            motion of each part's segment (``footfall.viewer.body_mesh``):
-            origin, world frame, m, and orientation.
+        level: The detail level.
+        meshes: Mesh (index in ``MESH_KINDS``) of each part of such an avatar,
+            in part order: the parts of every avatar drawn here.
+        first: The first avatar's first row in ``BodyInstances.shapes``.
+        bodies: Avatars drawn (one instance each; their rows follow one another).
     """
 
-    shapes: tuple[tuple[np.ndarray, ...], ...]
-    motions: tuple[tuple[np.ndarray, ...], ...]
-
-    @property
-    def parts(self) -> int:
-        """Parts in all."""
-        return sum(len(rows) for level in self.shapes for rows in level)
+    level: int
+    meshes: tuple[int, ...]
+    first: int
+    bodies: int
 
 
-def empty_body_instances(levels: int = 1) -> BodyInstances:
-    """No parts, at ``levels`` detail levels."""
-    shapes = np.zeros((0, BODY_INSTANCE_FLOATS), np.float32)
-    motions = np.zeros((0, MOTION_FLOATS), np.float32)
+@dataclass(frozen=True)
+class BodyInstances:
+    """Every part of every avatar of a scene, ready to upload, and the draws that show them.
+
+    Attributes:
+        shapes: ``(D, BODY_INSTANCE_FLOATS)`` float32, every part of every
+            avatar in draw order (``draws``): its shape in its segment's frame
+            (18, m: ``footfall.viewer.body_mesh``), RGB (3); a part not drawn
+            (its segment dropped, or its shape not finite) has a zero shape,
+            all its vertices in one point. The same array object from frame to
+            frame while the avatars drawn, their skeletons, colours and levels
+            stay, so that a pass uploads it only then.
+        motions: ``(D, MOTION_FLOATS)`` float32, the motion of each part's
+            segment (``footfall.viewer.body_mesh``): origin, world frame, m,
+            and orientation.
+        draws: The draws, in row order.
+        parts: Parts drawn (rows of a zero shape left out).
+    """
+
+    shapes: np.ndarray
+    motions: np.ndarray
+    draws: tuple[BodyDraw, ...]
+    parts: int
+
+
+def empty_body_instances() -> BodyInstances:
+    """No parts."""
     return BodyInstances(
-        tuple(tuple(shapes for _ in MESH_KINDS) for _ in range(levels)),
-        tuple(tuple(motions for _ in MESH_KINDS) for _ in range(levels)),
+        np.zeros((0, BODY_INSTANCE_FLOATS), np.float32),
+        np.zeros((0, MOTION_FLOATS), np.float32),
+        (),
+        0,
     )
 
 
@@ -412,41 +430,49 @@ class _Layout:
 
 @dataclass(frozen=True)
 class _Placement:
-    """Which parts a frame draws, in draw order, and the segment row each one moves with."""
+    """The parts of a frame in draw order, and the segment row each one moves with."""
 
     layout: _Layout
     key: tuple[object, ...]  # segment rows (users' counts, segments) and levels
-    rows: np.ndarray  # (D,) row of ``SegmentInstances`` of each part drawn, in draw order
-    bounds: tuple[tuple[tuple[int, int], ...], ...]  # [level][mesh]: (first, end) in ``rows``
-    shapes: tuple[tuple[np.ndarray, ...], ...]  # BodyInstances.shapes
+    rows: np.ndarray  # (D,) row of ``SegmentInstances`` of each part, in draw order; -1: none
+    shapes: np.ndarray  # BodyInstances.shapes
+    draws: tuple[BodyDraw, ...]
+    parts: int  # parts drawn
 
 
 def _placement(
-    layout: _Layout, instances: SegmentInstances, levels: np.ndarray, level_count: int
+    layout: _Layout, bodies: list[_UserBody], instances: SegmentInstances, levels: np.ndarray
 ) -> _Placement:
-    """The parts of ``layout`` that ``instances`` draws, sorted by detail level and mesh."""
+    """The parts of ``layout`` that ``instances`` draws, avatars sorted by level and part set."""
     stride = int(instances.segments.max()) + 1
     row_key = np.repeat(np.arange(len(instances.counts)), instances.counts) * stride
     row_key += instances.segments
     part_key = layout.users * stride + layout.segments
     row = np.minimum(np.searchsorted(row_key, part_key), len(row_key) - 1)
     drawn = (row_key[row] == part_key) & np.isfinite(layout.fixed).all(axis=1)
-    draws = levels[layout.users] * len(MESH_KINDS) + layout.meshes  # (level, mesh) pairs
-    order = np.flatnonzero(drawn)[np.argsort(draws[drawn], kind="stable")]
-    ends = np.cumsum(np.bincount(draws[drawn], minlength=level_count * len(MESH_KINDS)))
-    firsts = np.concatenate(([0], ends[:-1]))
-    pairs = [(int(first), int(end)) for first, end in zip(firsts, ends, strict=True)]
-    bounds = tuple(
-        tuple(pairs[level * len(MESH_KINDS) : (level + 1) * len(MESH_KINDS)])
-        for level in range(level_count)
-    )
-    fixed = layout.fixed[order]
+    sets: dict[bytes, int] = {}
+    kinds = [sets.setdefault(body.parts.meshes.tobytes(), len(sets)) for body in bodies]
+    avatar_order = np.lexsort((np.asarray(kinds), levels))  # by level, part set, user order
+    firsts = np.concatenate(([0], np.cumsum([len(body.fixed) for body in bodies])))
+    order = np.concatenate([np.arange(firsts[u], firsts[u + 1]) for u in avatar_order])
+    draws: list[BodyDraw] = []
+    first = 0
+    for u in avatar_order:
+        meshes = tuple(int(mesh) for mesh in bodies[u].parts.meshes)
+        last = draws[-1] if draws else None
+        if last is not None and last.level == int(levels[u]) and last.meshes == meshes:
+            draws[-1] = BodyDraw(last.level, meshes, last.first, last.bodies + 1)
+        else:
+            draws.append(BodyDraw(int(levels[u]), meshes, first, 1))
+        first += len(meshes)
+    shapes = np.where(drawn[order, None], layout.fixed[order], np.float32(0.0))
     return _Placement(
         layout=layout,
         key=_placement_key(instances, levels),
-        rows=row[order],
-        bounds=bounds,
-        shapes=tuple(tuple(fixed[first:end] for first, end in level) for level in bounds),
+        rows=np.where(drawn[order], row[order], -1),
+        shapes=shapes.astype(np.float32),
+        draws=tuple(draws),
+        parts=int(drawn.sum()),
     )
 
 
@@ -481,17 +507,17 @@ class BodyCache:
         return self._layout
 
     def placement(
-        self, layout: _Layout, instances: SegmentInstances, levels: np.ndarray, level_count: int
+        self, bodies: list[_UserBody], instances: SegmentInstances, levels: np.ndarray
     ) -> _Placement:
-        """The parts drawn in draw order, kept while layout, segment rows and levels stay."""
+        """The parts in draw order, kept while the bodies, segment rows and levels stay."""
+        layout = self.layout(bodies)
         placement = self._placement
         if (
             placement is None
             or placement.layout is not layout
-            or len(placement.bounds) != level_count
             or placement.key != _placement_key(instances, levels)
         ):
-            placement = self._placement = _placement(layout, instances, levels, level_count)
+            placement = self._placement = _placement(layout, bodies, instances, levels)
         return placement
 
 
@@ -501,7 +527,6 @@ def body_instances(
     colours: Mapping[str, tuple[float, float, float]],
     cache: BodyCache | None = None,
     levels: np.ndarray | None = None,
-    level_count: int = 1,
     skeletons: SkeletonCache | None = None,
 ) -> BodyInstances:
     """The part instances of the avatars that ``instances`` draws.
@@ -518,7 +543,6 @@ def body_instances(
             parts (updated in place).
         levels: ``(U,)`` detail level of each avatar of ``instances.users``
             (``footfall.viewer.body_mesh.detail_levels``); None: all at level 0.
-        level_count: Number of detail levels.
         skeletons: The cache that ``segment_instances`` made ``instances``
             with, if any (its entries tell skeletons that did not change at a
             glance).
@@ -530,7 +554,7 @@ def body_instances(
     for user in [user for user in cache.bodies if user not in scene.skeletons]:
         del cache.bodies[user]
     if not len(instances.data):
-        return empty_body_instances(level_count)
+        return empty_body_instances()
     bodies: list[_UserBody] = []
     for user in instances.users:
         skeleton = scene.skeletons[user]
@@ -548,12 +572,9 @@ def body_instances(
     user_levels = np.zeros(len(bodies), np.int64) if levels is None else np.asarray(levels)
     if np.shape(user_levels) != (len(bodies),):
         raise ValueError(f"levels: expected ({len(bodies)},), got {np.shape(user_levels)}")
-    placement = cache.placement(cache.layout(bodies), instances, user_levels, level_count)
-    motion = np.empty((len(instances.data), MOTION_FLOATS), np.float32)
-    motion[:, ORIGIN] = instances.data[:, 0:3]
-    motion[:, ORIENTATION] = instances.orientations
-    motions = motion[placement.rows]
-    return BodyInstances(
-        placement.shapes,
-        tuple(tuple(motions[first:end] for first, end in level) for level in placement.bounds),
-    )
+    placement = cache.placement(bodies, instances, user_levels.astype(np.int64))
+    motion = np.empty((len(instances.data) + 1, MOTION_FLOATS), np.float32)
+    motion[:-1, ORIGIN] = instances.data[:, 0:3]
+    motion[:-1, ORIENTATION] = instances.orientations
+    motion[-1] = (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)  # rows -1: parts not drawn, at rest
+    return BodyInstances(placement.shapes, motion[placement.rows], placement.draws, placement.parts)

@@ -1,11 +1,17 @@
-"""The GL pass of the mesh body: every part of every avatar, one instanced draw per mesh.
+"""The GL pass of the mesh body: every avatar of a level and part set in one instanced draw.
 
-Built once per context. The vertex shader does what
-``footfall.viewer.body_mesh.shaped_vertices`` does: a unit mesh stretched into
-a part's shape in its segment's frame, then turned and moved with the segment
-(its motion). The shapes stay in their GL buffers while
-``body_parts.body_instances`` returns the same arrays; only the motions are
-uploaded every frame. The fragment
+Built once per context. An avatar is one instance of a *body mesh*: the unit
+meshes of its parts (``footfall.viewer.body_mesh.body_mesh``) one after the
+other, each vertex tagged with its part. The vertex shader reads the part's
+shape and motion from two float textures (``SHAPE_TEXELS`` and
+``MOTION_TEXELS`` texels a part, ``PARTS_PER_ROW`` parts a row, rows in the
+order of ``body_parts.BodyInstances``) and does what
+``footfall.viewer.body_mesh.shaped_vertices`` does: the unit mesh stretched
+into the part's shape in its segment's frame, then turned and moved with the
+segment. On llvmpipe an instance costs about a microsecond of its own, so one
+instance per avatar instead of one per part. The shapes texture is written
+when ``body_parts.body_instances`` returns another array, the motions every
+frame. The fragment
 shader lights it: a wrapped Lambert key light, a hemispheric ambient (sky
 above, floor bounce below) and a soft rim toward the camera; the renderer's
 debug view (segments as boxes) shades with the same fragment shader.
@@ -18,54 +24,67 @@ from typing import cast
 import moderngl
 import numpy as np
 
-from footfall.viewer.body_mesh import (
-    DETAIL_LEVELS,
-    MESH_KINDS,
-    MOTION_FLOATS,
-    DetailLevel,
-    unit_meshes,
-)
-from footfall.viewer.body_parts import BODY_INSTANCE_FLOATS, BodyInstances
-from footfall.viewer.stream_buffer import StreamBuffer
+from footfall.viewer.body_mesh import DETAIL_LEVELS, MESH_KINDS, DetailLevel, body_mesh, unit_meshes
+from footfall.viewer.body_parts import BodyDraw, BodyInstances
 
-VERTEX_SHADER = """
+PARTS_PER_ROW = 128
+"""Parts in a row of the shape and motion textures."""
+SHAPE_TEXELS = 6
+"""RGBA texels of a part's shape and colour (21 floats of 24)."""
+MOTION_TEXELS = 2
+"""RGBA texels of a part's motion (7 floats of 8)."""
+
+VERTEX_SHADER = f"""
 #version 330
 in vec3 in_local;
 in float in_t;
 in vec3 in_normal;
-in vec3 i_start;
-in vec3 i_end;
-in vec3 i_scale_start;
-in vec3 i_scale_end;
-in vec3 i_axis_x;
-in vec3 i_axis_z;
-in vec3 i_colour;
-in vec3 i_origin;
-in vec4 i_orientation;
+in float in_part;
+uniform sampler2D shapes;
+uniform sampler2D motions;
+uniform int first_part;
+uniform int parts_per_body;
 uniform mat4 view_projection;
 out vec3 v_normal;
 out vec3 v_colour;
 out vec3 v_world;
-vec3 turn(vec4 q, vec3 v) {  // v rotated by the unit quaternion q = (w, x, y, z)
+vec3 turn(vec4 q, vec3 v) {{  // v rotated by the unit quaternion q = (w, x, y, z)
     vec3 t = 2.0 * cross(q.yzw, v);
     return v + q.x * t + cross(q.yzw, t);
-}
-void main() {
+}}
+void main() {{
+    int part = first_part + gl_InstanceID * parts_per_body + int(in_part);
+    int column = part % {PARTS_PER_ROW}, row = part / {PARTS_PER_ROW};
+    vec4 a = texelFetch(shapes, ivec2(column * {SHAPE_TEXELS}, row), 0);
+    vec4 b = texelFetch(shapes, ivec2(column * {SHAPE_TEXELS} + 1, row), 0);
+    vec4 c = texelFetch(shapes, ivec2(column * {SHAPE_TEXELS} + 2, row), 0);
+    vec4 d = texelFetch(shapes, ivec2(column * {SHAPE_TEXELS} + 3, row), 0);
+    vec4 e = texelFetch(shapes, ivec2(column * {SHAPE_TEXELS} + 4, row), 0);
+    vec4 f = texelFetch(shapes, ivec2(column * {SHAPE_TEXELS} + 5, row), 0);
+    vec4 g = texelFetch(motions, ivec2(column * {MOTION_TEXELS}, row), 0);
+    vec4 h = texelFetch(motions, ivec2(column * {MOTION_TEXELS} + 1, row), 0);
+    vec3 i_start = a.xyz;
+    vec3 i_end = vec3(a.w, b.xy);
+    vec3 i_scale_start = vec3(b.zw, c.x);
+    vec3 i_scale_end = c.yzw;
+    vec3 i_axis_x = d.xyz;
+    vec3 i_axis_z = vec3(d.w, e.xy);
+    vec4 i_orientation = vec4(g.w, h.xyz);
     mat3 axes = mat3(i_axis_x, cross(i_axis_z, i_axis_x), i_axis_z);
     vec3 scale = mix(i_scale_start, i_scale_end, in_t);
     vec3 local = mix(i_start, i_end, in_t) + axes * (scale * in_local);
     vec3 normal = in_normal / scale;
     float along = dot(i_end - i_start, i_axis_z);
-    if (abs(in_local.z) < 1e-6 && along > 1e-6) {  // the seam of a tapered limb
+    if (abs(in_local.z) < 1e-6 && along > 1e-6) {{  // the seam of a tapered limb
         vec2 slope = (i_scale_end.xy - i_scale_start.xy) / along;
         normal.z -= dot(in_local.xy * in_local.xy, slope / scale.xy);
-    }
-    vec3 world = i_origin + turn(i_orientation, local);
+    }}
+    vec3 world = g.xyz + turn(i_orientation, local);
     v_normal = turn(i_orientation, axes * normal);
-    v_colour = i_colour;
+    v_colour = vec3(e.zw, f.x);
     v_world = world;
     gl_Position = view_projection * vec4(world, 1.0);
-}
+}}
 """
 
 FRAGMENT_SHADER = """
@@ -93,6 +112,17 @@ def _uniform(program: moderngl.Program, name: str) -> moderngl.Uniform:
     return cast(moderngl.Uniform, program[name])
 
 
+def texture_rows(rows: np.ndarray, texels: int, capacity: int) -> np.ndarray:
+    """``(D, F)`` part rows laid out as texture data: ``PARTS_PER_ROW`` parts a row, float32.
+
+    Returns:
+        ``(capacity // PARTS_PER_ROW, PARTS_PER_ROW * texels, 4)``, zero past the rows.
+    """
+    out = np.zeros((capacity, texels * 4), np.float32)
+    out[: len(rows), : rows.shape[1]] = rows
+    return out.reshape(capacity // PARTS_PER_ROW, PARTS_PER_ROW * texels, 4)
+
+
 class BodyPass:
     """Draws ``BodyInstances`` into the bound framebuffer (depth test and culling on).
 
@@ -108,46 +138,52 @@ class BodyPass:
         light_direction: tuple[float, float, float],
         levels: tuple[DetailLevel, ...] = DETAIL_LEVELS,
     ):
+        self.ctx = ctx
         self.program = ctx.program(vertex_shader=VERTEX_SHADER, fragment_shader=FRAGMENT_SHADER)
         light = np.asarray(light_direction, float)
         _uniform(self.program, "light_direction").value = tuple(light / np.linalg.norm(light))
+        _uniform(self.program, "shapes").value = 0
+        _uniform(self.program, "motions").value = 1
         self.levels = levels
         self.meshes = tuple(unit_meshes(level.detail) for level in levels)
-        self._resources: list[moderngl.Buffer] = []
-        self._shapes: list[StreamBuffer] = []
-        self._uploaded: list[np.ndarray | None] = []  # the shapes in each buffer
-        self._motions: list[StreamBuffer] = []
-        self._vaos: list[moderngl.VertexArray] = []
-        for mesh in (mesh for level in self.meshes for mesh in level):
-            vertices = ctx.buffer(mesh.vertices.astype(np.float32).tobytes())
-            indices = ctx.buffer(mesh.indices.astype(np.int32).tobytes())
-            shapes = StreamBuffer(ctx, 64 * 8 * BODY_INSTANCE_FLOATS * 4)
-            motions = StreamBuffer(ctx, 64 * 8 * MOTION_FLOATS * 4)
-            vao = ctx.vertex_array(
+        self._bodies: dict[tuple[int, tuple[int, ...]], moderngl.VertexArray] = {}
+        self._buffers: list[moderngl.Buffer] = []
+        self._capacity = 0  # parts the textures hold
+        self._shapes: moderngl.Texture | None = None
+        self._motions: moderngl.Texture | None = None
+        self._uploaded: np.ndarray | None = None  # the shapes in the texture
+        self._reserve(64 * 24)
+
+    def _reserve(self, parts: int) -> tuple[moderngl.Texture, moderngl.Texture]:
+        """The shape and motion textures, for at least ``parts`` parts (made anew if smaller)."""
+        if self._shapes is not None and self._motions is not None and parts <= self._capacity:
+            return self._shapes, self._motions
+        self._release_textures()
+        rows = -(-max(parts, 2 * self._capacity) // PARTS_PER_ROW)
+        self._capacity = rows * PARTS_PER_ROW
+        ctx = self.ctx
+        self._shapes = ctx.texture((PARTS_PER_ROW * SHAPE_TEXELS, rows), 4, dtype="f4")
+        self._motions = ctx.texture((PARTS_PER_ROW * MOTION_TEXELS, rows), 4, dtype="f4")
+        for texture in (self._shapes, self._motions):
+            texture.filter = (moderngl.NEAREST, moderngl.NEAREST)
+        self._uploaded = None
+        return self._shapes, self._motions
+
+    def _vao(self, draw: BodyDraw) -> moderngl.VertexArray:
+        key = (draw.level, draw.meshes)
+        if key not in self._bodies:
+            mesh = body_mesh(self.meshes[draw.level], draw.meshes)
+            vertices = self.ctx.buffer(mesh.vertices.astype(np.float32).tobytes())
+            indices = self.ctx.buffer(mesh.indices.astype(np.int32).tobytes())
+            vao = self.ctx.vertex_array(
                 self.program,
-                [
-                    (vertices, "3f 1f 3f", "in_local", "in_t", "in_normal"),
-                    (
-                        shapes.buffer,
-                        "3f 3f 3f 3f 3f 3f 3f/i",
-                        "i_start",
-                        "i_end",
-                        "i_scale_start",
-                        "i_scale_end",
-                        "i_axis_x",
-                        "i_axis_z",
-                        "i_colour",
-                    ),
-                    (motions.buffer, "3f 4f/i", "i_origin", "i_orientation"),
-                ],  # fmt: skip
+                [(vertices, "3f 1f 3f 1f", "in_local", "in_t", "in_normal", "in_part")],
                 index_buffer=indices,
                 index_element_size=4,
             )
-            self._resources += [vertices, indices, shapes.buffer, motions.buffer]
-            self._shapes.append(shapes)
-            self._uploaded.append(None)
-            self._motions.append(motions)
-            self._vaos.append(vao)
+            self._buffers += [vertices, indices]
+            self._bodies[key] = vao
+        return self._bodies[key]
 
     def triangles(self, level: int) -> dict[str, int]:
         """Triangles of each unit mesh of a detail level, by ``MESH_KINDS``."""
@@ -155,38 +191,53 @@ class BodyPass:
         return {kind: len(mesh.indices) for kind, mesh in zip(MESH_KINDS, meshes, strict=True)}
 
     def draw(self, instances: BodyInstances, vp_bytes: bytes, eye: np.ndarray) -> None:
-        """Draw every part: one instanced draw per unit mesh and level that has parts.
+        """Draw every avatar: one instanced draw per detail level and set of parts.
 
-        The shapes are uploaded when they are other arrays than the last ones
-        drawn with that mesh and level, the motions every time.
+        The shapes are uploaded when they are another array than the last one
+        drawn, the motions every time.
 
         Args:
             instances: The parts (``footfall.viewer.body_parts.body_instances``).
             vp_bytes: The view-projection matrix, column-major float32 bytes.
             eye: Camera position, world frame, m (for the rim light).
         """
-        if len(instances.shapes) != len(self.levels):
+        levels = {draw.level for draw in instances.draws}
+        if levels and not (min(levels) >= 0 and max(levels) < len(self.levels)):
             raise ValueError(
-                f"instances: expected {len(self.levels)} detail levels, got {len(instances.shapes)}"
+                f"instances: expected detail levels 0 to {len(self.levels) - 1}, "
+                f"got {sorted(levels)}"
             )
-        if not instances.parts:
+        if not instances.draws:
             return
+        shapes, motions = self._reserve(len(instances.shapes))
+        if instances.shapes is not self._uploaded:
+            shapes.write(texture_rows(instances.shapes, SHAPE_TEXELS, self._capacity))
+            self._uploaded = instances.shapes
+        motions.write(texture_rows(instances.motions, MOTION_TEXELS, self._capacity))
+        shapes.use(0)
+        motions.use(1)
         _uniform(self.program, "view_projection").write(vp_bytes)
         _uniform(self.program, "eye").value = tuple(float(value) for value in eye)
-        shapes = [rows for level in instances.shapes for rows in level]
-        motions = [rows for level in instances.motions for rows in level]
-        for k, vao in enumerate(self._vaos):
-            if len(shapes[k]):
-                if shapes[k] is not self._uploaded[k]:
-                    self._shapes[k].upload(shapes[k])
-                    self._uploaded[k] = shapes[k]
-                self._motions[k].upload(motions[k])
-                vao.render(moderngl.TRIANGLES, instances=len(shapes[k]))
+        first, per_body = (
+            _uniform(self.program, "first_part"),
+            _uniform(self.program, "parts_per_body"),
+        )
+        for draw in instances.draws:
+            first.value = draw.first
+            per_body.value = len(draw.meshes)
+            self._vao(draw).render(moderngl.TRIANGLES, instances=draw.bodies)
+
+    def _release_textures(self) -> None:
+        for texture in (self._shapes, self._motions):
+            if texture is not None:
+                texture.release()
+        self._shapes = self._motions = None
 
     def release(self) -> None:
         """Free the GL objects made by this pass."""
-        for vao in self._vaos:
+        for vao in self._bodies.values():
             vao.release()
-        for resource in self._resources:
-            resource.release()
+        for buffer in self._buffers:
+            buffer.release()
+        self._release_textures()
         self.program.release()

@@ -496,7 +496,7 @@ class Renderer:
             levels = self.config.body_levels
             rows = body_instances(
                 scene, instances, colours, self._body_cache,
-                detail_levels(heights_px, levels), len(levels), self._skeleton_cache,
+                detail_levels(heights_px, levels), self._skeleton_cache,
             )  # fmt: skip
             self._body_pass.draw(rows, vp_bytes, camera.eye)
             parts = rows.parts
