@@ -60,10 +60,10 @@ def random_motions(count, seed):
 
 def part_textures(ctx, shapes, motions):
     """The pass's two textures holding these part rows."""
-    capacity = PARTS_PER_ROW * (-(-len(shapes) // PARTS_PER_ROW))
     textures = []
     for rows, texels in ((shapes, SHAPE_TEXELS), (motions, MOTION_TEXELS)):
-        data = texture_rows(np.asarray(rows, np.float32), texels, capacity)
+        data = texture_rows(np.asarray(rows, np.float32), texels)
+        assert data.shape == (-(-len(rows) // PARTS_PER_ROW), PARTS_PER_ROW * texels, 4)
         textures.append(ctx.texture(data.shape[1::-1], 4, data.tobytes(), dtype="f4"))
     return textures
 
@@ -156,6 +156,30 @@ def test_the_pass_draws_every_level_and_refuses_a_wrong_level(ctx):
     wrong = BodyInstances(row[None], turned, (BodyDraw(levels, (LIMB,), 0, 1),), 1)
     with pytest.raises(ValueError, match=r"^instances: expected detail levels 0 to 4, got \[5\]$"):
         body_pass.draw(wrong, b"", eye)
+    body_pass.release()
+    target.release()
+    assert ctx.error == "GL_NO_ERROR"
+
+
+def test_the_textures_grow_with_the_parts_and_take_the_shapes_again(ctx):
+    target = OffscreenTarget(ctx, 32, 32)
+    target.framebuffer.use()
+    body_pass = BodyPass(ctx, (0.3, -0.4, 0.8))
+    row = np.zeros(BODY_INSTANCE_FLOATS, np.float32)
+    row[SCALE_START], row[SCALE_END] = (0.3,) * 3, (0.3,) * 3
+    row[AXIS_X], row[AXIS_Z], row[18:21] = (1.0, 0.0, 0.0), (0.0, 0.0, 1.0), (0.9, 0.9, 0.9)
+    still = np.array([[0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]], np.float32)
+    vp, eye = np.eye(4, dtype=np.float32).tobytes(), np.array([0.0, 0.0, 5.0])
+    one = BodyInstances(row[None], still, (BodyDraw(0, (LIMB,), 0, 1),), 1)
+    crowd = 5000  # more parts than the textures first hold: they are made anew
+    far = np.repeat(still, crowd, axis=0)
+    far[:, 0] = 5.0  # out of view
+    many = BodyInstances(np.repeat(row[None], crowd, axis=0), far,
+                         (BodyDraw(0, (LIMB,), 0, crowd),), crowd)  # fmt: skip
+    for instances, lit in ((one, True), (many, False), (one, True)):
+        target.framebuffer.clear(0.0, 0.0, 0.0, 1.0)
+        body_pass.draw(instances, vp, eye)
+        assert (target.read()[16, 16] > 100).all() == lit
     body_pass.release()
     target.release()
     assert ctx.error == "GL_NO_ERROR"

@@ -112,15 +112,21 @@ def _uniform(program: moderngl.Program, name: str) -> moderngl.Uniform:
     return cast(moderngl.Uniform, program[name])
 
 
-def texture_rows(rows: np.ndarray, texels: int, capacity: int) -> np.ndarray:
+def texture_rows(rows: np.ndarray, texels: int) -> np.ndarray:
     """``(D, F)`` part rows laid out as texture data: ``PARTS_PER_ROW`` parts a row, float32.
 
     Returns:
-        ``(capacity // PARTS_PER_ROW, PARTS_PER_ROW * texels, 4)``, zero past the rows.
+        ``(ceil(D / PARTS_PER_ROW), PARTS_PER_ROW * texels, 4)``, zero past the rows.
     """
+    capacity = PARTS_PER_ROW * -(-len(rows) // PARTS_PER_ROW)
     out = np.zeros((capacity, texels * 4), np.float32)
     out[: len(rows), : rows.shape[1]] = rows
     return out.reshape(capacity // PARTS_PER_ROW, PARTS_PER_ROW * texels, 4)
+
+
+def _write(texture: moderngl.Texture, data: np.ndarray) -> None:
+    """Texture rows from ``texture_rows`` into the first rows of ``texture``."""
+    texture.write(data, viewport=(0, 0, data.shape[1], data.shape[0]))
 
 
 class BodyPass:
@@ -211,9 +217,9 @@ class BodyPass:
             return
         shapes, motions = self._reserve(len(instances.shapes))
         if instances.shapes is not self._uploaded:
-            shapes.write(texture_rows(instances.shapes, SHAPE_TEXELS, self._capacity))
+            _write(shapes, texture_rows(instances.shapes, SHAPE_TEXELS))
             self._uploaded = instances.shapes
-        motions.write(texture_rows(instances.motions, MOTION_TEXELS, self._capacity))
+        _write(motions, texture_rows(instances.motions, MOTION_TEXELS))
         shapes.use(0)
         motions.use(1)
         _uniform(self.program, "view_projection").write(vp_bytes)
