@@ -1,16 +1,18 @@
 """Unit meshes of the humanoid body and how a body part shapes one (no GL).
 
 The mesh body (``footfall.viewer.body_parts``) draws every part as one of
-five shared unit meshes, instanced: a ``limb`` (a capsule: a unit sphere cut
+five unit meshes (an avatar's one after the other in a ``body_mesh``, one
+instance of it per avatar): a ``limb`` (a capsule: a unit sphere cut
 at its equator into two hemispheres; coarse, its caps are mostly hidden in
 the joints), a ``round`` capsule (finer, for the torso), a ``head`` capsule
 (for head and hair, which stay round when small), a ``foot`` (heel to ball)
-and the ``toes`` (ball to tip). Each instance stretches its
-mesh into a part with a *shape*: two centres, a scale at each, and the part's
-axes, in the frame of the segment the part is attached to; the instance's
-*motion* (the segment's origin and orientation) then turns and moves it into
-the world. ``shaped_vertices`` is the vertex shader's arithmetic in numpy, the
-reference the tests check both the shapes and the shader against.
+and the ``toes`` (ball to tip). Each part stretches its unit
+mesh with a *shape*: two centres, a scale at each, and the part's axes, in the
+frame of the segment the part is attached to; the segment's *motion* (its
+origin and orientation) then turns and moves it into the world.
+``shaped_vertices`` is the vertex shader's arithmetic in numpy, the reference
+the tests check both the shapes and the shader against.
+``DETAIL_LEVELS`` gives the meshes' resolution by projected body height.
 
 Mesh frame: a vertex row is ``local (3), t (1), normal (3)``. For the capsules,
 ``local`` is a point of the unit sphere (z along the part's axis, the start

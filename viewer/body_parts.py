@@ -425,7 +425,6 @@ class _Layout:
     fixed: np.ndarray  # (P, BODY_INSTANCE_FLOATS) float32: shapes (segment frames), colours
     segments: np.ndarray  # (P,) segment of each part
     users: np.ndarray  # (P,) index of each part's avatar
-    meshes: np.ndarray  # (P,) mesh of each part
 
 
 @dataclass(frozen=True)
@@ -502,7 +501,6 @@ class BodyCache:
                 fixed=np.concatenate([body.fixed for body in bodies]),
                 segments=np.concatenate([body.parts.segments for body in bodies]),
                 users=np.repeat(np.arange(len(bodies)), [len(body.fixed) for body in bodies]),
-                meshes=np.concatenate([body.parts.meshes for body in bodies]),
             )
         return self._layout
 

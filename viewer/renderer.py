@@ -4,11 +4,11 @@ Built once per GL context; every frame only updates buffers in place and
 issues a handful of draws:
 
 1. the floor, one quad with a grid computed in the fragment shader;
-2. the bodies: by default the humanoid mesh body, every part of every avatar
-   in one instanced draw per unit mesh (limb, head and torso, foot, toes) and
-   level of detail (``footfall.viewer.body_pass``); or the debug view, every
-   segment in ONE instanced draw of a shared mesh (a low-poly capsule or a box
-   stretched between the segment's end points);
+2. the bodies: by default the humanoid mesh body, one instance per avatar in
+   one instanced draw per level of detail (and set of parts, when skeletons
+   differ in their segments: ``footfall.viewer.body_pass``); or the debug
+   view, every segment in ONE instanced draw of a shared mesh (a low-poly
+   capsule or a box stretched between the segment's end points);
 3. every ground marking of every avatar in one triangle batch (alpha blended);
 4. every label and HUD line in one instanced draw of textured quads, the
    strings cached in a ``footfall.viewer.text.TextAtlas``.
