@@ -332,7 +332,7 @@ def test_each_level_draws_the_figure_in_so_many_triangles():
         int(per_mesh @ [len(mesh.indices) for mesh in unit_meshes(level.detail)])
         for level in DETAIL_LEVELS
     ]
-    assert triangles == [372, 540, 776, 1488, 5568]
+    assert triangles == [416, 540, 776, 1488, 5568]
     boxes = len(capsule_mesh(6, 1).indices) * len(stick_figure_skeleton(1.75).segment_names)
     assert triangles[0] < boxes == 456  # the debug view's capsules (RendererConfig's defaults)
 

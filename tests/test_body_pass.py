@@ -127,7 +127,7 @@ def test_the_pass_draws_every_level_and_refuses_a_wrong_level(ctx):
     target.framebuffer.use()
     body_pass = BodyPass(ctx, (0.3, -0.4, 0.8))
     levels = len(DETAIL_LEVELS)
-    assert [body_pass.triangles(level)["limb"] for level in range(levels)] == [12, 20, 24, 48, 168]
+    assert [body_pass.triangles(level)["limb"] for level in range(levels)] == [16, 20, 24, 48, 168]
     row = np.zeros(BODY_INSTANCE_FLOATS, np.float32)
     row[START], row[END] = (0.0, 0.0, -0.2), (0.0, 0.0, 0.2)
     row[SCALE_START], row[SCALE_END] = (0.3,) * 3, (0.3,) * 3

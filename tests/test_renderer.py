@@ -395,3 +395,31 @@ def test_a_crowd_thins_its_overlays_and_names_the_nearest(ctx, target):
         RendererConfig(crowd_avatars=0)
     full.release()
     thin.release()
+
+
+@pytest.mark.parametrize("level", range(len(DETAIL_LEVELS) - 1))
+def test_each_detail_level_has_the_finest_levels_silhouette_at_its_largest(ctx, level):
+    """At the top of its range (in projected height) a level covers the finest one's pixels."""
+    size = 400
+    offscreen = OffscreenTarget(ctx, size, size)
+    scene = scene_of(["red"], [[0.0, 0.0]], time_s=0.35)
+    height_px = DETAIL_LEVELS[level + 1].min_height_px - 1.0
+    focal_px = 0.5 * size / np.tan(0.5 * Camera().fov_y_rad)
+    camera = Camera(target=(0.0, 0.0, 0.85), distance_m=focal_px * 1.75 / height_px,
+                    elevation_rad=0.2)  # fmt: skip
+    masks = []
+    for detail in (DETAIL_LEVELS[level].detail, DETAIL_LEVELS[-1].detail):
+        only = (replace(DETAIL_LEVELS[0], detail=detail),)
+        renderer = Renderer(ctx, RendererConfig(body_levels=only))
+        renderer.render(offscreen.framebuffer, None, camera, toggles=BARE)
+        floor = offscreen.read().astype(int)
+        report = renderer.render(offscreen.framebuffer, scene, camera, toggles=BARE)
+        assert report.parts == 20
+        masks.append(np.abs(offscreen.read().astype(int) - floor).max(axis=2) > 8)
+        renderer.release()
+    coarse, finest = masks
+    overlap = (coarse & finest).sum() / (coarse | finest).sum()
+    rows = np.flatnonzero(finest.any(axis=1))
+    assert abs((rows[-1] - rows[0] + 1) - 0.9 * height_px) < 0.15 * height_px  # the size asked
+    assert overlap > 0.88, overlap  # the levels before these were at 0.91-0.98
+    offscreen.release()

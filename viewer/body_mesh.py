@@ -118,7 +118,7 @@ class DetailLevel:
 
 
 DETAIL_LEVELS: tuple[DetailLevel, ...] = (
-    DetailLevel(0.0, BodyDetail(3, 1, 6, 1, 2, head_sides=6, head_rings=2, foot_rounding=1)),
+    DetailLevel(0.0, BodyDetail(4, 1, 6, 1, 2, head_sides=6, head_rings=2, foot_rounding=1)),
     DetailLevel(90.0, BodyDetail(5, 1, 8, 1, 3, head_sides=8, head_rings=2, foot_rounding=1)),
     DetailLevel(120.0, BodyDetail(6, 1, 8, 2, 3, head_sides=10, head_rings=2, foot_rounding=2)),
     DetailLevel(240.0, BodyDetail()),
@@ -128,7 +128,8 @@ DETAIL_LEVELS: tuple[DetailLevel, ...] = (
 number of triangles drawn then follows the screen area bodies cover rather than
 the number of avatars. Each level looks like the next finer one at its sizes;
 limbs and torso go coarse first (a limb a few pixels wide shows no sides, caps
-hide in the joints), the head keeps two rings per cap (with one it is a diamond)."""
+hide in the joints; with three sides it looks thin), the head keeps two rings
+per cap (with one it is a diamond)."""
 
 
 def detail_levels(heights_px: np.ndarray, levels: tuple[DetailLevel, ...]) -> np.ndarray:
