@@ -10,11 +10,13 @@ from footfall.state import AvatarState, FootState, SceneState, Skeleton, StepPla
 from footfall.viewer.body_mesh import (
     AXIS_X,
     AXIS_Z,
+    DETAIL_LEVELS,
     END,
     MESH_KINDS,
+    ORIENTATION,
+    ORIGIN,
     SCALE_END,
     SCALE_START,
-    START,
     shaped_vertices,
     unit_meshes,
 )
@@ -27,12 +29,13 @@ from footfall.viewer.body_parts import (
     ROUND,
     TOES,
     BodyCache,
+    BodyDraw,
     body_instances,
     body_parts,
     part_colours,
     segment_kind,
 )
-from footfall.viewer.geometry import rotate_vectors, segment_instances
+from footfall.viewer.geometry import capsule_mesh, rotate_vectors, segment_instances
 from footfall.viewer.synthetic import stick_figure_skeleton, synthetic_scene
 
 MODEL = build_model(1.75, 70.0)
@@ -63,12 +66,18 @@ def world_parts(scene):
     """Every part's world vertices and normals, by (user, segment name)."""
     colours = {user: skeleton.colour for user, skeleton in scene.skeletons.items()}
     instances = segment_instances(scene, colours)
-    rows = body_instances(scene, instances, colours).rows[0]
+    drawn = body_instances(scene, instances, colours)
     out = {}
-    for kind, mesh in enumerate(MESHES):
-        positions, normals = shaped_vertices(mesh, rows[kind][:, :18])
-        out[kind] = (positions, normals)
+    for kind, (shapes, motions) in rows_by_mesh(drawn).items():
+        out[kind] = shaped_vertices(MESHES[kind], shapes[:, :18], motions)
     return out
+
+
+def rows_by_mesh(drawn):
+    """The shape and motion rows of every part drawn with each mesh, in row order."""
+    meshes = np.concatenate([np.tile(draw.meshes, draw.bodies) for draw in drawn.draws])
+    return {kind: (drawn.shapes[meshes == kind], drawn.motions[meshes == kind])
+            for kind in range(len(MESH_KINDS))}  # fmt: skip
 
 
 @pytest.mark.parametrize("yaw_rad", [0.0, 0.7])
@@ -214,23 +223,63 @@ def synthetic(count=2, time_s=0.4):
     return scene, colours
 
 
-def test_instances_are_the_parts_turned_and_moved_with_their_segments():
+def test_instances_are_the_parts_with_the_motions_of_their_segments():
     scene, colours = synthetic()
     instances = segment_instances(scene, colours)
-    rows = body_instances(scene, instances, colours).rows[0]
-    assert [len(rows[kind]) for kind in range(len(MESH_KINDS))] == [22, 10, 4, 4]  # hair: round
+    by_mesh = rows_by_mesh(body_instances(scene, instances, colours))
+    shapes, motions = ({kind: rows[k] for kind, rows in by_mesh.items()} for k in (0, 1))
+    assert [len(shapes[kind]) for kind in range(len(MESH_KINDS))] == [22, 6, 4, 4, 4]  # head, hair
+    assert [len(motions[kind]) for kind in motions] == [len(shapes[kind]) for kind in shapes]
     user = "user01"
     avatar, parts = scene.avatars[user], body_parts(scene.skeletons[user])
     thigh = 11
-    expected = parts.shapes[own_part(parts, thigh)]
     limbs = parts.segments[parts.meshes == LIMB].tolist()
-    mine = rows[LIMB][len(limbs) + limbs.index(thigh)]  # user01's rows come after user00's
+    mine = len(limbs) + limbs.index(thigh)  # user01's rows come after user00's
+    assert np.allclose(shapes[LIMB][mine, :18], parts.shapes[own_part(parts, thigh)])
+    assert np.allclose(
+        shapes[LIMB][mine, 18:21], part_colours(parts, colours[user])[own_part(parts, thigh)]
+    )
     origin, rotation = avatar.segment_positions[thigh], avatar.segment_orientations[thigh]
-    assert np.allclose(mine[START], origin + rotate_vectors(rotation, expected[START]), atol=1e-5)
-    assert np.allclose(mine[END], origin + rotate_vectors(rotation, expected[END]), atol=1e-5)
-    assert np.allclose(mine[AXIS_Z], rotate_vectors(rotation, expected[AXIS_Z]), atol=1e-6)
-    assert np.allclose(mine[SCALE_START], expected[SCALE_START])
-    assert np.allclose(mine[18:21], part_colours(parts, colours[user])[own_part(parts, thigh)])
+    assert np.allclose(motions[LIMB][mine, ORIGIN], origin, atol=1e-6)
+    assert np.allclose(motions[LIMB][mine, ORIENTATION], rotation, atol=1e-6)
+    world, _ = shaped_vertices(MESHES[LIMB], shapes[LIMB][mine, :18], motions[LIMB][mine])
+    local, _ = shaped_vertices(MESHES[LIMB], shapes[LIMB][mine, :18])
+    assert np.allclose(world[0], origin + rotate_vectors(rotation[None], local[0]), atol=1e-5)
+
+
+def test_the_draw_order_is_kept_while_avatars_segments_and_levels_stay():
+    scene, colours = synthetic(3)
+    cache = BodyCache()
+    levels = np.array([1, 0, 1])
+    first = body_instances(scene, segment_instances(scene, colours), colours, cache, levels)
+    meshes = tuple(body_parts(scene.skeletons["user00"]).meshes.tolist())
+    assert first.draws == (BodyDraw(0, meshes, 0, 1), BodyDraw(1, meshes, 20, 2))  # by level
+    assert first.parts == len(first.shapes) == 60
+    user01 = body_parts(scene.skeletons["user01"]).shapes
+    assert np.allclose(first.shapes[0:20, :18], user01)  # the level 0 avatar first
+    later = synthetic_scene(3, 0.9)  # the same skeletons' avatars, moved on
+    instances = segment_instances(later, colours)
+    again = body_instances(later, instances, colours, cache, levels)
+    assert again.shapes is first.shapes and again.draws is first.draws
+    assert not np.allclose(first.motions, again.motions)
+    moved = body_instances(later, instances, colours, cache, np.array([1, 1, 0]))
+    assert moved.shapes is not again.shapes
+    assert moved.draws == (BodyDraw(0, meshes, 0, 1), BodyDraw(1, meshes, 20, 2))
+    user02 = body_parts(later.skeletons["user02"]).shapes
+    assert np.allclose(moved.shapes[0:20, :18], user02)
+
+
+def test_avatars_of_other_parts_get_a_draw_of_their_own():
+    scene, colours = synthetic(3)
+    footfall = standing_scene(user="ada")
+    mixed = SceneState(0.0, 0, {**scene.avatars, **footfall.avatars},
+                       {**scene.skeletons, **footfall.skeletons})  # fmt: skip
+    colours = {**colours, "ada": (0.2, 0.45, 0.9)}
+    drawn = body_instances(mixed, segment_instances(mixed, colours), colours)
+    synthetic_meshes = tuple(body_parts(scene.skeletons["user00"]).meshes.tolist())
+    footfall_meshes = tuple(body_parts(SKELETON).meshes.tolist())
+    assert [(draw.meshes, draw.first, draw.bodies) for draw in drawn.draws] == [
+        (footfall_meshes, 0, 1), (synthetic_meshes, len(footfall_meshes), 3)]  # fmt: skip
 
 
 def test_levels_split_the_avatars_and_broken_segments_lose_their_part():
@@ -242,12 +291,15 @@ def test_levels_split_the_avatars_and_broken_segments_lose_their_part():
         scene, avatars={**scene.avatars, "user01": replace(avatar, segment_positions=positions)}
     )
     instances = segment_instances(broken, colours)
-    rows = body_instances(broken, instances, colours, None, np.array([0, 2, 0]), 3).rows
-    assert [sum(len(r) for r in level) for level in rows] == [40, 0, 18]
-    assert len(rows[2][ROUND]) == 3  # pelvis, abdomen, chest: no head, no hair
-    assert all(np.isfinite(r).all() for level in rows for r in level)
+    drawn = body_instances(broken, instances, colours, None, np.array([0, 2, 0]))
+    meshes = tuple(body_parts(scene.skeletons["user01"]).meshes.tolist())
+    assert drawn.draws == (BodyDraw(0, meshes, 0, 2), BodyDraw(2, meshes, 40, 1))
+    assert drawn.parts == 58 and len(drawn.shapes) == 60
+    empty = ~drawn.shapes.any(axis=1)
+    assert np.flatnonzero(empty).tolist() == [44, 45]  # user01's head and hair: no area
+    assert np.isfinite(drawn.shapes).all() and np.isfinite(drawn.motions).all()
     with pytest.raises(ValueError, match=r"^levels: expected \(3,\), got \(2,\)$"):
-        body_instances(broken, instances, colours, None, np.array([0, 1]), 3)
+        body_instances(broken, instances, colours, None, np.array([0, 1]))
 
 
 def test_the_cache_keeps_parts_until_a_skeleton_or_colour_changes():
@@ -270,3 +322,38 @@ def test_the_cache_keeps_parts_until_a_skeleton_or_colour_changes():
     alone = SceneState(0.0, 0, {"user00": grown.avatars["user00"]}, {"user00": taller})
     body_instances(alone, segment_instances(alone, colours), colours, cache)
     assert list(cache.bodies) == ["user00"]
+
+
+def test_each_level_draws_the_figure_in_so_many_triangles():
+    parts = body_parts(stick_figure_skeleton(1.75))
+    per_mesh = np.bincount(parts.meshes, minlength=len(MESH_KINDS))
+    assert per_mesh.tolist() == [11, 3, 2, 2, 2]  # limbs, torso, head and hair, feet, toes
+    triangles = [
+        int(per_mesh @ [len(mesh.indices) for mesh in unit_meshes(level.detail)])
+        for level in DETAIL_LEVELS
+    ]
+    assert triangles == [416, 540, 776, 1488, 5568]
+    boxes = len(capsule_mesh(6, 1).indices) * len(stick_figure_skeleton(1.75).segment_names)
+    assert triangles[0] < boxes == 456  # the debug view's capsules (RendererConfig's defaults)
+
+
+def test_the_skeleton_cache_of_the_segments_vouches_for_unchanged_arrays():
+    scene, colours = synthetic()
+    cache, skeletons = BodyCache(), {}
+    body_instances(scene, segment_instances(scene, colours, skeletons), colours, cache,
+                   skeletons=skeletons)  # fmt: skip
+    first = dict(cache.bodies)
+    again = synthetic_scene(2, 0.4)  # equal skeletons, new objects
+    assert again.skeletons["user00"] is not scene.skeletons["user00"]
+    body_instances(again, segment_instances(again, colours, skeletons), colours, cache,
+                   skeletons=skeletons)  # fmt: skip
+    assert cache.bodies == first
+    skeleton = again.skeletons["user00"]
+    names = ("root", *skeleton.segment_names[1:])  # the pelvis renamed: other parts
+    other = replace(skeleton, segment_names=names)
+    renamed = replace(again, skeletons={**again.skeletons, "user00": other})
+    body_instances(renamed, segment_instances(renamed, colours, skeletons), colours, cache,
+                   skeletons=skeletons)  # fmt: skip
+    assert cache.bodies["user00"] is not first["user00"]
+    assert cache.bodies["user01"] is first["user01"]
+    assert cache.bodies["user00"].parts.meshes[0] == LIMB  # "root" is a round limb

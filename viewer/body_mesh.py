@@ -1,13 +1,18 @@
 """Unit meshes of the humanoid body and how a body part shapes one (no GL).
 
 The mesh body (``footfall.viewer.body_parts``) draws every part as one of
-four shared unit meshes, instanced: a ``limb`` (a capsule: a unit sphere cut
+five unit meshes (an avatar's one after the other in a ``body_mesh``, one
+instance of it per avatar): a ``limb`` (a capsule: a unit sphere cut
 at its equator into two hemispheres; coarse, its caps are mostly hidden in
-the joints), a ``round`` capsule (finer, for head and torso), a ``foot``
-(heel to ball) and the ``toes`` (ball to tip). Each instance stretches its
-mesh into a part with a *shape*: two centres, a scale at each, and the part's
-axes. ``shaped_vertices`` is the vertex shader's arithmetic in numpy, the
-reference the tests check both the shapes and the shader against.
+the joints), a ``round`` capsule (finer, for the torso), a ``head`` capsule
+(for head and hair, which stay round when small), a ``foot`` (heel to ball)
+and the ``toes`` (ball to tip). Each part stretches its unit
+mesh with a *shape*: two centres, a scale at each, and the part's axes, in the
+frame of the segment the part is attached to; the segment's *motion* (its
+origin and orientation) then turns and moves it into the world.
+``shaped_vertices`` is the vertex shader's arithmetic in numpy, the reference
+the tests check both the shapes and the shader against.
+``DETAIL_LEVELS`` gives the meshes' resolution by projected body height.
 
 Mesh frame: a vertex row is ``local (3), t (1), normal (3)``. For the capsules,
 ``local`` is a point of the unit sphere (z along the part's axis, the start
@@ -17,8 +22,7 @@ the tip of the toes), with a short rounded overlap past the joint between
 them, y to the left, z up from the sole (z = 0); every vertex has ``t = 0``.
 Triangles are counter-clockwise seen from outside.
 
-Shape (a row of ``SHAPE_FLOATS``, m, in one frame: a segment's for
-``body_parts``, the world's once ``body_parts.body_instances`` has placed it):
+Shape (a row of ``SHAPE_FLOATS``, m, in its segment's frame):
 ``start`` (3) and ``end`` (3) centres, ``scale_start`` (3) and ``scale_end``
 (3) along the part's axes, ``axis_x`` (3) and ``axis_z`` (3) unit and
 perpendicular (``axis_y = axis_z x axis_x``). A vertex lands at
@@ -26,6 +30,11 @@ perpendicular (``axis_y = axis_z x axis_x``). A vertex lands at
 normal is ``axes @ (normal / scale)``, the inverse transpose of that scaling,
 and on the seam of a tapered limb (``local.z == 0``) it leans along the axis by
 the taper's slope. ``end - start`` runs along ``axis_z``.
+
+Motion (a row of ``MOTION_FLOATS``): the segment's ``origin`` (3), world
+frame, m, and ``orientation`` (4), a unit quaternion ``(w, x, y, z)`` from the
+segment frame to the world frame. A vertex of the segment frame lands at
+``origin + orientation * vertex`` and its normal turns with the orientation.
 """
 
 from __future__ import annotations
@@ -34,14 +43,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from footfall.viewer.geometry import Mesh, capsule_mesh
+from footfall.viewer.geometry import Mesh, capsule_mesh, rotate_vectors
 
-MESH_KINDS: tuple[str, ...] = ("limb", "round", "foot", "toes")
-"""The unit meshes, in the order of ``BodyInstances.rows``."""
+MESH_KINDS: tuple[str, ...] = ("limb", "round", "head", "foot", "toes")
+"""The unit meshes, in the order of ``BodyInstances.shapes``."""
 SHAPE_FLOATS = 18
 """Floats of a shape: start (3), end (3), scale_start (3), scale_end (3), axis_x (3), axis_z (3)."""
 START, END, SCALE_START, SCALE_END, AXIS_X, AXIS_Z = (slice(k, k + 3) for k in range(0, 18, 3))
 """Column slices of a shape row."""
+MOTION_FLOATS = 7
+"""Floats of a motion: origin (3), orientation (4, a unit quaternion ``w, x, y, z``)."""
+ORIGIN, ORIENTATION = slice(0, 3), slice(3, 7)
+"""Column slices of a motion row."""
 
 FOOT_BALL_HEIGHT = 0.42
 """Height of the foot mesh's top at the ball (x = 1), in units of its height scale."""
@@ -58,9 +71,13 @@ class BodyDetail:
     Attributes:
         limb_sides: Vertices around a limb capsule (>= 3).
         limb_rings: Latitude rings per limb cap, pole excluded (>= 1).
-        round_sides: Vertices around a head or torso capsule (>= 3).
-        round_rings: Latitude rings per head or torso cap (>= 1).
+        round_sides: Vertices around a torso capsule (>= 3).
+        round_rings: Latitude rings per torso cap (>= 1).
         around: Segments of a foot's or toes' cross-section arch (>= 2).
+        head_sides: Vertices around the head and hair capsule (>= 3).
+        head_rings: Latitude rings per head or hair cap (>= 1).
+        foot_rounding: Cross-sections in each rounded end of a foot or toes
+            (>= 1); None: ``max(2, around // 2)``.
     """
 
     limb_sides: int = 6
@@ -68,15 +85,23 @@ class BodyDetail:
     round_sides: int = 12
     round_rings: int = 3
     around: int = 4
+    head_sides: int = 12
+    head_rings: int = 3
+    foot_rounding: int | None = None
 
     def __post_init__(self) -> None:
-        if min(self.limb_sides, self.round_sides) < 3 or min(self.limb_rings, self.round_rings) < 1:
+        sides = (self.limb_sides, self.round_sides, self.head_sides)
+        rings = (self.limb_rings, self.round_rings, self.head_rings)
+        if min(sides) < 3 or min(rings) < 1:
             raise ValueError(
                 f"sides, rings: expected >= 3 and >= 1, got limb {self.limb_sides}, "
-                f"{self.limb_rings} and round {self.round_sides}, {self.round_rings}"
+                f"{self.limb_rings}, round {self.round_sides}, {self.round_rings} and head "
+                f"{self.head_sides}, {self.head_rings}"
             )
         if self.around < 2:
             raise ValueError(f"around: expected >= 2, got {self.around}")
+        if self.foot_rounding is not None and self.foot_rounding < 1:
+            raise ValueError(f"foot_rounding: expected >= 1 or None, got {self.foot_rounding}")
 
 
 @dataclass(frozen=True)
@@ -93,21 +118,26 @@ class DetailLevel:
 
 
 DETAIL_LEVELS: tuple[DetailLevel, ...] = (
-    DetailLevel(0.0, BodyDetail(4, 1, 6, 2, 2)),
-    DetailLevel(90.0, BodyDetail(6, 1, 8, 2, 3)),
-    DetailLevel(120.0, BodyDetail()),
-    DetailLevel(360.0, BodyDetail(14, 3, 20, 6, 10)),
+    DetailLevel(0.0, BodyDetail(4, 1, 6, 1, 2, head_sides=6, head_rings=2, foot_rounding=1)),
+    DetailLevel(90.0, BodyDetail(5, 1, 8, 1, 3, head_sides=8, head_rings=2, foot_rounding=1)),
+    DetailLevel(120.0, BodyDetail(6, 1, 8, 2, 3, head_sides=10, head_rings=2, foot_rounding=2)),
+    DetailLevel(240.0, BodyDetail()),
+    DetailLevel(360.0, BodyDetail(14, 3, 20, 6, 10, head_sides=20, head_rings=6)),
 )
 """Coarse meshes for small bodies, finer ones for bodies large on screen: the
 number of triangles drawn then follows the screen area bodies cover rather than
-the number of avatars."""
+the number of avatars. Each level looks like the next finer one at its sizes;
+limbs and torso go coarse first (a limb a few pixels wide shows no sides, caps
+hide in the joints; with three sides it looks thin), the head keeps two rings
+per cap (with one it is a diamond)."""
 
 
 def detail_levels(heights_px: np.ndarray, levels: tuple[DetailLevel, ...]) -> np.ndarray:
     """``(N,)`` index in ``levels`` (by increasing ``min_height_px``, from 0) of each height, px."""
-    thresholds = np.array([level.min_height_px for level in levels])
-    heights = np.nan_to_num(np.asarray(heights_px, float), nan=0.0)
-    return np.clip(np.searchsorted(thresholds, heights, side="right") - 1, 0, len(levels) - 1)
+    thresholds = [level.min_height_px for level in levels]
+    heights = np.asarray(heights_px, float)
+    heights = np.where(heights > 0.0, heights, 0.0)  # NaN and negative heights: the coarsest
+    return np.maximum(np.searchsorted(thresholds, heights, side="right") - 1, 0)
 
 
 def _loft(
@@ -191,6 +221,7 @@ def _rounded_loft(
     profile: tuple[np.ndarray, np.ndarray, np.ndarray],
     ends: tuple[tuple[float, float], tuple[float, float]],
     around: int,
+    rounding: int | None = None,
 ) -> Mesh:
     """A loft whose cross-sections shrink toward a pole at each end.
 
@@ -203,14 +234,16 @@ def _rounded_loft(
         around: Segments of each cross-section's arch; the number of stations
             grows with it (each rounding gets ``max(2, around // 2)``, denser
             toward the pole, and the part between them ``max(1, around // 2)``).
+        rounding: Stations of each rounding instead (>= 1).
     """
     control_x, control_width, control_top = profile
     (back_radius, back_z), (front_radius, front_z) = ends
     back, front = float(control_x[0]), float(control_x[-1])
-    rounding = (np.arange(1, max(2, around // 2) + 1) / max(2, around // 2)) ** 2
+    stations = max(2, around // 2) if rounding is None else rounding
+    shrink = (np.arange(1, stations + 1) / stations) ** 2
     middle = np.linspace(back + back_radius, front - front_radius, max(1, around // 2) + 2)
     x = np.unique(
-        np.concatenate((back + back_radius * rounding, middle, front - front_radius * rounding))
+        np.concatenate((back + back_radius * shrink, middle, front - front_radius * shrink))
     )
     half_width = np.interp(x, control_x, control_width)
     top = np.interp(x, control_x, control_top)
@@ -228,7 +261,7 @@ def _rounded_loft(
     )
 
 
-def foot_mesh(around: int = 5) -> Mesh:
+def foot_mesh(around: int = 5, rounding: int | None = None) -> Mesh:
     """The foot from the back of the heel (x = 0) to the ball (x = 1), sole at z = 0.
 
     A shoe-like solid: the heel rounded in plan and at its lower back edge, the
@@ -239,6 +272,7 @@ def foot_mesh(around: int = 5) -> Mesh:
 
     Args:
         around: Segments of each cross-section's arch (>= 2).
+        rounding: Cross-sections of each rounded end (>= 1); None: ``max(2, around // 2)``.
     """
     if around < 2:
         raise ValueError(f"around: expected >= 2, got {around}")
@@ -247,10 +281,10 @@ def foot_mesh(around: int = 5) -> Mesh:
         np.array([0.62, 0.66, 0.74, 0.96, 1.0, 1.0]),
         np.array([0.72, 0.93, 0.98, 0.7, FOOT_BALL_HEIGHT, 0.4]),
     )
-    return _rounded_loft(profile, ((0.12, 0.3), (0.12, 0.2)), around)
+    return _rounded_loft(profile, ((0.12, 0.3), (0.12, 0.2)), around, rounding)
 
 
-def toes_mesh(around: int = 5) -> Mesh:
+def toes_mesh(around: int = 5, rounding: int | None = None) -> Mesh:
     """The toes from the ball (x = 0) to the tip (x = 1), sole at z = 0.
 
     Half-width 1 and height 1 at the ball (the foot mesh's ball, in its
@@ -260,6 +294,7 @@ def toes_mesh(around: int = 5) -> Mesh:
 
     Args:
         around: Segments of each cross-section's arch (>= 2).
+        rounding: Cross-sections of each rounded end (>= 1); None: ``max(2, around // 2)``.
     """
     if around < 2:
         raise ValueError(f"around: expected >= 2, got {around}")
@@ -268,7 +303,7 @@ def toes_mesh(around: int = 5) -> Mesh:
         np.array([1.0, 1.0, 0.9, 0.78]),
         np.array([1.0, 1.0, 0.84, 0.62]),
     )
-    return _rounded_loft(profile, ((0.1, 0.4), (0.5, 0.3)), around)
+    return _rounded_loft(profile, ((0.1, 0.4), (0.5, 0.3)), around, rounding)
 
 
 def unit_meshes(detail: BodyDetail | None = None) -> tuple[Mesh, ...]:
@@ -277,24 +312,58 @@ def unit_meshes(detail: BodyDetail | None = None) -> tuple[Mesh, ...]:
     return (
         capsule_mesh(detail.limb_sides, detail.limb_rings),
         capsule_mesh(detail.round_sides, detail.round_rings),
-        foot_mesh(detail.around),
-        toes_mesh(detail.around),
+        capsule_mesh(detail.head_sides, detail.head_rings),
+        foot_mesh(detail.around, detail.foot_rounding),
+        toes_mesh(detail.around, detail.foot_rounding),
     )
 
 
-def shaped_vertices(mesh: Mesh, shapes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Where the vertex shader puts a mesh's vertices for each shape, in the segment frame.
+def body_mesh(meshes: tuple[Mesh, ...], parts: tuple[int, ...]) -> Mesh:
+    """The unit meshes of a body's parts one after the other, each vertex tagged with its part.
+
+    Args:
+        meshes: The unit meshes, by ``MESH_KINDS``.
+        parts: Mesh of each part, in part order.
+
+    Returns:
+        ``(V, 8)`` vertices: the unit mesh's row (``local``, ``t``, ``normal``)
+        and the part's index; the triangles of every part.
+    """
+    rows, triangles, first = [], [], 0
+    for part, kind in enumerate(parts):
+        mesh = meshes[kind]
+        rows.append(np.column_stack((mesh.vertices, np.full(len(mesh.vertices), float(part)))))
+        triangles.append(mesh.indices + first)
+        first += len(mesh.vertices)
+    if not rows:
+        return Mesh(np.zeros((0, 8), np.float32), np.zeros((0, 3), np.int32))
+    return Mesh(np.concatenate(rows).astype(np.float32), np.concatenate(triangles).astype(np.int32))
+
+
+def shaped_vertices(
+    mesh: Mesh, shapes: np.ndarray, motions: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where the vertex shader puts a mesh's vertices for each shape and motion.
 
     Args:
         mesh: A unit mesh (``MESH_KINDS``).
         shapes: ``(P, SHAPE_FLOATS)`` shapes (the module docstring's layout), m.
+        motions: ``(P, MOTION_FLOATS)`` motions of their segments; None: the
+            vertices stay in the segment frames.
 
     Returns:
-        ``(P, V, 3)`` positions, m, and ``(P, V, 3)`` unit normals, segment frame.
+        ``(P, V, 3)`` positions, m, and ``(P, V, 3)`` unit normals, world frame
+        (segment frame without ``motions``).
     """
     shapes = np.atleast_2d(np.asarray(shapes, float))
     if shapes.shape[1] != SHAPE_FLOATS:
         raise ValueError(f"shapes: expected (P, {SHAPE_FLOATS}), got {shapes.shape}")
+    if motions is not None:
+        motions = np.atleast_2d(np.asarray(motions, float))
+        if motions.shape != (len(shapes), MOTION_FLOATS):
+            raise ValueError(
+                f"motions: expected ({len(shapes)}, {MOTION_FLOATS}), got {motions.shape}"
+            )
     local = mesh.vertices[:, 0:3].astype(float)
     t = mesh.vertices[:, 3:4].astype(float)
     normal = mesh.vertices[:, 4:7].astype(float)
@@ -313,4 +382,8 @@ def shaped_vertices(mesh: Mesh, shapes: np.ndarray) -> tuple[np.ndarray, np.ndar
     shaped[:, :, 2] += np.where(seam, lean, 0.0)
     normals = np.einsum("pij,pvj->pvi", axes, shaped)
     normals /= np.linalg.norm(normals, axis=2, keepdims=True)
+    if motions is not None:
+        orientation = motions[:, None, ORIENTATION]
+        positions = motions[:, None, ORIGIN] + rotate_vectors(orientation, positions)
+        normals = rotate_vectors(orientation, normals)
     return positions, normals

@@ -22,9 +22,10 @@ segments (pelvis-abdomen-thorax, clavicle-upper arm-forearm, thigh-shank) are
 taken to start at their parent's distal end, and the sole to lie at the height
 of the foot's distal end (the ball), as in Footfall's skeletons.
 
-``body_instances`` places every part of every avatar of a scene, one row per
-part (its shape turned and moved with its segment into the world frame), split
-by mesh kind and detail level for one instanced draw each.
+``body_instances`` lists every part of every avatar of a scene, one row per
+part (its shape in its segment's frame) and the motion of its segment (the
+vertex shader turns and moves the shape with it), avatars sorted by detail
+level and set of parts: one instanced draw, one instance per avatar, for each.
 """
 
 from __future__ import annotations
@@ -41,17 +42,22 @@ from footfall.viewer.body_mesh import (
     END,
     FOOT_BALL_HEIGHT,
     MESH_KINDS,
+    MOTION_FLOATS,
+    ORIENTATION,
+    ORIGIN,
     SCALE_END,
     SCALE_START,
     SHAPE_FLOATS,
     START,
 )
-from footfall.viewer.geometry import SegmentInstances
+from footfall.viewer.geometry import SegmentInstances, SkeletonCache
 
 BODIES: tuple[str, str] = ("mesh", "boxes")
 """How the viewer draws avatars: this module's mesh body, or the debug view (every
 segment a capsule or box, ``footfall.viewer.geometry``)."""
-LIMB, ROUND, FOOT, TOES = (MESH_KINDS.index(kind) for kind in ("limb", "round", "foot", "toes"))
+LIMB, ROUND, HEAD_MESH, FOOT, TOES = (
+    MESH_KINDS.index(kind) for kind in ("limb", "round", "head", "foot", "toes")
+)
 BODY_INSTANCE_FLOATS = SHAPE_FLOATS + 3
 """Floats per part instance: shape in the world frame (18), colour (3)."""
 
@@ -265,11 +271,11 @@ def body_parts(skeleton: Skeleton) -> BodyParts:
             middle = centre * axis_z + forward * axis_x
             shape = _shape(middle, middle, (depth, width, below), (depth, width, above),
                            axis_x, axis_z)  # fmt: skip
-            mesh = ROUND
+            mesh = HEAD_MESH
             back, lift, grow = (length * f for f in HAIR)
             hair = middle + lift * axis_z - back * axis_x
             size = (depth + grow, width + grow, above + grow)
-            extra = (_shape(hair, hair, size, size, axis_x, axis_z), ROUND, "hair")
+            extra = (_shape(hair, hair, size, size, axis_x, axis_z), HEAD_MESH, "hair")
         elif kind == "hand":
             wrist_width, wrist_thickness, width, thickness, tip = (length * f for f in HAND)
             axis_x = _cross_axis(axis_z)
@@ -328,28 +334,56 @@ def part_colours(parts: BodyParts, colour: tuple[float, float, float]) -> np.nda
 
 
 @dataclass(frozen=True)
-class BodyInstances:
-    """Every part of every avatar of a scene, ready to upload.
+class BodyDraw:
+    """One instanced draw of the mesh body: avatars of one detail level and one set of parts.
 
     Attributes:
-        rows: ``rows[level][mesh]``: per detail level, one
-            ``(P, BODY_INSTANCE_FLOATS)`` float32 array per mesh of
-            ``MESH_KINDS``: the part's shape in the world frame (18, m:
-            ``footfall.viewer.body_mesh``), RGB (3).
+        level: The detail level.
+        meshes: Mesh (index in ``MESH_KINDS``) of each part of such an avatar,
+            in part order: the parts of every avatar drawn here.
+        first: The first avatar's first row in ``BodyInstances.shapes``.
+        bodies: Avatars drawn (one instance each; their rows follow one another).
     """
 
-    rows: tuple[tuple[np.ndarray, ...], ...]
-
-    @property
-    def parts(self) -> int:
-        """Parts in all."""
-        return sum(len(rows) for level in self.rows for rows in level)
+    level: int
+    meshes: tuple[int, ...]
+    first: int
+    bodies: int
 
 
-def empty_body_instances(levels: int = 1) -> BodyInstances:
-    """No parts, at ``levels`` detail levels."""
-    empty = np.zeros((0, BODY_INSTANCE_FLOATS), np.float32)
-    return BodyInstances(tuple(tuple(empty for _ in MESH_KINDS) for _ in range(levels)))
+@dataclass(frozen=True)
+class BodyInstances:
+    """Every part of every avatar of a scene, ready to upload, and the draws that show them.
+
+    Attributes:
+        shapes: ``(D, BODY_INSTANCE_FLOATS)`` float32, every part of every
+            avatar in draw order (``draws``): its shape in its segment's frame
+            (18, m: ``footfall.viewer.body_mesh``), RGB (3); a part not drawn
+            (its segment dropped, or its shape not finite) has a zero shape,
+            all its vertices in one point. The same array object from frame to
+            frame while the avatars drawn, their skeletons, colours and levels
+            stay, so that a pass uploads it only then.
+        motions: ``(D, MOTION_FLOATS)`` float32, the motion of each part's
+            segment (``footfall.viewer.body_mesh``): origin, world frame, m,
+            and orientation.
+        draws: The draws, in row order.
+        parts: Parts drawn (rows of a zero shape left out).
+    """
+
+    shapes: np.ndarray
+    motions: np.ndarray
+    draws: tuple[BodyDraw, ...]
+    parts: int
+
+
+def empty_body_instances() -> BodyInstances:
+    """No parts."""
+    return BodyInstances(
+        np.zeros((0, BODY_INSTANCE_FLOATS), np.float32),
+        np.zeros((0, MOTION_FLOATS), np.float32),
+        (),
+        0,
+    )
 
 
 @dataclass(frozen=True)
@@ -359,15 +393,22 @@ class _UserBody:
     parts: BodyParts
     fixed: np.ndarray  # (P, SHAPE_FLOATS + 3) float32: shape and colour
     key: bytes  # _arrays_key of the skeleton
+    arrays: object  # the skeleton's entry in the SkeletonCache of segment_instances, or None
 
 
-def _draws_alike(body: _UserBody, skeleton: Skeleton) -> bool:
-    """Whether ``skeleton`` makes the parts of ``body`` (its skeleton, or one with equal arrays)."""
+def _draws_alike(body: _UserBody, skeleton: Skeleton, arrays: object) -> bool:
+    """Whether ``skeleton`` makes the parts of ``body`` (its skeleton, or one with equal arrays).
+
+    ``arrays`` is the skeleton's entry in the ``SkeletonCache`` that made this
+    frame's segment instances: while it is the entry the body was made with,
+    the skeleton's offsets and radii are those of the body's (that cache
+    checked them), and only names and parents are left to compare.
+    """
     cached = body.skeleton
     return cached is skeleton or (
-        body.key == _arrays_key(skeleton)
+        ((arrays is not None and arrays is body.arrays) or body.key == _arrays_key(skeleton))
         and cached.segment_names == skeleton.segment_names
-        and tuple(cached.parents) == tuple(skeleton.parents)
+        and cached.parents == skeleton.parents
     )
 
 
@@ -384,7 +425,58 @@ class _Layout:
     fixed: np.ndarray  # (P, BODY_INSTANCE_FLOATS) float32: shapes (segment frames), colours
     segments: np.ndarray  # (P,) segment of each part
     users: np.ndarray  # (P,) index of each part's avatar
-    meshes: np.ndarray  # (P,) mesh of each part
+
+
+@dataclass(frozen=True)
+class _Placement:
+    """The parts of a frame in draw order, and the segment row each one moves with."""
+
+    layout: _Layout
+    key: tuple[object, ...]  # segment rows (users' counts, segments) and levels
+    rows: np.ndarray  # (D,) row of ``SegmentInstances`` of each part, in draw order; -1: none
+    shapes: np.ndarray  # BodyInstances.shapes
+    draws: tuple[BodyDraw, ...]
+    parts: int  # parts drawn
+
+
+def _placement(
+    layout: _Layout, bodies: list[_UserBody], instances: SegmentInstances, levels: np.ndarray
+) -> _Placement:
+    """The parts of ``layout`` that ``instances`` draws, avatars sorted by level and part set."""
+    stride = int(instances.segments.max()) + 1
+    row_key = np.repeat(np.arange(len(instances.counts)), instances.counts) * stride
+    row_key += instances.segments
+    part_key = layout.users * stride + layout.segments
+    row = np.minimum(np.searchsorted(row_key, part_key), len(row_key) - 1)
+    drawn = (row_key[row] == part_key) & np.isfinite(layout.fixed).all(axis=1)
+    sets: dict[bytes, int] = {}
+    kinds = [sets.setdefault(body.parts.meshes.tobytes(), len(sets)) for body in bodies]
+    avatar_order = np.lexsort((np.asarray(kinds), levels))  # by level, part set, user order
+    firsts = np.concatenate(([0], np.cumsum([len(body.fixed) for body in bodies])))
+    order = np.concatenate([np.arange(firsts[u], firsts[u + 1]) for u in avatar_order])
+    draws: list[BodyDraw] = []
+    first = 0
+    for u in avatar_order:
+        meshes = tuple(int(mesh) for mesh in bodies[u].parts.meshes)
+        last = draws[-1] if draws else None
+        if last is not None and last.level == int(levels[u]) and last.meshes == meshes:
+            draws[-1] = BodyDraw(last.level, meshes, last.first, last.bodies + 1)
+        else:
+            draws.append(BodyDraw(int(levels[u]), meshes, first, 1))
+        first += len(meshes)
+    shapes = np.where(drawn[order, None], layout.fixed[order], np.float32(0.0))
+    return _Placement(
+        layout=layout,
+        key=_placement_key(instances, levels),
+        rows=np.where(drawn[order], row[order], -1),
+        shapes=shapes.astype(np.float32),
+        draws=tuple(draws),
+        parts=int(drawn.sum()),
+    )
+
+
+def _placement_key(instances: SegmentInstances, levels: np.ndarray) -> tuple[object, ...]:
+    return (instances.counts, instances.segments.tobytes(), levels.tobytes())
 
 
 @dataclass
@@ -398,6 +490,7 @@ class BodyCache:
     bodies: dict[str, _UserBody] = field(default_factory=dict)
     _layout_key: tuple[int, ...] = ()
     _layout: _Layout | None = None
+    _placement: _Placement | None = None
 
     def layout(self, bodies: list[_UserBody]) -> _Layout:
         """The concatenated parts of ``bodies``, kept while they stay the same objects."""
@@ -408,26 +501,22 @@ class BodyCache:
                 fixed=np.concatenate([body.fixed for body in bodies]),
                 segments=np.concatenate([body.parts.segments for body in bodies]),
                 users=np.repeat(np.arange(len(bodies)), [len(body.fixed) for body in bodies]),
-                meshes=np.concatenate([body.parts.meshes for body in bodies]),
             )
         return self._layout
 
-
-_TURNED = np.r_[np.arange(START.start, END.stop), np.arange(AXIS_X.start, AXIS_Z.stop)]
-"""Columns of a shape that turn with the segment: start, end, axis_x, axis_z."""
-
-
-def _rotation_matrices(quaternions: np.ndarray) -> np.ndarray:
-    """``(N, 3, 3)`` rotation matrices of ``(N, 4)`` unit quaternions ``(w, x, y, z)``."""
-    w, x, y, z = quaternions.T
-    return np.stack(
-        (
-            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-        ),
-        axis=1,
-    ).reshape(-1, 3, 3)  # fmt: skip
+    def placement(
+        self, bodies: list[_UserBody], instances: SegmentInstances, levels: np.ndarray
+    ) -> _Placement:
+        """The parts in draw order, kept while the bodies, segment rows and levels stay."""
+        layout = self.layout(bodies)
+        placement = self._placement
+        if (
+            placement is None
+            or placement.layout is not layout
+            or placement.key != _placement_key(instances, levels)
+        ):
+            placement = self._placement = _placement(layout, bodies, instances, levels)
+        return placement
 
 
 def body_instances(
@@ -436,7 +525,7 @@ def body_instances(
     colours: Mapping[str, tuple[float, float, float]],
     cache: BodyCache | None = None,
     levels: np.ndarray | None = None,
-    level_count: int = 1,
+    skeletons: SkeletonCache | None = None,
 ) -> BodyInstances:
     """The part instances of the avatars that ``instances`` draws.
 
@@ -444,13 +533,17 @@ def body_instances(
         scene: The scene (its skeletons).
         instances: Its segment instances (``footfall.viewer.geometry.segment_instances``):
             the avatars drawn, each segment's world origin and orientation; a
-            part whose segment was dropped (non-finite numbers) is dropped too.
+            part whose segment was dropped (non-finite numbers) is dropped too,
+            and so is a part of non-finite shape.
         colours: RGB by user.
         cache: What is kept between frames: each user's parts, rebuilt
-            when the skeleton or colour changes (updated in place).
+            when the skeleton or colour changes, and the draw order of the
+            parts (updated in place).
         levels: ``(U,)`` detail level of each avatar of ``instances.users``
             (``footfall.viewer.body_mesh.detail_levels``); None: all at level 0.
-        level_count: Number of detail levels.
+        skeletons: The cache that ``segment_instances`` made ``instances``
+            with, if any (its entries tell skeletons that did not change at a
+            glance).
 
     Returns:
         The instances, users in the order of ``instances``.
@@ -459,42 +552,27 @@ def body_instances(
     for user in [user for user in cache.bodies if user not in scene.skeletons]:
         del cache.bodies[user]
     if not len(instances.data):
-        return empty_body_instances(level_count)
+        return empty_body_instances()
     bodies: list[_UserBody] = []
     for user in instances.users:
         skeleton = scene.skeletons[user]
+        arrays = None if skeletons is None else skeletons.get(user)
         body = cache.bodies.get(user)
-        if body is None or body.colour != colours[user] or not _draws_alike(body, skeleton):
+        if body is None or body.colour != colours[user] or not _draws_alike(body, skeleton, arrays):
             parts = body_parts(skeleton)
             fixed = np.column_stack((parts.shapes, part_colours(parts, colours[user])))
-            key = _arrays_key(skeleton)
-            body = _UserBody(skeleton, colours[user], parts, fixed.astype(np.float32), key)
+            body = _UserBody(
+                skeleton, colours[user], parts, fixed.astype(np.float32), _arrays_key(skeleton),
+                arrays,
+            )  # fmt: skip
             cache.bodies[user] = body
         bodies.append(body)
-    layout = cache.layout(bodies)
-    stride = int(instances.segments.max()) + 1
-    row_key = np.repeat(np.arange(len(bodies)), instances.counts) * stride + instances.segments
-    part_key = layout.users * stride + layout.segments
-    row = np.minimum(np.searchsorted(row_key, part_key), len(row_key) - 1)
-    drawn = row_key[row] == part_key
-    fixed = layout.fixed
-    # start, end, axis_x and axis_z turned with the segment, the points moved with it
-    vectors = fixed[:, _TURNED].reshape(-1, 4, 3)
-    turned = vectors @ _rotation_matrices(instances.orientations[row]).transpose(0, 2, 1)
-    turned[:, 0:2] += instances.data[row, None, 0:3]
-    data = fixed.copy()
-    data[:, _TURNED] = turned.reshape(-1, 12)
-    drawn &= np.isfinite(data).all(axis=1)
     user_levels = np.zeros(len(bodies), np.int64) if levels is None else np.asarray(levels)
     if np.shape(user_levels) != (len(bodies),):
         raise ValueError(f"levels: expected ({len(bodies)},), got {np.shape(user_levels)}")
-    draws = user_levels[layout.users] * len(MESH_KINDS) + layout.meshes  # (level, mesh) pairs
-    order = np.argsort(draws[drawn], kind="stable")
-    counts = np.bincount(draws[drawn], minlength=level_count * len(MESH_KINDS))
-    blocks = np.split(data[drawn][order], np.cumsum(counts)[:-1])
-    return BodyInstances(
-        tuple(
-            tuple(blocks[level * len(MESH_KINDS) : (level + 1) * len(MESH_KINDS)])
-            for level in range(level_count)
-        )
-    )
+    placement = cache.placement(bodies, instances, user_levels.astype(np.int64))
+    motion = np.empty((len(instances.data) + 1, MOTION_FLOATS), np.float32)
+    motion[:-1, ORIGIN] = instances.data[:, 0:3]
+    motion[:-1, ORIENTATION] = instances.orientations
+    motion[-1] = (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)  # rows -1: parts not drawn, at rest
+    return BodyInstances(placement.shapes, motion[placement.rows], placement.draws, placement.parts)
