@@ -47,12 +47,12 @@ step width. The sweep that chose it: docs/experiments.md, ``LATERAL_INNER_M``.""
 FORWARD_REACH_RATIO = 1.24
 """Forward (and backward) reach of the largest reachable area, in leg lengths.
 
-The planner's default is one leg length; a fast walker's steps are longer
-(1.0 m at 1.9 m/s for a 0.86 m leg in ``pymo_figure8_walk``: 1.16 legs) and
-the trailing foot on its ball and the leading one on its heel lengthen the
-reach of two straight legs. ``AREA_LEVELS`` keeps the growth per level (0.055 m
-for a 1.75 m body) as with 16 levels over one leg. Measurements:
-docs/experiments.md, fifth session."""
+The planner's default is one leg length; a fast walker's steps are longer,
+and the trailing foot on its ball and the leading one on its heel lengthen
+the reach of two straight legs. ``AREA_LEVELS`` keeps the growth per level
+(0.055 m for a 1.75 m body) as with 16 levels over one leg, so a step that
+fits one leg lands as before. The sweep that chose it: docs/experiments.md,
+"areas that reach a fast walker's step"."""
 AREA_LEVELS = 20
 """Number of reachable areas with ``FORWARD_REACH_RATIO`` (16 over one leg length)."""
 TRANSFER_STEP_ALPHA_MIN = 0.85

@@ -72,8 +72,9 @@ class Trace:
         ankle_positions: ``(T, 2, 3)`` the avatar's ankle joints (origins of
             its foot segments), left then right, world frame, in m; ``None``
             when the run has no body.
-        feet_roll: ``(T, 2)`` each sole's pitch off the flat in the pose
-            (``FootState.roll_rad``), in rad; ``None``: flat whenever down.
+        feet_roll: ``(T, 2)`` each sole's pitch off the flat as the gait gives
+            it (``FootState.roll_rad``: the pre-swing push-off), in rad;
+            ``None``: flat whenever down.
     """
 
     times: np.ndarray

@@ -645,6 +645,8 @@ class Body:
         changed = False
         for side in range(2):
             asked = min(max(float(feet[side].roll_rad), 0.0), HEEL_RISE_MAX_RAD)
+            if not feet[side].in_contact and asked == 0.0:
+                continue  # a swinging sole asking for no heel rise stays as the gait put it
             flat = rotations[side]
             ankle = scalar.sub(soles[side], scalar.apply(flat, self._sole_tuples[side]))
             hip = scalar.add(waist, scalar.apply(rotation, self._hip_tuples[side]))
