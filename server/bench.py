@@ -37,6 +37,8 @@ import numpy as np
 from footfall.processes import die_with_parent, terminate_on_signals
 
 TARGET = {"clients": 64, "rate_hz": 100.0, "lost": 0, "latency_ms_p99": 5.0, "cpu": 0.5}
+FLOOD_TARGET = {"hostile": 4, "p99_ratio": 1.5, "lost": 0}
+"""Issue 23's fairness goal: with 4 flooders the operators' p99 within 1.5x of no flood."""
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -57,6 +59,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="N",
         help="also run N connections that flood the ingest port as fast as they can with "
         "garbage, wrong message types and extra frames while the clients stream (default 0)",
+    )
+    parser.add_argument(
+        "--pairs",
+        type=int,
+        default=0,
+        metavar="K",
+        help="with --hostile: K runs without the flood and K with it, alternating in this "
+        "one command, and the ratio of the operators' p99 with the flood to the run before "
+        "it (a loaded machine's drift falls on both halves of a pair)",
     )
     parser.add_argument(
         "--hostile-target",
@@ -769,6 +780,43 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
     return results
 
 
+PAIR_KEYS = ("latency_ms_p50", "latency_ms_p99", "lost", "server_cpu_fraction",
+             "hostile_sent", "load_average_1min")  # fmt: skip
+
+
+def measure_pairs(args: argparse.Namespace) -> dict[str, Any]:
+    """``--pairs K``: K runs without the flood and K with it, alternating; their p99 ratios."""
+    quiet = argparse.Namespace(**{**vars(args), "hostile": 0})
+    pairs = []
+    for k in range(args.pairs):
+        print(f"bench network: pair {k + 1} of {args.pairs}", file=sys.stderr)
+        without, with_flood = measure(quiet), measure(args)
+        pairs.append({
+            "without": {key: without[key] for key in PAIR_KEYS},
+            "with": {key: with_flood[key] for key in PAIR_KEYS},
+            "server_rejected": with_flood["server_rejected"],
+            "p99_ratio": round(with_flood["latency_ms_p99"] / without["latency_ms_p99"], 3),
+        })  # fmt: skip
+    ratios = [pair["p99_ratio"] for pair in pairs]
+    lost = sum(pair["with"]["lost"] + pair["without"]["lost"] for pair in pairs)
+    return {
+        "clients": args.clients,
+        "rate_hz": args.rate,
+        "seconds": args.seconds,
+        "hostile_connections": args.hostile,
+        "hostile_target": args.hostile_target,
+        "pairs": pairs,
+        "p99_ratio_median": round(float(np.median(ratios)), 3),
+        "p99_ratio_worst": max(ratios),
+        "lost": lost,
+        "target": FLOOD_TARGET,
+        "cpu_count": os.cpu_count(),
+        "meets_target": bool(
+            lost == FLOOD_TARGET["lost"] and float(np.median(ratios)) <= FLOOD_TARGET["p99_ratio"]
+        ),
+    }
+
+
 def run(args: argparse.Namespace) -> int:
     """Measure and print; 2 on bad options."""
     if not (1 <= args.clients <= 1000 and 0 < args.rate <= 1000 and 0 < args.seconds <= 3600):
@@ -788,6 +836,10 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
+    if args.pairs and not (args.hostile and 1 <= args.pairs <= 20 and not args.cost_only):
+        print("footfall bench network: --pairs K needs --hostile N and 1 <= K <= 20",
+              file=sys.stderr)  # fmt: skip
+        return 2
     if args.cost_only:
         results = measure_cost(args.clients, max(1, round(args.rate * args.seconds)), args.segments)
     else:
@@ -801,7 +853,7 @@ def run(args: argparse.Namespace) -> int:
                 print(f"footfall bench network: cannot set --bench-nice: {error}", file=sys.stderr)
         try:
             with terminate_on_signals():  # SIGTERM/SIGHUP run the clean-up in measure()
-                results = measure(args)
+                results = measure_pairs(args) if args.pairs else measure(args)
         finally:
             if previous is not None:
                 autogroup.write_text(previous)

@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from network_helpers import REPO
 
@@ -64,6 +65,8 @@ def test_bench_network_refuses_bad_options():
         (["--seconds", "inf"], "expected 1..1000 clients, 0 < rate <= 1000, 0 < seconds <= 3600"),
         (["--rate", "nan"], "expected 1..1000 clients, 0 < rate <= 1000, 0 < seconds <= 3600"),
         (["--warmup", "inf"], "expected 1 <= generators <= clients, 0.5 s <= warm-up <= 600 s"),
+        (["--pairs", "2"], "--pairs K needs --hostile N and 1 <= K <= 20"),
+        (["--pairs", "21", "--hostile", "1"], "--pairs K needs --hostile N and 1 <= K <= 20"),
     ],
 )
 def test_bench_network_refuses_endless_or_nan_durations(arguments, message, capsys):
@@ -257,6 +260,29 @@ def test_bench_network_floods_from_hostile_connections_and_counts_them(tmp_path)
     assert 0 <= data["server_cpu_io_thread_fraction"] <= data["server_cpu_fraction"]
 
 
+def test_bench_network_pairs_alternate_runs_without_and_with_the_flood(tmp_path):
+    out = tmp_path / "pairs.json"
+    result = subprocess.run(
+        [sys.executable, "-m", "footfall.cli", "bench", "network", "--clients", "2", "--rate",
+         "20", "--seconds", "1", "--warmup", "0.5", "--hostile", "1", "--pairs", "1",
+         "--json", str(out)],
+        cwd=REPO, capture_output=True, text=True, timeout=180,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    data = json.loads(out.read_text())
+    (pair,) = data["pairs"]
+    assert pair["without"]["hostile_sent"] == 0 and pair["with"]["hostile_sent"] > 1000
+    assert pair["server_rejected"]["flood"] > 0
+    ratio = pair["with"]["latency_ms_p99"] / pair["without"]["latency_ms_p99"]
+    assert pair["p99_ratio"] == pytest.approx(ratio, abs=1e-3)
+    assert data["p99_ratio_median"] == data["p99_ratio_worst"] == pair["p99_ratio"]
+    assert data["lost"] == 0
+    assert data["meets_target"] == (pair["p99_ratio"] <= 1.5)
+    # the flood-free run comes first, so its server is the first one announced
+    announced = [line for line in result.stderr.splitlines() if "server on" in line]
+    assert len(announced) == 2 and "flooding" not in announced[0] and "flooding" in announced[1]
+
+
 def test_a_flood_sent_to_a_sink_loads_the_machine_not_the_server(tmp_path):
     out = tmp_path / "bench.json"
     result = subprocess.run(
@@ -292,3 +318,20 @@ def test_a_one_minute_soak_with_faults_loses_nothing_outside_its_outages(tmp_pat
     assert all(life["rss_mb_start"] > 0 and life["rss_mb_end"] > 0
                for life in data["server_lifetimes"])
     assert data["hostile_sent"] > 0 and data["server_rejected_last_lifetime"]["malformed"] > 0
+
+
+def test_a_real_clients_missing_ticks_count_as_lost_only_outside_the_outages():
+    from footfall.server.soak import _real_client_losses
+
+    times = np.full(50, np.nan)
+    times[:40] = 100.0 + 0.01 * np.arange(40)  # ticks 0..39 sent at 100 Hz from t = 100 s
+    times[[5, 6, 30]] = np.nan  # 5 and 6 missing outside any outage, 30 inside one
+
+    def in_outage(user, stamps):
+        return (stamps >= 100.295) & (stamps <= 100.305) if user == "cleo" else stamps < 0
+
+    seen = {("cleo", "s1"): (times, 1000), ("soak-000", "x"): (np.full(5, 1.0), 0)}
+    sent, lost = _real_client_losses(seen, {"cleo"}, in_outage, 100.0, 200.0)
+    assert (sent, lost) == (39, 2)  # 40 ticks, one inside the outage; the generator not counted
+    sent, lost = _real_client_losses(seen, {"cleo"}, in_outage, 100.1, 200.0)
+    assert (sent, lost) == (29, 0)  # ticks sent before the soak began do not count
