@@ -22,6 +22,11 @@ x-footfall: &footfall
   init: true                      # a real PID 1: signals forwarded, zombies reaped
   stop_grace_period: 5s           # SIGTERM, then SIGKILL after 5 s
   networks: [footfall]
+  # A name lookup made while a container is cut off the network waits for the
+  # resolver's timeout, and ZeroMQ's reconnect waits with it (glibc's default,
+  # 5 s x 2 attempts, held a client back 4 s after its network returned).
+  # Docker's own DNS answers in milliseconds.
+  dns_opt: ["timeout:1", "attempts:1"]
   logging:
     driver: json-file
     options: {max-size: "10m", max-file: "3"}

@@ -7,11 +7,17 @@ for ``--minutes`` while, on a fixed schedule:
 * clients are stopped (SIGTERM) and restarted at random, each restart a new
   session, as a real client's is;
 * the server is restarted twice (at a third and two thirds of the run);
-* one generator's traffic is cut for ``CUT_S`` (SIGSTOP, then SIGCONT: its
-  sockets fall silent as a cut cable makes them; in the compose stack
-  ``docker network disconnect`` is the same fault);
+* one client's network is cut for ``CUT_S``: with ``--compose``, one real
+  client's container is taken off the stack's network (``docker network
+  disconnect``, then ``connect``); without, one generator is stopped
+  (SIGSTOP, then SIGCONT: its sockets fall silent as a cut cable makes them);
 * a flooding connection (``footfall.server.bench._flood``) sends garbage at
   ``FLOOD_RATE_HZ`` throughout.
+
+With ``--compose FILE`` the server and the three real clients of the compose
+file (``footfall.demo.OPERATORS``) run in containers (``ComposeStack``), the
+server's restarts are its container's, and the generators, the flooder and
+the viewer reach it through its published ports on 127.0.0.1.
 
 Reported: states lost outside the injected outages (a server restart's window
 runs from ``IN_FLIGHT_S`` before its kill to ``SETTLE_S`` after it listens again, a client restart's
@@ -41,6 +47,7 @@ import numpy as np
 
 from footfall.processes import terminate_on_signals
 from footfall.server import bench
+from footfall.server.compose import ComposeStack
 
 CUT_S = 3.0
 """How long the cut client's traffic stops, s."""
@@ -64,6 +71,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--generators", type=int, default=8, help="client processes")
     parser.add_argument("--restarts", type=int, default=6, help="client restarts over the run")
     parser.add_argument("--seed", type=int, default=0, help="seed of the fault schedule")
+    parser.add_argument(
+        "--compose",
+        type=Path,
+        metavar="FILE",
+        help="run the server and three real clients in this compose file's stack "
+        "(docker-compose.yml of the checkout; the image from docker/build-images.sh): the "
+        "server's restarts are its container's and the cut is `docker network disconnect` of "
+        "a client's container; the generators make up the rest of --clients",
+    )
+    parser.add_argument(
+        "--image",
+        default=os.environ.get("FOOTFALL_IMAGE", "footfall:local"),
+        help="with --compose: the Footfall image (default $FOOTFALL_IMAGE or footfall:local)",
+    )
     parser.add_argument("--json", type=Path, metavar="OUT", help="also write the results here")
 
 
@@ -82,13 +103,27 @@ class _Soak:
     """The processes of one soak and what they reported."""
 
     def __init__(self, args: argparse.Namespace) -> None:
+        from footfall.demo import OPERATORS, free_base_port
+
         self.args = args
-        self.base = bench._free_base_port()
+        self.stack: ComposeStack | None = None
+        self.compose_users: list[str] = []
+        if args.compose is not None:
+            self.base = free_base_port("127.0.0.1", 15770)
+            self.compose_users = [operator.user for operator in OPERATORS]
+            self.stack = ComposeStack(
+                args.compose, f"footfallsoak{os.getpid()}",
+                ["server", *(f"client-{user}" for user in self.compose_users)],
+                self.base, args.image,
+            )  # fmt: skip
+        else:
+            self.base = bench._free_base_port()
         self.ingest = f"tcp://127.0.0.1:{self.base}"
         self.fork = multiprocessing.get_context("fork")
-        users = [f"soak-{k:03d}" for k in range(args.clients)]
+        generated = args.clients - len(self.compose_users)
+        users = [f"soak-{k:03d}" for k in range(generated)]
         self.groups = [users[g :: args.generators] for g in range(args.generators)]
-        self.phases = [[k / args.clients for k in range(g, args.clients, args.generators)]
+        self.phases = [[k / generated for k in range(g, generated, args.generators)]
                        for g in range(args.generators)]  # fmt: skip
         self.generators: dict[int, Any] = {}
         self.pipes: dict[int, Any] = {}
@@ -98,21 +133,58 @@ class _Soak:
         self.server_log = tempfile.TemporaryFile()
         self.lifetimes: list[dict[str, float]] = []
 
+    def server_pid(self) -> int | None:
+        """The server's process on this machine (None while it is down)."""
+        if self.stack is not None:
+            return self.stack.main_pid("server")
+        return None if self.server is None else self.server.pid
+
     def start_server(self) -> float:
-        """Start the server; the time it listens."""
-        self.server = subprocess.Popen(
-            [sys.executable, "-m", "footfall.cli", "server", "--port", str(self.base), "--quiet"],
-            stdout=subprocess.DEVNULL, stderr=self.server_log, start_new_session=True,
-        )
-        bench._wait_listening(self.base + 2, self.server, timeout_s=120.0)
-        self.lifetimes.append({"started_s": time.time(), "pid": float(self.server.pid)})
+        """Start the server (with --compose: its container, the stack on the first call).
+
+        The time it answers.
+        """
+        if self.stack is not None:
+            if self.lifetimes:
+                self.stack.start("server")
+            else:
+                self.stack.up()
+            self._wait_answering()
+        else:
+            self.server = subprocess.Popen(
+                [sys.executable, "-m", "footfall.cli", "server", "--port", str(self.base),
+                 "--quiet"],
+                stdout=subprocess.DEVNULL, stderr=self.server_log, start_new_session=True,
+            )  # fmt: skip
+            bench._wait_listening(self.base + 2, self.server, timeout_s=120.0)
+        self.lifetimes.append({"started_s": time.time()})
         return time.time()
 
+    def _wait_answering(self, timeout_s: float = 120.0) -> None:
+        """Wait until the server's control socket answers a probe.
+
+        (A published port listens on the host even while its container is down.)
+        """
+        from footfall.server import transport
+        from footfall.server.probe_cli import query
+
+        address = transport.ServerAddress("127.0.0.1", self.base)
+        deadline = time.monotonic() + timeout_s
+        while query(address, 0.5) is None:
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the compose server did not answer within {timeout_s:g} s")
+            time.sleep(0.05)
+
     def stop_server(self) -> None:
+        if not self.lifetimes or "rss_mb_end" in self.lifetimes[-1]:
+            return
+        pid = self.server_pid()
+        self.lifetimes[-1]["rss_mb_end"] = math.nan if pid is None else _rss_mb(pid)
+        if self.stack is not None:
+            self.stack.stop("server")
+            return
         if self.server is None:
             return
-        lifetime = self.lifetimes[-1]
-        lifetime["rss_mb_end"] = _rss_mb(self.server.pid)
         self.server.send_signal(signal.SIGTERM)
         try:
             self.server.wait(timeout=10)
@@ -120,6 +192,23 @@ class _Soak:
             self.server.kill()
             self.server.wait(timeout=10)
         self.server = None
+
+    def cut(self, group: int) -> tuple[list[str], float]:
+        """Cut one client's network for ``CUT_S``; who is cut, and when it is connected again.
+
+        With a stack, the last real client's container (a generator group otherwise).
+        """
+        if self.stack is not None:
+            user = self.compose_users[-1]
+            self.stack.disconnect(f"client-{user}")
+            time.sleep(CUT_S)
+            self.stack.connect(f"client-{user}")
+            return [user], time.time()
+        process = self.generators[group]
+        os.kill(process.pid, signal.SIGSTOP)
+        time.sleep(CUT_S)
+        os.kill(process.pid, signal.SIGCONT)
+        return self.groups[group], time.time()
 
     def start_generator(self, group: int, start_at: float, stop_at: float) -> None:
         self.incarnations[group] += 1
@@ -173,9 +262,10 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         flooder.start()
         # the fault schedule: (time, kind, generator)
         faults: list[tuple[float, str, int]] = [
+            # the cut falls between the two server restarts, apart from both
             (begin + duration / 3, "server restart", -1),
             (begin + 2 * duration / 3, "server restart", -1),
-            (begin + duration / 2 + 7.0, "network cut", rng.randrange(args.generators)),
+            (begin + duration / 2, "network cut", rng.randrange(args.generators)),
         ]
         for k in range(args.restarts):
             at = begin + duration * (k + 0.5) / max(args.restarts, 1) + rng.uniform(-2.0, 2.0)
@@ -187,9 +277,13 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         viewer.setsockopt(zmq.SUBSCRIBE, transport.UPDATE_TOPIC)
         address = transport.ServerAddress("127.0.0.1", soak.base)
         viewer.connect(address.scene)
-        # (user, session) -> which sequences arrived (preallocated: no object per state)
+        # (user, session) -> (send time of each sequence from base (NaN: not arrived), base);
+        # preallocated: no object per state. A generator's sequences start at 0, a real
+        # client's (started before the soak) at the first one seen.
         capacity = bench._capacity(start_at, stop_at, args.rate)
-        seen: dict[tuple[str, str], np.ndarray] = {}
+        compose_capacity = bench._capacity(start_at, stop_at + 2.0, 2.0 * args.rate)
+        compose_users = set(soak.compose_users)
+        seen: dict[tuple[str, str], tuple[np.ndarray, int]] = {}
         last_seen: dict[str, float] = {}  # user -> newest send time seen
         outages: list[tuple[float, float, set[str] | None]] = []  # (from, to, users; None: all)
         events: list[dict[str, Any]] = []
@@ -206,14 +300,16 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
             memory_at = begin
             while time.time() < stop_at - 5.0:
                 now = time.time()
-                if memory_at and now >= memory_at and soak.server is not None:
-                    soak.lifetimes[-1]["rss_mb_start"] = _rss_mb(soak.server.pid)
+                pid = soak.server_pid() if memory_at and now >= memory_at else None
+                if pid is not None:
+                    soak.lifetimes[-1]["rss_mb_start"] = _rss_mb(pid)
                     memory_at = 0.0
                 if not faults or now < faults[0][0]:
                     time.sleep(0.05)
                     continue
                 at, kind, group = faults.pop(0)
-                affected = soak.groups[group] if group >= 0 else [u for g in soak.groups for u in g]
+                every = [u for g in soak.groups for u in g] + soak.compose_users
+                affected = soak.groups[group] if group >= 0 else every
                 outage: tuple[float, float, set[str] | None]
                 if kind == "server restart":
                     killed = time.time()
@@ -235,12 +331,11 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
                     outage = (stopped - 0.2, math.inf, set(affected))
                     soak.start_generator(group, resumed, stop_at)
                 else:  # network cut
-                    process = soak.generators[group]
-                    os.kill(process.pid, signal.SIGSTOP)
-                    time.sleep(CUT_S)
-                    os.kill(process.pid, signal.SIGCONT)
-                    resumed = time.time()
-                    outage = (resumed - CUT_S, resumed, set(affected))
+                    cut_at = time.time()
+                    affected, resumed = soak.cut(group)
+                    # a real client's connection is replaced only after its heartbeat
+                    # timeout and a reconnect: the outage lasts until it is back
+                    outage = (cut_at, math.inf if soak.stack else resumed, set(affected))
                 event = {"kind": kind, "at_s": round(at - start_at, 2), "avatars": len(affected)}
                 with lock:
                     outages.append(outage)
@@ -270,11 +365,16 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
                 message.ParseFromString(frames[1])
                 for state in message.avatars:
                     key = (state.user, state.session_id)
-                    arrived = seen.get(key)
-                    if arrived is None:  # a new session: room for every sequence it can send
-                        arrived = seen[key] = np.zeros(capacity, dtype=bool)
-                    if state.sequence < capacity:
-                        arrived[state.sequence] = True
+                    entry = seen.get(key)
+                    if entry is None:  # a new session: room for every sequence it can send
+                        real = state.user in compose_users
+                        entry = seen[key] = (
+                            np.full(compose_capacity if real else capacity, np.nan),
+                            state.sequence if real else 0,
+                        )
+                    times, base = entry
+                    if 0 <= state.sequence - base < times.size:
+                        times[state.sequence - base] = state.send_time_s
                     # back: a state the client sent after the fault (a queued older one is not)
                     last_seen[state.user] = max(last_seen.get(state.user, 0.0), state.send_time_s)
                 with lock:
@@ -303,18 +403,26 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
             if process.is_alive():
                 process.kill()
         soak.stop_server()
+        if soak.stack is not None:
+            soak.stack.down()
         context.term()
+
+    def in_outage(user: str, stamps: np.ndarray) -> np.ndarray:
+        inside = np.zeros(len(stamps), dtype=bool)
+        for low, high, users in outages:
+            if users is None or user in users:
+                inside |= (stamps >= low) & (stamps <= high)
+        return inside
+
     sent = lost = 0
     for report in reports:
         for user, (sequences, stamps) in zip(report["users"], report["sent"], strict=True):
-            arrived = seen.get((user, f"bench-{user}{report['session']}"))
-            inside = np.zeros(len(stamps), dtype=bool)
-            for low, high, users in outages:
-                if users is None or user in users:
-                    inside |= (stamps >= low) & (stamps <= high)
-            counted = sequences[~inside]
+            entry = seen.get((user, f"bench-{user}{report['session']}"))
+            counted = sequences[~in_outage(user, stamps)]
             sent += len(counted)
-            lost += len(counted) if arrived is None else int(np.count_nonzero(~arrived[counted]))
+            arrived = ~np.isnan(entry[0][counted]) if entry is not None else np.zeros(0, bool)
+            lost += len(counted) - int(np.count_nonzero(arrived))
+    real_sent, real_lost = _real_client_losses(seen, compose_users, in_outage, begin, stop_at)
     backs = [event["back_after_s"] for event in events]
     worst_back = None if any(b is None for b in backs) or not backs else max(backs)
     growths = [
@@ -326,8 +434,10 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         "minutes": args.minutes,
         "operators": args.clients,
         "rate_hz": args.rate,
-        "states_sent_outside_outages": sent,
-        "states_lost_outside_outages": lost,
+        "states_sent_outside_outages": sent + real_sent,
+        "states_lost_outside_outages": lost + real_lost,
+        "real_clients": {"users": sorted(compose_users), "states_outside_outages": real_sent,
+                         "lost_outside_outages": real_lost},  # fmt: skip
         "faults": events,
         "worst_back_after_s": worst_back,
         "server_lifetimes": [
@@ -340,11 +450,16 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         "server_rejected_last_lifetime": dict(probe.rejected) if probe is not None else None,
         "cpu_count": os.cpu_count(),
         "load_average_1min": round(os.getloadavg()[0], 2),
-        "network_cut": "SIGSTOP of one client process for 3 s (docker network disconnect in "
-                       "the compose stack is the same fault, not run here)",
+        "stack": "compose" if soak.stack is not None else "processes",
+        "compose_project": soak.stack.project if soak.stack is not None else None,
+        "network_cut": (
+            f"docker network disconnect of client-{soak.compose_users[-1]}'s container for "
+            f"{CUT_S:g} s" if soak.stack is not None
+            else f"SIGSTOP of one client process for {CUT_S:g} s"
+        ),
     }  # fmt: skip
     results["meets_target"] = bool(
-        lost == TARGET["lost"]
+        lost + real_lost == TARGET["lost"]
         and worst_back is not None
         and worst_back <= TARGET["back_within_s"]
         and growths
@@ -353,17 +468,57 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
     return results
 
 
+def _real_client_losses(
+    seen: dict[tuple[str, str], tuple[np.ndarray, int]],
+    users: set[str],
+    in_outage: Any,
+    begin: float,
+    stop_at: float,
+) -> tuple[int, int]:
+    """States of the real clients sent outside the outages, and of them lost.
+
+    A real client numbers its ticks: a sequence missing between two that
+    arrived is a lost state, sent at a time interpolated from its neighbours'.
+    Only what was sent between ``begin`` and ``stop_at`` counts.
+    """
+    sent = lost = 0
+    for (user, _), (times, _) in seen.items():
+        if user not in users:
+            continue
+        arrived = np.flatnonzero(~np.isnan(times))
+        if arrived.size < 2:
+            continue
+        every = np.arange(arrived[0], arrived[-1] + 1)
+        stamps = np.interp(every, arrived, times[arrived])
+        counted = every[(stamps >= begin) & (stamps <= stop_at) & ~in_outage(user, stamps)]
+        sent += counted.size
+        lost += int(np.count_nonzero(np.isnan(times[counted])))
+    return sent, lost
+
+
 def run(args: argparse.Namespace) -> int:
     """Soak and print; 2 on bad options."""
     if not (0.1 <= args.minutes <= 24 * 60 and 1 <= args.clients <= 1000):
         print("footfall bench soak: expected 0.1..1440 minutes, 1..1000 clients", file=sys.stderr)
         return 2
-    if not (1 <= args.generators <= args.clients and 0 < args.rate <= 1000 and args.restarts >= 0):
-        print("footfall bench soak: expected 1 <= generators <= clients, 0 < rate <= 1000, "
-              "restarts >= 0", file=sys.stderr)  # fmt: skip
+    if args.compose is not None and not args.compose.is_file():
+        print(f"footfall bench soak: no compose file at {args.compose}", file=sys.stderr)
         return 2
-    with terminate_on_signals():
-        results = measure(args)
+    from footfall.demo import OPERATORS
+
+    reserved = len(OPERATORS) if args.compose is not None else 0  # the stack's real clients
+    if not (1 <= args.generators <= args.clients - reserved and 0 < args.rate <= 1000
+            and args.restarts >= 0):  # fmt: skip
+        print("footfall bench soak: expected 1 <= generators <= clients"
+              + (f" - {reserved} (the stack's real clients)" if reserved else "")
+              + ", 0 < rate <= 1000, restarts >= 0", file=sys.stderr)  # fmt: skip
+        return 2
+    try:
+        with terminate_on_signals():
+            results = measure(args)
+    except RuntimeError as error:  # no Docker engine, a compose command that failed
+        print(f"footfall bench soak: {error}", file=sys.stderr)
+        return 1
     text = json.dumps(results, indent=2)
     print(text)
     if args.json is not None:

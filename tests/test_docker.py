@@ -17,7 +17,6 @@ from __future__ import annotations
 import colorsys
 import json
 import os
-import shutil
 import subprocess
 import sys
 import time
@@ -32,6 +31,7 @@ import pytest
 
 from footfall.demo import OPERATORS, free_base_port
 from footfall.processes import run_captured
+from footfall.server.compose import compose_command, docker_problem
 
 pytestmark = pytest.mark.docker
 
@@ -48,37 +48,6 @@ BUILD_TIMEOUT_S = 1200.0
 STEP_TIMEOUT_S = 90.0
 
 T = TypeVar("T")
-
-
-def docker_answers() -> str | None:
-    """None when a Docker engine answers, else why not."""
-    if shutil.which("docker") is None:
-        return "no docker command on PATH"
-    try:
-        result = subprocess.run(
-            ["docker", "info", "--format", "{{.ServerVersion}}"],
-            capture_output=True,
-            text=True,
-            timeout=30,
-        )
-    except subprocess.TimeoutExpired:
-        return "the Docker engine did not answer 'docker info' within 30 s"
-    if result.returncode != 0:
-        return f"no Docker engine answers: {result.stderr.strip() or result.stdout.strip()}"
-    return None
-
-
-def compose_command() -> list[str] | None:
-    """``docker compose`` (v2) when it works, else ``docker-compose`` (v1), else None."""
-    for command in (["docker", "compose"], ["docker-compose"]):
-        if shutil.which(command[0]) is None:
-            continue
-        result = subprocess.run(
-            [*command, "version"], capture_output=True, text=True, timeout=30, check=False
-        )
-        if result.returncode == 0:
-            return command
-    return None
 
 
 def run(argv: list[str], timeout_s: float = 120.0, env: dict[str, str] | None = None) -> str:
@@ -209,7 +178,7 @@ class Stack:
 
 @pytest.fixture(scope="module")
 def compose() -> list[str]:
-    reason = docker_answers()
+    reason = docker_problem()
     if reason is not None:
         pytest.skip(reason)
     command = compose_command()
@@ -320,6 +289,51 @@ def test_curve_override_admits_the_keyed_client_and_refuses_a_keyless_probe(
         assert probe("--curve", str(keys), "--key", "ada") is None, "an operator's key watched"
     finally:
         run([*curve, "down", "-v", "--remove-orphans", "-t", "2"], 180.0, env)
+
+
+def test_a_soak_in_the_compose_stack_cuts_a_real_clients_network_and_loses_nothing(
+    compose: list[str], image: str, tmp_path: Path
+) -> None:
+    """`footfall bench soak --compose`: the issue's minute in CI, on a stack of its own.
+
+    The server and the three real clients in containers, the cut a `docker network
+    disconnect`, the server's restarts its container's; generators make up 64 operators.
+    Runs before the main stack is up: with it (two rendering viewers, three more
+    clients) the two cores fall behind the 64 operators and states queue for seconds.
+    """
+    remove_stale_test_stacks(compose)
+    out = tmp_path / "soak.json"
+    result = subprocess.run(
+        [sys.executable, "-m", "footfall.cli", "bench", "soak", "--minutes", "1",
+         "--compose", str(REPO_ROOT / "docker-compose.yml"), "--image", image,
+         "--json", str(out)],
+        capture_output=True, text=True, timeout=600, cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    data = json.loads(out.read_text())
+    print(json.dumps({key: data[key] for key in ("faults", "states_lost_outside_outages",
+                      "real_clients", "server_lifetimes", "load_average_1min")}),
+          file=sys.stderr)  # fmt: skip
+    assert data["stack"] == "compose"
+    assert data["network_cut"].startswith("docker network disconnect of client-cleo")
+    cut = [fault for fault in data["faults"] if fault["kind"] == "network cut"]
+    assert len(cut) == 1 and cut[0]["avatars"] == 1
+    # back within the issue's 2.5 s: a name lookup begun during the cut held the
+    # client's reconnect for the resolver's default 10 s (4.2 s after the network returned)
+    assert cut[0]["back_after_s"] is not None and cut[0]["back_after_s"] <= 2.5
+    real = data["real_clients"]
+    assert real["users"] == sorted(USERS)
+    assert real["states_outside_outages"] > 3 * MIN_RATE_HZ * 30  # counted over most of it
+    assert data["states_lost_outside_outages"] == 0
+    assert all(fault["back_after_s"] is not None for fault in data["faults"])
+    assert len(data["server_lifetimes"]) == 3
+    assert all(life["rss_mb_start"] > 0 and life["rss_mb_end"] > 0
+               for life in data["server_lifetimes"])  # fmt: skip
+    project = data["compose_project"]
+    assert project.startswith("footfallsoak")
+    leftover = run(["docker", "ps", "-a", "-q", "--filter",
+                    f"label=com.docker.compose.project={project}"])  # fmt: skip
+    assert leftover.strip() == ""  # the soak took its stack down
 
 
 def test_stack_gets_healthy_and_three_avatars_stream_at_their_rate(all_streaming: Stack) -> None:
@@ -458,6 +472,24 @@ def test_clients_survive_a_server_restart_and_reappear(all_streaming: Stack) -> 
     assert after == before, "a client container was restarted instead of reconnecting"
 
 
+def test_a_name_lookup_in_a_container_cut_off_the_network_gives_up_within_a_second(
+    all_streaming: Stack,
+) -> None:
+    """The resolver's timeout bounds how long a cut client's reconnect can stall."""
+    stack = all_streaming
+    container = stack.container("client-cleo")
+    lookup = ("import socket, time\nt = time.monotonic()\ntry:\n"
+              "    socket.getaddrinfo('server', 5570)\nexcept OSError:\n    pass\n"
+              "print(time.monotonic() - t)")  # fmt: skip
+    run(["docker", "network", "disconnect", stack.network, container])
+    try:
+        took = float(run(["docker", "exec", container, "python3", "-c", lookup], 60.0))
+    finally:
+        run(["docker", "network", "connect", "--alias", "client-cleo", stack.network, container])
+    assert took < 2.0, f"a lookup without a network took {took:.1f} s"
+    stack.wait_streaming(USERS, "cleo to come back after the network returns")
+
+
 def test_client_cut_off_the_network_and_back(all_streaming: Stack) -> None:
     stack = all_streaming
     container = stack.container("client-cleo")
@@ -526,3 +558,4 @@ def test_build_images_keeps_the_newest_content_tags(tmp_path):
         "rmi footfall:aaaaaaaaaaa3",
         "rmi footfall:aaaaaaaaaaa4",
     ]
+
