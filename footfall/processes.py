@@ -23,6 +23,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -329,6 +330,25 @@ def terminate_on_signals(
     finally:
         for signal_number, old in previous.items():
             signal.signal(signal_number, old)
+
+
+@contextmanager
+def signals_ignored(
+    signals: Sequence[int] = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP),
+) -> Iterator[None]:
+    """Ignore these signals while the block runs (a clean-up a second Ctrl-C must not cut).
+
+    Only in the main thread (elsewhere signals cannot be set, and it is a no-op).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {number: signal.signal(number, signal.SIG_IGN) for number in signals}
+    try:
+        yield
+    finally:
+        for number, old in previous.items():
+            signal.signal(number, old)
 
 
 def die_with_parent() -> None:

@@ -646,7 +646,6 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         capacity = _capacity(start_at, stop_at, args.rate)
         rows = {user: k for k, user in enumerate(users)}
         first_seen: list[list[float | None]] = [[None] * capacity for _ in users]
-        message = pb.SceneStateView()  # arrays as bytes: what the loop needs, parsed lighter
         receive, noblock = viewer.recv_multipart, int(zmq.NOBLOCK)
         cpu_start = cpu_end = None
         wall_start = wall_end = io_start = io_end = 0.0
@@ -681,6 +680,9 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
                 except zmq.Again:
                     break
                 received = time.time()
+                # the view keeps arrays as bytes (parsed lighter); a fresh one per message,
+                # as a reused upb message keeps every message it ever parsed
+                message = pb.SceneStateView()
                 message.ParseFromString(frames[1])
                 if measure_from <= received < stop_at and updates < forwarding.size:
                     forwarding[updates] = received - message.server_time_s

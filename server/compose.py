@@ -93,7 +93,9 @@ class ComposeStack:
             raise RuntimeError(problem)
         if not compose_file.is_file():
             raise RuntimeError(f"no compose file at {compose_file}")
-        self.compose = [*command, "-p", project, "-f", str(compose_file)]
+        self._command = command
+        self._file = str(compose_file)
+        self.compose = [*command, "-p", project, "-f", self._file]
         self.project = project
         self.services = services
         self.env = {
@@ -131,6 +133,22 @@ class ComposeStack:
             [*self.compose, "down", "-v", "--remove-orphans", "-t", "2"],
             capture_output=True, timeout=STEP_TIMEOUT_S, env=self.env, check=False,
         )  # fmt: skip
+
+    def remove_stale(self, prefix: str) -> None:
+        """Take down projects named ``prefix<pid>`` whose process ``pid`` is gone.
+
+        (A run killed before its clean-up leaves its stack behind.)
+        """
+        listing = run_checked(
+            ["docker", "ps", "-a", "--format", '{{.Label "com.docker.compose.project"}}']
+        )
+        for project in sorted(set(listing.split())):
+            pid = project.removeprefix(prefix)
+            if project.startswith(prefix) and pid.isdigit() and not Path(f"/proc/{pid}").exists():
+                stale = [*self._command, "-p", project, "-f", self._file]
+                subprocess.run([*stale, "down", "-v", "--remove-orphans", "-t", "1"],
+                               capture_output=True, timeout=STEP_TIMEOUT_S, env=self.env,
+                               check=False)  # fmt: skip
 
     def container(self, service: str) -> str:
         """The id of ``service``'s container."""

@@ -123,12 +123,12 @@ def end_to_end_latency_ms(
         transport.prepare_socket(socket, address.scene)
         socket.connect(address.scene)
         deadline = time.monotonic() + seconds
-        message = pb.SceneState()
         while (remaining := deadline - time.monotonic()) > 0:
             if not socket.poll(max(1, int(remaining * 1000)), zmq.POLLIN):
                 continue
             frames = socket.recv_multipart()
             now = time.time()
+            message = pb.SceneState()  # fresh: a reused upb message never frees its arena
             try:
                 message.ParseFromString(frames[-1])
             except DecodeError:

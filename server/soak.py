@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from footfall.processes import terminate_on_signals
+from footfall.processes import signals_ignored, terminate_on_signals
 from footfall.server import bench
 from footfall.server.compose import ComposeStack
 
@@ -148,6 +148,7 @@ class _Soak:
             if self.lifetimes:
                 self.stack.start("server")
             else:
+                self.stack.remove_stale("footfallsoak")
                 self.stack.up()
             self._wait_answering()
         else:
@@ -288,7 +289,6 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         outages: list[tuple[float, float, set[str] | None]] = []  # (from, to, users; None: all)
         events: list[dict[str, Any]] = []
         waiting: list[dict[str, Any]] = []  # faults whose avatars are not all back yet
-        message = pb.SceneStateView()
         print(f"bench soak: {args.clients} operators x {args.rate:g} Hz for {args.minutes:g} min, "
               f"{len(faults)} faults, server on {address.ingest}", file=sys.stderr)  # fmt: skip
         next_progress = begin + 60.0
@@ -362,6 +362,9 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
                 except zmq.Again:
                     break
                 received = time.time()
+                # a fresh message each time: upb's arena of a reused one keeps every
+                # message ever parsed into it (1.5x the bytes; 16 MB/s here)
+                message = pb.SceneStateView()
                 message.ParseFromString(frames[1])
                 for state in message.avatars:
                     key = (state.user, state.session_id)
@@ -399,13 +402,15 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         reports = soak.reports
         flood = flood_receiver.recv() if flood_receiver.poll(10.0) else {"hostile_sent": 0}
     finally:
-        for process in list(soak.generators.values()) + ([flooder] if flooder else []):
-            if process.is_alive():
-                process.kill()
-        soak.stop_server()
-        if soak.stack is not None:
-            soak.stack.down()
-        context.term()
+        # a second SIGTERM or Ctrl-C must not cut the clean-up short (a stack left up)
+        with signals_ignored():
+            for process in list(soak.generators.values()) + ([flooder] if flooder else []):
+                if process.is_alive():
+                    process.kill()
+            soak.stop_server()
+            if soak.stack is not None:
+                soak.stack.down()
+            context.destroy(linger=0)  # term() would wait for ever for a socket left open
 
     def in_outage(user: str, stamps: np.ndarray) -> np.ndarray:
         inside = np.zeros(len(stamps), dtype=bool)

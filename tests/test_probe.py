@@ -129,3 +129,60 @@ def test_probe_rejects_non_finite_or_negative_durations_with_exit_2(arguments, s
         "footfall probe: --seconds must be finite and >= 0 and --timeout finite and > 0, got "
         + shown
     )
+
+
+
+PROBE_FOR_3_S = """
+import sys
+from footfall.server import probe_cli, transport
+latencies = probe_cli.end_to_end_latency_ms(transport.ServerAddress("127.0.0.1", {base}), 3.0)
+print(latencies.size)
+"""
+
+
+def test_a_long_probe_does_not_keep_every_scene_it_parsed():
+    """A upb message reused for every ParseFromString keeps all it ever parsed (1.5x its bytes)."""
+    import os
+    import subprocess
+    import sys
+    import threading
+
+    import zmq
+
+    base = free_base_port()
+    address = transport.ServerAddress("127.0.0.1", base)
+    scene = pb.SceneState(sequence=1)
+    for k in range(64):
+        scene.avatars.append(codec.state_to_proto(make_state(f"user-{k}", k)))
+    payload = scene.SerializeToString()
+    context = zmq.Context()
+    publisher = context.socket(zmq.PUB)
+    publisher.setsockopt(zmq.LINGER, 0)
+    publisher.bind(address.scene)
+    stop = threading.Event()
+
+    def publish() -> None:
+        while not stop.is_set():
+            publisher.send_multipart([transport.UPDATE_TOPIC, payload])
+
+    sender = threading.Thread(target=publish, daemon=True)
+    sender.start()
+    try:
+        probe = subprocess.Popen(
+            [sys.executable, "-c", PROBE_FOR_3_S.format(base=base)],
+            stdout=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        assert probe.stdout is not None
+        states = int(probe.stdout.read())
+        _, status, usage = os.wait4(probe.pid, 0)  # this child's own peak memory
+        probe.returncode = os.waitstatus_to_exitcode(status)
+    finally:
+        stop.set()
+        sender.join(timeout=10)
+        publisher.close()
+        context.term()
+    parsed_mb = states / 64 * len(payload) / 2**20
+    peak_mb = usage.ru_maxrss / 1024.0
+    assert parsed_mb > 300, f"only {parsed_mb:.0f} MB parsed: the test proves nothing"
+    # kept, the arena alone would have grown by about 1.5x what it parsed
+    assert peak_mb < 0.5 * parsed_mb, (peak_mb, parsed_mb)

@@ -267,3 +267,16 @@ def test_run_captured_input_errors():
     with pytest.raises(ValueError) as raised:
         run_captured(["true"], timeout_s=-1.0)
     assert str(raised.value) == "timeout_s: expected a positive number, got -1.0"
+
+
+def test_signals_ignored_holds_off_sigterm_inside_terminate_on_signals():
+    # the soak's clean-up (a compose stack's `down`) must survive a second SIGTERM
+    from footfall.processes import signals_ignored
+
+    with terminate_on_signals():
+        with signals_ignored():
+            os.kill(os.getpid(), signal.SIGTERM)  # ignored: no Terminated here
+            time.sleep(0.05)
+        with pytest.raises(Terminated):
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(1.0)

@@ -152,6 +152,37 @@ def test_a_stopped_bench_leaves_no_server_behind(stop_signal):
             bench.stderr.close()
 
 
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux only")
+def test_a_soak_stopped_by_sigterm_cleans_up_and_exits():
+    # Regression: a soak asked to stop hung for ever in its ZeroMQ context's term()
+    # (a socket left open).
+    soak = subprocess.Popen(
+        [sys.executable, "-m", "footfall.cli", "bench", "soak", "--minutes", "1",
+         "--clients", "4", "--generators", "2"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )  # fmt: skip
+    try:
+        assert soak.stderr is not None
+        line = soak.stderr.readline()  # "bench soak: ... server on tcp://127.0.0.1:PORT"
+        port = int(line.rsplit(":", 1)[1])
+        assert _server_processes(port), line
+        time.sleep(2.0)  # streaming, every socket open
+        soak.send_signal(signal.SIGTERM)
+        soak.wait(timeout=60)
+        deadline = time.monotonic() + 15
+        while (_server_processes(port) or _bench_processes(soak.pid)) and (
+            time.monotonic() < deadline
+        ):
+            time.sleep(0.05)
+        assert not _server_processes(port) and not _bench_processes(soak.pid)
+    finally:
+        if soak.poll() is None:
+            os.killpg(soak.pid, signal.SIGKILL)
+            soak.wait(timeout=10)
+        if soak.stderr is not None:
+            soak.stderr.close()
+
 def test_load_generator_sends_real_states_per_client_connection_at_the_rate():
     # the load must stay honest however cheap the generator is: one ZeroMQ
     # connection per simulated client, every state complete and valid, each
