@@ -203,6 +203,10 @@ def _schedule(phases: list[float], period: float, start_at: float) -> tuple[list
     return order, [start_at + phases[index] * period for index in order]
 
 
+CATCH_UP_S = 0.25
+"""A generator's tick overdue by more than this is skipped, not sent late, s."""
+
+
 def _generate(
     ingest: str,
     users: list[str],
@@ -220,7 +224,8 @@ def _generate(
     ``session``: appended to every user's session id (a restarted client).
     ``skeleton_every_s``: also send each skeleton again this often (0: once), as
     a real client answers a restarted server's request for it.
-    SIGTERM ends the sending early; what was sent is reported either way.
+    SIGTERM ends the sending early; what was sent is reported either way. A tick
+    overdue by more than ``CATCH_UP_S`` (a stalled process) is skipped, not sent.
 
     Every user has its own DEALER (its own TCP connection) and sends one
     complete ``AvatarState`` per ``1 / rate_hz`` at its phase of the tick.
@@ -264,7 +269,7 @@ def _generate(
     capacity = _capacity(start_at, stop_at, rate_hz)
     stamps = np.full((len(users), capacity), np.nan)  # [client, sequence]: send time
     sequences = [0] * len(users)
-    dropped = 0
+    dropped = skipped = 0
     pack, now_s, sleep, varint = struct.pack, time.time, time.sleep, wire.varint
     noblock = int(zmq.NOBLOCK)
     position, rounds = 0, 0  # next client in ``order``; completed rounds
@@ -282,6 +287,14 @@ def _generate(
                     pass
         while due[position] + rounds * period <= now:
             index = order[position]
+            if now - (due[position] + rounds * period) > CATCH_UP_S:
+                # a tick long past (the process was stalled): skipped, as a client's
+                # loop does, instead of a burst of every missed state at once
+                skipped += 1
+                position += 1
+                if position == len(order):
+                    position, rounds = 0, rounds + 1
+                continue
             sequence = sequences[index]
             sequences[index] = sequence + 1
             encoded_sequence = varint(sequence)
@@ -310,7 +323,9 @@ def _generate(
         row = stamps[index, : sequences[index]]
         kept = np.flatnonzero(~np.isnan(row))
         sent.append((kept, row[kept]))
-    connection.send({"users": users, "sent": sent, "dropped": dropped, "session": session})
+    connection.send(
+        {"users": users, "sent": sent, "dropped": dropped, "skipped": skipped, "session": session}
+    )
     connection.close()
     for socket in sockets:
         socket.close(linger=0)
@@ -712,6 +727,7 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
     lost = 0
     latencies = []
     dropped = sum(report["dropped"] for report in reports)
+    skipped = sum(report["skipped"] for report in reports)
     for report in reports:
         for user, (sequences, stamps) in zip(report["users"], report["sent"], strict=True):
             window = (stamps >= measure_from) & (stamps < stop_at)
@@ -746,6 +762,7 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         "received": received_count,
         "lost": lost + dropped,
         "dropped_at_clients": dropped,
+        "late_ticks_skipped": skipped,
         "latency_ms_p50": round(float(p50), 4),
         "latency_ms_p99": round(float(p99), 4),
         "latency_ms_max": round(float(values.max()), 4),

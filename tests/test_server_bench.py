@@ -183,6 +183,61 @@ def test_a_soak_stopped_by_sigterm_cleans_up_and_exits():
         if soak.stderr is not None:
             soak.stderr.close()
 
+def test_a_stalled_generator_skips_the_ticks_it_missed_instead_of_bursting_them():
+    # Regression: a generator stopped for the soak's cut sent its 3 s of missed states
+    # at once on resume; the server's budget dropped ~50 a user, counted as lost.
+    import multiprocessing
+
+    import zmq
+    from network_helpers import free_base_port
+
+    from footfall.server.bench import CATCH_UP_S, _generate
+
+    port = free_base_port()
+    rate_hz, seconds = 100.0, 3.0
+    start_at = time.time() + 1.0
+    stop_at = start_at + seconds
+    fork = multiprocessing.get_context("fork")
+    receiver, sender = fork.Pipe(duplex=False)
+    generator = fork.Process(
+        target=_generate,
+        args=(f"tcp://127.0.0.1:{port}", ["bench-a"], [0.0], rate_hz, 21, start_at, stop_at,
+              sender),
+        daemon=True,
+    )  # fmt: skip
+    generator.start()
+    context = zmq.Context()
+    router = context.socket(zmq.ROUTER)
+    router.setsockopt(zmq.LINGER, 0)
+    router.bind(f"tcp://127.0.0.1:{port}")
+    arrivals: list[float] = []
+    try:
+        while time.time() < start_at + 0.5:
+            if router.poll(20, zmq.POLLIN):
+                router.recv_multipart()
+                arrivals.append(time.time())
+        assert generator.pid is not None
+        os.kill(generator.pid, signal.SIGSTOP)
+        time.sleep(1.0)
+        resumed = time.time()
+        os.kill(generator.pid, signal.SIGCONT)
+        while time.time() < stop_at + 1.0 and not receiver.poll(0):
+            if router.poll(20, zmq.POLLIN):
+                router.recv_multipart()
+                arrivals.append(time.time())
+        assert receiver.poll(10.0), "the generator did not report"
+        report = receiver.recv()
+    finally:
+        generator.join(timeout=10)
+        router.close(linger=0)
+        context.term()
+    burst = sum(1 for t in arrivals if resumed <= t < resumed + 0.05)
+    assert burst <= CATCH_UP_S * rate_hz + 5, f"{burst} states within 50 ms of the resume"
+    assert report["skipped"] >= (1.0 - CATCH_UP_S) * rate_hz - 10  # the stalled second's ticks
+    ((sequences, _),) = report["sent"]
+    assert np.array_equal(sequences, np.arange(sequences.size))  # numbered without gaps
+    assert sequences.size + report["skipped"] == pytest.approx(rate_hz * seconds, abs=5)
+
 def test_load_generator_sends_real_states_per_client_connection_at_the_rate():
     # the load must stay honest however cheap the generator is: one ZeroMQ
     # connection per simulated client, every state complete and valid, each
