@@ -116,6 +116,13 @@ class ComposeStack:
         """Start the services (images must be on the machine: nothing is built or pulled)."""
         try:
             run_checked([*self.compose, "up", "-d", "--no-build", *self.services], self.env, 600.0)
+        except RuntimeError as error:
+            self.down()
+            image = self.env["FOOTFALL_IMAGE"]
+            raise RuntimeError(
+                f"{error}\n(the services run the image {image}: is it built? "
+                "docker/build-images.sh builds footfall:local)"
+            ) from None
         except BaseException:
             self.down()
             raise

@@ -336,6 +336,23 @@ def test_a_soak_in_the_compose_stack_cuts_a_real_clients_network_and_loses_nothi
     assert leftover.strip() == ""  # the soak took its stack down
 
 
+
+def test_a_compose_soak_without_its_image_says_so_and_leaves_nothing(
+    compose: list[str], tmp_path: Path
+) -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "footfall.cli", "bench", "soak", "--minutes", "1",
+         "--compose", str(REPO_ROOT / "docker-compose.yml"), "--image",
+         "footfall:no-such-image"],
+        capture_output=True, text=True, timeout=300, cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode == 1, result.stderr
+    assert "footfall:no-such-image: is it built? docker/build-images.sh" in result.stderr
+    projects = run(["docker", "ps", "-a", "--format", '{{.Label "com.docker.compose.project"}}'])
+    networks = run(["docker", "network", "ls", "--format", "{{.Name}}"])
+    assert not [name for name in projects.split() + networks.split()
+                if name.startswith("footfallsoak")]  # fmt: skip
+
 def test_stack_gets_healthy_and_three_avatars_stream_at_their_rate(all_streaming: Stack) -> None:
     stack = all_streaming
     wait_until("the server to be healthy", lambda: stack.health("server") == "healthy")
