@@ -804,12 +804,31 @@ PAIR_KEYS = ("latency_ms_p50", "latency_ms_p99", "lost", "server_cpu_fraction",
 
 
 def measure_pairs(args: argparse.Namespace) -> dict[str, Any]:
-    """``--pairs K``: K runs without the flood and K with it, alternating; their p99 ratios."""
-    quiet = argparse.Namespace(**{**vars(args), "hostile": 0})
+    """``--pairs K``: K runs without the flood and K with it, alternating; their p99 ratios.
+
+    Each run is a ``footfall bench network`` process of its own, as a separate command
+    would be: in one process, the second run of a 2-client pair lost one client's
+    states in about half the runs, the flood going to the server or to a sink alike.
+    """
+
+    def one_run(hostile: int) -> dict[str, Any]:
+        with tempfile.TemporaryDirectory() as folder:
+            out = Path(folder) / "run.json"
+            argv = [sys.executable, "-m", "footfall.cli", "bench", "network",
+                    "--clients", str(args.clients), "--rate", str(args.rate),
+                    "--seconds", str(args.seconds), "--warmup", str(args.warmup),
+                    "--generators", str(args.generators), "--segments", str(args.segments),
+                    "--hostile", str(hostile), "--hostile-target", args.hostile_target,
+                    "--server-nice", str(args.server_nice), "--json", str(out)]  # fmt: skip
+            run = subprocess.run(argv, stdout=subprocess.DEVNULL, check=False)
+            if run.returncode != 0:
+                raise RuntimeError(f"a run of the pair exited {run.returncode}")
+            return dict(json.loads(out.read_text()))
+
     pairs = []
     for k in range(args.pairs):
         print(f"bench network: pair {k + 1} of {args.pairs}", file=sys.stderr)
-        without, with_flood = measure(quiet), measure(args)
+        without, with_flood = one_run(0), one_run(args.hostile)
         pairs.append({
             "without": {key: without[key] for key in PAIR_KEYS},
             "with": {key: with_flood[key] for key in PAIR_KEYS},
