@@ -427,7 +427,9 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
             sent += len(counted)
             arrived = ~np.isnan(entry[0][counted]) if entry is not None else np.zeros(0, bool)
             lost += len(counted) - int(np.count_nonzero(arrived))
-    real_sent, real_lost = _real_client_losses(seen, compose_users, in_outage, begin, stop_at)
+    real_sent, real_lost, real_lost_at = _real_client_losses(
+        seen, compose_users, in_outage, begin, stop_at
+    )
     backs = [event["back_after_s"] for event in events]
     worst_back = None if any(b is None for b in backs) or not backs else max(backs)
     growths = [
@@ -442,7 +444,8 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
         "states_sent_outside_outages": sent + real_sent,
         "states_lost_outside_outages": lost + real_lost,
         "real_clients": {"users": sorted(compose_users), "states_outside_outages": real_sent,
-                         "lost_outside_outages": real_lost},  # fmt: skip
+                         "lost_outside_outages": real_lost,
+                         "lost_at_s": [round(t - start_at, 3) for t in real_lost_at[:50]]},
         "faults": events,
         "worst_back_after_s": worst_back,
         "server_lifetimes": [
@@ -479,14 +482,16 @@ def _real_client_losses(
     in_outage: Any,
     begin: float,
     stop_at: float,
-) -> tuple[int, int]:
-    """States of the real clients sent outside the outages, and of them lost.
+) -> tuple[int, int, list[float]]:
+    """States of the real clients sent outside the outages, of them lost, and when.
 
     A real client numbers its ticks: a sequence missing between two that
     arrived is a lost state, sent at a time interpolated from its neighbours'.
-    Only what was sent between ``begin`` and ``stop_at`` counts.
+    Only what was sent between ``begin`` and ``stop_at`` counts. The times are the
+    lost states' (interpolated) send times, wall clock, s.
     """
     sent = lost = 0
+    lost_at: list[float] = []
     for (user, _), (times, _) in seen.items():
         if user not in users:
             continue
@@ -497,8 +502,10 @@ def _real_client_losses(
         stamps = np.interp(every, arrived, times[arrived])
         counted = every[(stamps >= begin) & (stamps <= stop_at) & ~in_outage(user, stamps)]
         sent += counted.size
-        lost += int(np.count_nonzero(np.isnan(times[counted])))
-    return sent, lost
+        missing = np.isnan(times[counted])
+        lost += int(np.count_nonzero(missing))
+        lost_at += stamps[np.isin(every, counted[missing])].tolist()
+    return sent, lost, sorted(lost_at)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -419,7 +419,8 @@ def test_a_real_clients_missing_ticks_count_as_lost_only_outside_the_outages():
         return (stamps >= 100.295) & (stamps <= 100.305) if user == "cleo" else stamps < 0
 
     seen = {("cleo", "s1"): (times, 1000), ("soak-000", "x"): (np.full(5, 1.0), 0)}
-    sent, lost = _real_client_losses(seen, {"cleo"}, in_outage, 100.0, 200.0)
+    sent, lost, lost_at = _real_client_losses(seen, {"cleo"}, in_outage, 100.0, 200.0)
     assert (sent, lost) == (39, 2)  # 40 ticks, one inside the outage; the generator not counted
-    sent, lost = _real_client_losses(seen, {"cleo"}, in_outage, 100.1, 200.0)
-    assert (sent, lost) == (29, 0)  # ticks sent before the soak began do not count
+    assert lost_at == pytest.approx([100.05, 100.06])  # interpolated from the neighbours
+    sent, lost, lost_at = _real_client_losses(seen, {"cleo"}, in_outage, 100.1, 200.0)
+    assert (sent, lost, lost_at) == (29, 0, [])  # ticks sent before the soak began do not count
