@@ -132,6 +132,9 @@ def test_probe_rejects_non_finite_or_negative_durations_with_exit_2(arguments, s
 
 
 
+PUBLISH_HZ = 800.0
+"""Scenes a second: 0.23 GB in 3 s of 95 kB scenes, parsed with time to spare."""
+
 PROBE_FOR_3_S = """
 import sys
 from footfall.server import probe_cli, transport
@@ -146,6 +149,7 @@ def test_a_long_probe_does_not_keep_every_scene_it_parsed():
     import subprocess
     import sys
     import threading
+    import time
 
     import zmq
 
@@ -161,9 +165,12 @@ def test_a_long_probe_does_not_keep_every_scene_it_parsed():
     publisher.bind(address.scene)
     stop = threading.Event()
 
-    def publish() -> None:
+    def publish() -> None:  # paced below what a probe parses, so no queue builds up
+        sent, begin = 0, time.monotonic()
         while not stop.is_set():
             publisher.send_multipart([transport.UPDATE_TOPIC, payload])
+            sent += 1
+            time.sleep(max(0.0, begin + sent / PUBLISH_HZ - time.monotonic()))
 
     sender = threading.Thread(target=publish, daemon=True)
     sender.start()
@@ -183,6 +190,6 @@ def test_a_long_probe_does_not_keep_every_scene_it_parsed():
         context.term()
     parsed_mb = states / 64 * len(payload) / 2**20
     peak_mb = usage.ru_maxrss / 1024.0
-    assert parsed_mb > 300, f"only {parsed_mb:.0f} MB parsed: the test proves nothing"
+    assert parsed_mb > 150, f"only {parsed_mb:.0f} MB parsed: the test proves nothing"
     # kept, the arena alone would have grown by about 1.5x what it parsed
     assert peak_mb < 0.5 * parsed_mb, (peak_mb, parsed_mb)
