@@ -132,13 +132,14 @@ def test_probe_rejects_non_finite_or_negative_durations_with_exit_2(arguments, s
 
 
 
-PUBLISH_HZ = 800.0
-"""Scenes a second: 0.23 GB in 3 s of 95 kB scenes, parsed with time to spare."""
+PUBLISH_HZ = 500.0
+"""Scenes a second: 0.24 GB in 5 s of 95 kB scenes, parsed with time to spare (at 800 a
+second a loaded CI machine's probe fell behind, and its receive queue made the peak)."""
 
-PROBE_FOR_3_S = """
+PROBE_FOR_5_S = """
 import sys
 from footfall.server import probe_cli, transport
-latencies = probe_cli.end_to_end_latency_ms(transport.ServerAddress("127.0.0.1", {base}), 3.0)
+latencies = probe_cli.end_to_end_latency_ms(transport.ServerAddress("127.0.0.1", {base}), 5.0)
 print(latencies.size)
 """
 
@@ -176,7 +177,7 @@ def test_a_long_probe_does_not_keep_every_scene_it_parsed():
     sender.start()
     try:
         probe = subprocess.Popen(
-            [sys.executable, "-c", PROBE_FOR_3_S.format(base=base)],
+            [sys.executable, "-c", PROBE_FOR_5_S.format(base=base)],
             stdout=subprocess.PIPE, text=True,
         )  # fmt: skip
         assert probe.stdout is not None
