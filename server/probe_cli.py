@@ -96,6 +96,12 @@ def query(
         socket.close(linger=0)
 
 
+RECEIVE_QUEUE_SCENES = 64
+"""Scenes the probe queues when it falls behind: a probe that cannot keep up drops
+scenes (its latencies then include up to this many scenes' wait) instead of holding
+seconds of them (10,000 scenes of 256 avatars were about 4 GB)."""
+
+
 def end_to_end_latency_ms(
     address: transport.ServerAddress,
     seconds: float,
@@ -112,7 +118,7 @@ def end_to_end_latency_ms(
     context = context or zmq.Context.instance()
     socket = context.socket(zmq.SUB)
     socket.setsockopt(zmq.LINGER, 0)
-    socket.setsockopt(zmq.RCVHWM, 10_000)
+    socket.setsockopt(zmq.RCVHWM, RECEIVE_QUEUE_SCENES)
     latencies: list[float] = []
     try:
         if curve_dir is not None:

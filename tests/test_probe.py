@@ -132,31 +132,40 @@ def test_probe_rejects_non_finite_or_negative_durations_with_exit_2(arguments, s
 
 
 
-PUBLISH_HZ = 500.0
-"""Scenes a second: 0.24 GB in 5 s of 95 kB scenes, parsed with time to spare (at 800 a
-second a loaded CI machine's probe fell behind, and its receive queue made the peak)."""
-
 PROBE_FOR_5_S = """
-import sys
+import time
 from footfall.server import probe_cli, transport
-latencies = probe_cli.end_to_end_latency_ms(transport.ServerAddress("127.0.0.1", {base}), 5.0)
-print(latencies.size)
+
+class SlowForOneSecond:  # a probe that falls behind, as on a loaded machine
+    begin = time.monotonic()
+
+    def observe(self, state, server_time_s, received_s):
+        if 1.0 < time.monotonic() - self.begin < 2.0:
+            time.sleep(0.001)
+
+    def drawn(self, states, drawn_s):
+        pass
+
+address = transport.ServerAddress("127.0.0.1", {base})
+print(probe_cli.end_to_end_latency_ms(address, 5.0, tracker=SlowForOneSecond()).size)
 """
 
+PROBE_BASELINE_MB = 150.0
+"""A probe process's own memory with its queue full: Python, numpy, zmq and protobuf
+(about 60 MB) and 64 + 8 scenes of 95 kB in the queues, with room for allocator slack."""
 
-@pytest.mark.xfail(
-    reason="its peak memory includes the probe's receive queue: inside the loaded full suite the "
-    "probe falls behind and the queue alone passes the bound (3 of 3 full runs); alone it passes "
-    "with the fix and fails without it. To redo as a measure of growth over time.",
-    strict=False,
-)
-def test_a_long_probe_does_not_keep_every_scene_it_parsed():
-    """A upb message reused for every ParseFromString keeps all it ever parsed (1.5x its bytes)."""
+
+def test_a_probe_that_cannot_keep_up_holds_bounded_memory():
+    """Scenes sent as fast as a publisher can, the probe slowed to 1 ms a state for 1 s of 5.
+
+    Two faults made it grow with what it received: a upb message reused for every
+    ParseFromString keeps all it ever parsed (1.5x its bytes), and a receive queue of
+    10,000 scenes held up to 1 GB of them when the probe fell behind.
+    """
     import os
     import subprocess
     import sys
     import threading
-    import time
 
     import zmq
 
@@ -169,15 +178,13 @@ def test_a_long_probe_does_not_keep_every_scene_it_parsed():
     context = zmq.Context()
     publisher = context.socket(zmq.PUB)
     publisher.setsockopt(zmq.LINGER, 0)
+    publisher.setsockopt(zmq.SNDHWM, 8)  # the probe's own queue is what is under test
     publisher.bind(address.scene)
     stop = threading.Event()
 
-    def publish() -> None:  # paced below what a probe parses, so no queue builds up
-        sent, begin = 0, time.monotonic()
+    def publish() -> None:  # as fast as ZeroMQ takes them: more than any probe parses
         while not stop.is_set():
             publisher.send_multipart([transport.UPDATE_TOPIC, payload])
-            sent += 1
-            time.sleep(max(0.0, begin + sent / PUBLISH_HZ - time.monotonic()))
 
     sender = threading.Thread(target=publish, daemon=True)
     sender.start()
@@ -197,6 +204,6 @@ def test_a_long_probe_does_not_keep_every_scene_it_parsed():
         context.term()
     parsed_mb = states / 64 * len(payload) / 2**20
     peak_mb = usage.ru_maxrss / 1024.0
-    assert parsed_mb > 150, f"only {parsed_mb:.0f} MB parsed: the test proves nothing"
-    # kept, the arena alone would have grown by about 1.5x what it parsed
-    assert peak_mb < 0.5 * parsed_mb, (peak_mb, parsed_mb)
+    assert probe.returncode == 0
+    assert parsed_mb > PROBE_BASELINE_MB, f"only {parsed_mb:.0f} MB parsed: proves nothing"
+    assert peak_mb < PROBE_BASELINE_MB, (peak_mb, parsed_mb)
