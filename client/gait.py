@@ -546,7 +546,9 @@ class Gait:
             )
         self._measure_zmp_speed(time_s, zmp)
         if self.config.landing_rule == "rhythm":
-            self.rhythm.update(time_s, float(com_position[2]))
+            self.rhythm.update(
+                time_s, float(com_position[2]), (float(com_velocity[0]), float(com_velocity[1]))
+            )
         self._rhythm_active = self._rhythm_rule(time_s, com_velocity)
         self._now_s = time_s
         landed = False

@@ -1,16 +1,26 @@
-"""The operator's stepping rhythm, read causally from the tracked waist height.
+"""The operator's stepping rhythm, read causally from the tracked waist.
 
 Walking bobs the trunk once per step (Zijlstra & Hof 2003): in the inverted
 pendulum model the CoM vaults over each stance leg, highest at mid-stance and
-lowest where the weight passes from one leg to the other, at the heel strike
-of the new stance leg. The lowest point of each bob therefore marks a heel
-strike, and the intervals between them are the operator's step period T. The
-height is low-passed twice (first order, time constant τ) before the low is
-sought; that delays a bob of the walking band by 2τ, which is taken off.
+lowest where the weight passes from one leg to the other. The lowest point of
+each bob marks one step, and the intervals between them are the operator's
+step period T.
 
-``Rhythm.update`` takes one waist height per tick and keeps the latest heel
-strike and the step period (median of the last intervals); ``next_contact``
-predicts the first heel strike after a given time. Pure numerics, no I/O.
+The heel strike itself is read from the trunk's forward speed: the pendulum
+is slowest over the stance foot and fastest at the foot switch, where the new
+foot, landing in front, starts to brake it (the forward acceleration's zero
+crossing from positive to negative, Zijlstra & Hof's heel-strike marker).
+Where the double support is long, the pelvis keeps sinking after the heel
+strike and its low comes late (0.15 s on an elderly walk), the speed's peak
+does not (docs/method.md §4, docs/experiments.md). Each step's heel strike
+is the speed peak nearest its height low (the low itself without one).
+Both signals are low-passed twice (first order, time constant τ) before the
+extrema are sought; that delays the walking band by 2τ, which is taken off.
+
+``Rhythm.update`` takes one waist height (and horizontal velocity) per tick
+and keeps the latest heel strike and the step period (median of the last
+intervals); ``next_contact`` predicts the first heel strike after a given
+time. Pure numerics, no I/O.
 
 Frames and units: world z up, SI units (m, s).
 """
@@ -36,6 +46,14 @@ class RhythmConfig:
         min_period_s: Shortest step period accepted, in s.
         max_period_s: Longest step period accepted (slower is no walking rhythm), in s.
         intervals: How many of the last step intervals the period is the median of.
+        min_speed_swing_mps: Least fall and rise of the filtered forward speed
+            around a peak for it to count as a heel strike, in m/s: above the
+            filtered noise, below a slow walker's surge (0.01 reads the
+            walks as 0.02 does, 0.04 misses steps of some; docs/experiments.md).
+        direction_time_constant_s: Time constant of the low-pass on the
+            horizontal velocity that gives the direction of travel (forward,
+            also for a sideways walk), in s: about half a stride, so that a
+            step's sway does not turn it.
     """
 
     time_constant_s: float = 0.03
@@ -43,9 +61,14 @@ class RhythmConfig:
     min_period_s: float = 0.3
     max_period_s: float = 1.2
     intervals: int = 4
+    min_speed_swing_mps: float = 0.02
+    direction_time_constant_s: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("time_constant_s", "min_dip_m", "min_period_s", "max_period_s"):
+        for name in (
+            "time_constant_s", "min_dip_m", "min_period_s", "max_period_s",
+            "min_speed_swing_mps", "direction_time_constant_s",
+        ):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
                 raise ValueError(f"{name}: expected a finite value > 0, got {value}")
@@ -82,7 +105,12 @@ class Rhythm:
         self._high_m = -math.inf
         self._lows: deque[float] = deque(maxlen=self.config.intervals + 1)
         self._last_low_s = math.nan
+        self._last_contact_s = math.nan
         self._period_s = math.nan
+        self._direction = (0.0, 0.0)
+        self._speed = _Extrema(self.config.min_speed_swing_mps)
+        self._speed_first = self._speed_second = math.nan
+        self._peaks: deque[float] = deque(maxlen=8)
 
     @property
     def period_s(self) -> float:
@@ -102,10 +130,10 @@ class Rhythm:
 
     @property
     def last_contact_s(self) -> float:
-        """Time of the latest heel strike read from the height, in s (NaN before one)."""
-        if not math.isfinite(self._last_low_s) or not math.isfinite(self.period_s):
+        """Time of the latest heel strike, in s (NaN before a period is known)."""
+        if not math.isfinite(self._last_contact_s) or not math.isfinite(self.period_s):
             return math.nan
-        return self._last_low_s - 2.0 * self.config.time_constant_s  # the filters' lag
+        return self._last_contact_s - 2.0 * self.config.time_constant_s  # the filters' lag
 
     def walking(self, time_s: float) -> bool:
         """Whether a rhythm holds at ``time_s``: a period, and a step within 1.5 periods."""
@@ -121,12 +149,21 @@ class Rhythm:
             return last
         return last + period * math.ceil((after_s - last) / period - 1e-9)
 
-    def update(self, time_s: float, height_m: float) -> None:
-        """Take the waist height of one tick (times strictly increasing; NaN heights skipped).
+    def update(
+        self, time_s: float, height_m: float, velocity: tuple[float, float] | None = None
+    ) -> None:
+        """Take the waist of one tick (times strictly increasing; NaN heights skipped).
+
+        Args:
+            time_s: Tick time, in s.
+            height_m: Waist height, in m.
+            velocity: Horizontal waist velocity (x, y), world frame, in m/s, or
+                ``None``: the heel strikes are then the height's lows.
 
         The twice low-passed height alternates between seeking a high and
         seeking a low, with ``min_dip_m`` of hysteresis: a low counts once the
-        height has risen that much above it, after having fallen that much to it.
+        height has risen that much above it, after having fallen that much to
+        it. The forward speed's peaks are sought the same way.
         """
         if not math.isfinite(height_m) or not math.isfinite(time_s):
             return
@@ -141,6 +178,8 @@ class Rhythm:
         self._first = keep * self._first + (1.0 - keep) * height_m
         self._second = keep * self._second + (1.0 - keep) * self._first
         self._time_s = time_s
+        if velocity is not None:
+            self._update_speed(time_s, dt, keep, velocity)
         height, dip = self._second, self.config.min_dip_m
         if self._falling:
             if height < self._low_m:
@@ -165,4 +204,59 @@ class Rhythm:
                 return  # a wobble within one step
         self._lows.append(low)
         self._last_low_s = low
+        self._last_contact_s = self._nearest_peak(low)
         self._period_s = self._median_interval()  # read every tick, changed once a step
+
+    def _nearest_peak(self, low_s: float) -> float:
+        """The forward speed's peak nearest the low at ``low_s`` (within half a period), else it."""
+        period = self._median_interval()
+        reach = 0.5 * (period if math.isfinite(period) else self.config.min_period_s)
+        near = [peak for peak in self._peaks if abs(peak - low_s) <= reach]
+        return min(near, key=lambda peak: abs(peak - low_s)) if near else low_s
+
+    def _update_speed(
+        self, time_s: float, dt: float, keep: float, velocity: tuple[float, float]
+    ) -> None:
+        """Low-pass the speed along the direction of travel and record its peaks."""
+        vx, vy = float(velocity[0]), float(velocity[1])
+        if not (math.isfinite(vx) and math.isfinite(vy)):
+            return
+        turn = math.exp(-dt / self.config.direction_time_constant_s)
+        dx = turn * self._direction[0] + (1.0 - turn) * vx
+        dy = turn * self._direction[1] + (1.0 - turn) * vy
+        self._direction = (dx, dy)
+        norm = math.hypot(dx, dy)
+        forward = (vx * dx + vy * dy) / norm if norm > 1e-9 else 0.0
+        if not math.isfinite(self._speed_first):
+            self._speed_first = self._speed_second = forward
+        self._speed_first = keep * self._speed_first + (1.0 - keep) * forward
+        self._speed_second = keep * self._speed_second + (1.0 - keep) * self._speed_first
+        peak = self._speed.high(time_s, self._speed_second)
+        if math.isfinite(peak):
+            self._peaks.append(peak)
+
+
+class _Extrema:
+    """Highs of a signal, with hysteresis: a high counts once the signal fell that much."""
+
+    def __init__(self, hysteresis: float) -> None:
+        self.hysteresis = hysteresis
+        self._rising = True
+        self._best = -math.inf
+        self._best_time_s = math.nan
+        self._low = math.inf
+
+    def high(self, time_s: float, value: float) -> float:
+        """Take one sample; the time of a high just confirmed, else NaN."""
+        if self._rising:
+            if value > self._best:
+                self._best, self._best_time_s = value, time_s
+            elif value <= self._best - self.hysteresis:
+                self._rising, self._low = False, value
+                return self._best_time_s
+        else:
+            if value < self._low:
+                self._low = value
+            elif value >= self._low + self.hysteresis:
+                self._rising, self._best, self._best_time_s = True, value, time_s
+        return math.nan

@@ -16,7 +16,8 @@ SPEED = 1.2  # m/s
 
 
 def walker(ticks: int, noisy_zmp: bool, sway_sign: float = 1.0, seed: int = 0,
-           sway_bias: float = 0.0, sway_mps: float = 0.12, sway_lead_s: float = 0.0):
+           sway_bias: float = 0.0, sway_mps: float = 0.12, sway_lead_s: float = 0.0,
+           low_lag_s: float = 0.0, surge_mps: float = 0.0):
     """Tracked-waist states of a walker: bobbing, swaying, with a ZMP noisy or quiet.
 
     The waist is lowest at t = 0.3 + k * PERIOD (the heel strikes); it sways
@@ -24,16 +25,18 @@ def walker(ticks: int, noisy_zmp: bool, sway_sign: float = 1.0, seed: int = 0,
     ``sway_sign`` is +1. As a pendulum's, the sideways velocity is largest at
     the strikes and zero at mid-stance; ``sway_lead_s`` moves the sway that
     much earlier, so that it reverses soon after each strike (a fast walk).
+    ``low_lag_s`` moves the waist's low that much after each strike (a long
+    double support); ``surge_mps`` makes the forward speed peak at the strikes.
     """
     rng = np.random.default_rng(seed)
     for tick in range(ticks):
         t = tick * DT
         phase = 2.0 * math.pi * (t - 0.3) / PERIOD
-        z = 0.95 - 0.02 * math.cos(phase)
+        z = 0.95 - 0.02 * math.cos(phase - 2.0 * math.pi * low_lag_s / PERIOD)
         sway_phase = 0.5 * phase + math.pi * sway_lead_s / PERIOD
         lateral_velocity = sway_sign * sway_mps * math.cos(sway_phase) + sway_bias
         com = np.array([SPEED * t, 0.0, z])
-        velocity = np.array([SPEED, lateral_velocity, 0.0])
+        velocity = np.array([SPEED + surge_mps * math.cos(phase), lateral_velocity, 0.0])
         if noisy_zmp:  # a trunk's ZMP: never still
             zmp = com[:2] + rng.normal(0.0, 0.3, 2)
         else:  # a pendulum's ZMP: still on the stance foot, crossing at each heel strike
@@ -65,6 +68,17 @@ def test_a_noisy_trunk_zmp_lands_the_feet_on_the_bobs_heel_strikes():
         assert np.min(np.abs(strikes - t)) <= 0.03
     gaps = np.diff(later)
     assert gaps == pytest.approx(np.full(len(gaps), PERIOD), abs=0.03)
+
+
+@pytest.mark.parametrize("surge_mps", [0.0, 0.08])
+def test_a_late_waist_low_with_a_surging_trunk_still_lands_on_the_heel_strikes(surge_mps):
+    """The forward speed's peaks time the strikes; without them the late lows do."""
+    landed = landings(gait(), 500, noisy_zmp=True, low_lag_s=0.12, surge_mps=surge_mps)
+    strikes = 0.3 + (0.0 if surge_mps else 0.12) + PERIOD * np.arange(20)
+    later = [t for t, _ in landed if t > 1.5]
+    assert len(later) >= 4
+    for t in later:
+        assert np.min(np.abs(strikes - t)) <= 0.03
 
 
 def test_the_transfer_rule_cannot_time_a_noisy_zmp():

@@ -21,11 +21,20 @@ def bob(period_s: float, seconds: float, amplitude_m: float = 0.02, noise_m: flo
     return times, heights
 
 
-def fed(times: np.ndarray, heights: np.ndarray, config: RhythmConfig | None = None) -> Rhythm:
+def fed(times: np.ndarray, heights: np.ndarray, config: RhythmConfig | None = None,
+        velocities: np.ndarray | None = None) -> Rhythm:
     rhythm = Rhythm(config)
-    for time_s, height in zip(times, heights, strict=True):
-        rhythm.update(float(time_s), float(height))
+    for index, (time_s, height) in enumerate(zip(times, heights, strict=True)):
+        velocity = None if velocities is None else tuple(velocities[index])
+        rhythm.update(float(time_s), float(height), velocity)
     return rhythm
+
+
+def surging(times: np.ndarray, period_s: float, strike_s: float, heading: float,
+            speed_mps: float = 1.0, surge_mps: float = 0.08) -> np.ndarray:
+    """``(T, 2)`` waist velocity along ``heading``: fastest at each heel strike, slowest between."""
+    forward = speed_mps + surge_mps * np.cos(2.0 * math.pi * (times - strike_s) / period_s)
+    return forward[:, None] * np.array([math.cos(heading), math.sin(heading)])
 
 
 @pytest.mark.parametrize("period", [0.45, 0.55, 0.7])
@@ -38,6 +47,33 @@ def test_the_period_and_the_heel_strikes_of_a_bobbing_waist(period, seed):
     lows = 0.13 + period * np.arange(20)
     assert np.min(np.abs(lows - rhythm.last_contact_s)) < 0.03
     assert rhythm.walking(float(times[-1]))
+
+
+@pytest.mark.parametrize("heading", [0.0, 2.0])
+@pytest.mark.parametrize("late_low_s", [0.0, 0.12])
+def test_the_heel_strike_is_the_forward_speed_peak_where_the_waist_low_comes_late(
+    heading, late_low_s
+):
+    """A long double support: the pelvis sinks on after the strike, its speed peaks at it."""
+    period, strike = 0.55, 0.13
+    times, heights = bob(period, 6.0, noise_m=0.001, phase_s=strike + late_low_s)
+    velocities = surging(times, period, strike, heading)
+    rhythm = fed(times, heights, velocities=velocities)
+    strikes = strike + period * np.arange(20)
+    assert rhythm.period_s == pytest.approx(period, abs=0.03)
+    assert np.min(np.abs(strikes - rhythm.last_contact_s)) < 0.03
+    # the height alone puts the strike at the low
+    alone = fed(times, heights)
+    assert np.min(np.abs(strikes + late_low_s - alone.last_contact_s)) < 0.03
+
+
+def test_without_speed_peaks_the_heel_strike_is_the_waist_low():
+    """A steady speed (no surge: a treadmill, a walk in place) leaves the lows in charge."""
+    times, heights = bob(0.5, 5.0, phase_s=0.2)
+    velocities = np.tile([0.0, 1.0], (len(times), 1))
+    rhythm = fed(times, heights, velocities=velocities)
+    lows = 0.2 + 0.5 * np.arange(20)
+    assert np.min(np.abs(lows - rhythm.last_contact_s)) < 0.03
 
 
 def test_next_contact_is_the_first_predicted_strike_after_a_time():
@@ -86,6 +122,10 @@ def test_untracked_heights_are_skipped_and_reset_forgets():
         ({"min_dip_m": 0.0}, "min_dip_m: expected a finite value > 0, got 0.0"),
         ({"max_period_s": 0.2}, "max_period_s: expected > min_period_s (0.3), got 0.2"),
         ({"intervals": 0}, "intervals: expected an integer >= 1, got 0"),
+        ({"min_speed_swing_mps": -1.0},
+         "min_speed_swing_mps: expected a finite value > 0, got -1.0"),
+        ({"direction_time_constant_s": math.inf},
+         "direction_time_constant_s: expected a finite value > 0, got inf"),
     ],
 )
 def test_config_validation(kwargs, message):
