@@ -899,6 +899,34 @@ def test_a_step_no_area_admits_is_feasible_when_the_next_step_captures() -> None
     assert two_steps >= 10
 
 
+def test_a_fallback_steps_toward_the_capture_point_of_its_touchdown() -> None:
+    """D28: ξ when the foot lands (the pendulum carried on, the ZMP held at r_i), not now."""
+    from footfall.solver.polygons import project_inside_halfplanes
+    from footfall.solver.zmp import pendulum_ahead
+
+    single = _single_step_only(crossover_m=None)
+    checked = 0
+    for seed in range(30):
+        state = replace(_lateral_dead_band_state(seed), step_period_s=math.nan)
+        plan = single.plan(state)
+        if plan.status != "fallback":
+            continue
+        omega = math.sqrt(G / (state.com_position[2] - state.support_centre[2]))
+        normals, offsets = single.regions.in_world(state.support_centre[:2], 0.0, 1)
+        for left_s in (0.2, math.nan):  # unknown: the capture point of now
+            position, velocity = pendulum_ahead(
+                state.com_position[:2], state.com_velocity[:2], plan.zmp_initial, omega,
+                0.0 if math.isnan(left_s) else left_s,
+            )
+            expected = project_inside_halfplanes(
+                normals[-1], offsets[-1] - CONFIG.region_margin_m, position + velocity / omega
+            )
+            landing = single.plan(replace(state, swing_time_left_s=left_s)).landing
+            assert landing[:2] == pytest.approx(expected, abs=1e-9), (seed, left_s)
+        checked += 1
+    assert checked >= 5
+
+
 def test_two_steps_do_not_rescue_a_state_the_next_step_cannot_capture() -> None:
     state = replace(
         _lateral_dead_band_state(0), com_velocity=np.array([5.0, 0.0, 0.0]), step_period_s=math.nan
