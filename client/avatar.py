@@ -23,7 +23,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from footfall.client.body import Body, BodyConfig, BodyPose, BodyTargets
-from footfall.client.estimation import ComEstimator, HeadingEstimator
+from footfall.client.estimation import ComEstimator, HeadingConfig, HeadingEstimator
 from footfall.client.gait import ComState, Gait, GaitConfig, GaitState, StepPlanner
 from footfall.client.options import LANDING_RULES, STANDING_COMS
 from footfall.client.profile import BodyProfile, TrackerOffsets, joint_positions
@@ -35,6 +35,8 @@ from footfall.solver.zmp import measured_zmp
 from footfall.state import FOOT_NAMES, METHODS, AvatarState, Skeleton, StepPlanState
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+HEADING_CONFIG = HeadingConfig()
+"""The waist heading's filter; the gait takes its time constant off the sway (D29)."""
 LATERAL_INNER_M = 0.12
 """Inner lateral edge of the reachable areas for a 1.75 m body, in m (scaled with height).
 
@@ -264,6 +266,7 @@ class Avatar:
             ground_z=self.config.ground_z,
             landing_rule=landing_rule,
             retime_swing=not procedural,
+            heading_lag_s=HEADING_CONFIG.time_constant_s,
         )
         planner: StepPlanner = (
             ProceduralPlanner(
@@ -283,7 +286,7 @@ class Avatar:
         self.whole_body_com_estimator = ComEstimator(rate_hz=self.config.rate_hz)
         """Filters the avatar's whole-body CoM (legs on its soles) for a folding body."""
         self._whole_body_com: ComState | None = None
-        self.heading_estimator = HeadingEstimator()
+        self.heading_estimator = HeadingEstimator(HEADING_CONFIG)
         self._offsets = self.config.offsets.any
         self._sequence = 0
         self._last_time_s = -math.inf

@@ -183,6 +183,11 @@ class GaitConfig:
         sway_speed_mps: With the ``"rhythm"`` rule, the sideways CoM speed (waist
             heading frame, at the heel strike) above which the sway picks the foot to lift,
             against the alternation when they disagree, in m/s.
+        heading_lag_s: How far the ``heading`` passed in lags the operator's
+            (the time constant of its low-pass, ``HeadingConfig.time_constant_s``),
+            in s: the sway is read in the heading advanced by its rate times this
+            lag, so that a turn's lagging heading does not read the walking speed
+            as sway (D29); 0 reads it as passed in.
         retime_swing: Whether each tick's plan may move a swing's landing time
             (inside the bounds fixed at lift-off); ``False`` keeps the time
             planned at lift-off and only moves the landing point, as VR
@@ -227,6 +232,7 @@ class GaitConfig:
     retime_swing: bool = True
     rhythm: RhythmConfig = field(default_factory=RhythmConfig)
     sway_speed_mps: float = 0.05
+    heading_lag_s: float = 0.2
     push_off_rad: float = math.radians(30.0)
     push_off_release_s: float = 0.1
 
@@ -254,7 +260,7 @@ class GaitConfig:
         for name in (
             "double_support_min_s", "double_support_max_s", "weight_margin_m", "step_delay_s",
             "push_off_rad", "push_off_release_s", "hover_height_m", "walking_speed_mps",
-            "transfer_line_reach_m", "sole_clearance_m", "closing_stagger_m",
+            "transfer_line_reach_m", "sole_clearance_m", "closing_stagger_m", "heading_lag_s",
         ):
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
@@ -456,6 +462,9 @@ class Gait:
         """Whether the last lift-off was the foot that had just landed (a re-sync)."""
         self._landed_foot = -1
         self._landing_sway_mps = 0.0
+        self._heading_previous = math.nan
+        self._heading_rate = 0.0
+        """Low-passed rate of the waist heading, in rad/s."""
         """Sideways CoM speed (waist heading frame) at the last heel strike, in m/s."""
         self._phase = "standing"
         self._time_s = math.nan
@@ -545,6 +554,7 @@ class Gait:
                 f"time_s: expected a time after the previous tick ({self._time_s} s), got {time_s}"
             )
         self._measure_zmp_speed(time_s, zmp)
+        self._measure_heading_rate(time_s, heading)
         if self.config.landing_rule == "rhythm":
             self.rhythm.update(
                 time_s, float(com_position[2]), (float(com_velocity[0]), float(com_velocity[1]))
@@ -563,6 +573,15 @@ class Gait:
                 time_s, com_position, com_velocity, zmp, heading, body_com, whole_body_com
             )
         return self._state(time_s, landed)
+
+    def _measure_heading_rate(self, time_s: float, heading: float) -> None:
+        previous, self._heading_previous = self._heading_previous, heading
+        dt = time_s - self._time_s
+        if not (math.isfinite(previous) and math.isfinite(dt) and dt > 0.0):
+            return
+        rate = wrap_angle(heading - previous) / dt
+        keep = math.exp(-dt / self.config.heading_lag_s) if self.config.heading_lag_s > 0 else 0.0
+        self._heading_rate = keep * self._heading_rate + (1.0 - keep) * rate
 
     @property
     def zmp_speed(self) -> float:
@@ -891,7 +910,9 @@ class Gait:
             self._phase = "double_support"
             self._stance = swing
             self._landed_foot = swing
-            self._landing_sway_mps = _lateral(com_velocity, heading)
+            self._landing_sway_mps = _lateral(
+                com_velocity, heading + self._heading_rate * self.config.heading_lag_s
+            )
             self._swing = -1
             self._double_support_start_s = time_s
             fraction = self.config.double_support_fraction

@@ -121,6 +121,51 @@ def test_the_sway_is_read_at_the_heel_strike_not_at_the_lift_off():
     assert all(a != b for a, b in zip(feet, feet[1:], strict=False))
 
 
+def turning_walker(ticks: int, turn_rad_s: float = 1.5, heading_time_constant_s: float = 0.2):
+    """A walker on a circle whose heading comes through a first-order low-pass, as the avatar's.
+
+    In a steady turn that heading lags the path by ``turn_rad_s`` times the time
+    constant (0.3 rad), so the walking speed itself shows as 0.35 m/s of sideways
+    velocity in it, three times the sway (0.12 m/s toward the stance foot after
+    each strike, as in ``walker``).
+    """
+    rng = np.random.default_rng(0)
+    radius = SPEED / turn_rad_s
+    heading = 0.0
+    keep = math.exp(-DT / heading_time_constant_s)
+    for tick in range(ticks):
+        t = tick * DT
+        path = turn_rad_s * t
+        heading = keep * heading + (1.0 - keep) * path
+        phase = 2.0 * math.pi * (t - 0.3) / PERIOD
+        forward = np.array([math.cos(path), math.sin(path), 0.0])
+        left = np.array([-math.sin(path), math.cos(path), 0.0])
+        com = np.array([radius * math.sin(path), radius * (1.0 - math.cos(path)), 0.0])
+        com[2] = 0.95 - 0.02 * math.cos(phase)
+        velocity = SPEED * forward + 0.12 * math.cos(0.5 * phase) * left
+        yield t, com, velocity, com[:2] + rng.normal(0.0, 0.3, 2), heading
+
+
+@pytest.mark.parametrize("heading_lag_s", [0.2, 0.0])
+def test_a_lagging_heading_in_a_turn_does_not_read_the_speed_as_sway(heading_lag_s):
+    """D29: the sway is read in the heading advanced by its rate times its lag.
+
+    ``pymo_figure8_walk`` (1.9 m/s in tight loops) re-synced onto the wrong foot in
+    every loop, and back after it: sways of up to 1.3 m/s, the speed seen sideways.
+    """
+    planner = FakePlanner(step_ahead(length=0.6, duration=0.3))
+    turning = Gait(GaitConfig(landing_rule="rhythm", heading_lag_s=heading_lag_s), planner)
+    feet = []
+    for t, com, velocity, zmp, heading in turning_walker(600):
+        state = turning.update(t, com, velocity, zmp, heading)
+        if state.landed and t > 2.0:
+            k = round((t - 0.3) / PERIOD)
+            feet.append((state.stance_foot, LEFT if k % 2 == 0 else RIGHT))
+    assert len(feet) >= 5
+    on_the_operators_side = [foot == expected for foot, expected in feet]
+    assert all(on_the_operators_side) == (heading_lag_s > 0.0), feet
+
+
 def test_the_planner_gets_the_step_period_only_while_the_trunk_times_the_steps():
     noisy = gait()
     for t, com, velocity, zmp in walker(500, noisy_zmp=True):
