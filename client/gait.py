@@ -683,12 +683,20 @@ class Gait:
         if self._phase == "standing":
             # the foot farthest from where the weight is headed lifts: the ZMP advanced by
             # the capture point's velocity term. Before a first step the CoM moves onto the
-            # stance foot while the ZMP pushes off the other one
+            # stance foot while the ZMP pushes off the other one (D24)
             height = max(float(com_position[2]) - self.config.ground_z, _LOWEST_PENDULUM_M)
             omega = math.sqrt(STANDARD_GRAVITY / height)
             headed = zmp + com_velocity[:2] / omega
             distances = [float(np.hypot(*(foot.position[:2] - headed))) for foot in feet]
             swing = int(np.argmax(distances))
+            if self.config.landing_rule == "rhythm":
+                # with the trunk's sway read (D17): the CoM moves onto the stance foot,
+                # in a gait's initiation as after each heel strike (D30)
+                sway = _lateral(
+                    com_velocity, heading + self._heading_rate * self.config.heading_lag_s
+                )
+                if abs(sway) >= self.config.sway_speed_mps:
+                    swing = RIGHT if sway > 0.0 else LEFT
         else:
             swing = 1 - self._stance
             # the trunk times the steps; one re-sync at a time: a second same-foot

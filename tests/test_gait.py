@@ -141,6 +141,28 @@ def test_first_step_lifts_the_foot_farthest_from_where_the_weight_heads(com_y, v
     assert np.allclose(state.support_polygon, sole_polygon(np.array([0.0, -0.08]), 0.0, 0.25, 0.1))
 
 
+@pytest.mark.parametrize(("rule", "lifted"), [("rhythm", RIGHT), ("transfer", LEFT)])
+def test_with_the_rhythm_rule_the_first_step_lifts_the_foot_the_com_sways_away_from(rule, lifted):
+    """D30: the CoM moves sideways onto the stance foot (here the left), the ZMP on the right.
+
+    A walk under way when the avatar starts, or a gait's initiation: the sway
+    names the stance foot as after a heel strike (D17); the transfer rule reads
+    no sway and keeps the foot farthest from where the weight heads (D24).
+    """
+    planner = FakePlanner(step_ahead())
+    gait = Gait(GaitConfig(landing_rule=rule), planner)
+    gait.update(0.0, np.array([0.0, 0.0, 0.9]), np.zeros(3), np.zeros(2), 0.0)  # feet placed
+    for tick in range(1, 100):
+        state = gait.update(
+            tick * DT, np.array([0.01 * tick, 0.0, 0.9]), np.array([1.0, 0.1, 0.0]),
+            np.array([0.01 * tick, -0.1]), 0.0,
+        )
+        if state.phase != "standing":
+            break
+    assert state.phase == "swing"
+    assert state.swing_foot == lifted
+
+
 def test_lands_exactly_on_the_plan_at_the_planned_time():
     gait = Gait(GaitConfig(), stepper(0.3, 0.45))
     states = run(gait, 100, zmp=lambda t: np.array([0.0, -0.1]))
