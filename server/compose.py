@@ -66,6 +66,26 @@ def run_checked(argv: list[str], env: dict[str, str] | None = None,
     return result.stdout
 
 
+def remove_stale_stacks(
+    command: list[str], compose_file: str, prefix: str, env: dict[str, str] | None = None
+) -> None:
+    """Take down compose projects named ``prefix<pid>`` whose process ``pid`` is gone.
+
+    (A run killed before its clean-up leaves its stack behind.) ``command`` is
+    the compose command (``compose_command()``), ``compose_file`` its file.
+    """
+    listing = run_checked(
+        ["docker", "ps", "-a", "--format", '{{.Label "com.docker.compose.project"}}']
+    )
+    for project in sorted(set(listing.split())):
+        pid = project.removeprefix(prefix)
+        if project.startswith(prefix) and pid.isdigit() and not Path(f"/proc/{pid}").exists():
+            stale = [*command, "-p", project, "-f", compose_file]
+            subprocess.run([*stale, "down", "-v", "--remove-orphans", "-t", "1"],
+                           capture_output=True, timeout=STEP_TIMEOUT_S, env=env,
+                           check=False)  # fmt: skip
+
+
 class ComposeStack:
     """Services of a compose file running as project ``project``.
 
@@ -142,20 +162,8 @@ class ComposeStack:
         )  # fmt: skip
 
     def remove_stale(self, prefix: str) -> None:
-        """Take down projects named ``prefix<pid>`` whose process ``pid`` is gone.
-
-        (A run killed before its clean-up leaves its stack behind.)
-        """
-        listing = run_checked(
-            ["docker", "ps", "-a", "--format", '{{.Label "com.docker.compose.project"}}']
-        )
-        for project in sorted(set(listing.split())):
-            pid = project.removeprefix(prefix)
-            if project.startswith(prefix) and pid.isdigit() and not Path(f"/proc/{pid}").exists():
-                stale = [*self._command, "-p", project, "-f", self._file]
-                subprocess.run([*stale, "down", "-v", "--remove-orphans", "-t", "1"],
-                               capture_output=True, timeout=STEP_TIMEOUT_S, env=self.env,
-                               check=False)  # fmt: skip
+        """Take down projects named ``prefix<pid>`` whose process ``pid`` is gone."""
+        remove_stale_stacks(self._command, self._file, prefix, self.env)
 
     def container(self, service: str) -> str:
         """The id of ``service``'s container."""

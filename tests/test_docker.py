@@ -31,7 +31,7 @@ import pytest
 
 from footfall.demo import OPERATORS, free_base_port
 from footfall.processes import run_captured
-from footfall.server.compose import compose_command, docker_problem
+from footfall.server.compose import compose_command, docker_problem, remove_stale_stacks
 
 pytestmark = pytest.mark.docker
 
@@ -196,22 +196,9 @@ def image(compose: list[str]) -> str:
     return tag
 
 
-def remove_stale_test_stacks(compose: list[str]) -> None:
-    """Take down stacks of earlier test runs whose pytest process is gone (a killed run)."""
-    listing = run(
-        ["docker", "ps", "-a", "--format", '{{.Label "com.docker.compose.project"}}'], 60.0
-    )
-    for project in sorted(set(listing.split())):
-        pid = project.removeprefix("footfalltest")
-        stale = project.startswith("footfalltest") and pid.isdigit()
-        if stale and not Path(f"/proc/{pid}").exists():
-            run([*compose, "-p", project, "-f", "docker-compose.yml", "down", "-v",
-                 "--remove-orphans", "-t", "1"], timeout_s=180.0)  # fmt: skip
-
-
 @pytest.fixture(scope="module")
 def stack(compose: list[str], image: str) -> Iterator[Stack]:
-    remove_stale_test_stacks(compose)
+    remove_stale_stacks(compose, str(REPO_ROOT / "docker-compose.yml"), "footfalltest")
     base_port = free_base_port("127.0.0.1", 15570)
     project = f"footfalltest{os.getpid()}"
     env = {
@@ -249,7 +236,7 @@ def test_curve_override_admits_the_keyed_client_and_refuses_a_keyless_probe(
     Runs first, on a small stack of its own (keys, server, one client), before
     the main stack is up.
     """
-    remove_stale_test_stacks(compose)
+    remove_stale_stacks(compose, str(REPO_ROOT / "docker-compose.yml"), "footfalltest")
     base_port = free_base_port("127.0.0.1", 15670)
     env = {
         **os.environ,
@@ -304,7 +291,7 @@ def test_a_soak_in_the_compose_stack_cuts_a_real_clients_network_and_loses_nothi
     8 of the real clients' 15,627 states while its server's memory rose 106 -> 162 MB
     (behind its load); the 10-minute soak of the README runs 64.
     """
-    remove_stale_test_stacks(compose)
+    remove_stale_stacks(compose, str(REPO_ROOT / "docker-compose.yml"), "footfalltest")
     out = tmp_path / "soak.json"
     result = subprocess.run(
         [sys.executable, "-m", "footfall.cli", "bench", "soak", "--minutes", "1",
