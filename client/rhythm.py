@@ -17,6 +17,12 @@ is the speed peak nearest its height low (the low itself without one).
 Both signals are low-passed twice (first order, time constant τ) before the
 extrema are sought; that delays the walking band by 2τ, which is taken off.
 
+Tracking noise makes speed peaks of its own: a peak must also rise and fall
+by ``noise_sigmas`` standard deviations of the filtered speed's noise (where
+the walk's surge is smaller, the lows time the steps again), read
+from the height's second differences (white noise of σ gives them an RMS
+of √6 σ; the walk's own motion adds well under a millimetre at 100 Hz).
+
 ``Rhythm.update`` takes one waist height (and horizontal velocity) per tick
 and keeps the latest heel strike and the step period (median of the last
 intervals); ``next_contact`` predicts the first heel strike after a given
@@ -30,6 +36,12 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+
+SPEED_NOISE_PER_HEIGHT_NOISE = 23.4
+"""Standard deviation of the filtered forward speed per unit of the height's noise
+σ = RMS(Δ²h) / √6, in 1/s, for the client's waist filter
+(``footfall.client.estimation.ComEstimator`` at 100 Hz) and two 30 ms low-passes:
+the same white noise in every axis (measured in tests/test_rhythm.py)."""
 
 
 @dataclass(frozen=True)
@@ -54,6 +66,13 @@ class RhythmConfig:
             horizontal velocity that gives the direction of travel (forward,
             also for a sideways walk), in s: about half a stride, so that a
             step's sway does not turn it.
+        noise_sigmas: A speed peak must also rise and fall by this many
+            standard deviations of the speed's noise; 0 leaves
+            ``min_speed_swing_mps`` alone. The filtered noise alone swings by
+            5 of them within seconds at a steady speed (3 mm of noise,
+            tests/test_rhythm.py), hence 6.
+        noise_time_constant_s: Time constant of the running mean of the
+            height's squared second differences, in s.
     """
 
     time_constant_s: float = 0.03
@@ -63,15 +82,19 @@ class RhythmConfig:
     intervals: int = 4
     min_speed_swing_mps: float = 0.02
     direction_time_constant_s: float = 0.5
+    noise_sigmas: float = 6.0
+    noise_time_constant_s: float = 2.0
 
     def __post_init__(self) -> None:
         for name in (
             "time_constant_s", "min_dip_m", "min_period_s", "max_period_s",
-            "min_speed_swing_mps", "direction_time_constant_s",
+            "min_speed_swing_mps", "direction_time_constant_s", "noise_time_constant_s",
         ):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
                 raise ValueError(f"{name}: expected a finite value > 0, got {value}")
+        if not (math.isfinite(self.noise_sigmas) and self.noise_sigmas >= 0.0):
+            raise ValueError(f"noise_sigmas: expected a finite value >= 0, got {self.noise_sigmas}")
         if self.max_period_s <= self.min_period_s:
             raise ValueError(
                 f"max_period_s: expected > min_period_s ({self.min_period_s}), "
@@ -111,6 +134,8 @@ class Rhythm:
         self._speed = _Extrema(self.config.min_speed_swing_mps)
         self._speed_first = self._speed_second = math.nan
         self._peaks: deque[float] = deque(maxlen=8)
+        self._heights = (math.nan, math.nan)  # the last two heights taken, latest first
+        self._second_difference_m2 = math.nan  # running mean of (Δ²h)², m²
 
     @property
     def period_s(self) -> float:
@@ -178,6 +203,7 @@ class Rhythm:
         self._first = keep * self._first + (1.0 - keep) * height_m
         self._second = keep * self._second + (1.0 - keep) * self._first
         self._time_s = time_s
+        self._measure_noise(dt, height_m)
         if velocity is not None:
             self._update_speed(time_s, dt, keep, velocity)
         height, dip = self._second, self.config.min_dip_m
@@ -213,6 +239,29 @@ class Rhythm:
         reach = 0.5 * (period if math.isfinite(period) else self.config.min_period_s)
         near = [peak for peak in self._peaks if abs(peak - low_s) <= reach]
         return min(near, key=lambda peak: abs(peak - low_s)) if near else low_s
+
+    @property
+    def speed_noise_mps(self) -> float:
+        """The filtered forward speed's noise read from the height, in m/s (NaN before)."""
+        return SPEED_NOISE_PER_HEIGHT_NOISE * math.sqrt(self._second_difference_m2 / 6.0)
+
+    def _measure_noise(self, dt: float, height_m: float) -> None:
+        """Fold one height into the noise estimate and the speed peaks' hysteresis."""
+        last, before = self._heights
+        self._heights = (height_m, last)
+        if not (math.isfinite(last) and math.isfinite(before)):
+            return
+        second = height_m - 2.0 * last + before
+        if math.isfinite(self._second_difference_m2):
+            keep = math.exp(-dt / self.config.noise_time_constant_s)
+            self._second_difference_m2 = keep * self._second_difference_m2 + (1.0 - keep) * (
+                second * second
+            )
+        else:
+            self._second_difference_m2 = second * second
+        self._speed.hysteresis = max(
+            self.config.min_speed_swing_mps, self.config.noise_sigmas * self.speed_noise_mps
+        )
 
     def _update_speed(
         self, time_s: float, dt: float, keep: float, velocity: tuple[float, float]
