@@ -147,7 +147,11 @@ class SlowForOneSecond:  # a probe that falls behind, as on a loaded machine
         pass
 
 address = transport.ServerAddress("127.0.0.1", {base})
-print(probe_cli.end_to_end_latency_ms(address, 5.0, tracker=SlowForOneSecond()).size)
+states = probe_cli.end_to_end_latency_ms(address, 5.0, tracker=SlowForOneSecond()).size
+# this process's own peak: a forked child's rusage counts its parent's pages too
+with open("/proc/self/status") as status:
+    peak_kb = next(int(line.split()[1]) for line in status if line.startswith("VmHWM:"))
+print(states, peak_kb)
 """
 
 PROBE_BASELINE_MB = 150.0
@@ -162,7 +166,6 @@ def test_a_probe_that_cannot_keep_up_holds_bounded_memory():
     ParseFromString keeps all it ever parsed (1.5x its bytes), and a receive queue of
     10,000 scenes held up to 1 GB of them when the probe fell behind.
     """
-    import os
     import subprocess
     import sys
     import threading
@@ -193,17 +196,15 @@ def test_a_probe_that_cannot_keep_up_holds_bounded_memory():
             [sys.executable, "-c", PROBE_FOR_5_S.format(base=base)],
             stdout=subprocess.PIPE, text=True,
         )  # fmt: skip
-        assert probe.stdout is not None
-        states = int(probe.stdout.read())
-        _, status, usage = os.wait4(probe.pid, 0)  # this child's own peak memory
-        probe.returncode = os.waitstatus_to_exitcode(status)
+        output, _ = probe.communicate(timeout=60)
+        states, peak_kb = (int(value) for value in output.split())
     finally:
         stop.set()
         sender.join(timeout=10)
         publisher.close()
         context.term()
     parsed_mb = states / 64 * len(payload) / 2**20
-    peak_mb = usage.ru_maxrss / 1024.0
+    peak_mb = peak_kb / 1024.0
     assert probe.returncode == 0
     assert parsed_mb > PROBE_BASELINE_MB, f"only {parsed_mb:.0f} MB parsed: proves nothing"
     assert peak_mb < PROBE_BASELINE_MB, (peak_mb, parsed_mb)
