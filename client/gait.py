@@ -462,10 +462,10 @@ class Gait:
         """Whether the last lift-off was the foot that had just landed (a re-sync)."""
         self._landed_foot = -1
         self._landing_sway_mps = 0.0
+        """Sideways CoM speed (waist heading frame) at the last heel strike, in m/s."""
         self._heading_previous = math.nan
         self._heading_rate = 0.0
         """Low-passed rate of the waist heading, in rad/s."""
-        """Sideways CoM speed (waist heading frame) at the last heel strike, in m/s."""
         self._phase = "standing"
         self._time_s = math.nan
         self._stance = LEFT
@@ -575,6 +575,7 @@ class Gait:
         return self._state(time_s, landed)
 
     def _measure_heading_rate(self, time_s: float, heading: float) -> None:
+        """Low-pass the heading's rate (time constant ``heading_lag_s``), in rad/s."""
         previous, self._heading_previous = self._heading_previous, heading
         dt = time_s - self._time_s
         if not (math.isfinite(previous) and math.isfinite(dt) and dt > 0.0):
@@ -582,6 +583,10 @@ class Gait:
         rate = wrap_angle(heading - previous) / dt
         keep = math.exp(-dt / self.config.heading_lag_s) if self.config.heading_lag_s > 0 else 0.0
         self._heading_rate = keep * self._heading_rate + (1.0 - keep) * rate
+
+    def _sway(self, com_velocity: np.ndarray, heading: float) -> float:
+        """Sideways CoM speed in the heading advanced by its lag (D29), in m/s (+ left)."""
+        return _lateral(com_velocity, heading + self._heading_rate * self.config.heading_lag_s)
 
     @property
     def zmp_speed(self) -> float:
@@ -692,9 +697,7 @@ class Gait:
             if self.config.landing_rule == "rhythm":
                 # with the trunk's sway read (D17): the CoM moves onto the stance foot,
                 # in a gait's initiation as after each heel strike (D30)
-                sway = _lateral(
-                    com_velocity, heading + self._heading_rate * self.config.heading_lag_s
-                )
+                sway = self._sway(com_velocity, heading)
                 if abs(sway) >= self.config.sway_speed_mps:
                     swing = RIGHT if sway > 0.0 else LEFT
         else:
@@ -918,9 +921,7 @@ class Gait:
             self._phase = "double_support"
             self._stance = swing
             self._landed_foot = swing
-            self._landing_sway_mps = _lateral(
-                com_velocity, heading + self._heading_rate * self.config.heading_lag_s
-            )
+            self._landing_sway_mps = self._sway(com_velocity, heading)
             self._swing = -1
             self._double_support_start_s = time_s
             fraction = self.config.double_support_fraction

@@ -38,7 +38,7 @@ from collections import deque
 from dataclasses import dataclass
 
 SPEED_NOISE_PER_HEIGHT_NOISE = 23.4
-"""Standard deviation of the filtered forward speed per unit of the height's noise
+"""Standard deviation of the filtered forward speed per unit of the (filtered) height's noise
 σ = RMS(Δ²h) / √6, in 1/s, for the client's waist filter
 (``footfall.client.estimation.ComEstimator`` at 100 Hz) and two 30 ms low-passes:
 the same white noise in every axis (measured in tests/test_rhythm.py)."""
