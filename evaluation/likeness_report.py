@@ -124,22 +124,37 @@ def per_run_table(results: Iterable[Mapping[str, object]], methods: Sequence[str
 def method_means(
     results: Iterable[Mapping[str, object]], methods: Sequence[str], kind: str = "walking"
 ) -> dict[str, dict[str, float]]:
-    """Per method, the mean of each figure over the ``kind`` clips with recorded feet."""
+    """Per method, the mean of each figure over the ``kind`` clips with recorded feet.
+
+    Each figure's mean is over the clips where every method it applies to has a
+    value (a method that matched no step on a clip has no touchdown error there):
+    the methods are compared on the same clips. ``clips`` counts the clips,
+    ``clips:KEY`` those behind figure ``KEY``'s mean.
+    """
     rows = [row for row in with_recorded_feet(results) if row.get("kind") == kind]
-    means: dict[str, dict[str, float]] = {}
-    for method in methods:
-        figures: dict[str, float] = {}
-        for figure in (*FIGURES, Figure("truth_contact_stability", "", "high")):
-            values = [
-                _number(cast(Mapping[str, Mapping[str, object]], row["runs"]).get(method, {}),
-                        figure.key)
-                for row in rows
-            ]
-            finite = [value for value in values if math.isfinite(value)]
-            applies = figure.applies_to(method) and finite
-            figures[figure.key] = sum(finite) / len(finite) if applies else math.nan
-        figures["clips"] = float(len(rows))
-        means[method] = figures
+    figures = (*FIGURES, Figure("truth_contact_stability", "", "high"))
+    values = {
+        (method, figure.key): [
+            _number(cast(Mapping[str, Mapping[str, object]], row["runs"]).get(method, {}),
+                    figure.key)
+            for row in rows
+        ]
+        for method in methods
+        for figure in figures
+    }
+    means: dict[str, dict[str, float]] = {method: {"clips": float(len(rows))} for method in methods}
+    for figure in figures:
+        applying = [method for method in methods if figure.applies_to(method)]
+        common = [
+            index for index in range(len(rows))
+            if all(math.isfinite(values[method, figure.key][index]) for method in applying)
+        ]
+        for method in methods:
+            mean = math.nan
+            if method in applying and common:
+                mean = sum(values[method, figure.key][i] for i in common) / len(common)
+            means[method][figure.key] = mean
+            means[method]["clips:" + figure.key] = float(len(common))
     return means
 
 
@@ -171,8 +186,19 @@ def short_table(results: Sequence[Mapping[str, object]], methods: Sequence[str])
         lines.append("")
     means = method_means(results, methods)
     count = int(next(iter(means.values()))["clips"]) if means else 0
+    fewer = [
+        f"{figure.label} {int(means[methods[0]]['clips:' + figure.key])}"
+        for figure in FIGURES
+        if methods and means[methods[0]]["clips:" + figure.key] < count
+    ]
     lines += [
-        f"Mean over the {count} walking clips with recorded feet:",
+        f"Mean over the {count} walking clips with recorded feet"
+        + (
+            f" (each figure over the clips where every method has it: {', '.join(fewer)})"
+            if fewer
+            else ""
+        )
+        + ":",
         "",
         "| method | " + " | ".join(f.label for f in FIGURES) + " |",
         "|---|" + "---|" * len(FIGURES),

@@ -207,3 +207,26 @@ def test_bad_input_is_refused_with_what_was_expected(call, message):
     with pytest.raises(ValueError) as error:
         call()
     assert str(error.value) == message
+
+
+def test_method_means_compare_the_methods_on_the_same_clips():
+    """A method with no touchdown error on a clip takes that clip out of every method's mean."""
+    from footfall.evaluation.likeness_report import method_means, short_table
+
+    def clip(name: str, cps: float, other: float) -> dict[str, object]:
+        runs = {
+            method: {"timing_error_mean_s": value, "phase_agreement": 0.8, "truth_steps": 10.0,
+                     "truth_contact_stability": 0.4}
+            for method, value in (("cps", cps), ("capture-point", other))
+        }
+        return {"name": name, "kind": "walking", "runs": runs}
+
+    results = [clip("a", 0.10, 0.08), clip("b", math.nan, 0.01), clip("c", 0.06, 0.06)]
+    means = method_means(results, ["cps", "capture-point"])
+    assert means["cps"]["timing_error_mean_s"] == pytest.approx(0.08)
+    assert means["capture-point"]["timing_error_mean_s"] == pytest.approx(0.07)  # not 0.05
+    assert means["cps"]["clips:timing_error_mean_s"] == 2.0
+    assert means["cps"]["phase_agreement"] == pytest.approx(0.8)
+    assert means["cps"]["clips"] == 3.0
+    table = short_table(results, ["cps", "capture-point"])
+    assert "every method has it: touchdown error s 2" in table
