@@ -1348,10 +1348,14 @@ class Planner:
         the next step, from the sole this one lands on, has a capture plan.
         """
         omega = math.sqrt(self.config.g / tick.z_f)
+        touchdown = self._touchdown_state(tick)
+        left = tick.swing_time_left_s
         # aimed at the capture point when the foot lands, not now (D28): by then the
-        # pendulum has carried it on, beside the stance foot, where a walker's foot goes
-        position, velocity = self._touchdown_state(tick, unknown_s=0.0)
-        target = capture_point(position, velocity, omega) + tick.landing_offset
+        # pendulum has carried it on, beside the stance foot, where a walker's foot goes;
+        # the capture point of now when the time to the landing is unknown
+        known = tick.at_touchdown or (math.isfinite(left) and left >= 0.0)
+        aim = touchdown if known else (tick.com_position, tick.com_velocity)
+        target = capture_point(*aim, omega) + tick.landing_offset
         normals, offsets = self._fallback_halfplanes(tick)
         projected = project_inside_halfplanes(
             normals, offsets - self.config.region_margin_m, target
@@ -1362,7 +1366,7 @@ class Planner:
         last = self.regions.levels - 1
         status = "fallback"
         if self.config.two_step and self.config.method == "cps" and self._next_step_plans(
-            tick, landing
+            tick, landing, touchdown
         ):
             status = "feasible"
         plan = self._make_plan(
@@ -1370,16 +1374,14 @@ class Planner:
         )
         return replace(plan, steps_to_capture=2) if status == "feasible" else plan
 
-    def _touchdown_state(
-        self, tick: _Tick, unknown_s: float | None = None
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def _touchdown_state(self, tick: _Tick) -> tuple[np.ndarray, np.ndarray]:
         """The CoM state ``(3,)``, ``(3,)`` when the swing lands, in m and m/s.
 
         The tick's own when it already plans for the touchdown, else the
-        pendulum's after the input's ``swing_time_left_s`` (``unknown_s``
-        when unknown, by default ``fallback_duration_s``) with the ZMP held
-        at r_i, moved into the stance sole when the support is both soles
-        (the swing's ZMP is on its stance foot).
+        pendulum's after the input's ``swing_time_left_s``
+        (``fallback_duration_s`` when unknown) with the ZMP held at r_i, moved
+        into the stance sole when the support is both soles (the swing's ZMP
+        is on its stance foot).
         """
         config = self.config
         position, velocity = tick.com_position, tick.com_velocity
@@ -1387,9 +1389,7 @@ class Planner:
         if tick.at_touchdown or left == 0.0:
             return position, velocity
         if not (math.isfinite(left) and left > 0.0):
-            left = config.fallback_duration_s if unknown_s is None else unknown_s
-        if left <= 0.0:
-            return position, velocity
+            left = config.fallback_duration_s
         yaw = tick.support_yaw if math.isfinite(tick.support_yaw) else tick.heading
         stance_normals, stance_offsets = sole_halfplanes(
             tick.support_centre, yaw, config.sole_length_m, config.sole_width_m
@@ -1400,21 +1400,20 @@ class Planner:
             zmp = zmp if inside is None else inside
         return _ahead(position, velocity, zmp, math.sqrt(config.g / tick.z_f), left)
 
-    def _next_step_plans(self, tick: _Tick, landing: np.ndarray) -> bool:
+    def _next_step_plans(
+        self, tick: _Tick, landing: np.ndarray, touchdown: tuple[np.ndarray, np.ndarray]
+    ) -> bool:
         """Whether the step after one landing at ``landing`` (2,) has a capture plan.
 
         SPEC §4 steps 1-3 (the α table) for the landed sole (the waist
         heading's yaw, its centre as r_i) and the other foot's largest area
-        around it, from the CoM state at the touchdown: the tick's own when it
-        plans for the touchdown, else the pendulum's after the input's
-        ``swing_time_left_s`` (``fallback_duration_s`` when unknown) with the
-        ZMP held at r_i, moved into the stance sole when the support is both
-        soles (the swing's ZMP is on its stance foot).
+        around it, from ``touchdown``, the CoM state when this step lands
+        (``_touchdown_state``).
         """
         config = self.config
         if tick.omega_low > tick.omega_high or tick.z_bar <= 0.0 or self._solver is None:
             return False  # vertically uncapturable (or no CoM above the contact)
-        position, velocity = self._touchdown_state(tick)
+        position, velocity = touchdown
         # rows of the landed sole (the captured test) and of the next step's largest area
         # (the areas nest: if any admits an α, it does); an admitted α is a solvable
         # capture problem, since the ω rows are the vertically solvable range (D1)
