@@ -11,8 +11,8 @@ is slowest over the stance foot and fastest at the foot switch, where the new
 foot, landing in front, starts to brake it (the forward acceleration's zero
 crossing from positive to negative, Zijlstra & Hof's heel-strike marker).
 Where the double support is long, the pelvis keeps sinking after the heel
-strike and its low comes late (0.15 s on an elderly walk), the speed's peak
-does not (docs/method.md §4, docs/experiments.md). Each step's heel strike
+strike and its low comes late, the speed's peak does not (docs/method.md §4,
+D27). Each step's heel strike
 is the speed peak nearest its height low (the low itself without one).
 Both signals are low-passed twice (first order, time constant τ) before the
 extrema are sought; that delays the walking band by 2τ, which is taken off.
@@ -60,17 +60,16 @@ class RhythmConfig:
         intervals: How many of the last step intervals the period is the median of.
         min_speed_swing_mps: Least fall and rise of the filtered forward speed
             around a peak for it to count as a heel strike, in m/s: above the
-            filtered noise, below a slow walker's surge (0.01 reads the
-            walks as 0.02 does, 0.04 misses steps of some; docs/experiments.md).
+            filtered noise of a motion-capture waist, below a slow walker's
+            surge (docs/experiments.md).
         direction_time_constant_s: Time constant of the low-pass on the
             horizontal velocity that gives the direction of travel (forward,
             also for a sideways walk), in s: about half a stride, so that a
             step's sway does not turn it.
         noise_sigmas: A speed peak must also rise and fall by this many
             standard deviations of the speed's noise; 0 leaves
-            ``min_speed_swing_mps`` alone. The filtered noise alone swings by
-            5 of them within seconds at a steady speed (3 mm of noise,
-            tests/test_rhythm.py), hence 6.
+            ``min_speed_swing_mps`` alone. The filtered noise alone swings
+            by nearly six of them within seconds (docs/experiments.md).
         noise_time_constant_s: Time constant of the running mean of the
             height's squared second differences, in s.
     """
@@ -122,10 +121,7 @@ class Rhythm:
         self._time_s = math.nan
         self._first = math.nan
         self._second = math.nan
-        self._falling = False  # seeking a low (True) or a high (False)
-        self._low_time_s = math.nan
-        self._low_m = math.inf
-        self._high_m = -math.inf
+        self._height = _Extrema(self.config.min_dip_m)  # the lows: highs of -height
         self._lows: deque[float] = deque(maxlen=self.config.intervals + 1)
         self._last_low_s = math.nan
         self._last_contact_s = math.nan
@@ -194,7 +190,7 @@ class Rhythm:
             return
         if not math.isfinite(self._time_s):
             self._time_s, self._first, self._second = time_s, height_m, height_m
-            self._high_m = height_m
+            self._height.seek_low(-height_m)  # a high first: the walk's first low after it
             return
         dt = time_s - self._time_s
         if dt <= 0.0:
@@ -206,22 +202,12 @@ class Rhythm:
         self._measure_noise(dt, height_m)
         if velocity is not None:
             self._update_speed(time_s, dt, keep, velocity)
-        height, dip = self._second, self.config.min_dip_m
-        if self._falling:
-            if height < self._low_m:
-                self._low_m, self._low_time_s = height, time_s
-            elif height >= self._low_m + dip:
-                self._accept_low()
-                self._falling, self._high_m = False, height
-        else:
-            if height > self._high_m:
-                self._high_m = height
-            elif height <= self._high_m - dip:
-                self._falling, self._low_m, self._low_time_s = True, height, time_s
+        low = self._height.high(time_s, -self._second)
+        if math.isfinite(low):
+            self._accept_low(low)
 
-    def _accept_low(self) -> None:
-        """Record the low point just passed as a contact switch, if the period is plausible."""
-        low = self._low_time_s
+    def _accept_low(self, low: float) -> None:
+        """Record the low point at ``low`` (s) as a contact switch, if the period is plausible."""
         if math.isfinite(self._last_low_s):
             interval = low - self._last_low_s
             if interval > self.config.max_period_s:
@@ -230,12 +216,12 @@ class Rhythm:
                 return  # a wobble within one step
         self._lows.append(low)
         self._last_low_s = low
-        self._last_contact_s = self._nearest_peak(low)
         self._period_s = self._median_interval()  # read every tick, changed once a step
+        self._last_contact_s = self._nearest_peak(low)
 
     def _nearest_peak(self, low_s: float) -> float:
         """The forward speed's peak nearest the low at ``low_s`` (within half a period), else it."""
-        period = self._median_interval()
+        period = self._period_s
         reach = 0.5 * (period if math.isfinite(period) else self.config.min_period_s)
         near = [peak for peak in self._peaks if abs(peak - low_s) <= reach]
         return min(near, key=lambda peak: abs(peak - low_s)) if near else low_s
@@ -286,7 +272,11 @@ class Rhythm:
 
 
 class _Extrema:
-    """Highs of a signal, with hysteresis: a high counts once the signal fell that much."""
+    """Highs of a signal, with hysteresis: a high counts once the signal fell that much.
+
+    It alternates between seeking a high and seeking a low: a low ends once the
+    signal has risen ``hysteresis`` above it, a high once it has fallen that much.
+    """
 
     def __init__(self, hysteresis: float) -> None:
         self.hysteresis = hysteresis
@@ -294,6 +284,10 @@ class _Extrema:
         self._best = -math.inf
         self._best_time_s = math.nan
         self._low = math.inf
+
+    def seek_low(self, value: float) -> None:
+        """Start by seeking a low from ``value`` (the first high comes after it)."""
+        self._rising, self._low = False, value
 
     def high(self, time_s: float, value: float) -> float:
         """Take one sample; the time of a high just confirmed, else NaN."""
