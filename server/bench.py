@@ -807,8 +807,8 @@ def measure_pairs(args: argparse.Namespace) -> dict[str, Any]:
     """``--pairs K``: K runs without the flood and K with it, alternating; their p99 ratios.
 
     Each run is a ``footfall bench network`` process of its own, as a separate command
-    would be: in one process, the second run of a 2-client pair lost one client's
-    states in about half the runs, the flood going to the server or to a sink alike.
+    would be: two runs in one process lost states at random (cause not found;
+    docs/experiments.md).
     """
 
     def one_run(hostile: int) -> dict[str, Any]:

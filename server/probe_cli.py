@@ -99,7 +99,7 @@ def query(
 RECEIVE_QUEUE_SCENES = 64
 """Scenes the probe queues when it falls behind: a probe that cannot keep up drops
 scenes (its latencies then include up to this many scenes' wait) instead of holding
-seconds of them (10,000 scenes of 256 avatars were about 4 GB)."""
+seconds of them, hundreds of MB at 64 avatars."""
 
 
 def end_to_end_latency_ms(

@@ -36,6 +36,7 @@ from footfall.server.compose import compose_command, docker_problem, remove_stal
 pytestmark = pytest.mark.docker
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
+COMPOSE_FILE = str(REPO_ROOT / "docker-compose.yml")
 USERS = {operator.user for operator in OPERATORS}
 CLIENT_RATE_HZ = 100.0
 MIN_RATE_HZ = float(os.environ.get("FOOTFALL_DOCKER_MIN_RATE_HZ", "20"))
@@ -198,7 +199,7 @@ def image(compose: list[str]) -> str:
 
 @pytest.fixture(scope="module")
 def stack(compose: list[str], image: str) -> Iterator[Stack]:
-    remove_stale_stacks(compose, str(REPO_ROOT / "docker-compose.yml"), "footfalltest")
+    remove_stale_stacks(compose, COMPOSE_FILE, "footfalltest")
     base_port = free_base_port("127.0.0.1", 15570)
     project = f"footfalltest{os.getpid()}"
     env = {
@@ -236,7 +237,7 @@ def test_curve_override_admits_the_keyed_client_and_refuses_a_keyless_probe(
     Runs first, on a small stack of its own (keys, server, one client), before
     the main stack is up.
     """
-    remove_stale_stacks(compose, str(REPO_ROOT / "docker-compose.yml"), "footfalltest")
+    remove_stale_stacks(compose, COMPOSE_FILE, "footfalltest")
     base_port = free_base_port("127.0.0.1", 15670)
     env = {
         **os.environ,
@@ -284,18 +285,16 @@ def test_a_soak_in_the_compose_stack_cuts_a_real_clients_network_and_loses_nothi
     """`footfall bench soak --compose`: the issue's minute in CI, on a stack of its own.
 
     The server and the three real clients in containers, the cut a `docker network
-    disconnect`, the server's restarts its container's; generators make up 32 operators.
-    Runs before the main stack is up: with it (two rendering viewers, three more
-    clients) the two cores fall behind 64 operators and states queue for seconds. 32,
-    not the soak's 64: in CI, right after the image build, the 64-operator minute lost
-    8 of the real clients' 15,627 states while its server's memory rose 106 -> 162 MB
-    (behind its load); the 10-minute soak of the README runs 64.
+    disconnect`, the server's restarts its container's; generators make up 32 operators,
+    not the README soak's 64, which two cores in CI right after the image build do not
+    keep up with (docs/experiments.md). Runs before the main stack is up, for the same
+    reason.
     """
-    remove_stale_stacks(compose, str(REPO_ROOT / "docker-compose.yml"), "footfalltest")
+    remove_stale_stacks(compose, COMPOSE_FILE, "footfalltest")
     out = tmp_path / "soak.json"
     result = subprocess.run(
         [sys.executable, "-m", "footfall.cli", "bench", "soak", "--minutes", "1",
-         "--clients", "32", "--compose", str(REPO_ROOT / "docker-compose.yml"),
+         "--clients", "32", "--compose", COMPOSE_FILE,
          "--image", image, "--json", str(out)],
         capture_output=True, text=True, timeout=600, cwd=tmp_path,
     )  # fmt: skip
@@ -308,8 +307,8 @@ def test_a_soak_in_the_compose_stack_cuts_a_real_clients_network_and_loses_nothi
     assert data["network_cut"].startswith("docker network disconnect of client-cleo")
     cut = [fault for fault in data["faults"] if fault["kind"] == "network cut"]
     assert len(cut) == 1 and cut[0]["avatars"] == 1
-    # back: 1.35-1.62 s here, 3.3 s once in a loaded CI run (heartbeat timeout, then a
-    # reconnect every 0.1-1 s); the resolver's bound is tested on its own below
+    # back after a heartbeat timeout and a reconnect every 0.1-1 s, with room for a
+    # loaded CI machine (docs/experiments.md); the resolver's bound is tested below
     assert cut[0]["back_after_s"] is not None and cut[0]["back_after_s"] <= 5.0
     real = data["real_clients"]
     assert real["users"] == sorted(USERS)
@@ -332,7 +331,7 @@ def test_a_compose_soak_without_its_image_says_so_and_leaves_nothing(
 ) -> None:
     result = subprocess.run(
         [sys.executable, "-m", "footfall.cli", "bench", "soak", "--minutes", "1",
-         "--compose", str(REPO_ROOT / "docker-compose.yml"), "--image",
+         "--compose", COMPOSE_FILE, "--image",
          "footfall:no-such-image"],
         capture_output=True, text=True, timeout=300, cwd=tmp_path,
     )  # fmt: skip

@@ -347,8 +347,8 @@ def test_bench_network_floods_from_hostile_connections_and_counts_them(tmp_path)
 
 
 def test_bench_network_pairs_alternate_runs_without_and_with_the_flood(tmp_path):
-    # Regression: with both runs of a pair in one process, the flooded run of this pair
-    # lost one client's 20 states in about half the runs; each run now has its own.
+    # Regression: with both runs of a pair in one process, the flooded run lost a
+    # client's states at random; each run now has a process of its own.
     out = tmp_path / "pairs.json"
     result = subprocess.run(
         [sys.executable, "-m", "footfall.cli", "bench", "network", "--clients", "2", "--rate",
